@@ -1,0 +1,33 @@
+# tenseg-sim: `make run` runs the default scenario, `make test` the test suite.
+# Both create the virtual environment .venv on first use.
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+OUT    ?= runs/default
+
+.PHONY: run test lint bench models clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/tenseg-sim scenario check default
+	@echo "make run: the closed-loop run is not implemented yet; generated and checked the default scene instead"
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests scripts
+
+bench: $(STAMP)
+	$(PY) scripts/check_foundation.py
+
+models: $(STAMP)
+	$(PY) scripts/generate_models.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

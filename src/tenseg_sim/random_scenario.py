@@ -1,0 +1,66 @@
+"""Random scenarios: valid by construction, deterministic per seed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tenseg_sim import geometry
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.scenario import Obstacle, Robot, Scenario
+
+#: Attempts at placing one obstacle before giving up.
+MAX_TRIES = 1000
+
+
+def random_scenario(
+    segments: int, obstacles: int, seed: int, a: float = 0.03, b: float = 0.05
+) -> Scenario:
+    """A random task: straight start, reachable clear goal, clear obstacles.
+
+    The start pose is a uniform curl (every joint at the same angle, 0.05-0.15
+    rad either way), so the end effector starts inside the planner's
+    workspace; the goal lies at 45-85 % of the reach within +-60 deg of the x
+    axis; each obstacle (radius 3-8 % of the reach, at most 2.5 b) is placed
+    uniformly in the box ``[0.1 R, R] x [-0.7 R, 0.7 R]`` and rejected unless it clears the
+    start body by the body radius, the goal by twice the body radius, and the
+    base as :class:`Scenario` demands.
+
+    Args:
+        segments: Number of segments ``n`` (>= 1).
+        obstacles: Number of obstacles (>= 0).
+        seed: Seed of :func:`numpy.random.default_rng`.
+        a: Triangle half base width [m].
+        b: Triangle height [m].
+
+    Returns:
+        A valid :class:`Scenario` named ``random-n<segments>-m<obstacles>-s<seed>``.
+
+    Raises:
+        ScenarioError: Bad arguments, or no room for the obstacles.
+    """
+    if obstacles < 0:
+        raise ScenarioError("obstacles", f"must be >= 0, got {obstacles}")
+    robot = Robot(segments, a, b)
+    rng = np.random.default_rng(seed)
+    reach, rb = robot.reach, robot.body_radius
+    rho = rng.uniform(0.45, 0.85) * reach
+    phi = rng.uniform(-np.pi / 3, np.pi / 3)
+    goal = np.array([rho * np.cos(phi), rho * np.sin(phi)])
+    start = np.full(segments, rng.uniform(0.05, 0.15) * rng.choice([-1.0, 1.0]))
+    placed: list[Obstacle] = []
+    for j in range(obstacles):
+        for _ in range(MAX_TRIES):
+            c = rng.uniform([0.1 * reach, -0.7 * reach], [reach, 0.7 * reach])
+            r = min(rng.uniform(0.03, 0.08) * reach, 2.5 * b)
+            ok = (
+                np.hypot(*(c - (b, 0.0))) > r + 2 * rb
+                and np.hypot(*(c - goal)) > r + 2 * rb
+                and geometry.body_clearance(start, a, b, [c], [r])[0] > rb
+            )
+            if ok:
+                placed.append(Obstacle((float(c[0]), float(c[1])), float(r)))
+                break
+        else:
+            raise ScenarioError("obstacles", f"could not place obstacle {j + 1} of {obstacles}; ask for fewer")
+    name = f"random-n{segments}-m{obstacles}-s{seed}"
+    return Scenario(name, robot, (float(goal[0]), float(goal[1])), tuple(start), tuple(placed))

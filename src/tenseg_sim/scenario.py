@@ -1,0 +1,329 @@
+"""Scenario files: TOML into a frozen, validated :class:`Scenario`.
+
+A scenario is the robot, its start pose, the goal and the obstacles::
+
+    name = "narrow-gap"
+    [robot]
+    segments = 10          # n >= 1
+    a = 0.03               # triangle half base width [m]
+    b = 0.05               # triangle height [m]
+    stiffness = 2000.0     # [N/m], optional
+    preload = 20.0         # [N], optional
+    [start]
+    q = [0.0, ...]         # [rad], length n, optional (default straight)
+    [goal]
+    position = [0.6, 0.2]  # [m]
+    [[obstacles]]
+    center = [0.4, 0.1]    # [m]
+    radius = 0.04          # [m]
+
+Unknown keys are errors. Every check raises :class:`ScenarioError` naming the
+key and the allowed values.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tenseg_sim import geometry, kinematics, segment, statics
+from tenseg_sim.errors import ScenarioError, StaticsError
+
+#: Default spring stiffness [N/m].
+DEFAULT_STIFFNESS = 2000.0
+#: Default spring tension at rest [N].
+DEFAULT_PRELOAD = 20.0
+#: Fraction of the reach that the goal must stay inside (the chain cannot
+#: reach its full length without straightening every joint).
+REACH_MARGIN = 0.02
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
+def _number(table: dict, key: str, prefix: str, *, positive: bool = True) -> float:
+    return _checked(table[key], f"{prefix}{key}", positive=positive)
+
+
+def _checked(value: Any, name: str, *, positive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(name, f"must be a number, got {type(value).__name__} {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(name, f"must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ScenarioError(name, f"must be > 0, got {value!r}")
+    return float(value)
+
+
+def _vector(table: dict, key: str, prefix: str, length: int) -> tuple[float, ...]:
+    value = table[key]
+    name = f"{prefix}{key}"
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise ScenarioError(name, f"must be a list of {length} numbers, got {value!r}")
+    return tuple(_checked(v, f"{name}[{i}]", positive=False) for i, v in enumerate(value))
+
+
+def _check_keys(table: Any, allowed: set[str], required: set[str], name: str) -> dict:
+    where = name or "top level"
+    if not isinstance(table, dict):
+        raise ScenarioError(name or "scenario", f"must be a table, got {table!r}")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ScenarioError(
+            f"{name + '.' if name else ''}{unknown[0]}",
+            f"unknown key in {where}; allowed: {', '.join(sorted(allowed))}",
+        )
+    missing = sorted(required - set(table))
+    if missing:
+        raise ScenarioError(f"{name + '.' if name else ''}{missing[0]}", f"missing required key in {where}")
+    return table
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The manipulator: n identical dual-triangle segments.
+
+    Attributes:
+        segments: Number of segments ``n`` (>= 1).
+        a: Triangle half base width [m].
+        b: Triangle height [m]; joint centres are ``2b`` apart.
+        stiffness: Spring stiffness ``k`` [N/m].
+        preload: Spring tension at ``q = 0`` [N].
+    """
+
+    segments: int
+    a: float
+    b: float
+    stiffness: float = DEFAULT_STIFFNESS
+    preload: float = DEFAULT_PRELOAD
+
+    def __post_init__(self) -> None:
+        if isinstance(self.segments, bool) or not isinstance(self.segments, int) or self.segments < 1:
+            raise ScenarioError("robot.segments", f"must be an integer >= 1, got {self.segments!r}")
+        for key in ("a", "b", "stiffness", "preload"):
+            _number({key: getattr(self, key)}, key, "robot.")
+        try:
+            statics.inverse([0.0, self.working_limit, -self.working_limit], self.a, self.b,
+                            self.stiffness, self.preload)
+        except StaticsError as exc:
+            raise ScenarioError("robot.stiffness", f"{exc}; raise stiffness or lower preload") from None
+
+    @property
+    def reach(self) -> float:
+        """Length of the straight chain from base to end effector [m]."""
+        return kinematics.reach(self.segments, self.b)
+
+    @property
+    def working_limit(self) -> float:
+        """Joint range used by statics and control, ``|q| <=`` this [rad]."""
+        return segment.working_limit(self.a, self.b)
+
+    @property
+    def body_radius(self) -> float:
+        """Radius of the disk about each joint centre covering the body [m]."""
+        return geometry.body_radius(self.a, self.b)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A cylinder with axis z.
+
+    Attributes:
+        center: Axis position ``(x, y)`` [m].
+        radius: Radius [m] (> 0).
+    """
+
+    center: tuple[float, float]
+    radius: float
+
+    def __post_init__(self) -> None:
+        _vector({"center": list(self.center)}, "center", "obstacles.", 2)
+        _number({"radius": self.radius}, "radius", "obstacles.")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated task: robot, start pose, goal and obstacles.
+
+    Attributes:
+        name: Short identifier.
+        robot: The manipulator.
+        goal: Desired end-effector position ``(x, y)`` [m].
+        start: Initial joint angles, length n [rad] (default: all zero).
+        obstacles: Cylinders, possibly none.
+        source: File the scenario was read from, if any.
+    """
+
+    name: str
+    robot: Robot
+    goal: tuple[float, float]
+    start: tuple[float, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.start:
+            object.__setattr__(self, "start", (0.0,) * self.robot.segments)
+        self._validate()
+
+    # -- construction -----------------------------------------------------
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        """Read a scenario file, or a shipped scenario by name (``default``).
+
+        Args:
+            path: A TOML file, or the name of a file in the shipped folder.
+
+        Raises:
+            ScenarioError: The file is missing, malformed or invalid.
+        """
+        p = Path(path)
+        if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
+            p = SCENARIO_DIR / f"{path}.toml"
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
+        return cls.from_dict(data, source=str(p))
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str | None = None) -> Scenario:
+        """Build a scenario from parsed TOML.
+
+        Raises:
+            ScenarioError: Unknown, missing or invalid fields.
+        """
+        try:
+            return cls._from_dict(data, source)
+        except ScenarioError as exc:
+            if exc.source is None and source is not None:
+                raise ScenarioError(exc.key, str(exc).split(": ", 1)[1], source) from None
+            raise
+
+    @classmethod
+    def _from_dict(cls, data: dict, source: str | None) -> Scenario:
+        _check_keys(data, {"name", "robot", "start", "goal", "obstacles", *EXTRA_TABLES},
+                    {"robot", "goal"}, "")
+        name = data.get("name", Path(source).stem if source else "scenario")
+        if not isinstance(name, str) or not name:
+            raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
+        rt = _check_keys(data["robot"], {"segments", "a", "b", "stiffness", "preload"},
+                         {"segments", "a", "b"}, "robot")
+        robot = Robot(
+            segments=rt["segments"], a=_number(rt, "a", "robot."), b=_number(rt, "b", "robot."),
+            stiffness=_number(rt, "stiffness", "robot.") if "stiffness" in rt else DEFAULT_STIFFNESS,
+            preload=_number(rt, "preload", "robot.") if "preload" in rt else DEFAULT_PRELOAD,
+        )
+        st = _check_keys(data.get("start", {}), {"q"}, set(), "start")
+        start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
+        gt = _check_keys(data["goal"], {"position"}, {"position"}, "goal")
+        goal = _vector(gt, "position", "goal.", 2)
+        obstacles_raw = data.get("obstacles", [])
+        if not isinstance(obstacles_raw, list):
+            raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
+        obstacles = []
+        for i, ot in enumerate(obstacles_raw):
+            key = f"obstacles[{i}]"
+            _check_keys(ot, {"center", "radius"}, {"center", "radius"}, key)
+            obstacles.append(Obstacle(_vector(ot, "center", f"{key}.", 2), _number(ot, "radius", f"{key}.")))
+        extra = {k: data[k] for k in EXTRA_TABLES if k in data}
+        for key, value in extra.items():
+            EXTRA_TABLES[key](value)
+        return cls(name, robot, goal, start, tuple(obstacles), extra, source)
+
+    # -- validation -------------------------------------------------------
+    def _validate(self) -> None:
+        r = self.robot
+        if len(self.start) != r.segments:
+            raise ScenarioError("start.q", f"must have length robot.segments = {r.segments}, got {len(self.start)}")
+        q = np.asarray(self.start, dtype=float)
+        lim = r.working_limit
+        if not np.all(np.isfinite(q)) or np.any(np.abs(q) > lim):
+            raise ScenarioError("start.q", f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
+        goal = np.asarray(self.goal, dtype=float)
+        max_reach = (1.0 - REACH_MARGIN) * r.reach
+        if np.linalg.norm(goal) > max_reach:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is out of reach: |goal| must be <= {max_reach:.4f} m "
+                                f"({1 - REACH_MARGIN:.0%} of the reach 2*b*n = {r.reach:.4f} m)")
+        if np.linalg.norm(goal) <= r.b:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
+        self._validate_obstacles(goal, q)
+
+    def _validate_obstacles(self, goal: np.ndarray, q: np.ndarray) -> None:
+        r = self.robot
+        base_joint = np.array([r.b, 0.0])
+        for i, ob in enumerate(self.obstacles):
+            c = np.asarray(ob.center)
+            need = ob.radius + r.body_radius
+            if np.linalg.norm(c - base_joint) <= need:
+                raise ScenarioError(f"obstacles[{i}]",
+                                    f"is over the base: its centre must be > radius + sqrt(a^2+b^2) = {need:.4f} m "
+                                    f"from joint 1 at ({r.b:g}, 0), which cannot move")
+            if np.linalg.norm(goal - c) <= need:
+                raise ScenarioError("goal.position",
+                                    f"{list(self.goal)} is inside obstacles[{i}] inflated by the body radius: it must be "
+                                    f"> radius + sqrt(a^2+b^2) = {need:.4f} m from {list(ob.center)}")
+        if self.obstacles:
+            clear = geometry.body_clearance(q, r.a, r.b, self.centers, self.radii)
+            j = int(np.argmin(clear))
+            if clear[j] <= 0:
+                raise ScenarioError("start.q",
+                                    f"start pose touches obstacles[{j}] (clearance {clear[j]:.4g} m, must be > 0)")
+
+    # -- views ------------------------------------------------------------
+    @property
+    def centers(self) -> np.ndarray:
+        """Obstacle centres, shape (m, 2) [m]."""
+        return np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
+
+    @property
+    def radii(self) -> np.ndarray:
+        """Obstacle radii, shape (m,) [m]."""
+        return np.array([o.radius for o in self.obstacles], dtype=float)
+
+    def with_robot(self, **changes: Any) -> Scenario:
+        """Copy with robot fields changed (the start pose is reset if n changes)."""
+        robot = replace(self.robot, **changes)
+        start = self.start if robot.segments == self.robot.segments else ()
+        return replace(self, robot=robot, start=start)
+
+    def to_toml(self) -> str:
+        """Serialise to the TOML file format (optional tables included)."""
+        r = self.robot
+        lines = [f"name = {_toml(self.name)}", "", "[robot]", f"segments = {r.segments}",
+                 f"a = {r.a!r}", f"b = {r.b!r}", f"stiffness = {r.stiffness!r}", f"preload = {r.preload!r}",
+                 "", "[start]", f"q = {_toml(list(self.start))}", "", "[goal]",
+                 f"position = {_toml(list(self.goal))}"]
+        for ob in self.obstacles:
+            lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]
+        for key, table in self.extra.items():
+            lines += ["", f"[{key}]"] + [f"{k} = {_toml(v)}" for k, v in table.items()]
+        return "\n".join(lines) + "\n"
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, float) else repr(value)
+
+
+def shipped() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+#: Optional tables later modules register: name -> validator raising ScenarioError.
+EXTRA_TABLES: dict[str, Any] = {}

@@ -1,0 +1,152 @@
+"""Segment statics: joint targets to spring rest-length commands and back.
+
+Each spring is a cable in series with a linear spring of stiffness ``k``:
+its tension is ``T = k (L - u)`` when ``L > u`` and zero otherwise, where ``u``
+is the commanded rest length. The spring energy ``V = k/2 (L - u)^2`` gives the
+hinge torque ``tau(q) = -(T_l L_l' + T_r L_r')`` and the joint stiffness
+
+    K(q) = -dtau/dq = k (L_l'^2 + L_r'^2) + T_l L_l'' + T_r L_r''
+         = k (L_l'^2 + L_r'^2) - (T_l L_l + T_r L_r) / 4
+
+(using ``L'' = -L/4`` from the closed forms in :mod:`tenseg_sim.segment`).
+
+**Choice of tension level.** Torque balance fixes only the ratio of the two
+tensions; we fix their sum to twice the preload, ``T_l + T_r = 2 P``, which
+gives ``T_l = P (1 - (b/a) tan(q/2))`` and ``T_r = P (1 + (b/a) tan(q/2))``:
+both equal ``P`` at ``q = 0`` and stay positive inside the tension limit.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import brentq
+
+from tenseg_sim.errors import StaticsError
+from tenseg_sim.segment import (
+    geometric_limit,
+    moment_arms,
+    spring_lengths,
+    working_limit,
+)
+
+
+class Commands(NamedTuple):
+    """Rest-length commands that hold joint targets.
+
+    Attributes:
+        left: Rest lengths of the left springs, shape (n,) [m].
+        right: Rest lengths of the right springs, shape (n,) [m].
+        tension_left: Left tensions at equilibrium, shape (n,) [N].
+        tension_right: Right tensions at equilibrium, shape (n,) [N].
+        stiffness: Joint stiffness ``K`` at equilibrium, shape (n,) [N m/rad].
+    """
+
+    left: NDArray
+    right: NDArray
+    tension_left: NDArray
+    tension_right: NDArray
+    stiffness: NDArray
+
+    def interleaved(self) -> NDArray:
+        """Controls in actuator order ``u_1_left, u_1_right, u_2_left, ...`` [m]."""
+        return np.stack((self.left, self.right), axis=1).reshape(-1)
+
+
+def joint_stiffness(
+    q: ArrayLike, a: float, b: float, k: float, t_left: ArrayLike, t_right: ArrayLike
+) -> NDArray:
+    """Stiffness ``K = -dtau/dq`` of a hinge held by tensions ``T_l, T_r`` [N m/rad]."""
+    dl, dr = moment_arms(q, a, b)
+    ll, lr = spring_lengths(q, a, b)
+    return k * (dl**2 + dr**2) - (np.asarray(t_left) * ll + np.asarray(t_right) * lr) / 4.0
+
+
+def inverse(q: ArrayLike, a: float, b: float, k: float, preload: float) -> Commands:
+    """Rest lengths that make ``q`` a stable equilibrium of every hinge.
+
+    Args:
+        q: Joint targets, shape (n,) [rad].
+        a: Half base width [m].
+        b: Triangle height [m].
+        k: Spring stiffness [N/m].
+        preload: Spring tension at ``q = 0`` [N].
+
+    Returns:
+        The :class:`Commands`.
+
+    Raises:
+        StaticsError: A target lies outside the working limit, or the
+            springs are too soft for the preload (``K <= 0``) or would need a
+            non-positive rest length.
+    """
+    q = np.atleast_1d(np.asarray(q, dtype=float))
+    lim = working_limit(a, b)
+    bad = np.flatnonzero(~(np.abs(q) <= lim))
+    if bad.size:
+        i = int(bad[0])
+        raise StaticsError(
+            f"joint {i + 1} target {q[i]:.4g} rad is outside the working limit "
+            f"[-{lim:.4g}, {lim:.4g}] rad"
+        )
+    r = (b / a) * np.tan(0.5 * q)
+    t_l, t_r = preload * (1.0 - r), preload * (1.0 + r)
+    ll, lr = spring_lengths(q, a, b)
+    u_l, u_r = ll - t_l / k, lr - t_r / k
+    stiff = joint_stiffness(q, a, b, k, t_l, t_r)
+    if np.any(stiff <= 0) or np.any(u_l <= 0) or np.any(u_r <= 0):
+        raise StaticsError(
+            f"stiffness {k:g} N/m is too low for preload {preload:g} N with a={a:g}, b={b:g} m "
+            f"(joint stiffness min {stiff.min():.3g} N m/rad, rest length min "
+            f"{min(u_l.min(), u_r.min()):.3g} m; both must be > 0)"
+        )
+    return Commands(u_l, u_r, t_l, t_r, stiff)
+
+
+def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: float) -> NDArray:
+    """Hinge torque of the springs, tension-only [N m]."""
+    ll, lr = spring_lengths(q, a, b)
+    dl, dr = moment_arms(q, a, b)
+    t_l = k * np.maximum(ll - np.asarray(u_left), 0.0)
+    t_r = k * np.maximum(lr - np.asarray(u_right), 0.0)
+    return -(t_l * dl + t_r * dr)
+
+
+def forward(
+    u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: float, samples: int = 721
+) -> NDArray:
+    """Stable equilibrium angle of each hinge for given rest lengths.
+
+    Scans ``tau(q)`` across the geometric range for sign changes from + to -
+    (stable roots), refines each with Brent's method, and returns the one
+    nearest to ``q = 0``.
+
+    Args:
+        u_left: Left rest lengths, shape (n,) [m].
+        u_right: Right rest lengths, shape (n,) [m].
+        a: Half base width [m].
+        b: Triangle height [m].
+        k: Spring stiffness [N/m].
+        samples: Scan resolution over the geometric range.
+
+    Returns:
+        Equilibrium angles, shape (n,) [rad].
+
+    Raises:
+        StaticsError: Some hinge has no stable equilibrium in its range.
+    """
+    u_left, u_right = np.atleast_1d(u_left), np.atleast_1d(u_right)
+    lim = geometric_limit(a, b)
+    grid = np.linspace(-lim, lim, samples)
+    out = np.empty(u_left.shape)
+    for i, (ul, ur) in enumerate(zip(u_left, u_right)):
+        tau = torque(grid, ul, ur, a, b, k)
+        idx = np.flatnonzero((tau[:-1] > 0) & (tau[1:] <= 0))
+        if idx.size == 0:
+            raise StaticsError(f"joint {i + 1}: rest lengths ({ul:.4g}, {ur:.4g}) m hold no stable angle")
+        j = idx[np.argmin(np.abs(grid[idx]))]
+        f = lambda x: float(torque(x, ul, ur, a, b, k))  # noqa: E731
+        out[i] = grid[j + 1] if f(grid[j + 1]) == 0 else brentq(f, grid[j], grid[j + 1], xtol=1e-15, rtol=1e-15)
+    return out

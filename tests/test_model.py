@@ -1,0 +1,120 @@
+import shlex
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from tenseg_sim import cli, model, statics
+from tenseg_sim.scenario import Obstacle, Robot, Scenario
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+SCENES = sorted(MODELS.glob("*/scene.xml"))
+
+
+def _scenario(n):
+    robot = Robot(n, 0.03, 0.05)
+    return Scenario("t", robot, (0.8 * robot.reach, 0.0))
+
+
+def test_every_segment_count_up_to_50_compiles():
+    for n in range(1, 51):
+        m = model.compile_model(_scenario(n))
+        assert (m.njnt, m.ntendon, m.nu) == (n, 2 * n, 2 * n)
+        assert m.nsite == 2 * (n + 1) + 1
+
+
+def test_models_folder_holds_shipped_scenarios_and_4_8_16():
+    names = {p.parent.name for p in SCENES}
+    assert {"default", "narrow-gap", "free", "tenseg_4", "tenseg_8", "tenseg_16"} <= names
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.parent.name)
+def test_model_files_are_not_stale(scene):
+    """Each file equals what the command in its header writes today."""
+    command = scene.read_text().splitlines()[1].strip()
+    argv = shlex.split(command)[1:]
+    sc = cli._scenario_for_model(cli.parser().parse_args(argv))
+    robot_xml, scene_xml = model.scene_xml(sc, command)
+    assert scene.read_text() == scene_xml, f"stale; run: make models ({command})"
+    assert (scene.parent / model.robot_filename(sc.robot)).read_text() == robot_xml
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.parent.name)
+def test_shipped_model_steps_one_second_under_random_commands_without_warnings(scene):
+    m = mujoco.MjModel.from_xml_path(str(scene))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    home = d.ctrl.copy()
+    rng = np.random.default_rng(0)
+    while d.time < 1.0:
+        d.ctrl[:] = home + rng.uniform(-1e-3, 1e-3, m.nu)
+        mujoco.mj_step(m, d)
+    assert all(w.number == 0 for w in d.warning)
+    assert np.all(np.isfinite(d.qpos))
+
+
+def test_scene_file_equals_in_memory_model(tmp_path):
+    sc = Scenario.load("default")
+    files = model.write(sc, tmp_path / "scene.xml", "test")
+    from_file = mujoco.MjModel.from_xml_path(str(files.scene))
+    in_memory = model.compile_model(sc)
+    for attr in ("nbody", "ngeom", "ntendon", "nu", "nkey"):
+        assert getattr(from_file, attr) == getattr(in_memory, attr)
+    np.testing.assert_allclose(from_file.geom_size, in_memory.geom_size)
+    np.testing.assert_allclose(from_file.dof_damping, in_memory.dof_damping, rtol=1e-5)
+
+
+def test_home_keyframe_is_start_pose_with_its_commands():
+    sc = Scenario.load("default")
+    m = model.compile_model(sc)
+    key = m.key("home")
+    np.testing.assert_allclose(key.qpos, sc.start)
+    cmd = statics.inverse(sc.start, sc.robot.a, sc.robot.b, sc.robot.stiffness, sc.robot.preload)
+    np.testing.assert_allclose(key.ctrl, cmd.interleaved())
+
+
+def _contacts(m, d):
+    geoms = [(m.geom(c.geom1).name, m.geom(c.geom2).name) for c in d.contact[: d.ncon]]
+    return geoms
+
+
+def test_only_robot_obstacle_pairs_collide():
+    """Random poses: MuJoCo reports no robot-robot contact; an obstacle on the body is reported."""
+    robot = Robot(8, 0.03, 0.05)
+    m = model.compile_model(Scenario("t", robot, (0.6, 0.0)))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    lim = m.jnt_range[0, 1]
+    for _ in range(200):
+        d.qpos[:] = rng.uniform(-lim, lim, robot.segments)
+        mujoco.mj_forward(m, d)
+        assert d.ncon == 0
+    # the same check fires on a real robot-obstacle overlap
+    sc = Scenario("t", robot, (0.6, 0.3), (0.3,) * 8)
+    spec = model.build(sc)
+    spec.worldbody.add_geom(name="obstacle_hit", default=spec.find_default("obstacle"),
+                            size=[0.03, 0.05, 0], pos=[0.45, 0.0, 0])
+    m2 = spec.compile()
+    d2 = mujoco.MjData(m2)
+    d2.qpos[:] = 0.0
+    mujoco.mj_forward(m2, d2)
+    pairs = _contacts(m2, d2)
+    assert pairs and all("obstacle_hit" in p for p in pairs)
+
+
+def test_mesh_geometry_matches_planar_triangles():
+    """mj_geomDistance to an obstacle equals the analytic triangle clearance."""
+    from tenseg_sim import geometry
+
+    sc = Scenario("t", Robot(5, 0.03, 0.05), (0.3, 0.3), (0.2,) * 5,
+                  (Obstacle((0.3, -0.1), 0.04),))
+    m = model.compile_model(sc)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_forward(m, d)
+    ob = m.geom("obstacle_0").id
+    robot_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] == 1]
+    mj = min(mujoco.mj_geomDistance(m, d, g, ob, 1.0, None) for g in robot_geoms)
+    analytic = geometry.body_clearance(sc.start, 0.03, 0.05, sc.centers, sc.radii)[0]
+    assert mj == pytest.approx(analytic, abs=1e-6)

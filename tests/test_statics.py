@@ -1,0 +1,84 @@
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tenseg_sim import model, segment, statics
+from tenseg_sim.errors import StaticsError
+from tenseg_sim.scenario import Robot, Scenario
+
+A, B, K, P = 0.03, 0.05, 2000.0, 20.0
+LIM = segment.working_limit(A, B)
+
+
+def test_straight_target_gives_equal_preloaded_springs():
+    c = statics.inverse([0.0], A, B, K, P)
+    assert c.tension_left[0] == pytest.approx(P) and c.tension_right[0] == pytest.approx(P)
+    assert c.left[0] == pytest.approx(2 * B - P / K)
+    assert c.stiffness[0] == pytest.approx(2 * K * A**2 - P * B)
+
+
+def test_inverse_statics_balances_torque_with_positive_tension_and_stiffness():
+    q = np.linspace(-LIM, LIM, 101)
+    c = statics.inverse(q, A, B, K, P)
+    np.testing.assert_allclose(statics.torque(q, c.left, c.right, A, B, K), 0.0, atol=1e-12)
+    assert np.all(c.tension_left > 0) and np.all(c.tension_right > 0)
+    np.testing.assert_allclose(c.tension_left + c.tension_right, 2 * P)
+    assert np.all(c.stiffness > 0)
+
+
+def test_joint_stiffness_equals_torque_derivative():
+    q = np.linspace(-LIM, LIM, 21)
+    c = statics.inverse(q, A, B, K, P)
+    eps = 1e-7
+    dtau = (statics.torque(q + eps, c.left, c.right, A, B, K) - statics.torque(q - eps, c.left, c.right, A, B, K))
+    np.testing.assert_allclose(c.stiffness, -dtau / (2 * eps), rtol=1e-6)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-LIM, LIM), min_size=1, max_size=8))
+def test_forward_statics_inverts_inverse_statics(q):
+    c = statics.inverse(q, A, B, K, P)
+    np.testing.assert_allclose(statics.forward(c.left, c.right, A, B, K), q, atol=1e-10)
+
+
+def test_target_outside_working_limit_is_rejected():
+    with pytest.raises(StaticsError, match="joint 2 target .* outside the working limit"):
+        statics.inverse([0.0, LIM + 0.01], A, B, K, P)
+    with pytest.raises(StaticsError):
+        statics.inverse([np.nan], A, B, K, P)
+
+
+def test_soft_springs_with_large_preload_are_rejected():
+    with pytest.raises(StaticsError, match="too low for preload"):
+        statics.inverse([0.0], A, B, 100.0, 20.0)
+
+
+def test_tendon_lengths_in_mujoco_equal_closed_form():
+    robot = Robot(12, A, B)
+    m = model.compile_model(Scenario("t", robot, (0.6, 0.0)))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        d.qpos[:] = rng.uniform(-segment.geometric_limit(A, B), segment.geometric_limit(A, B), robot.segments)
+        mujoco.mj_forward(m, d)
+        left, right = segment.spring_lengths(d.qpos, A, B)
+        closed = np.stack((left, right), axis=1).reshape(-1)
+        assert np.abs(d.ten_length - closed).max() <= 1e-9
+
+
+@pytest.mark.parametrize("n", [1, 4, 8])
+def test_rest_lengths_hold_joints_at_target_in_mujoco(n):
+    """Commands from inverse statics settle every hinge within 0.05 deg of its target."""
+    robot = Robot(n, A, B)
+    m = model.compile_model(Scenario("t", robot, (0.8 * robot.reach, 0.0)))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(n)
+    for _ in range(2):
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        q = rng.uniform(-LIM, LIM, n)
+        d.ctrl[:] = statics.inverse(q, A, B, K, P).interleaved()
+        while d.time < 8.0:
+            mujoco.mj_step(m, d)
+        assert np.degrees(np.abs(d.qpos - q).max()) < 0.05
