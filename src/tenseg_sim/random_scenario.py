@@ -15,14 +15,15 @@ MAX_TRIES = 1000
 def random_scenario(
     segments: int, obstacles: int, seed: int, a: float = 0.03, b: float = 0.05
 ) -> Scenario:
-    """A random task: straight start, reachable clear goal, clear obstacles.
+    """A random task: curled start, reachable clear goal, clear obstacles.
 
-    The start pose is a uniform curl (every joint at the same angle, 0.05-0.15
-    rad either way), so the end effector starts inside the planner's
-    workspace; the goal lies at 45-85 % of the reach within +-60 deg of the x
+    The start pose is a uniform curl (every joint at the same angle, a total
+    turn of 0.8-1.6 rad either way), so the end effector starts well inside
+    the workspace; the goal lies at 45-85 % of the reach within +-60 deg of the x
     axis; each obstacle (radius 3-8 % of the reach, at most 2.5 b) is placed
     uniformly in the box ``[0.1 R, R] x [-0.7 R, 0.7 R]`` and rejected unless it clears the
-    start body by the body radius, the goal by twice the body radius, and the
+    start body by 1.5 body radii (so the planner's inflated obstacles clear the
+    start end effector), the goal by twice the body radius, and the
     base as :class:`Scenario` demands.
 
     Args:
@@ -46,7 +47,8 @@ def random_scenario(
     rho = rng.uniform(0.45, 0.85) * reach
     phi = rng.uniform(-np.pi / 3, np.pi / 3)
     goal = np.array([rho * np.cos(phi), rho * np.sin(phi)])
-    start = np.full(segments, rng.uniform(0.05, 0.15) * rng.choice([-1.0, 1.0]))
+    curl = min(rng.uniform(0.8, 1.6) / segments, 0.5 * robot.working_limit)
+    start = np.full(segments, curl * rng.choice([-1.0, 1.0]))
     placed: list[Obstacle] = []
     for j in range(obstacles):
         for _ in range(MAX_TRIES):
@@ -55,7 +57,7 @@ def random_scenario(
             ok = (
                 np.hypot(*(c - (b, 0.0))) > r + 2 * rb
                 and np.hypot(*(c - goal)) > r + 2 * rb
-                and geometry.body_clearance(start, a, b, [c], [r])[0] > rb
+                and geometry.body_clearance(start, a, b, [c], [r])[0] > 1.5 * rb
             )
             if ok:
                 placed.append(Obstacle((float(c[0]), float(c[1])), float(r)))

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ import numpy as np
 
 from tenseg_sim import geometry, kinematics, segment, statics
 from tenseg_sim.errors import ScenarioError, StaticsError
+from tenseg_sim.settings import PlannerSettings
 
 #: Default spring stiffness [N/m].
 DEFAULT_STIFFNESS = 2000.0
@@ -155,6 +156,7 @@ class Scenario:
         goal: Desired end-effector position ``(x, y)`` [m].
         start: Initial joint angles, length n [rad] (default: all zero).
         obstacles: Cylinders, possibly none.
+        planner: The ``[planner]`` table.
         source: File the scenario was read from, if any.
     """
 
@@ -163,7 +165,7 @@ class Scenario:
     goal: tuple[float, float]
     start: tuple[float, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
-    extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    planner: PlannerSettings = PlannerSettings()
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -209,7 +211,7 @@ class Scenario:
 
     @classmethod
     def _from_dict(cls, data: dict, source: str | None) -> Scenario:
-        _check_keys(data, {"name", "robot", "start", "goal", "obstacles", *EXTRA_TABLES},
+        _check_keys(data, {"name", "robot", "start", "goal", "obstacles", *TABLES},
                     {"robot", "goal"}, "")
         name = data.get("name", Path(source).stem if source else "scenario")
         if not isinstance(name, str) or not name:
@@ -233,10 +235,8 @@ class Scenario:
             key = f"obstacles[{i}]"
             _check_keys(ot, {"center", "radius"}, {"center", "radius"}, key)
             obstacles.append(Obstacle(_vector(ot, "center", f"{key}.", 2), _number(ot, "radius", f"{key}.")))
-        extra = {k: data[k] for k in EXTRA_TABLES if k in data}
-        for key, value in extra.items():
-            EXTRA_TABLES[key](value)
-        return cls(name, robot, goal, start, tuple(obstacles), extra, source)
+        tables = {key: TABLES[key].from_dict(data[key]) for key in TABLES if key in data}
+        return cls(name, robot, goal, start, tuple(obstacles), source=source, **tables)
 
     # -- validation -------------------------------------------------------
     def _validate(self) -> None:
@@ -305,8 +305,12 @@ class Scenario:
                  f"position = {_toml(list(self.goal))}"]
         for ob in self.obstacles:
             lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]
-        for key, table in self.extra.items():
-            lines += ["", f"[{key}]"] + [f"{k} = {_toml(v)}" for k, v in table.items()]
+        for key in TABLES:
+            table = getattr(self, key)
+            changed = {f.name: getattr(table, f.name) for f in fields(table)
+                       if getattr(table, f.name) != f.default}
+            if changed:
+                lines += ["", f"[{key}]"] + [f"{k} = {_toml(v)}" for k, v in changed.items()]
         return "\n".join(lines) + "\n"
 
 
@@ -325,5 +329,5 @@ def shipped() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
-#: Optional tables later modules register: name -> validator raising ScenarioError.
-EXTRA_TABLES: dict[str, Any] = {}
+#: Optional tables: key in the file -> settings class (also the Scenario field).
+TABLES: dict[str, Any] = {"planner": PlannerSettings}

@@ -1,0 +1,230 @@
+"""Collision-free end-effector path planning (paper Section 3).
+
+:func:`plan` lays a :class:`~tenseg_sim.grid.Grid` from the start end
+effector to the goal, solves the shortest-path problem (7) by dynamic
+programming (8) with one of three methods, and returns a :class:`Path`:
+
+* ``exact`` (default): the optimum of (7) on the edge-checked grid graph.
+  It first finds an incumbent path by coarse-to-fine (length ``U``), then
+  runs :func:`tenseg_sim.dp.exact` only on nodes ``x`` with
+  ``|x - p0| + |x - pg| <= U`` (an ellipse): any path through another node is
+  longer than ``U`` by the triangle inequality, so the pruning is exact;
+* ``naive``: the plain ``O(cols rows^2)`` recursion, the reference;
+* ``coarse-to-fine``: the paper's two-step speed-up (Fig. 4). An exact DP
+  on a coarse grid (big areas ``S(u, v)``) gives a coarse path; the fine DP
+  then searches only rows within ``band`` coarse cells of it. The result is a
+  valid path of the fine graph, never shorter than the exact optimum; if the
+  band holds no path it is doubled until one is found (at worst the full
+  grid), so it never fails where ``exact`` succeeds.
+
+Like the paper, paths are monotone along the start-goal direction (one node
+per column).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim import dp
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.grid import (
+    Circles,
+    Grid,
+    blocked_by_obstacle,
+    inflated_circles,
+    make_grid,
+    why_blocked,
+    workspace_radius,
+)
+from tenseg_sim.scenario import Scenario
+from tenseg_sim.settings import PLANNER_METHODS, PlannerSettings
+
+
+@dataclass(frozen=True)
+class Path:
+    """A planned end-effector path.
+
+    Attributes:
+        waypoints: One node per grid column, shape (cols, 2) [m].
+        rows: Row index of each waypoint.
+        length: Length of the polyline, the cost (7) [m].
+        method: Method that produced it.
+        grid: The fine grid.
+        circles: The inflated circles it clears.
+        time_s: Wall time of the search [s].
+        coarse: For coarse-to-fine, the coarse path (else ``None``).
+    """
+
+    waypoints: NDArray
+    rows: NDArray
+    length: float
+    method: str
+    grid: Grid
+    circles: Circles
+    time_s: float
+    coarse: Path | None = None
+
+    def to_json(self) -> dict:
+        """The ``path.json`` document (metres, seconds)."""
+        return {"waypoints": self.waypoints.tolist(), "length": self.length, "method": self.method,
+                "grid": [self.grid.rows, self.grid.cols], "time_s": self.time_s}
+
+
+def _geometry(grid: Grid, circles: Circles, max_radius: float) -> tuple[NDArray, NDArray]:
+    uh, vh = grid.axes
+    geo = np.array([*grid.start, *uh, *vh, grid.du, grid.dv, grid.start_row, max_radius])
+    cu = (circles.centers - grid.start) @ uh
+    circ = np.column_stack((circles.centers, cu, circles.radii))
+    return geo, circ
+
+
+def _search(grid: Grid, circles: Circles, max_radius: float, kernel, lo: NDArray, hi: NDArray):
+    geo, circ = _geometry(grid, circles, max_radius)
+    d, back = kernel(geo, circ, grid.rows, grid.cols, lo, hi)
+    i0 = grid.start_row
+    if not np.isfinite(d[i0]):
+        return None
+    return float(d[i0]), dp.backtrack(back, lo, i0)
+
+
+def _check_ends(grid: Grid, circles: Circles, max_radius: float) -> None:
+    for name, point, blocked in (
+        ("start", grid.start, blocked_by_obstacle(grid.start, circles)),
+        ("goal", grid.goal, blocked_by_obstacle(grid.goal, circles) or np.linalg.norm(grid.goal) > max_radius),
+    ):
+        if blocked:
+            raise PlanningError(f"{name} end effector {np.round(point, 4).tolist()} is blocked: "
+                                f"{why_blocked(point, circles, max_radius)}")
+
+
+def _column_blocked(grid: Grid, circles: Circles, max_radius: float, j: int) -> bool:
+    pts = grid.points(np.arange(grid.rows), np.full(grid.rows, j))
+    blocked = np.linalg.norm(pts, axis=-1) > max_radius
+    for c, r in zip(circles.centers, circles.radii):
+        blocked |= np.linalg.norm(pts - c, axis=-1) <= r
+    return bool(blocked.all())
+
+
+def _no_path(grid: Grid, circles: Circles, max_radius: float) -> PlanningError:
+    for j in range(1, grid.cols - 1):
+        if _column_blocked(grid, circles, max_radius, j):
+            return PlanningError(f"no path: column {j} of {grid.cols} (u = {j * grid.du:.4g} m from the start "
+                                 f"towards the goal) is fully blocked; widen planner.width or move obstacles")
+    return PlanningError(f"no collision-free path on the {grid.rows}x{grid.cols} grid "
+                         "(obstacles close every monotone route); try a finer grid or a wider planner.width")
+
+
+def _band(grid: Grid, coarse: Path, band: float) -> tuple[NDArray, NDArray]:
+    cg = coarse.grid
+    v_coarse = (coarse.rows - cg.start_row) * cg.dv
+    u_fine = np.arange(grid.cols) * grid.du
+    v = np.interp(u_fine, np.arange(cg.cols) * cg.du, v_coarse)
+    half = band * cg.dv
+    lo = np.floor((v - half) / grid.dv) + grid.start_row
+    hi = np.ceil((v + half) / grid.dv) + grid.start_row
+    return (np.clip(lo, 0, grid.rows - 1).astype(np.int64), np.clip(hi, 0, grid.rows - 1).astype(np.int64))
+
+
+def _coarse_shape(settings: PlannerSettings) -> tuple[int, int]:
+    if settings.coarse != (0, 0):
+        return settings.coarse
+    rows, cols = settings.grid
+    return max(9, rows // 10) | 1, max(5, cols // 10)
+
+
+def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
+    """Plan the shortest collision-free end-effector path.
+
+    Args:
+        scenario: Start pose (its end effector is ``p0``), goal and obstacles.
+        settings: Grid, method, margin, width; default ``scenario.planner``.
+
+    Returns:
+        The optimal :class:`Path` for ``exact``/``naive``; a valid one for
+        ``coarse-to-fine``.
+
+    Raises:
+        PlanningError: Grid too small, start or goal blocked (says by what),
+            or no path (says which column is fully blocked, if one is).
+    """
+    s = settings or scenario.planner
+    if s.method not in PLANNER_METHODS:
+        raise PlanningError(f"unknown planner method {s.method!r}; available: {', '.join(PLANNER_METHODS)}")
+    grid = make_grid(scenario, *s.grid, width=s.width)
+    circles = inflated_circles(scenario, s.margin)
+    rmax = workspace_radius(scenario)
+    _check_ends(grid, circles, rmax)
+    t0 = time.perf_counter()
+    if s.method == "naive":
+        result, coarse = _search(grid, circles, rmax, dp.naive, *_full(grid)), None
+    else:
+        coarse_grid = make_grid(scenario, *_coarse_shape(s), width=s.width)
+        result, coarse = _coarse_to_fine(grid, coarse_grid, circles, rmax, s.band)
+        if s.method == "exact" and result is not None:
+            result = _search(grid, circles, rmax, dp.exact, *_ellipse(grid, result[0]))
+    elapsed = time.perf_counter() - t0
+    if result is None:
+        raise _no_path(grid, circles, rmax)
+    return _path(grid, circles, result, s.method, elapsed, coarse)
+
+
+def _path(grid: Grid, circles: Circles, result: tuple[float, NDArray], method: str, elapsed: float,
+          coarse: Path | None = None) -> Path:
+    length, rows = result
+    return Path(grid.points(rows, np.arange(grid.cols)), rows, length, method, grid, circles, elapsed, coarse)
+
+
+def _full(grid: Grid) -> tuple[NDArray, NDArray]:
+    return np.zeros(grid.cols, np.int64), np.full(grid.cols, grid.rows - 1, np.int64)
+
+
+def _coarse_to_fine(grid: Grid, coarse_grid: Grid, circles: Circles, rmax: float, band: float):
+    """Coarse exact DP, then the fine DP within ``band`` coarse cells, widened until it succeeds."""
+    t0 = time.perf_counter()
+    found = _search(coarse_grid, circles, rmax, dp.exact, *_full(coarse_grid))
+    if found is None:  # a passage too narrow for the coarse grid: search the whole fine grid
+        return _search(grid, circles, rmax, dp.exact, *_full(grid)), None
+    coarse = _path(coarse_grid, circles, found, "exact", time.perf_counter() - t0)
+    while True:
+        lo, hi = _band(grid, coarse, band)
+        result = _search(grid, circles, rmax, dp.exact, lo, hi)
+        if result is not None or ((lo == 0).all() and (hi == grid.rows - 1).all()):
+            return result, coarse
+        band *= 2
+
+
+def _ellipse(grid: Grid, bound: float) -> tuple[NDArray, NDArray]:
+    """Per-column row bounds of the nodes with ``|x - p0| + |x - pg| <= bound`` (one row of slack)."""
+    big, d = 0.5 * bound * (1 + 1e-9) + 1e-12, 0.5 * grid.length
+    small = np.sqrt(max(big**2 - d**2, 0.0))
+    u = np.arange(grid.cols) * grid.du - d
+    half = small * np.sqrt(np.clip(1.0 - (u / big) ** 2, 0.0, None))
+    lo = np.floor(-half / grid.dv) - 1 + grid.start_row
+    hi = np.ceil(half / grid.dv) + 1 + grid.start_row
+    return np.clip(lo, 0, grid.rows - 1).astype(np.int64), np.clip(hi, 0, grid.rows - 1).astype(np.int64)
+
+
+def resample(waypoints: NDArray, step: float) -> NDArray:
+    """Points along a polyline at a fixed arc-length step.
+
+    Args:
+        waypoints: Polyline vertices, shape (k, 2) [m].
+        step: Arc-length spacing [m] (> 0).
+
+    Returns:
+        Shape (p, 2): the first vertex, then every ``step`` metres, and the last
+        vertex (the final spacing may be shorter).
+    """
+    if not step > 0:
+        raise PlanningError(f"resample step must be > 0 m, got {step!r}")
+    seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    s = np.concatenate(([0.0], np.cumsum(seg)))
+    targets = np.append(np.arange(0.0, s[-1], step), s[-1])
+    return np.column_stack([np.interp(targets, s, waypoints[:, k]) for k in range(2)])
+
+
+__all__ = ["Path", "plan", "resample"]

@@ -1,0 +1,81 @@
+"""Optional tables of a scenario file, as typed, validated settings.
+
+Each table is a frozen dataclass whose fields are the allowed keys; unknown
+keys and bad values raise :class:`ScenarioError` naming ``table.key``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+from tenseg_sim.errors import ScenarioError
+
+PLANNER_METHODS = ("exact", "coarse-to-fine", "naive")
+
+
+def _table_from_dict(cls: type, table: Any, name: str) -> Any:
+    if not isinstance(table, dict):
+        raise ScenarioError(name, f"must be a table, got {table!r}")
+    allowed = {f.name for f in fields(cls)}
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ScenarioError(f"{name}.{unknown[0]}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+    return cls(**values)
+
+
+def _positive(value: Any, name: str, *, integer: bool = False, minimum: float = 0.0, strict: bool = True) -> None:
+    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok_type or not math.isfinite(value):
+        kind = "an integer" if integer else "a finite number"
+        raise ScenarioError(name, f"must be {kind}, got {value!r}")
+    if value < minimum or (strict and value == minimum):
+        raise ScenarioError(name, f"must be {'>' if strict else '>='} {minimum:g}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """The ``[planner]`` table: end-effector path planning (paper Section 3).
+
+    Attributes:
+        grid: ``(rows, cols)`` of the fine grid; columns run from start to goal.
+        method: ``exact``, ``coarse-to-fine`` or ``naive``.
+        margin: Clearance added to the paper's inflation ``sqrt(a^2+b^2)`` [m].
+        width: Half-width of the grid across the start-goal line [m]; ``0``
+            means the robot's reach ``2bn``.
+        coarse: ``(rows, cols)`` of the coarse grid of coarse-to-fine; ``(0, 0)``
+            means a tenth of the fine grid (at least 9 x 5).
+        band: Rows searched on each side of the coarse path, in coarse row
+            spacings (1: the coarse path's areas and their neighbours).
+    """
+
+    grid: tuple[int, int] = (201, 201)
+    method: str = "exact"
+    margin: float = 0.01
+    width: float = 0.0
+    coarse: tuple[int, int] = (0, 0)
+    band: float = 1.0
+
+    def __post_init__(self) -> None:
+        for key, minimum in (("grid", (3, 2)), ("coarse", (0, 0))):
+            value = getattr(self, key)
+            if not isinstance(value, tuple) or len(value) != 2:
+                raise ScenarioError(f"planner.{key}", f"must be [rows, cols], got {value!r}")
+            for v, lo, what in zip(value, minimum, ("rows", "cols")):
+                _positive(v, f"planner.{key}", integer=True, minimum=lo, strict=False)
+                if key == "grid" and v < lo:
+                    raise ScenarioError("planner.grid", f"{what} must be >= {lo}, got {v}")
+        if self.coarse != (0, 0) and (self.coarse[0] < 3 or self.coarse[1] < 2):
+            raise ScenarioError("planner.coarse", f"must be [0, 0] or at least [3, 2], got {list(self.coarse)}")
+        if self.method not in PLANNER_METHODS:
+            raise ScenarioError("planner.method", f"unknown {self.method!r}; allowed: {', '.join(PLANNER_METHODS)}")
+        _positive(self.margin, "planner.margin", strict=False)
+        _positive(self.width, "planner.width", strict=False)
+        _positive(self.band, "planner.band")
+
+    @classmethod
+    def from_dict(cls, table: Any) -> PlannerSettings:
+        """Validate a ``[planner]`` table."""
+        return _table_from_dict(cls, table, "planner")
