@@ -25,6 +25,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) scripts/check_foundation.py
+	$(PY) scripts/bench_planner.py
 
 models: $(STAMP)
 	$(PY) scripts/generate_models.py

@@ -33,9 +33,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 _JIT = {"cache": True, "nogil": True}
+_INLINE = {**_JIT, "inline": "always"}
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_INLINE)
 def _node(geo: NDArray, i: int, j: int) -> tuple[float, float]:
     # geo = [p0x, p0y, ux, uy, vx, vy, du, dv, i0, max_radius]
     u = j * geo[6]
@@ -55,7 +56,7 @@ def _active(circ: NDArray, j: int, du: float, out: NDArray) -> int:
     return n
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_INLINE)
 def _free(geo: NDArray, circ: NDArray, act: NDArray, na: int, i: int, j: int) -> bool:
     # The start node is exempt from the workspace radius: the robot is there.
     x, y = _node(geo, i, j)
@@ -69,7 +70,7 @@ def _free(geo: NDArray, circ: NDArray, act: NDArray, na: int, i: int, j: int) ->
     return True
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_INLINE)
 def _clear(geo: NDArray, circ: NDArray, act: NDArray, na: int, i: int, j: int, t: int) -> bool:
     x0, y0 = _node(geo, i, j)
     x1, y1 = _node(geo, t, j + 1)
@@ -132,16 +133,24 @@ def naive(geo: NDArray, circ: NDArray, rows: int, cols: int, lo: NDArray, hi: ND
     return d, back
 
 
+@numba.njit(**_INLINE)
+def _push(stack: NDArray, top: int, a: int, b: int, olo: int, ohi: int) -> int:
+    stack[top, 0] = a
+    stack[top, 1] = b
+    stack[top, 2] = olo
+    stack[top, 3] = ohi
+    return top + 1
+
+
 @numba.njit(**_JIT)
 def _row_minima(
     d: NDArray, w: NDArray, t_lo: int, t_hi: int, s_lo: int, s_hi: int, opt: NDArray, stack: NDArray
 ) -> None:
     # Leftmost argmin of d[i] + w[|t - i|] over i in [s_lo, s_hi] for every t (Monge: monotone).
-    stack[0] = (t_lo, t_hi, s_lo, s_hi)
-    top = 1
+    top = _push(stack, 0, t_lo, t_hi, s_lo, s_hi)
     while top > 0:
         top -= 1
-        a, b, olo, ohi = stack[top]
+        a, b, olo, ohi = stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3]
         if a > b:
             continue
         m = (a + b) // 2
@@ -151,9 +160,8 @@ def _row_minima(
             if c < best:
                 best, arg = c, i
         opt[m] = arg
-        stack[top] = (a, m - 1, olo, arg)
-        stack[top + 1] = (m + 1, b, arg, ohi)
-        top += 2
+        top = _push(stack, top, a, m - 1, olo, arg)
+        top = _push(stack, top, m + 1, b, arg, ohi)
 
 
 @numba.njit(**_JIT)
@@ -165,9 +173,10 @@ def exact(geo: NDArray, circ: NDArray, rows: int, cols: int, lo: NDArray, hi: ND
     suf = np.empty(rows)
     dn = np.empty(rows)
     stack = np.empty((128, 4), dtype=np.int64)  # depth <= 2 log2(rows) + 2
+    s_lo, s_hi = int(geo[8]), int(geo[8])
     for j in range(cols - 1):
         na = _active(circ, j, geo[6], act)
-        s_lo, s_hi, t_lo, t_hi = lo[j], hi[j], lo[j + 1], hi[j + 1]
+        t_lo, t_hi = lo[j + 1], hi[j + 1]
         _row_minima(d, w, t_lo, t_hi, s_lo, s_hi, opt, stack)
         pre[s_lo] = d[s_lo]
         for i in range(s_lo + 1, s_hi + 1):
@@ -201,5 +210,6 @@ def exact(geo: NDArray, circ: NDArray, rows: int, cols: int, lo: NDArray, hi: ND
             dn[t] = best
             back[j + 1, t - t_lo] = arg
         d, dn = dn, d
+        s_lo, s_hi = t_lo, t_hi
     return d, back
 

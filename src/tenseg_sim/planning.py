@@ -8,7 +8,8 @@ programming (8) with one of three methods, and returns a :class:`Path`:
   It first finds an incumbent path by coarse-to-fine (length ``U``), then
   runs :func:`tenseg_sim.dp.exact` only on nodes ``x`` with
   ``|x - p0| + |x - pg| <= U`` (an ellipse): any path through another node is
-  longer than ``U`` by the triangle inequality, so the pruning is exact;
+  longer than ``U`` (triangle inequality), so the pruning never changes the
+  optimum;
 * ``naive``: the plain ``O(cols rows^2)`` recursion, the reference;
 * ``coarse-to-fine``: the paper's two-step speed-up (Fig. 4). An exact DP
   on a coarse grid (big areas ``S(u, v)``) gives a coarse path; the fine DP
@@ -55,7 +56,8 @@ class Path:
         method: Method that produced it.
         grid: The fine grid.
         circles: The inflated circles it clears.
-        time_s: Wall time of the search [s].
+        time_s: Wall time of the search [s], excluding the one-off kernel
+            loading of :func:`warm_up`.
         coarse: For coarse-to-fine, the coarse path (else ``None``).
     """
 
@@ -136,6 +138,22 @@ def _coarse_shape(settings: PlannerSettings) -> tuple[int, int]:
     return max(9, rows // 10) | 1, max(5, cols // 10)
 
 
+_WARM = False
+
+
+def warm_up() -> None:
+    """Load (or compile) the numba kernels, so that timings exclude it (~0.2 s from cache)."""
+    global _WARM
+    if not _WARM:
+        geo = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.5, 0.5, 1.0, 10.0])
+        circ = np.array([[0.5, 5.0, 0.5, 0.1]])
+        bounds = np.zeros(3, np.int64), np.full(3, 2, np.int64)
+        for kernel in (dp.exact, dp.naive):
+            _, back = kernel(geo, circ, 3, 3, *bounds)
+            dp.backtrack(back, bounds[0], 1)
+        _WARM = True
+
+
 def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
     """Plan the shortest collision-free end-effector path.
 
@@ -158,6 +176,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
     circles = inflated_circles(scenario, s.margin)
     rmax = workspace_radius(scenario)
     _check_ends(grid, circles, rmax)
+    warm_up()
     t0 = time.perf_counter()
     if s.method == "naive":
         result, coarse = _search(grid, circles, rmax, dp.naive, *_full(grid)), None

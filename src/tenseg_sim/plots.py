@@ -1,0 +1,74 @@
+"""Figures: planned paths (like the paper's Fig. 3) and run summaries."""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+from tenseg_sim import geometry  # noqa: E402
+from tenseg_sim.grid import occupancy, workspace_radius  # noqa: E402
+from tenseg_sim.planning import Path  # noqa: E402
+from tenseg_sim.scenario import Scenario  # noqa: E402
+
+#: Grids with at most this many nodes show their blocked nodes.
+MAX_NODES_SHOWN = 80 * 80
+
+
+def draw_scene(ax: plt.Axes, scenario: Scenario, path: Path | None = None) -> None:
+    """Obstacles, their inflation, the workspace edge and the goal on ``ax``."""
+    for ob in scenario.obstacles:
+        ax.add_patch(Circle(ob.center, ob.radius, color="0.45", zorder=2))
+    if path is not None:
+        for c, r in zip(path.circles.centers, path.circles.radii):
+            ax.add_patch(Circle(c, r, fill=False, ls="--", lw=0.8, color="0.3", zorder=2))
+    ax.add_patch(Circle((0, 0), workspace_radius(scenario), fill=False, ls=":", lw=0.8, color="tab:green"))
+    ax.plot(*scenario.goal, "*", ms=12, color="tab:red", zorder=5, label="goal")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def draw_body(ax: plt.Axes, scenario: Scenario, q: np.ndarray, color: str = "tab:blue", alpha: float = 0.8) -> None:
+    """The robot's triangles at joint angles ``q``."""
+    r = scenario.robot
+    for tri in geometry.triangles(q, r.a, r.b):
+        ax.add_patch(Polygon(tri, closed=True, fc=color, ec="k", lw=0.3, alpha=alpha, zorder=3))
+
+
+def plot_path(scenario: Scenario, path: Path, out: str | FilePath) -> None:
+    """Write a figure of the planned path, like the paper's Fig. 3.
+
+    Shows obstacles and their inflation, the grid's extent, blocked nodes on
+    small grids, the start pose, the coarse path (coarse-to-fine) and the path.
+    """
+    fig, ax = plt.subplots(figsize=(7, 6), dpi=120)
+    draw_scene(ax, scenario, path)
+    draw_body(ax, scenario, np.asarray(scenario.start), alpha=0.5)
+    g = path.grid
+    corners = g.points(np.array([0, 0, g.rows - 1, g.rows - 1]), np.array([0, g.cols - 1, g.cols - 1, 0]))
+    ax.add_patch(Polygon(corners, closed=True, fill=False, lw=0.8, color="tab:purple", label="grid extent"))
+    if g.rows * g.cols <= MAX_NODES_SHOWN:
+        blocked = occupancy(g, path.circles, workspace_radius(scenario))
+        pts = g.nodes()
+        ax.plot(*pts[blocked].T, ".", ms=2, color="tab:red", alpha=0.5, label="blocked nodes")
+        ax.plot(*pts[~blocked].T, ".", ms=1, color="0.6", alpha=0.5)
+    if path.coarse is not None:
+        ax.plot(*path.coarse.waypoints.T, "-", lw=1, color="tab:orange", label="coarse path")
+    ax.plot(*path.waypoints.T, "-", lw=2, color="tab:blue", label=f"{path.method} path, {path.length:.4f} m")
+    ax.plot(*g.start, "o", color="tab:blue", zorder=5, label="start")
+    reach = scenario.robot.reach
+    lo = np.clip(np.minimum(corners.min(axis=0), [-0.1 * reach, -0.2 * reach]), -1.05 * reach, None)
+    hi = np.clip(np.maximum(corners.max(axis=0), [0.2 * reach, 0.2 * reach]), None, 1.05 * reach)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_title(f"{scenario.name}: grid {g.rows}x{g.cols}, {path.time_s * 1e3:.1f} ms")
+    ax.legend(loc="lower left", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
