@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,6 +38,41 @@ class Kinematics(NamedTuple):
     ee_jacobian: NDArray
 
 
+@numba.njit(cache=True, nogil=True)
+def kernel(q: NDArray, b: float) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Compiled core of :func:`evaluate` (callable from other numba kernels).
+
+    Returns:
+        ``(joints (n, 2), ee (2,), joint_jacobians (n, 2, n), ee_jacobian (2, n))``.
+    """
+    n = q.size
+    c = np.empty(n)
+    s = np.empty(n)
+    theta = 0.0
+    for k in range(n):
+        theta += q[k]
+        c[k], s[k] = np.cos(theta), np.sin(theta)
+    joints = np.empty((n, 2))
+    joints[0, 0], joints[0, 1] = b, 0.0
+    for k in range(1, n):
+        joints[k, 0] = joints[k - 1, 0] + 2.0 * b * c[k - 1]
+        joints[k, 1] = joints[k - 1, 1] + 2.0 * b * s[k - 1]
+    ee = np.empty(2)
+    ee[0], ee[1] = joints[n - 1, 0] + b * c[n - 1], joints[n - 1, 1] + b * s[n - 1]
+    jac = np.zeros((n, 2, n))
+    for i in range(1, n):  # dp_i/dq_s = 2b sum_{k=s}^{i-1} (-sin theta_k, cos theta_k), s < i (0-based)
+        ax, ay = 0.0, 0.0
+        for k in range(i - 1, -1, -1):
+            ax -= 2.0 * b * s[k]
+            ay += 2.0 * b * c[k]
+            jac[i, 0, k], jac[i, 1, k] = ax, ay
+    ee_jac = np.empty((2, n))
+    for k in range(n):
+        ee_jac[0, k] = jac[n - 1, 0, k] - b * s[n - 1]
+        ee_jac[1, k] = jac[n - 1, 1, k] + b * c[n - 1]
+    return joints, ee, jac, ee_jac
+
+
 def forward(q: ArrayLike, b: float) -> tuple[NDArray, NDArray]:
     """Joint centres and end effector (eq. 1).
 
@@ -47,17 +83,12 @@ def forward(q: ArrayLike, b: float) -> tuple[NDArray, NDArray]:
     Returns:
         ``(joints, ee)``: shapes (n, 2) and (2,) [m].
     """
-    theta = np.cumsum(np.asarray(q, dtype=float))
-    u = np.stack((np.cos(theta), np.sin(theta)), axis=1)
-    joints = np.empty_like(u)
-    joints[0] = (b, 0.0)
-    np.cumsum(2.0 * b * u[:-1], axis=0, out=joints[1:])
-    joints[1:] += joints[0]
-    return joints, joints[-1] + b * u[-1]
+    joints, ee, _, _ = kernel(np.ascontiguousarray(q, dtype=float), float(b))
+    return joints, ee
 
 
 def evaluate(q: ArrayLike, b: float) -> Kinematics:
-    """Forward kinematics with all Jacobians (eqs. 1-3), vectorised.
+    """Forward kinematics with all Jacobians (eqs. 1-3).
 
     Args:
         q: Joint angles, shape (n,) [rad].
@@ -66,19 +97,7 @@ def evaluate(q: ArrayLike, b: float) -> Kinematics:
     Returns:
         The :class:`Kinematics` of ``q``.
     """
-    q = np.asarray(q, dtype=float)
-    n = q.size
-    theta = np.cumsum(q)
-    perp = np.stack((-np.sin(theta), np.cos(theta)), axis=0)  # (2, n)
-    joints, ee = forward(q, b)
-    # C[:, k] = 2b * sum_{k' < k} perp[:, k']  (k = 0..n), so that
-    # dp_i/dq_s = C[:, i-1] - C[:, s-1] for s < i (1-based).
-    c = np.zeros((2, n + 1))
-    np.cumsum(2.0 * b * perp, axis=1, out=c[:, 1:])
-    jac = c[:, :n, None].transpose(1, 0, 2) - c[None, :, :n]  # (i, 2, s)
-    jac *= np.tril(np.ones((n, n)), -1)[:, None, :]
-    ee_jac = jac[-1] + b * perp[:, -1:]
-    return Kinematics(joints, ee, jac, ee_jac)
+    return Kinematics(*kernel(np.ascontiguousarray(q, dtype=float), float(b)))
 
 
 def reach(n: int, b: float) -> float:

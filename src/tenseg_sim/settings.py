@@ -13,6 +13,7 @@ from typing import Any
 from tenseg_sim.errors import ScenarioError
 
 PLANNER_METHODS = ("exact", "coarse-to-fine", "naive")
+SOLVER_NAMES = ("paper", "osqp", "daqp", "pinv")
 
 
 def _table_from_dict(cls: type, table: Any, name: str) -> Any:
@@ -79,3 +80,28 @@ class PlannerSettings:
     def from_dict(cls, table: Any) -> PlannerSettings:
         """Validate a ``[planner]`` table."""
         return _table_from_dict(cls, table, "planner")
+
+
+@dataclass(frozen=True)
+class StepSettings:
+    """Parameters of one redundancy-resolution step (paper Section 4).
+
+    Attributes:
+        margin: Clearance added to ``d0_j = r_j + sqrt(a^2+b^2)`` [m].
+        dq_max: Per-step bound ``|dq_i| <=`` this [rad].
+        recovery: Largest push-out asked of a row already violated at the
+            current pose, per step [m]; 0 asks only for no further approach.
+        relax_weight: Weight ``W`` of ``W |J_e dq - dp|^2`` in the relaxed
+            problem used when the end-effector equality is infeasible [1/m^2].
+    """
+
+    margin: float = 0.01
+    dq_max: float = 0.02
+    recovery: float = 0.0005
+    relax_weight: float = 1e6
+
+    def __post_init__(self) -> None:
+        _positive(self.margin, "controller.margin", strict=False)
+        _positive(self.dq_max, "controller.dq_max")
+        _positive(self.recovery, "controller.recovery", strict=False)
+        _positive(self.relax_weight, "controller.relax_weight")

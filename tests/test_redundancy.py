@@ -1,0 +1,173 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tenseg_sim import kinematics, redundancy
+from tenseg_sim.errors import SolverError, UnknownNameError
+from tenseg_sim.redundancy import build, kkt_residuals, make_solver, max_violation
+from tenseg_sim.segment import working_limit
+from tenseg_sim.settings import StepSettings
+
+A, B = 0.03, 0.05
+RB = np.hypot(A, B)
+QMAX = working_limit(A, B)
+EXACT = ("daqp", "osqp")
+
+
+def random_problem(rng, n, m, dp_scale=None, activation=True, step=StepSettings()):
+    """Random pose with obstacles placed just outside the body disks.
+
+    ``dp_scale=None`` draws ``dp = J_e dq0`` for a ``dq0`` that satisfies every
+    row and limit (a feasible problem); a number draws ``dp ~ N(0, dp_scale^2)``
+    (maybe infeasible).
+    """
+    q = rng.uniform(-0.6 * QMAX, 0.6 * QMAX, n)
+    joints, ee = kinematics.forward(q, B)
+    pts = np.vstack((joints[1:], ee)) if n > 1 else ee[None]
+    centers, radii = [], []
+    while len(centers) < m:
+        p = pts[rng.integers(len(pts))]
+        r = rng.uniform(0.01, 0.05)
+        ang = rng.uniform(0, 2 * np.pi)
+        c = p + (r + RB + step.margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
+        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + step.margin):  # no row violated at q
+            centers.append(c)
+            radii.append(r)
+    centers = np.array(centers).reshape(-1, 2)
+    args = (B, RB, centers, np.array(radii), QMAX, step, activation)
+    if dp_scale is not None:
+        return build(q, rng.normal(size=2) * dp_scale, *args)
+    probe = build(q, np.zeros(2), *args)
+    dq0 = rng.uniform(-0.5, 0.5, n) * step.dq_max
+    slope = probe.G @ dq0
+    shrink = np.min(probe.h[slope < 0] / slope[slope < 0], initial=1.0)  # rows hold for alpha <= shrink
+    dq0 *= min(1.0, shrink)
+    return build(q, probe.ee_jacobian @ dq0, *args)
+
+
+@pytest.mark.parametrize("n", [3, 5, 10, 20, 50])
+@pytest.mark.parametrize("m", [0, 1, 5, 20])
+def test_kkt_conditions_hold_on_random_feasible_problems(n, m):
+    rng = np.random.default_rng(100 * n + m)
+    solved = osqp_failures = 0
+    for _ in range(8):
+        p = random_problem(rng, n, m)
+        for name in EXACT:
+            try:
+                r = make_solver(name).solve(p)
+            except SolverError:  # OSQP may not converge on a relaxed step; it says so
+                assert name == "osqp"
+                osqp_failures += 1
+                continue
+            if r.status != "optimal":
+                continue
+            solved += 1
+            k = kkt_residuals(r.problem, r.dq)
+            assert k["primal_eq"] <= 1e-9 and k["primal_ineq"] <= 1e-9 and k["stationarity"] <= 1e-9, (name, k)
+    assert solved >= 8  # most random problems are feasible
+    assert osqp_failures <= 1
+
+
+@pytest.mark.parametrize("n", [3, 10, 30])
+def test_paper_osqp_and_daqp_agree_where_the_paper_method_converges(n):
+    rng = np.random.default_rng(n)
+    compared = 0
+    for _ in range(30):
+        p = random_problem(rng, n, 6)
+        paper = make_solver("paper").solve(p)
+        if paper.status != "optimal":
+            continue
+        compared += 1
+        for name in EXACT:
+            np.testing.assert_allclose(make_solver(name).solve(p).dq, paper.dq, atol=1e-6)
+    assert compared >= 10
+
+
+def test_paper_method_reports_non_optimal_end_points():
+    """The paper never releases a row, so it can end feasible but not optimal; it says so."""
+    rng = np.random.default_rng(7)
+    statuses = set()
+    for _ in range(300):
+        p = random_problem(rng, 10, 8, dp_scale=0.01)
+        r = make_solver("paper").solve(p)
+        statuses.add(r.status)
+        if r.status == "not_optimal":
+            exact = make_solver("daqp").solve(p)
+            assert np.sum(exact.dq**2) < np.sum(r.dq**2) - 1e-12  # a strictly better step exists
+            assert max_violation(p, r.dq) <= 1e-9 and "negative multipliers" in r.detail
+    assert "not_optimal" in statuses
+
+
+def test_row_activation_never_changes_the_solution():
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        seed = rng.integers(1 << 30)
+        p = random_problem(np.random.default_rng(seed), 15, 10)
+        full = random_problem(np.random.default_rng(seed), 15, 10, activation=False)
+        assert full.h.size >= p.h.size
+        np.testing.assert_allclose(make_solver("daqp").solve(p).dq, make_solver("daqp").solve(full).dq, atol=1e-9)
+
+
+def conflict_problem():
+    """End effector asked to move 10 mm straight into an obstacle 1 mm beyond its safety distance."""
+    q = np.full(6, 0.3)
+    k = kinematics.evaluate(q, B)
+    step = StepSettings(margin=0.01)
+    dp = k.ee_jacobian @ np.full(6, 0.5 * step.dq_max)
+    dp *= 0.01 / np.linalg.norm(dp)
+    r = 0.03
+    center = k.ee + (r + RB + step.margin + 0.001) * dp / np.linalg.norm(dp)
+    return build(q, dp, B, RB, center[None], np.array([r]), QMAX, step)
+
+
+@pytest.mark.parametrize("name", ["daqp", "osqp", "paper"])
+def test_conflict_is_relaxed_keeping_every_safety_row_and_reporting_the_error(name):
+    p = conflict_problem()
+    r = make_solver(name).solve(p)
+    assert r.status in ("relaxed", "fallback")
+    assert max_violation(p, r.dq) <= 1e-9
+    assert r.ee_error > 1e-3  # it could not follow: it says by how much
+
+
+def test_pinv_ignores_safety_rows_and_the_check_sees_it():
+    p = conflict_problem()
+    r = make_solver("pinv").solve(p)
+    assert r.status == "unsafe" and max_violation(p, r.dq) > 1e-4
+
+
+def test_safe_solver_refuses_to_return_a_violating_step():
+    class Broken(redundancy.DaqpSolver):
+        def _solve(self, p):
+            r = super()._solve(p)
+            return redundancy.StepResult(r.dq * 0 + 1.0, r.status, 0.0, r.active, 1, "broken")
+
+    with pytest.raises(SolverError, match="violates a safety row") as info:
+        Broken().solve(conflict_problem())
+    assert info.value.problem is not None
+
+
+def test_rows_already_violated_ask_only_for_bounded_recovery():
+    q = np.zeros(5)
+    joints, _ = kinematics.forward(q, B)
+    step = StepSettings(margin=0.01, recovery=0.0)
+    centre = joints[2] + np.array([0.0, RB + 0.02 + 0.005])  # inside d0 = r + RB + margin
+    p = build(q, np.zeros(2), B, RB, centre[None], np.array([0.02]), QMAX, step)
+    assert np.any(p.distance < 0) and np.all(p.h <= 0)
+    r = make_solver("daqp").solve(p)
+    assert r.status == "optimal" and max_violation(p, r.dq) <= 1e-9
+
+
+def test_unknown_solver_lists_the_choices():
+    with pytest.raises(UnknownNameError, match="unknown solver 'pinvv'; available: daqp, osqp, paper, pinv"):
+        make_solver("pinvv")
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(3, 25), m=st.integers(0, 12), scale=st.floats(1e-4, 0.03))
+def test_no_returned_step_violates_a_safety_row_or_limit(seed, n, m, scale):
+    p = random_problem(np.random.default_rng(seed), n, m, dp_scale=scale)
+    for name in ("daqp", "osqp", "paper"):
+        r = make_solver(name).solve(p)
+        assert max_violation(p, r.dq) <= 1e-9
+        assert np.all(np.abs(r.dq) <= StepSettings().dq_max + 1e-12)
