@@ -26,6 +26,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) scripts/check_foundation.py
 	$(PY) scripts/bench_planner.py
+	$(PY) scripts/bench_qp.py
 
 models: $(STAMP)
 	$(PY) scripts/generate_models.py

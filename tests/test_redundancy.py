@@ -139,8 +139,8 @@ def test_pinv_ignores_safety_rows_and_the_check_sees_it():
 def test_safe_solver_refuses_to_return_a_violating_step():
     class Broken(redundancy.DaqpSolver):
         def _solve(self, p):
-            r = super()._solve(p)
-            return redundancy.StepResult(r.dq * 0 + 1.0, r.status, 0.0, r.active, 1, "broken")
+            dq, status, iterations, detail = super()._solve(p)
+            return dq * 0 + 1.0, status, iterations, detail
 
     with pytest.raises(SolverError, match="violates a safety row") as info:
         Broken().solve(conflict_problem())

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -65,35 +66,50 @@ class Solver(abc.ABC):
                 violate a safety row or limit; carries the problem.
         """
         try:
-            result = self._solve(problem)
+            dq, status, iterations, detail = self._solve(problem)
         except SolverError:
-            if not np.any(problem.h > 0):
+            if not (problem.h > 0).any():
                 raise
             problem = problem.without_recovery()
-            result = replace(self._solve(problem), detail="recovery push-outs conflicted; asked for no approach")
-        result = replace(result, problem=problem)
-        if self.safe:
-            violation = max_violation(problem, result.dq)
-            if violation > SAFETY_TOL:
-                raise SolverError(
-                    f"{self.name}: step violates a safety row or limit by {violation:.3g} (> {SAFETY_TOL:g})",
-                    problem,
-                )
-        return result
+            dq, status, iterations, _ = self._solve(problem)
+            detail = "recovery push-outs conflicted; asked for no approach"
+        violation, active, error = _check(problem.G, problem.h, problem.keys, problem.lb, problem.ub,
+                                          problem.ee_jacobian, problem.dp, dq)
+        if self.safe and violation > SAFETY_TOL:
+            raise SolverError(
+                f"{self.name}: step violates a safety row or limit by {violation:.3g} (> {SAFETY_TOL:g})", problem
+            )
+        self._remember(problem, active)
+        return StepResult(dq, status, error, active, iterations, self.name, detail, problem)
 
     @abc.abstractmethod
-    def _solve(self, problem: StepProblem) -> StepResult: ...
+    def _solve(self, problem: StepProblem) -> tuple[NDArray, str, int, str]:
+        """Return ``(dq, status, iterations, detail)``; raise SolverError if no step is found."""
+
+    def _remember(self, problem: StepProblem, active: NDArray) -> None:
+        """Hook for warm starts: the active row keys of the step just returned."""
 
     def reset(self) -> None:
         """Forget warm-start state (start of a new run)."""
 
 
+@numba.njit(cache=True, nogil=True)
+def _check(G, h, keys, lb, ub, Je, dp, dq):
+    """Largest violation, keys of the active rows (slack <= 1e-9), and |J_e dq - dp|, in one pass."""
+    slack = G @ dq - h
+    violation = max(0.0, np.max(lb - dq), np.max(dq - ub))
+    if h.size:
+        violation = max(violation, -np.min(slack))
+    r = Je @ dq - dp
+    return violation, keys[slack <= 1e-9], np.sqrt(r[0] ** 2 + r[1] ** 2)
+
+
 def max_violation(problem: StepProblem, dq: NDArray) -> float:
     """Largest violation of the safety rows and the limits (0 when all hold)."""
     p = problem
-    v = max(float(np.max(p.lb - dq, initial=0.0)), float(np.max(dq - p.ub, initial=0.0)))
-    if p.G.size:
-        v = max(v, float(np.max(p.h - p.G @ dq, initial=0.0)))
+    v = max(0.0, float((p.lb - dq).max()), float((dq - p.ub).max()))
+    if p.h.size:
+        v = max(v, float((p.h - p.G @ dq).max()))
     return v
 
 

@@ -11,7 +11,7 @@ import daqp
 import numpy as np
 
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy.base import Solver, StepResult, active_keys, ee_error
+from tenseg_sim.redundancy.base import Solver
 from tenseg_sim.redundancy.problem import StepProblem
 
 _INF = 1e30
@@ -25,19 +25,23 @@ class DaqpSolver(Solver):
     name = "daqp"
 
     def __init__(self) -> None:
-        self._warm: set[int] = set()
+        self._warm = np.zeros(0, dtype=bool)  # indexed by row key
 
     def reset(self) -> None:
         """Forget the previous active set."""
-        self._warm = set()
+        self._warm = np.zeros(0, dtype=bool)
+
+    def _remember(self, problem: StepProblem, active: np.ndarray) -> None:
+        self._warm = np.zeros((problem.n + 1) * max(problem.obstacles, 1), dtype=bool)
+        self._warm[active] = True
 
     def _sense(self, p: StepProblem, extra: int) -> np.ndarray:
         sense = np.zeros(p.n + extra + p.h.size, dtype=np.int32)
-        if self._warm and p.h.size:
-            sense[p.n + extra:][np.isin(p.keys, list(self._warm))] = _ACTIVE
+        if p.h.size and self._warm.size == (p.n + 1) * max(p.obstacles, 1):
+            sense[p.n + extra:][self._warm[p.keys]] = _ACTIVE
         return sense
 
-    def _solve(self, p: StepProblem) -> StepResult:
+    def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
         n = p.n
         A = np.vstack((p.ee_jacobian, p.G))
         upper = np.concatenate((p.ub, p.dp, np.full(p.h.size, _INF)))
@@ -45,17 +49,13 @@ class DaqpSolver(Solver):
         sense = self._sense(p, 2)
         sense[n:n + 2] = _EQUALITY
         x, _, flag, info = daqp.solve(np.eye(n), np.zeros(n), A, upper, lower, sense, **_TOL)
-        status = "optimal"
+        if flag == 1:
+            return np.asarray(x), "optimal", int(info["iterations"]), ""
+        W = p.relax_weight
+        H = np.eye(n) + W * p.ee_jacobian.T @ p.ee_jacobian
+        f = -W * p.ee_jacobian.T @ p.dp
+        x, _, flag, info = daqp.solve(H, f, p.G, np.concatenate((p.ub, np.full(p.h.size, _INF))),
+                                      np.concatenate((p.lb, p.h)), self._sense(p, 0), **_TOL)
         if flag != 1:
-            W = p.relax_weight
-            H = np.eye(n) + W * p.ee_jacobian.T @ p.ee_jacobian
-            f = -W * p.ee_jacobian.T @ p.dp
-            x, _, flag, info = daqp.solve(H, f, p.G, np.concatenate((p.ub, np.full(p.h.size, _INF))),
-                                          np.concatenate((p.lb, p.h)), self._sense(p, 0), **_TOL)
-            status = "relaxed"
-            if flag != 1:
-                raise SolverError(f"daqp: even the relaxed step is infeasible (exit flag {flag})", p)
-        x = np.asarray(x)
-        active = active_keys(p, x)
-        self._warm = set(active.tolist())
-        return StepResult(x, status, ee_error(p, x), active, int(info["iterations"]), self.name)
+            raise SolverError(f"daqp: even the relaxed step is infeasible (exit flag {flag})", p)
+        return np.asarray(x), "relaxed", int(info["iterations"]), ""

@@ -13,7 +13,7 @@ import osqp
 import scipy.sparse as sp
 
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy.base import Solver, StepResult, active_keys, ee_error
+from tenseg_sim.redundancy.base import Solver
 from tenseg_sim.redundancy.problem import StepProblem
 
 SETTINGS = {"eps_abs": 1e-8, "eps_rel": 1e-8, "polishing": True, "polish_refine_iter": 10,
@@ -69,7 +69,7 @@ class OsqpSolver(Solver):
             solver.update_settings(eps_abs=SETTINGS["eps_abs"], eps_rel=SETTINGS["eps_rel"])
         return res
 
-    def _solve(self, p: StepProblem) -> StepResult:
+    def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
         if self._shape != (p.n, p.obstacles):
             self.reset()
             self._shape = (p.n, p.obstacles)
@@ -87,8 +87,7 @@ class OsqpSolver(Solver):
             status = "relaxed"
             if res.info.status not in _SOLVED:
                 raise SolverError(f"osqp: even the relaxed step failed ({res.info.status})", p)
-        x = np.asarray(res.x)
-        return StepResult(x, status, ee_error(p, x), active_keys(p, x), int(res.info.iter), self.name)
+        return np.asarray(res.x), status, int(res.info.iter), ""
 
 
 def _dense_csc(shape: tuple[int, int], upper: bool = False) -> sp.csc_matrix:

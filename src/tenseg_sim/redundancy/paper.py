@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tenseg_sim.redundancy.base import Solver, StepResult, active_keys, ee_error
+from tenseg_sim.redundancy.base import Solver
 from tenseg_sim.redundancy.daqp_solver import DaqpSolver
 from tenseg_sim.redundancy.problem import StepProblem
 
@@ -39,7 +39,7 @@ class PaperSolver(Solver):
         """Reset the fallback solver's warm start."""
         self._fallback.reset()
 
-    def _solve(self, p: StepProblem) -> StepResult:
+    def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
         n = p.n
         eye = np.eye(n)
         C = np.vstack((p.G, eye, -eye))  # all inequality rows C dq >= c
@@ -55,7 +55,7 @@ class PaperSolver(Solver):
             slack = C @ dq - c
             violated = np.flatnonzero(slack < -TOL)
             if violated.size == 0:
-                return self._finish(p, dq, A, active, iteration)
+                return self._finish(dq, A, iteration)
             new = [int(violated[group[violated] == g][np.argmin(slack[violated][group[violated] == g])])
                    for g in np.unique(group[violated])]
             new = [r for r in new if r not in active]
@@ -64,15 +64,14 @@ class PaperSolver(Solver):
             active += new
         return self._give_up(p, iteration, "iteration limit")
 
-    def _finish(self, p: StepProblem, dq: np.ndarray, A: np.ndarray, active: list[int], it: int) -> StepResult:
+    @staticmethod
+    def _finish(dq: np.ndarray, A: np.ndarray, it: int) -> tuple[np.ndarray, str, int, str]:
         # multipliers of 2 dq = A^T [lam; mu]; optimal iff mu >= 0 (inequalities pushing outward)
-        mult = np.linalg.lstsq(A.T, 2 * dq, rcond=None)[0]
-        mu = mult[2:]
-        status, detail = "optimal", ""
+        mu = np.linalg.lstsq(A.T, 2 * dq, rcond=None)[0][2:]
         if np.any(mu < -1e-9):
-            status, detail = "not_optimal", f"{int(np.sum(mu < -1e-9))} active rows have negative multipliers"
-        return StepResult(dq, status, ee_error(p, dq), active_keys(p, dq), it, self.name, detail)
+            return dq, "not_optimal", it, f"{int(np.sum(mu < -1e-9))} active rows have negative multipliers"
+        return dq, "optimal", it, ""
 
-    def _give_up(self, p: StepProblem, it: int, why: str) -> StepResult:
+    def _give_up(self, p: StepProblem, it: int, why: str) -> tuple[np.ndarray, str, int, str]:
         r = self._fallback.solve(p)
-        return StepResult(r.dq, "fallback", r.ee_error, r.active, it, self.name, f"paper method failed: {why}")
+        return r.dq, "fallback", it, f"paper method failed: {why}"
