@@ -54,10 +54,9 @@ def test_kkt_conditions_hold_on_random_feasible_problems(n, m):
     for _ in range(8):
         p = random_problem(rng, n, m)
         for name in EXACT:
-            try:
-                r = make_solver(name).solve(p)
-            except SolverError:  # OSQP may not converge on a relaxed step; it says so
-                assert name == "osqp"
+            r = make_solver(name).solve(p)
+            if r.status == "held":  # OSQP may not converge on a relaxed step; it holds and says so
+                assert name == "osqp" and not r.dq.any()
                 osqp_failures += 1
                 continue
             if r.status != "optimal":

@@ -93,6 +93,8 @@ def test_toml_round_trip(tmp_path):
     assert Scenario.load(f) == sc
 
 
-def test_changing_segments_resets_start_pose():
-    sc = Scenario.load("free").with_robot(segments=12)
-    assert sc.start == (0.0,) * 12
+def test_changing_segments_keeps_the_start_shape():
+    sc = Scenario.load("free").with_robot(segments=20)  # a 0.1 rad x 10 curl
+    assert len(sc.start) == 20
+    assert sum(sc.start) == pytest.approx(1.0)
+    assert all(q == pytest.approx(0.05) for q in sc.start)

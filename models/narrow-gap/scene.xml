@@ -5,11 +5,11 @@
   <include file="tenseg_10.xml" />
   <visual>
     <global offwidth="1920" offheight="1080" />
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6" />
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" />
   </visual>
   <default>
     <default class="obstacle">
-      <geom type="cylinder" contype="0" rgba="0.55 0.55 0.55 1" />
+      <geom type="cylinder" contype="0" rgba="0.45 0.45 0.5 1" />
     </default>
   </default>
   <asset>
@@ -18,11 +18,9 @@
   </asset>
   <worldbody>
     <geom name="floor" size="0 0 0.05" pos="0 0 -0.05" type="plane" contype="0" conaffinity="0" material="grid" />
-    <geom name="obstacle_0" class="obstacle" size="0.05 0.05" pos="0.679 0.43 0" />
-    <geom name="obstacle_1" class="obstacle" size="0.05 0.05" pos="0.873 0.632 0" />
-    <geom name="obstacle_2" class="obstacle" size="0.05 0.05" pos="0.491 0.549 0" />
-    <geom name="obstacle_3" class="obstacle" size="0.05 0.05" pos="0.589 0.811 0" />
-    <camera name="top" pos="0.4615 0.4155 1.31695" />
-    <light name="sun" castshadow="false" pos="0 0 3" type="directional" />
+    <geom name="obstacle_0" class="obstacle" size="0.05 0.05" pos="0.601 -0.327 0" />
+    <geom name="obstacle_1" class="obstacle" size="0.05 0.05" pos="0.829 -0.138 0" />
+    <camera name="top" pos="0.446638 -0.204399 0.989775" />
+    <light name="sun" castshadow="false" pos="0 0 3" diffuse="0.5 0.5 0.5" type="directional" />
   </worldbody>
 </mujoco>

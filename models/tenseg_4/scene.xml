@@ -5,11 +5,11 @@
   <include file="tenseg_4.xml" />
   <visual>
     <global offwidth="1920" offheight="1080" />
-    <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6" />
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" />
   </visual>
   <default>
     <default class="obstacle">
-      <geom type="cylinder" contype="0" rgba="0.55 0.55 0.55 1" />
+      <geom type="cylinder" contype="0" rgba="0.45 0.45 0.5 1" />
     </default>
   </default>
   <asset>
@@ -19,6 +19,6 @@
   <worldbody>
     <geom name="floor" size="0 0 0.05" pos="0 0 -0.05" type="plane" contype="0" conaffinity="0" material="grid" />
     <camera name="top" pos="0.2 0 0.434558" />
-    <light name="sun" castshadow="false" pos="0 0 3" type="directional" />
+    <light name="sun" castshadow="false" pos="0 0 3" diffuse="0.5 0.5 0.5" type="directional" />
   </worldbody>
 </mujoco>

@@ -11,7 +11,7 @@
   <default>
     <default class="tenseg">
       <joint range="-2.06075 2.06075"/>
-      <geom type="mesh" density="1200" mesh="triangle"/>
+      <geom type="mesh" density="400" mesh="triangle"/>
       <site size="0.004 0.004 0.004" rgba="0.9 0.9 0.9 1"/>
 
       <tendon width="0.002" rgba="0.95 0.55 0.1 1"/>
@@ -36,7 +36,7 @@
       <site name="vertex_0_left" pos="0 0.03 0"/>
       <site name="vertex_0_right" pos="0 -0.03 0"/>
       <body name="link_1" pos="0.05 0 0">
-        <joint name="hinge_1" damping="0.232917"/>
+        <joint name="hinge_1" damping="0.134475"/>
         <geom name="link_1_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
         <geom name="link_1_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
         <geom name="link_1_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -44,7 +44,7 @@
         <site name="vertex_1_left" pos="0.05 0.03 0"/>
         <site name="vertex_1_right" pos="0.05 -0.03 0"/>
         <body name="link_2" pos="0.1 0 0">
-          <joint name="hinge_2" damping="0.141529"/>
+          <joint name="hinge_2" damping="0.0817117"/>
           <geom name="link_2_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
           <geom name="link_2_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
           <geom name="link_2_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -52,7 +52,7 @@
           <site name="vertex_2_left" pos="0.05 0.03 0"/>
           <site name="vertex_2_right" pos="0.05 -0.03 0"/>
           <body name="link_3" pos="0.1 0 0">
-            <joint name="hinge_3" damping="0.0673071"/>
+            <joint name="hinge_3" damping="0.0388597"/>
             <geom name="link_3_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
             <geom name="link_3_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
             <geom name="link_3_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -60,7 +60,7 @@
             <site name="vertex_3_left" pos="0.05 0.03 0"/>
             <site name="vertex_3_right" pos="0.05 -0.03 0"/>
             <body name="link_4" pos="0.1 0 0">
-              <joint name="hinge_4" damping="0.0161889"/>
+              <joint name="hinge_4" damping="0.00934666"/>
               <geom name="link_4_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
               <geom name="link_4_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
               <site name="vertex_4_left" pos="0.05 0.03 0"/>

@@ -10,9 +10,9 @@ A node is blocked (``B = 1``) when it lies inside an obstacle inflated by
 ``sqrt(a^2 + b^2)`` plus the clearance margin (the paper's inflation: it
 covers the last triangle around the end-effector point), inside the fixed base
 disk (radius ``sqrt(a^2+b^2)`` about joint 1, inflated the same way), or
-farther from the base than the reach ``2bn`` less :data:`REACH_MARGIN` --
-except the start node, which the robot occupies (a straight start pose puts
-the end effector at the full reach).
+farther from the base than the reach ``2bn`` less :data:`REACH_MARGIN`, or
+than the start end effector if that is farther (a straight start pose puts it
+at the full reach; the start node itself is always usable).
 """
 
 from __future__ import annotations

@@ -48,8 +48,8 @@ TIMESTEP = 0.001
 DAMPING_RATIO = 1.0
 #: Thickness of the triangles along z [m].
 THICKNESS = 0.01
-#: Material density of the triangles [kg/m^3] (printed plastic).
-DENSITY = 1200.0
+#: Effective density of the triangles [kg/m^3] (3D-printed plastic at about 30 % infill).
+DENSITY = 400.0
 #: Height of the obstacle cylinders [m].
 OBSTACLE_HEIGHT = 0.1
 #: Offscreen framebuffer [px]; large enough for 1280x720 video.
@@ -196,18 +196,18 @@ def add_scene(spec: mujoco.MjSpec, scenario: Scenario) -> None:
         scenario: Supplies the obstacles and the camera framing.
     """
     spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN
-    spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
-    spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
+    spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
+    spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     obst = spec.add_default("obstacle", spec.default)
     obst.geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
     obst.geom.contype, obst.geom.conaffinity = 0, 1
-    obst.geom.rgba = [0.55, 0.55, 0.55, 1.0]
+    obst.geom.rgba = [0.45, 0.45, 0.5, 1.0]
     spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
                      rgb1=[0.93, 0.93, 0.93], rgb2=[0.86, 0.86, 0.86], width=512, height=512)
     spec.add_material(name="grid", textures=["", "grid"], texrepeat=[10, 10], texuniform=True)
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                             pos=[0, 0, -OBSTACLE_HEIGHT / 2], material="grid", contype=0, conaffinity=0)
-    spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], castshadow=False,
+    spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], castshadow=False, diffuse=[0.5, 0.5, 0.5],
                              type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     pos, fovy = camera_view(scenario)
     spec.worldbody.add_camera(name="top", pos=pos, fovy=fovy)

@@ -174,7 +174,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
         raise PlanningError(f"unknown planner method {s.method!r}; available: {', '.join(PLANNER_METHODS)}")
     grid = make_grid(scenario, *s.grid, width=s.width)
     circles = inflated_circles(scenario, s.margin)
-    rmax = workspace_radius(scenario)
+    rmax = max(workspace_radius(scenario), float(np.linalg.norm(grid.start)))
     _check_ends(grid, circles, rmax)
     warm_up()
     t0 = time.perf_counter()

@@ -72,3 +72,43 @@ def plot_path(scenario: Scenario, path: Path, out: str | FilePath) -> None:
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
+
+
+def plot_run(result, out: str | FilePath, snapshots: int = 6) -> None:
+    """Write a run summary: scene, planned and executed paths, the body at several instants, clearance.
+
+    Args:
+        result: A :class:`tenseg_sim.simulation.RunResult`.
+        out: PNG file to write.
+        snapshots: Number of body poses drawn.
+    """
+    sc, tr = result.scenario, result.trajectory.arrays()
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.5), dpi=110, gridspec_kw={"width_ratios": [1.2, 1]})
+    draw_scene(ax, sc, result.path)
+    cmap = plt.get_cmap("viridis")
+    for k, i in enumerate(np.linspace(0, len(tr["t"]) - 1, snapshots).astype(int)):
+        draw_body(ax, sc, tr["q"][i], color=cmap(k / max(1, snapshots - 1)), alpha=0.55)
+    ax.plot(*result.path.waypoints.T, "--", lw=1.5, color="tab:orange", label="planned path", zorder=4)
+    ax.plot(*tr["ee"].T, "-", lw=1.5, color="tab:red", label="executed path", zorder=4)
+    reach = sc.robot.reach
+    pts = np.vstack((tr["ee"], result.path.waypoints, [[0, 0]]))
+    lo, hi = pts.min(axis=0) - 0.25 * reach, pts.max(axis=0) + 0.25 * reach
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    m = result.metrics
+    ax.set_title(f"{sc.name} / {m['controller']}: {'success' if m['success'] else 'stopped'}, "
+                 f"{m['contacts']} contacts", fontsize=10)
+    ax.legend(loc="lower left", fontsize=7)
+    if np.isfinite(tr["clearance"]).any():
+        ax2.plot(tr["t"], tr["clearance"] * 1e3, color="tab:blue", label="min clearance (MuJoCo)")
+        ax2.axhline(0.0, color="k", lw=0.8)
+        ax2.set_ylabel("clearance [mm]")
+    ax2.set_xlabel("time [s]")
+    ax2b = ax2.twinx()
+    ax2b.plot(tr["t"], np.linalg.norm(tr["ee"] - np.asarray(sc.goal), axis=1), color="tab:red", lw=1,
+              label="distance to goal")
+    ax2b.set_ylabel("distance to goal [m]")
+    ax2.set_title(m["reason"], fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)

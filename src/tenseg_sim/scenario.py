@@ -33,7 +33,7 @@ import numpy as np
 
 from tenseg_sim import geometry, kinematics, segment, statics
 from tenseg_sim.errors import ScenarioError, StaticsError
-from tenseg_sim.settings import PlannerSettings
+from tenseg_sim.settings import PlannerSettings, RenderSettings
 
 #: Default spring stiffness [N/m].
 DEFAULT_STIFFNESS = 2000.0
@@ -157,6 +157,7 @@ class Scenario:
         start: Initial joint angles, length n [rad] (default: all zero).
         obstacles: Cylinders, possibly none.
         planner: The ``[planner]`` table.
+        render: The ``[render]`` table.
         source: File the scenario was read from, if any.
     """
 
@@ -166,6 +167,7 @@ class Scenario:
     start: tuple[float, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
     planner: PlannerSettings = PlannerSettings()
+    render: RenderSettings = RenderSettings()
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -291,9 +293,24 @@ class Scenario:
         return np.array([o.radius for o in self.obstacles], dtype=float)
 
     def with_robot(self, **changes: Any) -> Scenario:
-        """Copy with robot fields changed (the start pose is reset if n changes)."""
+        """Copy with robot fields changed.
+
+        When the number of segments changes, the start pose keeps its shape:
+        the absolute link angle ``theta(s)`` along the normalised arc length
+        ``s`` is resampled at the new joints (a uniform curl stays a curl of
+        the same total angle), clipped to the working limit.
+
+        Raises:
+            ScenarioError: The changed scenario is invalid (e.g. the goal is
+                out of the new reach, or the new body touches an obstacle).
+        """
         robot = replace(self.robot, **changes)
-        start = self.start if robot.segments == self.robot.segments else ()
+        start = self.start
+        if robot.segments != self.robot.segments:
+            theta = np.concatenate(([0.0], np.cumsum(self.start)))
+            s_old = np.linspace(0.0, 1.0, self.robot.segments + 1)
+            resampled = np.interp(np.linspace(0.0, 1.0, robot.segments + 1), s_old, theta)
+            start = tuple(np.clip(np.diff(resampled), -robot.working_limit, robot.working_limit).tolist())
         return replace(self, robot=robot, start=start)
 
     def to_toml(self) -> str:
@@ -330,4 +347,4 @@ def shipped() -> list[str]:
 
 
 #: Optional tables: key in the file -> settings class (also the Scenario field).
-TABLES: dict[str, Any] = {"planner": PlannerSettings}
+TABLES: dict[str, Any] = {"planner": PlannerSettings, "render": RenderSettings}

@@ -93,15 +93,84 @@ class StepSettings:
             current pose, per step [m]; 0 asks only for no further approach.
         relax_weight: Weight ``W`` of ``W |J_e dq - dp|^2`` in the relaxed
             problem used when the end-effector equality is infeasible [1/m^2].
+        horizon: Drift compensation of the rows: the approach the measured
+            joint velocity will still make in this time is reserved [s].
     """
 
     margin: float = 0.01
     dq_max: float = 0.02
     recovery: float = 0.0005
     relax_weight: float = 1e6
+    horizon: float = 0.2
 
     def __post_init__(self) -> None:
         _positive(self.margin, "controller.margin", strict=False)
         _positive(self.dq_max, "controller.dq_max")
         _positive(self.recovery, "controller.recovery", strict=False)
         _positive(self.relax_weight, "controller.relax_weight")
+        _positive(self.horizon, "controller.horizon", strict=False)
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The closed control loop (the ``[loop]`` table of a controller preset).
+
+    Attributes:
+        rate: Control rate [Hz]; the physics runs ``1 / (rate * timestep)``
+            steps per control step.
+        ee_step: Arc-length spacing of the resampled path, and the nominal
+            end-effector advance per control step [m].
+        lookahead: The path target advances once the end effector is within
+            this distance of it [m].
+        goal_tolerance: Success radius about the goal [m].
+        settle_speed: Success also needs every joint slower than this [rad/s].
+        stall_time: Stop when the target has not advanced and the goal
+            distance has not shrunk for this long [s].
+        timeout: Stop after this much simulated time [s].
+        hold_time: After a stop, hold the shape (commands for the measured
+            pose) for this long, still checking contacts [s].
+    """
+
+    rate: float = 100.0
+    ee_step: float = 0.002
+    lookahead: float = 0.03
+    goal_tolerance: float = 0.005
+    settle_speed: float = 0.05
+    stall_time: float = 2.0
+    timeout: float = 30.0
+    hold_time: float = 0.5
+
+    def __post_init__(self) -> None:
+        for key in ("rate", "ee_step", "lookahead", "goal_tolerance", "settle_speed", "stall_time", "timeout"):
+            _positive(getattr(self, key), f"loop.{key}")
+        _positive(self.hold_time, "loop.hold_time", strict=False)
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Video settings (the ``[render]`` table of a scenario, or CLI flags).
+
+    Attributes:
+        width: Frame width [px], even, at most 1920.
+        height: Frame height [px], even, at most 1080.
+        fps: Frames per second of the video [1/s].
+    """
+
+    width: int = 640
+    height: int = 480
+    fps: int = 30
+
+    def __post_init__(self) -> None:
+        for key in ("width", "height"):
+            _positive(getattr(self, key), f"render.{key}", integer=True)
+            if getattr(self, key) % 2:
+                raise ScenarioError(f"render.{key}", f"must be even (H.264), got {getattr(self, key)}")
+        _positive(self.fps, "render.fps", integer=True)
+        if self.width > 1920 or self.height > 1080:
+            raise ScenarioError("render", f"frame must be at most 1920x1080 (the offscreen buffer), got "
+                                          f"{self.width}x{self.height}")
+
+    @classmethod
+    def from_dict(cls, table: Any) -> RenderSettings:
+        """Validate a ``[render]`` table."""
+        return _table_from_dict(cls, table, "render")

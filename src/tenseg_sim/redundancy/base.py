@@ -27,7 +27,8 @@ class StepResult:
             safety row and limit kept), ``not_optimal`` (the paper's method
             ended on a feasible point that fails the KKT sign conditions),
             ``fallback`` (the paper's method failed; the exact relaxed solver
-            answered), ``unsafe`` (the pinv baseline: no safety rows).
+            answered), ``held`` (OSQP did not converge: ``dq = 0``, which
+            keeps every row), ``unsafe`` (the pinv baseline: no safety rows).
         ee_error: ``|J_e dq - dp|`` [m].
         active: Keys of the safety rows active at ``dq``.
         iterations: Solver iterations.

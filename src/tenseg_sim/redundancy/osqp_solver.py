@@ -1,6 +1,8 @@
 """OSQP, with the problem structure set up once and updated every step.
 
-The constraint matrix keeps a fixed, dense pattern ``[J_e; all n*m safety
+When the unconstrained minimum (eq. 11) already satisfies every row and
+bound it is the optimum and OSQP is not called. Otherwise the constraint
+matrix keeps a fixed, dense pattern ``[J_e; all n*m safety
 rows; I]``; rows left out by the activation test get ``l = -inf``. Each step
 updates the values and bounds and warm-starts from the previous solution;
 polishing makes the active rows hold to round-off (tolerance 1e-10).
@@ -70,6 +72,9 @@ class OsqpSolver(Solver):
         return res
 
     def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
+        dq = np.linalg.lstsq(p.ee_jacobian, p.dp, rcond=None)[0]  # eq. (11), also at singular poses
+        if np.all(dq >= p.lb) and np.all(dq <= p.ub) and np.all(p.G @ dq >= p.h):
+            return dq, "optimal", 0, "unconstrained minimum is feasible"
         if self._shape != (p.n, p.obstacles):
             self.reset()
             self._shape = (p.n, p.obstacles)
@@ -86,7 +91,10 @@ class OsqpSolver(Solver):
             res = self._run("relaxed", P, -W * p.ee_jacobian.T @ p.dp, np.vstack((G, eye)), lo[2:], hi[2:])
             status = "relaxed"
             if res.info.status not in _SOLVED:
-                raise SolverError(f"osqp: even the relaxed step failed ({res.info.status})", p)
+                if "infeasible" in res.info.status or np.any(p.h > 0):
+                    raise SolverError(f"osqp: even the relaxed step failed ({res.info.status})", p)
+                # ADMM did not converge; dq = 0 keeps every row (h <= 0): hold for this step
+                return np.zeros(p.n), "held", int(res.info.iter), f"osqp: {res.info.status}; held the pose"
         return np.asarray(res.x), status, int(res.info.iter), ""
 
 

@@ -15,8 +15,7 @@ class PinvSolver(Solver):
     safe = False
 
     def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
-        J = p.ee_jacobian
-        dq = J.T @ np.linalg.solve(J @ J.T, p.dp)  # eq. (11)
+        dq = np.linalg.lstsq(p.ee_jacobian, p.dp, rcond=None)[0]  # eq. (11); minimum norm at singular poses
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(dq > 0, p.ub / dq, np.where(dq < 0, p.lb / dq, np.inf))
         dq = dq * min(1.0, float(np.min(ratio, initial=np.inf)))

@@ -26,6 +26,12 @@ a row asks for at most ``recovery`` metres of push-out per step,
 forbids further approach; then ``dq = 0`` satisfies every row, so a step
 always exists.
 
+**Drift compensation.** The physical robot does not stop at once: a row
+approached at rate ``e^T J_i qdot < 0`` will still close about
+``|e^T J_i qdot| horizon`` after the command, so that amount is added to its
+right-hand side (receding rows are not loosened). ``horizon`` (default 0.2
+s) is of the order of the hinge time constant.
+
 **Limits.** ``lb = max(-dq_max, -q_max - q)``, ``ub = min(dq_max, q_max - q)``,
 each clipped so that 0 stays inside (a joint pushed past the working limit by
 the physics may only come back).
@@ -92,7 +98,7 @@ class StepProblem:
 
 
 @numba.njit(cache=True, nogil=True)
-def _rows(q, b, centers, d0, dq_max, q_max, recovery, activation):
+def _rows(q, qdot, horizon, b, centers, d0, dq_max, q_max, recovery, activation):
     n, m = q.size, centers.shape[0]
     joints, ee, jac, ee_jac = kinematics.kernel(q, b)
     G = np.empty(((n + 1) * m, n))
@@ -107,14 +113,17 @@ def _rows(q, b, centers, d0, dq_max, q_max, recovery, activation):
             d = np.sqrt(ex * ex + ey * ey)
             ex, ey = ex / d, ey / d
             l1 = 0.0
+            rate = 0.0
             for s in range(n):
                 jx, jy = (ee_jac[0, s], ee_jac[1, s]) if i == n else (jac[i, 0, s], jac[i, 1, s])
                 G[k, s] = ex * jx + ey * jy
                 l1 += abs(G[k, s])
+                rate += G[k, s] * qdot[s]
             gap = d - d0[j]
-            if activation and gap > l1 * dq_max or l1 == 0.0:
+            drift = min(rate, 0.0) * horizon  # approach the current motion will still make [m]
+            if activation and gap + drift > l1 * dq_max or l1 == 0.0:
                 continue  # cannot become active within the step box
-            h[k] = min(-gap, recovery)
+            h[k] = min(-gap, recovery) - drift
             keys[k] = i * m + j
             dist[k] = gap
             k += 1
@@ -136,6 +145,7 @@ def build(
     q_max: float,
     settings: StepSettings,
     activation: bool = True,
+    qdot: NDArray | None = None,
 ) -> StepProblem:
     """Assemble the step QP at ``q`` (FK, Jacobians, rows, limits in one compiled call).
 
@@ -150,6 +160,8 @@ def build(
         settings: Margin, step bound, recovery, relaxation weight.
         activation: Leave out rows that cannot become active (see module
             docstring); ``False`` keeps every row (for tests).
+        qdot: Measured joint velocities [rad/s] (default zero), for the
+            drift compensation of ``settings.horizon``.
 
     Returns:
         The :class:`StepProblem`.
@@ -157,7 +169,8 @@ def build(
     q = np.ascontiguousarray(q, dtype=float)
     centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
     d0 = np.asarray(radii, dtype=float) + body_radius + settings.margin
-    ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, b, centers, d0, settings.dq_max, q_max, settings.recovery, activation)
+    ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, np.zeros_like(q) if qdot is None else np.ascontiguousarray(qdot, dtype=float), settings.horizon, b,
+                                                    centers, d0, settings.dq_max, q_max, settings.recovery, activation)
     return StepProblem(q, np.asarray(dp, dtype=float), ee_jac, G, h, keys, dist, lb, ub, ee, settings.relax_weight,
                        centers.shape[0])
 

@@ -1,0 +1,117 @@
+"""Controller presets: named TOML files that fix planner, step solver and loop.
+
+A preset (``controllers/<name>.toml``)::
+
+    name = "paper"
+    description = "DP path + the paper's active-set method"
+    solver = "paper"             # paper | osqp | daqp | pinv
+    [planner]                    # PlannerSettings fields (method, grid, margin, ...)
+    method = "exact"
+    grid = [201, 201]
+    [step]                       # StepSettings fields (margin, dq_max, recovery, relax_weight)
+    margin = 0.01
+    [loop]                       # LoopSettings fields (rate, ee_step, timeout, ...)
+    rate = 100.0
+
+``--controller NAME|FILE`` takes a shipped name or a path. Shipped presets
+are looked up in ``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's
+``controllers/`` folder.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from tenseg_sim.errors import ScenarioError, UnknownNameError
+from tenseg_sim.settings import SOLVER_NAMES, LoopSettings, PlannerSettings, StepSettings, _table_from_dict
+
+
+def controller_dir() -> Path:
+    """Folder of the shipped presets."""
+    env = os.environ.get("TENSEG_SIM_CONTROLLERS")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "controllers"
+
+
+def available() -> list[str]:
+    """Names of the shipped presets."""
+    return sorted(p.stem for p in controller_dir().glob("*.toml"))
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller preset.
+
+    Attributes:
+        name: Preset name (recorded with every run).
+        solver: Redundancy solver name.
+        planner: Planner settings (a scenario's ``[planner]`` table overrides
+            the fields it sets).
+        step: Step QP settings.
+        loop: Control-loop settings.
+        description: One line for humans.
+        source: File it was read from.
+    """
+
+    name: str
+    solver: str = "daqp"
+    planner: PlannerSettings = PlannerSettings()
+    step: StepSettings = StepSettings()
+    loop: LoopSettings = LoopSettings()
+    description: str = ""
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVER_NAMES:
+            raise ScenarioError("solver", f"unknown {self.solver!r}; allowed: {', '.join(SOLVER_NAMES)}", self.source)
+
+    @classmethod
+    def load(cls, name_or_path: str | Path) -> Controller:
+        """Read a preset by shipped name or path.
+
+        Raises:
+            UnknownNameError: Not a file and not a shipped name (lists them).
+            ScenarioError: Malformed or invalid preset.
+        """
+        path = Path(name_or_path)
+        if not path.is_file():
+            shipped = controller_dir() / f"{name_or_path}.toml"
+            if not shipped.is_file():
+                raise UnknownNameError("controller", str(name_or_path), available())
+            path = shipped
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError("toml", f"malformed TOML: {exc}", str(path)) from None
+        try:
+            return cls.from_dict(data, str(path))
+        except ScenarioError as exc:
+            raise ScenarioError(exc.key, str(exc).split(": ", 1)[1], str(path)) from None
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Controller:
+        """Build a preset from parsed TOML (unknown keys are errors)."""
+        allowed = {f.name for f in fields(cls)} - {"source"}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise ScenarioError(unknown[0], f"unknown key; allowed: {', '.join(sorted(allowed))}", source)
+        tables = {"planner": PlannerSettings, "step": StepSettings, "loop": LoopSettings}
+        values = {k: (_table_from_dict(tables[k], v, k) if k in tables else v) for k, v in data.items()}
+        values.setdefault("name", Path(source).stem if source else "controller")
+        return cls(**values, source=source)
+
+    def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
+        """The preset's planner with the fields a scenario set explicitly."""
+        default = PlannerSettings()
+        changed = {f.name: getattr(scenario_planner, f.name) for f in fields(default)
+                   if getattr(scenario_planner, f.name) != getattr(default, f.name)}
+        return replace(self.planner, **changed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The preset as plain data (recorded in ``metrics.json``)."""
+        d = asdict(self)
+        d.pop("source")
+        return d

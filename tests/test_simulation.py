@@ -1,0 +1,92 @@
+"""The contact-free assertion tests: closed-loop runs in MuJoCo."""
+
+from dataclasses import replace
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from tenseg_sim import render, simulation
+from tenseg_sim.controller import Controller
+from tenseg_sim.errors import PlanningError, ScenarioError, UnknownNameError
+from tenseg_sim.random_scenario import random_scenario
+from tenseg_sim.scenario import Obstacle, Scenario
+
+SHIPPED = ("default", "narrow-gap", "free")
+
+
+def _admitted(name, n):
+    sc = Scenario.load(name)
+    if n is None:
+        return sc
+    try:
+        return sc.with_robot(segments=n)
+    except ScenarioError as exc:
+        pytest.skip(f"{name} does not admit n = {n}: {exc}")
+
+
+@pytest.mark.parametrize("controller", ["paper", "osqp"])
+@pytest.mark.parametrize("n", [None, 4, 8, 16], ids=lambda n: f"n{n or 'file'}")
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_scenarios_succeed_without_contact(name, n, controller):
+    sc = _admitted(name, n)
+    try:
+        m = simulation.run(sc, controller).metrics
+    except PlanningError as exc:
+        pytest.skip(f"{name} with n = {n} has no end-effector path: {exc}")
+    assert m["contacts"] == 0, m["first_contact"]
+    if sc.obstacles:
+        assert m["min_clearance"] > 0
+    assert m["success"], m["reason"]
+    assert m["final_error"] < Controller.load(controller).loop.goal_tolerance + 1e-3
+
+
+@pytest.mark.parametrize("name", ["default", "narrow-gap"])
+def test_pinv_baseline_collides_and_the_contact_check_reports_it(name):
+    m = simulation.run(Scenario.load(name), "pinv").metrics
+    assert m["contacts"] > 0 and m["first_contact"] is not None
+    assert m["min_clearance"] <= 0
+    assert not m["success"] and "contacts" in m["reason"]
+
+
+def test_run_that_cannot_finish_in_time_stops_safely():
+    ctl = Controller.load("daqp")
+    ctl = replace(ctl, loop=replace(ctl.loop, timeout=1.0))
+    m = simulation.run(Scenario.load("default"), ctl).metrics
+    assert not m["success"] and m["reason"].startswith("timeout")
+    assert m["contacts"] == 0
+
+
+def test_run_stuck_behind_a_gap_stops_safely_without_contact():
+    """The body cannot follow the end effector through this gap: the loop stalls and holds."""
+    base = random_scenario(10, 0, 1)
+    sc = Scenario("stuck", base.robot, base.goal, base.start,
+                  (Obstacle((0.5936, 0.3332), 0.05), Obstacle((0.6562, 0.6232), 0.05)))
+    m = simulation.run(sc, "daqp").metrics
+    assert not m["success"] and m["reason"].startswith("no progress")
+    assert m["contacts"] == 0 and m["min_clearance"] > 0
+
+
+def test_trajectory_is_measured_in_mujoco():
+    r = simulation.run(Scenario.load("free"), "daqp")
+    tr = r.trajectory.arrays()
+    n = r.scenario.robot.segments
+    assert tr["q"].shape[1] == n and tr["u"].shape[1] == 2 * n
+    assert np.all(np.diff(tr["t"]) > 0)
+    assert r.metrics["steps"] == len(tr["t"]) - 2  # first record precedes a step; the last follows the hold
+    assert r.metrics["max_tracking_error"] > 0  # the robot lags its commands, and that is measured
+
+
+def test_mp4_decodes_with_expected_frames_and_size(tmp_path):
+    r = simulation.run(Scenario.load("free"), "daqp")
+    out = tmp_path / "run.mp4"
+    frames = render.render_video(r, out, width=320, height=240, fps=10, progress=False)
+    video = iio.imread(out)
+    expected = len(render.frame_times(r.trajectory.t[-1], 10))
+    assert frames == expected and video.shape == (expected, 240, 320, 3)
+    assert video.std() > 1.0  # not a blank picture
+
+
+def test_unknown_controller_lists_the_presets():
+    with pytest.raises(UnknownNameError, match="available: daqp, osqp, paper, pinv"):
+        simulation.run(Scenario.load("free"), "fastest")
