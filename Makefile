@@ -14,8 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/tenseg-sim scenario check default
-	@echo "make run: the closed-loop run is not implemented yet; generated and checked the default scene instead"
+	$(VENV)/bin/tenseg-sim run default --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest
@@ -27,6 +26,7 @@ bench: $(STAMP)
 	$(PY) scripts/check_foundation.py
 	$(PY) scripts/bench_planner.py
 	$(PY) scripts/bench_qp.py
+	$(PY) scripts/bench_run.py
 
 models: $(STAMP)
 	$(PY) scripts/generate_models.py

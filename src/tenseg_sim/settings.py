@@ -137,7 +137,7 @@ class LoopSettings:
     goal_tolerance: float = 0.005
     settle_speed: float = 0.05
     stall_time: float = 2.0
-    timeout: float = 30.0
+    timeout: float = 60.0
     hold_time: float = 0.5
 
     def __post_init__(self) -> None:

@@ -36,6 +36,7 @@ from tenseg_sim.errors import SolverError
 from tenseg_sim.monitor import ContactMonitor
 from tenseg_sim.redundancy import build, make_solver
 from tenseg_sim.scenario import Scenario
+from tenseg_sim.segment import tension_limit
 
 
 @dataclass
@@ -110,9 +111,14 @@ class _Loop:
         self.statuses: dict[str, int] = {}
 
     def command(self, q_target: NDArray) -> None:
+        """Command joint targets. The step box keeps ``q + dq`` within the working limit unless the physics
+        already carried a joint past it; such targets are commanded as they are (both springs stay in
+        tension up to the tension limit), since clipping them would move the body in a way no safety row
+        checked. Only a joint past the tension limit (snapped through) is clipped."""
         r = self.sc.robot
-        self.q_cmd = np.clip(q_target, -r.working_limit, r.working_limit)
-        self.d.ctrl[:] = statics.inverse(self.q_cmd, r.a, r.b, r.stiffness, r.preload).interleaved()
+        limit = (1.0 - 1e-6) * tension_limit(r.a, r.b)
+        self.q_cmd = np.clip(q_target, -limit, limit)
+        self.d.ctrl[:] = statics.inverse(self.q_cmd, r.a, r.b, r.stiffness, r.preload, limit).interleaved()
 
     def physics(self, steps: int) -> None:
         t = time.perf_counter()

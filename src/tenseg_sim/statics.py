@@ -64,7 +64,7 @@ def joint_stiffness(
     return k * (dl**2 + dr**2) - (np.asarray(t_left) * ll + np.asarray(t_right) * lr) / 4.0
 
 
-def inverse(q: ArrayLike, a: float, b: float, k: float, preload: float) -> Commands:
+def inverse(q: ArrayLike, a: float, b: float, k: float, preload: float, limit: float | None = None) -> Commands:
     """Rest lengths that make ``q`` a stable equilibrium of every hinge.
 
     Args:
@@ -73,6 +73,8 @@ def inverse(q: ArrayLike, a: float, b: float, k: float, preload: float) -> Comma
         b: Triangle height [m].
         k: Spring stiffness [N/m].
         preload: Spring tension at ``q = 0`` [N].
+        limit: Largest admissible ``|q|`` [rad]; default the working limit.
+            Anything below the tension limit keeps both springs in tension.
 
     Returns:
         The :class:`Commands`.
@@ -83,12 +85,12 @@ def inverse(q: ArrayLike, a: float, b: float, k: float, preload: float) -> Comma
             non-positive rest length.
     """
     q = np.atleast_1d(np.asarray(q, dtype=float))
-    lim = working_limit(a, b)
+    lim = working_limit(a, b) if limit is None else limit
     bad = np.flatnonzero(~(np.abs(q) <= lim))
     if bad.size:
         i = int(bad[0])
         raise StaticsError(
-            f"joint {i + 1} target {q[i]:.4g} rad is outside the working limit "
+            f"joint {i + 1} target {q[i]:.4g} rad is outside the {'working ' if limit is None else ''}limit "
             f"[-{lim:.4g}, {lim:.4g}] rad"
         )
     r = (b / a) * np.tan(0.5 * q)
