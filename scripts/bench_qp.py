@@ -98,7 +98,8 @@ def main():
             base = np.median(res["osqp-cold"])
             for name, t in res.items():
                 med, p95 = float(np.median(t)), float(np.percentile(t, 95))
-                print(f"{n:>3} {m:>3} {name:>10} {med:12.1f} {p95:10.1f} {base / med:13.2f}  {mix if name == 'paper' else ''}")
+                note = mix if name == "paper" else ""
+                print(f"{n:>3} {m:>3} {name:>10} {med:12.1f} {p95:10.1f} {base / med:13.2f}  {note}")
                 rows.append({"solver": name, "n": n, "m": m, "median_us": med, "p95_us": p95})
     if args.json:
         with open(args.json, "w") as f:

@@ -14,10 +14,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import tenseg_sim  # noqa: F401  (selects MUJOCO_GL before mujoco is imported)
 import mujoco
 import numpy as np
 
+import tenseg_sim  # noqa: F401  (selects MUJOCO_GL before mujoco is imported)
 from tenseg_sim import record, render, simulation
 from tenseg_sim.scenario import Scenario
 

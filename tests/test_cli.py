@@ -23,7 +23,8 @@ def test_model_command_takes_scenario_with_override(tmp_path):
 def test_random_scenario_command_is_deterministic(tmp_path):
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     for f in (a, b):
-        assert cli.main(["scenario", "random", "--segments", "8", "--obstacles", "3", "--seed", "5", "--out", str(f)]) == 0
+        argv = ["scenario", "random", "--segments", "8", "--obstacles", "3", "--seed", "5", "--out", str(f)]
+        assert cli.main(argv) == 0
     assert Scenario.load(a) == Scenario.load(b)
 
 

@@ -15,13 +15,14 @@ QMAX = working_limit(A, B)
 EXACT = ("daqp", "osqp")
 
 
-def random_problem(rng, n, m, dp_scale=None, activation=True, step=StepSettings()):
+def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
     """Random pose with obstacles placed just outside the body disks.
 
     ``dp_scale=None`` draws ``dp = J_e dq0`` for a ``dq0`` that satisfies every
     row and limit (a feasible problem); a number draws ``dp ~ N(0, dp_scale^2)``
     (maybe infeasible).
     """
+    step = step or StepSettings()
     q = rng.uniform(-0.6 * QMAX, 0.6 * QMAX, n)
     joints, ee = kinematics.forward(q, B)
     pts = np.vstack((joints[1:], ee)) if n > 1 else ee[None]

@@ -13,8 +13,8 @@ import json
 import shlex
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from tenseg_sim.errors import TensegSimError
 from tenseg_sim.settings import PLANNER_METHODS
@@ -53,6 +53,7 @@ def _scenario_for_model(args: argparse.Namespace):
 
 
 def cmd_model(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Write the robot and scene MJCF files."""
     from tenseg_sim import model
 
     sc = _scenario_for_model(args)
@@ -64,6 +65,7 @@ def cmd_model(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 
 def cmd_scenario_random(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Write a random valid scenario."""
     from tenseg_sim.random_scenario import random_scenario
 
     sc = random_scenario(args.segments, args.obstacles, args.seed)
@@ -73,6 +75,7 @@ def cmd_scenario_random(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 
 def cmd_scenario_check(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Validate a scenario and compile its model."""
     from tenseg_sim import model
     from tenseg_sim.scenario import Scenario
 
@@ -83,6 +86,7 @@ def cmd_scenario_check(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 
 def cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Plan and write path.json and path.png."""
     import json
     from dataclasses import replace
 
@@ -109,6 +113,7 @@ def _run_folder(out: Path, force: bool) -> None:
 
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """Run the closed loop and write the outputs; exit 1 on a safe stop."""
     from dataclasses import replace
 
     from tenseg_sim import plots, record, simulation
@@ -135,13 +140,15 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         result.metrics["video_frames"] = frames
         files["metrics.json"].write_text(json.dumps(result.metrics, indent=1) + "\n")
     m = result.metrics
+    clearance = "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.4f} m"
     print(f"{sc.name} / {m['controller']}: {'success' if m['success'] else 'stopped'} ({m['reason']}); "
-          f"contacts {m['contacts']}, min clearance {m['min_clearance'] if m['min_clearance'] is None else round(m['min_clearance'], 4)} m, "
-          f"final error {m['final_error']:.4f} m, {m['sim_time']:.2f} s simulated in {m['wall_time']:.2f} s; wrote {out}")
+          f"contacts {m['contacts']}, min clearance {clearance}, final error {m['final_error']:.4f} m, "
+          f"{m['sim_time']:.2f} s simulated in {m['wall_time']:.2f} s; wrote {out}")
     return 0 if m["success"] else 1
 
 
 def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Open MuJoCo's interactive viewer."""
     import os
 
     from tenseg_sim import model

@@ -144,7 +144,7 @@ def occupancy(grid: Grid, circles: Circles, max_radius: float) -> NDArray:
     pts = grid.nodes()
     blocked = np.linalg.norm(pts, axis=-1) > max_radius
     blocked[grid.start_row, 0] = False
-    for c, r in zip(circles.centers, circles.radii):
+    for c, r in zip(circles.centers, circles.radii, strict=True):
         blocked |= np.linalg.norm(pts - c, axis=-1) <= r
     return blocked
 
@@ -161,7 +161,7 @@ def blocked_by_obstacle(point: NDArray, circles: Circles) -> bool:
 
 def why_blocked(point: NDArray, circles: Circles, max_radius: float) -> str:
     """Human-readable reason a point is blocked."""
-    for c, r, label in zip(circles.centers, circles.radii, circles.labels):
+    for c, r, label in zip(circles.centers, circles.radii, circles.labels, strict=True):
         if np.linalg.norm(point - c) <= r:
             return f"inside {label} inflated to radius {r:.4g} m"
     return f"outside the workspace (|p| = {np.linalg.norm(point):.4g} m > {max_radius:.4g} m)"

@@ -106,7 +106,7 @@ def _check_ends(grid: Grid, circles: Circles, max_radius: float) -> None:
 def _column_blocked(grid: Grid, circles: Circles, max_radius: float, j: int) -> bool:
     pts = grid.points(np.arange(grid.rows), np.full(grid.rows, j))
     blocked = np.linalg.norm(pts, axis=-1) > max_radius
-    for c, r in zip(circles.centers, circles.radii):
+    for c, r in zip(circles.centers, circles.radii, strict=True):
         blocked |= np.linalg.norm(pts - c, axis=-1) <= r
     return bool(blocked.all())
 

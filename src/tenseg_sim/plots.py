@@ -25,7 +25,7 @@ def draw_scene(ax: plt.Axes, scenario: Scenario, path: Path | None = None) -> No
     for ob in scenario.obstacles:
         ax.add_patch(Circle(ob.center, ob.radius, color="0.45", zorder=2))
     if path is not None:
-        for c, r in zip(path.circles.centers, path.circles.radii):
+        for c, r in zip(path.circles.centers, path.circles.radii, strict=True):
             ax.add_patch(Circle(c, r, fill=False, ls="--", lw=0.8, color="0.3", zorder=2))
     ax.add_patch(Circle((0, 0), workspace_radius(scenario), fill=False, ls=":", lw=0.8, color="tab:green"))
     ax.plot(*scenario.goal, "*", ms=12, color="tab:red", zorder=5, label="goal")

@@ -60,7 +60,7 @@ def _decorate(scene, path: np.ndarray, goal: np.ndarray, trail: np.ndarray) -> N
         return g
 
     def polyline(points, width, rgba):  # line primitives: width in pixels, far cheaper than capsules
-        for a, b in zip(points[:-1], points[1:]):
+        for a, b in zip(points[:-1], points[1:], strict=True):
             g = add(mujoco.mjtGeom.mjGEOM_LINE, [width, 0, 0], a, rgba)
             if g is not None:
                 mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, np.append(a, 0.006), np.append(b, 0.006))

@@ -248,7 +248,8 @@ class Scenario:
         q = np.asarray(self.start, dtype=float)
         lim = r.working_limit
         if not np.all(np.isfinite(q)) or np.any(np.abs(q) > lim):
-            raise ScenarioError("start.q", f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
+            raise ScenarioError("start.q",
+                                f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
         goal = np.asarray(self.goal, dtype=float)
         max_reach = (1.0 - REACH_MARGIN) * r.reach
         if np.linalg.norm(goal) > max_reach:
@@ -272,7 +273,8 @@ class Scenario:
                                     f"from joint 1 at ({r.b:g}, 0), which cannot move")
             if np.linalg.norm(goal - c) <= need:
                 raise ScenarioError("goal.position",
-                                    f"{list(self.goal)} is inside obstacles[{i}] inflated by the body radius: it must be "
+                                    f"{list(self.goal)} is inside obstacles[{i}] inflated by the body radius: "
+                                    "it must be "
                                     f"> radius + sqrt(a^2+b^2) = {need:.4f} m from {list(ob.center)}")
         if self.obstacles:
             clear = geometry.body_clearance(q, r.a, r.b, self.centers, self.radii)

@@ -64,7 +64,7 @@ class PlannerSettings:
             value = getattr(self, key)
             if not isinstance(value, tuple) or len(value) != 2:
                 raise ScenarioError(f"planner.{key}", f"must be [rows, cols], got {value!r}")
-            for v, lo, what in zip(value, minimum, ("rows", "cols")):
+            for v, lo, what in zip(value, minimum, ("rows", "cols"), strict=True):
                 _positive(v, f"planner.{key}", integer=True, minimum=lo, strict=False)
                 if key == "grid" and v < lo:
                     raise ScenarioError("planner.grid", f"{what} must be >= {lo}, got {v}")

@@ -111,10 +111,13 @@ class _Loop:
         self.statuses: dict[str, int] = {}
 
     def command(self, q_target: NDArray) -> None:
-        """Command joint targets. The step box keeps ``q + dq`` within the working limit unless the physics
-        already carried a joint past it; such targets are commanded as they are (both springs stay in
-        tension up to the tension limit), since clipping them would move the body in a way no safety row
-        checked. Only a joint past the tension limit (snapped through) is clipped."""
+        """Command joint targets (rest lengths by inverse statics).
+
+        The step box keeps ``q + dq`` within the working limit unless the physics already carried a joint
+        past it; such targets are commanded as they are (both springs stay in tension up to the tension
+        limit), since clipping them would move the body in a way no safety row checked. Only a joint past
+        the tension limit (snapped through) is clipped.
+        """
         r = self.sc.robot
         limit = (1.0 - 1e-6) * tension_limit(r.a, r.b)
         self.q_cmd = np.clip(q_target, -limit, limit)

@@ -143,12 +143,13 @@ def forward(
     lim = geometric_limit(a, b)
     grid = np.linspace(-lim, lim, samples)
     out = np.empty(u_left.shape)
-    for i, (ul, ur) in enumerate(zip(u_left, u_right)):
+    for i, (ul, ur) in enumerate(zip(u_left, u_right, strict=True)):
         tau = torque(grid, ul, ur, a, b, k)
         idx = np.flatnonzero((tau[:-1] > 0) & (tau[1:] <= 0))
         if idx.size == 0:
             raise StaticsError(f"joint {i + 1}: rest lengths ({ul:.4g}, {ur:.4g}) m hold no stable angle")
         j = idx[np.argmin(np.abs(grid[idx]))]
-        f = lambda x: float(torque(x, ul, ur, a, b, k))  # noqa: E731
-        out[i] = grid[j + 1] if f(grid[j + 1]) == 0 else brentq(f, grid[j], grid[j + 1], xtol=1e-15, rtol=1e-15)
+        lo, hi = grid[j], grid[j + 1]
+        tau_hi = float(torque(hi, ul, ur, a, b, k))
+        out[i] = hi if tau_hi == 0 else brentq(torque, lo, hi, args=(ul, ur, a, b, k), xtol=1e-15, rtol=1e-15)
     return out

@@ -87,10 +87,10 @@ class Solver(abc.ABC):
     def _solve(self, problem: StepProblem) -> tuple[NDArray, str, int, str]:
         """Return ``(dq, status, iterations, detail)``; raise SolverError if no step is found."""
 
-    def _remember(self, problem: StepProblem, active: NDArray) -> None:
+    def _remember(self, problem: StepProblem, active: NDArray) -> None:  # noqa: B027 - optional hook
         """Hook for warm starts: the active row keys of the step just returned."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget warm-start state (start of a new run)."""
 
 

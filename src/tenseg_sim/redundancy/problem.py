@@ -169,8 +169,9 @@ def build(
     q = np.ascontiguousarray(q, dtype=float)
     centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
     d0 = np.asarray(radii, dtype=float) + body_radius + settings.margin
-    ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, np.zeros_like(q) if qdot is None else np.ascontiguousarray(qdot, dtype=float), settings.horizon, b,
-                                                    centers, d0, settings.dq_max, q_max, settings.recovery, activation)
+    qdot = np.zeros_like(q) if qdot is None else np.ascontiguousarray(qdot, dtype=float)
+    ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, qdot, settings.horizon, b, centers, d0, settings.dq_max, q_max,
+                                                 settings.recovery, activation)
     return StepProblem(q, np.asarray(dp, dtype=float), ee_jac, G, h, keys, dist, lb, ub, ee, settings.relax_weight,
                        centers.shape[0])
 
