@@ -166,6 +166,33 @@ def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> None:
     mujoco.viewer.launch(m, d)
 
 
+def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Run a parameter sweep; flags override or replace the spec file."""
+    from dataclasses import replace
+
+    from tenseg_sim.sweep import SweepSpec, parse_range, sweep
+
+    spec = SweepSpec.load(args.spec) if args.spec else SweepSpec(vary=())
+    vary = dict(spec.vary)
+    if args.segments:
+        vary["segments"] = tuple(parse_range(args.segments, "--segments"))
+    if args.controllers:
+        vary["controller"] = tuple(args.controllers.split(","))
+    changes: dict = {"vary": tuple(vary.items())}
+    if args.seeds:
+        changes["seeds"] = tuple(parse_range(args.seeds, "--seeds"))
+    if args.obstacles is not None:
+        changes["obstacles"] = args.obstacles
+    if args.scenario:
+        changes["scenario"] = args.scenario
+    spec = replace(spec, **changes)
+    if not spec.vary:
+        raise TensegSimError("sweep: give a SPEC.toml or at least one of --segments/--controllers")
+    episodes = len(spec.episodes())
+    results = sweep(spec, args.out, workers=args.workers, dask=args.dask, progress=not args.quiet)
+    print(f"{episodes} episodes in {results}; summary plots in {Path(args.out)}")
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser of ``tenseg-sim``."""
     p = argparse.ArgumentParser(prog="tenseg-sim", description=__doc__.splitlines()[0])
@@ -192,6 +219,19 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--force", action="store_true", help="write into a non-empty folder")
     r.set_defaults(func=cmd_run)
+
+    w = sub.add_parser("sweep", help="sweep segments, controllers and any field; local pool or Dask")
+    w.add_argument("spec", nargs="?", help="sweep spec TOML (see tenseg_sim.sweep)")
+    w.add_argument("--out", required=True, help="folder for results.csv and the summary plots")
+    w.add_argument("--segments", help="A:B (inclusive) or one value")
+    w.add_argument("--controllers", help="comma-separated preset names, e.g. paper,osqp,pinv")
+    w.add_argument("--seeds", help="A:B (inclusive) seeds of the random scenarios")
+    w.add_argument("--obstacles", type=int, help="obstacles per random scenario (default 5)")
+    w.add_argument("--scenario", help="'random' (default) or a scenario name/file to sweep")
+    w.add_argument("--workers", type=int, default=1, help="local processes or LocalCluster workers")
+    w.add_argument("--dask", help="'local' for a Dask LocalCluster, or a scheduler address tcp://HOST:8786")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=cmd_sweep)
 
     v = sub.add_parser("view", help="open MuJoCo's interactive viewer on a scenario")
     v.add_argument("scenario")

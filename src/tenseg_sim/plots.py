@@ -112,3 +112,40 @@ def plot_run(result, out: str | FilePath, snapshots: int = 6) -> None:
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
+
+
+def plot_sweep(rows: list[dict], out: str | FilePath) -> list[FilePath]:
+    """Summary plots of a sweep against the number of segments, one line per controller.
+
+    Writes ``success_rate.png``, ``min_clearance.png``, ``control_step_time.png`` and
+    ``joint_motion.png`` in ``out``; returns their paths.
+    """
+    out = FilePath(out)
+    panels = [("success_rate", "success rate", lambda rs: np.mean([bool(r["success"]) for r in rs])),
+              ("min_clearance", "min clearance [mm] (median)", lambda rs: _median(rs, "min_clearance", 1e3)),
+              ("control_step_time", "control step [us] (median)", lambda rs: _median(rs, "control_step_us", 1.0)),
+              ("joint_motion", "joint motion [rad^2] (median)", lambda rs: _median(rs, "joint_motion", 1.0))]
+    controllers = sorted({str(r.get("controller", "daqp")) for r in rows})
+    written = []
+    for name, label, stat in panels:
+        fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
+        for c in controllers:
+            mine = [r for r in rows if str(r.get("controller", "daqp")) == c and r.get("segments") is not None]
+            ns = sorted({int(r["segments"]) for r in mine})
+            ys = [stat([r for r in mine if int(r["segments"]) == n]) for n in ns]
+            ax.plot(ns, ys, "o-", ms=3, label=c)
+        ax.set_xlabel("segments n")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"{name}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _median(rows: list[dict], key: str, scale: float) -> float:
+    values = [float(r[key]) * scale for r in rows if isinstance(r.get(key), (int, float)) and not isinstance(r[key], bool)]
+    return float(np.median(values)) if values else float("nan")

@@ -104,11 +104,11 @@ class StepSettings:
     horizon: float = 0.2
 
     def __post_init__(self) -> None:
-        _positive(self.margin, "controller.margin", strict=False)
-        _positive(self.dq_max, "controller.dq_max")
-        _positive(self.recovery, "controller.recovery", strict=False)
-        _positive(self.relax_weight, "controller.relax_weight")
-        _positive(self.horizon, "controller.horizon", strict=False)
+        _positive(self.margin, "step.margin", strict=False)
+        _positive(self.dq_max, "step.dq_max")
+        _positive(self.recovery, "step.recovery", strict=False)
+        _positive(self.relax_weight, "step.relax_weight")
+        _positive(self.horizon, "step.horizon", strict=False)
 
 
 @dataclass(frozen=True)

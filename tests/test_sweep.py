@@ -1,0 +1,72 @@
+import csv
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tenseg_sim import cli
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.sweep import SweepSpec, comparable, parse_range, read_results, sweep
+
+SMALL = SweepSpec("random", 2, (0, 1), (("segments", (5, 6)), ("controller", ("daqp", "pinv"))))
+
+
+def test_ranges_include_both_ends_and_reject_nonsense():
+    assert parse_range("3:5", "x") == [3, 4, 5]
+    assert parse_range([1, 2], "x") == [1, 2] and parse_range(7, "x") == [7]
+    with pytest.raises(ScenarioError, match="empty"):
+        parse_range("5:3", "vary.segments")
+    with pytest.raises(ScenarioError, match="integers"):
+        parse_range("a:b", "vary.segments")
+
+
+def test_spec_file_expands_to_the_cartesian_product(tmp_path):
+    f = tmp_path / "spec.toml"
+    f.write_text('[base]\nscenario = "random"\nobstacles = 3\nseeds = "0:2"\n'
+                 '[vary]\nsegments = "4:5"\ncontroller = ["paper", "pinv"]\n"step.margin" = [0.01, 0.02]\n')
+    spec = SweepSpec.load(f)
+    assert len(spec.episodes()) == 2 * 2 * 2 * 3
+    assert len({e.id for e in spec.episodes()}) == 24
+    f.write_text("[base]\nscenaro = 'random'\n")
+    with pytest.raises(ScenarioError, match="base.scenaro: unknown key"):
+        SweepSpec.load(f)
+
+
+def test_process_pool_and_dask_give_identical_rows(tmp_path):
+    pool = read_results(sweep(SMALL, tmp_path / "pool", workers=2, progress=False))
+    dask = read_results(sweep(SMALL, tmp_path / "dask", workers=2, dask="local", progress=False))
+    assert len(pool) == len(dask) == 8
+    assert comparable(pool) == comparable(dask)
+    assert all(r["git_revision"] and r["version_mujoco"] for r in pool)
+    assert {p.name for p in (tmp_path / "pool").iterdir()} >= {"results.csv", "success_rate.png", "min_clearance.png",
+                                                               "control_step_time.png", "joint_motion.png"}
+
+
+def test_killed_sweep_resumes_and_runs_every_episode_exactly_once(tmp_path):
+    out = tmp_path / "sweep"
+    argv = [sys.executable, "-m", "tenseg_sim.cli", "sweep", "--segments", "5:6", "--controllers", "daqp,pinv",
+            "--seeds", "0:1", "--obstacles", "2", "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(argv)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (out / "results.csv").exists() and len((out / "results.csv").read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    partial = len((out / "results.csv").read_text().splitlines()) - 1
+    assert 2 <= partial < 8, "the sweep should have been killed mid-way"
+    assert cli.main(argv[3:]) == 0
+    with open(out / "results.csv", newline="") as f:
+        ids = [row["episode"] for row in csv.DictReader(f)]
+    assert len(ids) == 8 and len(set(ids)) == 8
+
+
+def test_an_episode_that_raises_is_recorded_and_the_others_complete(tmp_path):
+    spec = SweepSpec("random", 2, (0,), (("segments", (5,)), ("step.dq_max", (0.02, -1.0))))
+    rows = read_results(sweep(spec, tmp_path, progress=False))
+    bad = [r for r in rows if r["step.dq_max"] == -1.0]
+    good = [r for r in rows if r["step.dq_max"] == 0.02]
+    assert len(bad) == 1 and "step.dq_max" in bad[0]["error"] and bad[0]["success"] is False
+    assert len(good) == 1 and good[0]["error"] is None and good[0]["steps"] > 0
