@@ -147,5 +147,6 @@ def plot_sweep(rows: list[dict], out: str | FilePath) -> list[FilePath]:
 
 
 def _median(rows: list[dict], key: str, scale: float) -> float:
-    values = [float(r[key]) * scale for r in rows if isinstance(r.get(key), (int, float)) and not isinstance(r[key], bool)]
+    values = [float(r[key]) * scale for r in rows
+              if isinstance(r.get(key), (int, float)) and not isinstance(r[key], bool)]
     return float(np.median(values)) if values else float("nan")

@@ -29,10 +29,11 @@ import itertools
 import json
 import subprocess
 import tomllib
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any
 
 from tenseg_sim.errors import ScenarioError, TensegSimError
 
@@ -200,7 +201,8 @@ def finished(results: Path) -> set[str]:
 
 def _iterate(todo: list[Episode], workers: int, dask: str | None) -> Iterator[dict]:
     if dask:
-        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
 
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) if dask == "local" else None
         with Client(cluster if cluster is not None else dask) as client:
