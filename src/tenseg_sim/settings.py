@@ -98,7 +98,7 @@ class StepSettings:
     """
 
     margin: float = 0.01
-    dq_max: float = 0.02
+    dq_max: float = 0.05
     recovery: float = 0.0005
     relax_weight: float = 1e6
     horizon: float = 0.2
