@@ -32,7 +32,7 @@ def jacobian_error(rng, trials=5):
 
 def settle_error(rng, n, hold=8.0):
     robot = Robot(n, 0.03, 0.05)
-    m = model.compile_model(Scenario("s", robot, (0.8 * robot.reach, 0.0)))
+    m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     q = rng.uniform(-robot.working_limit, robot.working_limit, n)
     d.ctrl[:] = statics.inverse(q, robot.a, robot.b, robot.stiffness, robot.preload).interleaved()
@@ -43,7 +43,7 @@ def settle_error(rng, n, hold=8.0):
 
 def generator_time(n=50, repeats=5):
     robot = Robot(n, 0.03, 0.05)
-    sc = Scenario("g", robot, (0.8 * robot.reach, 0.0))
+    sc = Scenario.for_robot(robot)
     times = []
     for _ in range(repeats):
         t = time.perf_counter()

@@ -48,7 +48,7 @@ def test_evaluate_positions_match_forward():
 @pytest.mark.parametrize("n", [1, 4, 13, 50])
 def test_forward_kinematics_equals_mujoco(n):
     robot = Robot(n, 0.03, 0.05)
-    m = model.compile_model(Scenario("fk", robot, (0.8 * robot.reach, 0.0)))
+    m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(n)
     for _ in range(5):

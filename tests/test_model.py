@@ -14,7 +14,7 @@ SCENES = sorted(MODELS.glob("*/scene.xml"))
 
 def _scenario(n):
     robot = Robot(n, 0.03, 0.05)
-    return Scenario("t", robot, (0.8 * robot.reach, 0.0))
+    return Scenario.for_robot(robot)
 
 
 def test_every_segment_count_up_to_50_compiles():
@@ -82,7 +82,7 @@ def _contacts(m, d):
 def test_only_robot_obstacle_pairs_collide():
     """Random poses: MuJoCo reports no robot-robot contact; an obstacle on the body is reported."""
     robot = Robot(8, 0.03, 0.05)
-    m = model.compile_model(Scenario("t", robot, (0.6, 0.0)))
+    m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)
     lim = m.jnt_range[0, 1]

@@ -8,7 +8,7 @@ from tenseg_sim.scenario import Scenario, shipped
 GOOD = {
     "name": "t",
     "robot": {"segments": 3, "a": 0.03, "b": 0.05},
-    "goal": {"position": [0.2, 0.1]},
+    "goal": {"position": [0.24, 0.1]},
     "obstacles": [{"center": [0.2, 0.2], "radius": 0.02}],
 }
 
@@ -57,6 +57,7 @@ def test_shipped_scenarios_load(name):
         ("goal.position", [5.0, 0.0], "goal.position", "out of reach"),
         ("goal.position", [0.2, 0.19], "goal.position", "inside obstacles[0]"),
         ("goal.position", [0.01, 0.0], "goal.position", "on the fixed base"),
+        ("goal.position", [0.2, 0.1], "goal.position", "closest reachable point is 0.0087 m away"),
         ("obstacles.0.radius", 0.0, "obstacles[0].radius", "> 0"),
         ("obstacles.0.center", [0.06, 0.01], "obstacles[0]", "over the base"),
         ("obstacles.0.center", [0.25, 0.0], "start.q", "touches obstacles[0]"),

@@ -57,7 +57,7 @@ def test_soft_springs_with_large_preload_are_rejected():
 
 def test_tendon_lengths_in_mujoco_equal_closed_form():
     robot = Robot(12, A, B)
-    m = model.compile_model(Scenario("t", robot, (0.6, 0.0)))
+    m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)
     for _ in range(10):
@@ -72,7 +72,7 @@ def test_tendon_lengths_in_mujoco_equal_closed_form():
 def test_rest_lengths_hold_joints_at_target_in_mujoco(n):
     """Commands from inverse statics settle every hinge within 0.05 deg of its target."""
     robot = Robot(n, A, B)
-    m = model.compile_model(Scenario("t", robot, (0.8 * robot.reach, 0.0)))
+    m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(n)
     for _ in range(2):

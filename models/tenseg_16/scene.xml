@@ -18,7 +18,7 @@
   </asset>
   <worldbody>
     <geom name="floor" size="0 0 0.05" pos="0 0 -0.05" type="plane" contype="0" conaffinity="0" material="grid" />
-    <camera name="top" pos="0.8 0 1.73823" />
+    <camera name="top" pos="0.8 0.493887 1.73823" />
     <light name="sun" castshadow="false" pos="0 0 3" diffuse="0.5 0.5 0.5" type="directional" />
   </worldbody>
 </mujoco>

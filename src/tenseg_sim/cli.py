@@ -49,7 +49,7 @@ def _scenario_for_model(args: argparse.Namespace):
     if args.segments is None:
         raise TensegSimError("model: give --segments N or --scenario FILE")
     robot = Robot(args.segments, args.a or 0.03, args.b or 0.05)
-    return Scenario(f"tenseg_{robot.segments}", robot, (0.8 * robot.reach, 0.0))
+    return Scenario.for_robot(robot)
 
 
 def cmd_model(args: argparse.Namespace, argv: Sequence[str]) -> None:

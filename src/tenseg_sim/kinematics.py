@@ -103,3 +103,36 @@ def evaluate(q: ArrayLike, b: float) -> Kinematics:
 def reach(n: int, b: float) -> float:
     """Distance from the base to the end effector of the straight chain [m]."""
     return 2.0 * b * n
+
+
+def closest_reachable(goal: ArrayLike, n: int, b: float, q_max: float, starts: int = 6) -> tuple[float, NDArray]:
+    """Distance from ``goal`` to the set the end effector can reach with ``|q_i| <= q_max``.
+
+    Bounded least squares (``scipy.optimize.least_squares``, analytic
+    Jacobian) from a straight pose and uniform curls of several curvatures
+    either way; the best local solution is returned, so a positive distance
+    is an upper bound that is tight in practice for these chains.
+
+    Args:
+        goal: Target point, shape (2,) [m].
+        n: Number of segments.
+        b: Triangle height [m].
+        q_max: Joint limit [rad].
+        starts: Number of curl starting poses (plus the straight one).
+
+    Returns:
+        ``(distance [m], q [rad])`` of the best pose found.
+    """
+    from scipy.optimize import least_squares
+
+    goal = np.asarray(goal, dtype=float)
+    best_d, best_q = np.inf, np.zeros(n)
+    for c in np.concatenate(([0.0], np.linspace(-0.9, 0.9, starts))) * q_max:
+        res = least_squares(lambda q: kernel(q, b)[1] - goal, np.full(n, c), jac=lambda q: kernel(q, b)[3],
+                            bounds=(-q_max, q_max), xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        d = float(np.linalg.norm(res.fun))
+        if d < best_d:
+            best_d, best_q = d, res.x
+        if best_d < 1e-9:
+            break
+    return best_d, best_q

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from tenseg_sim import geometry
+from tenseg_sim import geometry, kinematics
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.scenario import GOAL_REACH_TOL, Obstacle, Robot, Scenario
 
 #: Attempts at placing one obstacle before giving up.
 MAX_TRIES = 1000
@@ -20,7 +20,7 @@ def random_scenario(
     The start pose is a uniform curl (every joint at the same angle, a total
     turn of 0.8-1.6 rad either way), so the end effector starts well inside
     the workspace; the goal lies at 45-85 % of the reach within +-60 deg of the x
-    axis; each obstacle (radius 3-8 % of the reach, at most 2.5 b) is placed
+    axis and is redrawn until some pose within the working limit reaches it; each obstacle (radius 3-8 % of the reach, at most 2.5 b) is placed
     uniformly in the box ``[0.1 R, R] x [-0.7 R, 0.7 R]`` and rejected unless it clears the
     start body by 1.5 body radii (so the planner's inflated obstacles clear the
     start end effector), the goal by twice the body radius, and the
@@ -44,9 +44,12 @@ def random_scenario(
     robot = Robot(segments, a, b)
     rng = np.random.default_rng(seed)
     reach, rb = robot.reach, robot.body_radius
-    rho = rng.uniform(0.45, 0.85) * reach
-    phi = rng.uniform(-np.pi / 3, np.pi / 3)
-    goal = np.array([rho * np.cos(phi), rho * np.sin(phi)])
+    for _ in range(MAX_TRIES):
+        rho = rng.uniform(0.45, 0.85) * reach
+        phi = rng.uniform(-np.pi / 3, np.pi / 3)
+        goal = np.array([rho * np.cos(phi), rho * np.sin(phi)])
+        if kinematics.closest_reachable(goal, segments, b, robot.working_limit)[0] <= GOAL_REACH_TOL:
+            break  # short chains cannot fold far enough to reach every point inside their reach
     curl = min(rng.uniform(0.8, 1.6) / segments, 0.5 * robot.working_limit)
     start = np.full(segments, curl * rng.choice([-1.0, 1.0]))
     placed: list[Obstacle] = []

@@ -42,6 +42,8 @@ DEFAULT_PRELOAD = 20.0
 #: Fraction of the reach that the goal must stay inside (the chain cannot
 #: reach its full length without straightening every joint).
 REACH_MARGIN = 0.02
+#: A goal farther than this from every pose within the working limit is out of reach [m].
+GOAL_REACH_TOL = 1e-4
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -198,6 +200,18 @@ class Scenario:
         return cls.from_dict(data, source=str(p))
 
     @classmethod
+    def for_robot(cls, robot: Robot, name: str | None = None) -> Scenario:
+        """A scenario for ``robot`` alone: straight start, no obstacles, a reachable goal.
+
+        The goal is the end effector of a uniform curl turning by a total of
+        at most 90 deg, at most half the working limit per joint (used to write
+        bare models, e.g. ``tenseg-sim model --segments N``).
+        """
+        curl = np.full(robot.segments, min(0.5 * robot.working_limit, 0.5 * np.pi / robot.segments))
+        goal = kinematics.forward(curl, robot.b)[1]
+        return cls(name or f"tenseg_{robot.segments}", robot, (float(goal[0]), float(goal[1])))
+
+    @classmethod
     def from_dict(cls, data: dict, source: str | None = None) -> Scenario:
         """Build a scenario from parsed TOML.
 
@@ -259,6 +273,12 @@ class Scenario:
         if np.linalg.norm(goal) <= r.b:
             raise ScenarioError("goal.position",
                                 f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
+        gap, _ = kinematics.closest_reachable(goal, r.segments, r.b, lim)
+        if gap > GOAL_REACH_TOL:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is out of reach: no pose with every joint in [-{lim:.4f}, "
+                                f"{lim:.4f}] rad (the working limit) puts the end effector there; the closest "
+                                f"reachable point is {gap:.4f} m away")
         self._validate_obstacles(goal, q)
 
     def _validate_obstacles(self, goal: np.ndarray, q: np.ndarray) -> None:

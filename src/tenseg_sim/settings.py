@@ -118,10 +118,11 @@ class LoopSettings:
     Attributes:
         rate: Control rate [Hz]; the physics runs ``1 / (rate * timestep)``
             steps per control step.
-        ee_step: Arc-length spacing of the resampled path, and the nominal
-            end-effector advance per control step [m].
+        ee_step: Arc-length spacing of the resampled path the loop follows [m].
         lookahead: The path target advances once the end effector is within
-            this distance of it [m].
+            this distance of it, and each step asks for at most this
+            end-effector displacement [m]; with the robot's lag it sets the
+            speed.
         goal_tolerance: Success radius about the goal [m].
         settle_speed: Success also needs every joint slower than this [rad/s].
         stall_time: Stop when the target has not advanced and the goal
