@@ -19,12 +19,13 @@ def random_scenario(
 
     The start pose is a uniform curl (every joint at the same angle, a total
     turn of 0.8-1.6 rad either way), so the end effector starts well inside
-    the workspace; the goal lies at 45-85 % of the reach within +-60 deg of the x
-    axis and is redrawn until some pose within the working limit reaches it; each obstacle (radius 3-8 % of the reach, at most 2.5 b) is placed
-    uniformly in the box ``[0.1 R, R] x [-0.7 R, 0.7 R]`` and rejected unless it clears the
-    start body by 1.5 body radii (so the planner's inflated obstacles clear the
-    start end effector), the goal by twice the body radius, and the
-    base as :class:`Scenario` demands.
+    the workspace. The goal lies at 45-85 % of the reach within +-60 deg of
+    the x axis and is redrawn until some pose within the working limit
+    reaches it. Each obstacle (radius 3-8 % of the reach, at most 2.5 b) is
+    placed uniformly in the box ``[0.1 R, R] x [-0.7 R, 0.7 R]`` and rejected
+    unless it clears the start body by 1.5 body radii (so the planner's
+    inflated obstacles clear the start end effector), the goal by twice the
+    body radius, and the base as :class:`Scenario` demands.
 
     Args:
         segments: Number of segments ``n`` (>= 1).
