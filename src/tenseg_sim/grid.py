@@ -141,17 +141,27 @@ def occupancy(grid: Grid, circles: Circles, max_radius: float) -> NDArray:
     Returns:
         Shape (rows, cols) bool.
     """
-    pts = grid.nodes()
-    blocked = np.linalg.norm(pts, axis=-1) > max_radius
-    blocked[grid.start_row, 0] = False
+    out = blocked(grid.nodes(), circles, max_radius)
+    out[grid.start_row, 0] = blocked_by_obstacle(grid.start, circles)  # the robot is there
+    return out
+
+
+def blocked(points: NDArray, circles: Circles, max_radius: float) -> NDArray:
+    """Whether points (shape (..., 2) [m]) lie beyond ``max_radius`` or inside an inflated circle."""
+    out = np.linalg.norm(points, axis=-1) > max_radius
     for c, r in zip(circles.centers, circles.radii, strict=True):
-        blocked |= np.linalg.norm(pts - c, axis=-1) <= r
-    return blocked
+        out |= np.linalg.norm(points - c, axis=-1) <= r
+    return out
 
 
 def workspace_radius(scenario: Scenario) -> float:
-    """Radius beyond which nodes are blocked: ``(1 - REACH_MARGIN) 2bn`` [m]."""
-    return (1.0 - REACH_MARGIN) * scenario.robot.reach
+    """Radius beyond which nodes are blocked [m].
+
+    ``(1 - REACH_MARGIN) 2bn``, or the distance of the start end effector if
+    that is larger (a straight start pose is at the full reach).
+    """
+    _, p0 = kinematics.forward(scenario.start, scenario.robot.b)
+    return max((1.0 - REACH_MARGIN) * scenario.robot.reach, float(np.linalg.norm(p0)))
 
 
 def blocked_by_obstacle(point: NDArray, circles: Circles) -> bool:

@@ -35,6 +35,7 @@ from tenseg_sim.errors import PlanningError
 from tenseg_sim.grid import (
     Circles,
     Grid,
+    blocked,
     blocked_by_obstacle,
     inflated_circles,
     make_grid,
@@ -94,26 +95,18 @@ def _search(grid: Grid, circles: Circles, max_radius: float, kernel, lo: NDArray
 
 
 def _check_ends(grid: Grid, circles: Circles, max_radius: float) -> None:
-    for name, point, blocked in (
+    for name, point, is_blocked in (
         ("start", grid.start, blocked_by_obstacle(grid.start, circles)),
         ("goal", grid.goal, blocked_by_obstacle(grid.goal, circles) or np.linalg.norm(grid.goal) > max_radius),
     ):
-        if blocked:
+        if is_blocked:
             raise PlanningError(f"{name} end effector {np.round(point, 4).tolist()} is blocked: "
                                 f"{why_blocked(point, circles, max_radius)}")
 
 
-def _column_blocked(grid: Grid, circles: Circles, max_radius: float, j: int) -> bool:
-    pts = grid.points(np.arange(grid.rows), np.full(grid.rows, j))
-    blocked = np.linalg.norm(pts, axis=-1) > max_radius
-    for c, r in zip(circles.centers, circles.radii, strict=True):
-        blocked |= np.linalg.norm(pts - c, axis=-1) <= r
-    return bool(blocked.all())
-
-
 def _no_path(grid: Grid, circles: Circles, max_radius: float) -> PlanningError:
     for j in range(1, grid.cols - 1):
-        if _column_blocked(grid, circles, max_radius, j):
+        if blocked(grid.points(np.arange(grid.rows), np.full(grid.rows, j)), circles, max_radius).all():
             return PlanningError(f"no path: column {j} of {grid.cols} (u = {j * grid.du:.4g} m from the start "
                                  f"towards the goal) is fully blocked; widen planner.width or move obstacles")
     return PlanningError(f"no collision-free path on the {grid.rows}x{grid.cols} grid "
@@ -174,7 +167,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
         raise PlanningError(f"unknown planner method {s.method!r}; available: {', '.join(PLANNER_METHODS)}")
     grid = make_grid(scenario, *s.grid, width=s.width)
     circles = inflated_circles(scenario, s.margin)
-    rmax = max(workspace_radius(scenario), float(np.linalg.norm(grid.start)))
+    rmax = workspace_radius(scenario)
     _check_ends(grid, circles, rmax)
     warm_up()
     t0 = time.perf_counter()
