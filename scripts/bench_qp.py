@@ -75,7 +75,7 @@ def time_solver(solver, seq, centers, radii):
 
 def solvers():
     return {"paper": make_solver("paper"), "osqp": make_solver("osqp"), "daqp": make_solver("daqp"),
-            "pinv": make_solver("pinv"), "osqp-cold": OsqpSolver(reuse=False)}
+            "pinv": make_solver("pinv"), "osqp-cold": OsqpSolver(reuse=False, shortcut=False)}
 
 
 def main():

@@ -14,18 +14,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-import tenseg_sim  # noqa: F401  (selects MUJOCO_GL before mujoco is imported)
-from tenseg_sim import record, render, simulation
+from tenseg_sim import record, render, simulation  # selects MUJOCO_GL before mujoco is imported
 from tenseg_sim.scenario import Scenario
 
 
 def renderer_fps(result, width, height, frames=120):
-    model = result.spec.compile()
-    model.vis.quality.offsamples = 0
-    model.vis.quality.numslices, model.vis.quality.numstacks = 12, 6
+    import mujoco
+
+    model = render.render_model(result.spec)
     data = mujoco.MjData(model)
     t = time.perf_counter()
     r = render._renderer(model, width, height)

@@ -1,8 +1,10 @@
 """Offscreen rendering of a recorded run to MP4 (after the run, so video never slows control).
 
 Backend: unless the user set ``MUJOCO_GL``, :func:`select_backend` (called on
-``import tenseg_sim``, before MuJoCo is imported) picks ``egl`` when libEGL is
-installed, else ``osmesa`` when libOSMesa is. Shadows, reflections, the
+``import tenseg_sim``) picks ``egl`` when libEGL is installed, else ``osmesa``
+when libOSMesa is. MuJoCo reads ``MUJOCO_GL`` when it is imported, so a script
+must import tenseg_sim before mujoco (or set the variable itself); otherwise
+rendering raises :class:`RenderError` saying so. Shadows, reflections, the
 skybox and multisampling are off and round shapes are tessellated more
 coarsely (together about 5x faster on a software renderer such as Mesa's
 llvmpipe).
@@ -12,6 +14,8 @@ from __future__ import annotations
 
 import ctypes.util
 import os
+import queue
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -34,12 +38,16 @@ def select_backend() -> str | None:
 
 def _renderer(model, width: int, height: int):
     import mujoco
+    from mujoco.rendering.classic import gl_context
 
+    wanted, loaded = os.environ.get("MUJOCO_GL", ""), getattr(gl_context, "_MUJOCO_GL", None)
+    if loaded is not None and loaded != wanted.lower().strip():
+        raise RenderError(f"mujoco was imported with MUJOCO_GL={loaded!r} before tenseg_sim chose {wanted!r}; "
+                          "import tenseg_sim before mujoco, or set MUJOCO_GL before starting Python")
     try:
         renderer = mujoco.Renderer(model, height=height, width=width, max_geom=20000)
     except Exception as exc:  # noqa: BLE001 - any GL failure means the same thing to the user
-        raise RenderError(f"no offscreen OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
-                          f"{exc}); {INSTALL_HINT}") from None
+        raise RenderError(f"no offscreen OpenGL context (MUJOCO_GL={wanted!r}: {exc}); {INSTALL_HINT}") from None
     for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
         renderer.scene.flags[flag] = False
     return renderer
@@ -71,6 +79,19 @@ def _decorate(scene, path: np.ndarray, goal: np.ndarray, trail: np.ndarray) -> N
     add(mujoco.mjtGeom.mjGEOM_SPHERE, [0.015, 0, 0], goal, [0.9, 0.1, 0.1, 1.0])
 
 
+def _encode(frames: queue.Queue, writer) -> None:
+    while (frame := frames.get()) is not None:
+        writer.append_data(frame)
+
+
+def render_model(spec):
+    """Compile ``spec`` for rendering: no multisampling, coarser round shapes (2-3x faster on llvmpipe)."""
+    model = spec.compile()
+    model.vis.quality.offsamples = 0
+    model.vis.quality.numslices, model.vis.quality.numstacks = 12, 6
+    return model
+
+
 def frame_times(t_end: float, fps: int) -> np.ndarray:
     """Times of the video frames [s]."""
     return np.arange(0.0, t_end + 1e-9, 1.0 / fps)
@@ -99,22 +120,27 @@ def render_video(result, out: str | Path, width: int = 640, height: int = 480, f
     from tqdm import tqdm
 
     tr = result.trajectory.arrays()
-    model = result.spec.compile()
-    model.vis.quality.offsamples = 0  # no multisampling: 2-3x faster on a software renderer
-    model.vis.quality.numslices, model.vis.quality.numstacks = 12, 6  # coarser cylinders and spheres
+    model = render_model(result.spec)
     data = mujoco.MjData(model)
     renderer = _renderer(model, width, height)
     path = result.path.waypoints[:: max(1, len(result.path.waypoints) // 60)]
     times = frame_times(tr["t"][-1], fps)
     index = np.clip(np.searchsorted(tr["t"], times, side="right") - 1, 0, len(tr["t"]) - 1)
     goal = np.asarray(result.scenario.goal)
+    frames: queue.Queue = queue.Queue(maxsize=8)
     with imageio.get_writer(str(out), fps=fps, codec="libx264", macro_block_size=2, quality=7,
                             ffmpeg_params=["-preset", "ultrafast"]) as writer:
-        for i in tqdm(index, desc="render", unit="frame", disable=not progress, leave=False, mininterval=1.0):
-            data.qpos[:] = tr["q"][i]
-            mujoco.mj_forward(model, data)
-            renderer.update_scene(data, camera="top")
-            _decorate(renderer.scene, path, goal, tr["ee"][: i + 1 : max(1, (i + 1) // 60)])
-            writer.append_data(renderer.render())
-    renderer.close()
+        encoder = threading.Thread(target=_encode, args=(frames, writer))  # overlaps encoding and rendering
+        encoder.start()
+        try:
+            for i in tqdm(index, desc="render", unit="frame", disable=not progress, leave=False, mininterval=1.0):
+                data.qpos[:] = tr["q"][i]
+                mujoco.mj_forward(model, data)
+                renderer.update_scene(data, camera="top")
+                _decorate(renderer.scene, path, goal, tr["ee"][: i + 1 : max(1, (i + 1) // 60)])
+                frames.put(renderer.render())
+        finally:
+            frames.put(None)
+            encoder.join()
+            renderer.close()
     return len(index)

@@ -30,13 +30,17 @@ class OsqpSolver(Solver):
 
     Args:
         reuse: Keep the OSQP workspace between steps (default). ``False``
-            sets OSQP up from scratch every step (the benchmark baseline).
+            sets OSQP up from scratch every step.
+        shortcut: Return the unconstrained minimum without calling OSQP when
+            it is feasible (default). ``reuse=False, shortcut=False`` is the
+            benchmark baseline: plain OSQP from scratch every step.
     """
 
     name = "osqp"
 
-    def __init__(self, reuse: bool = True) -> None:
+    def __init__(self, reuse: bool = True, shortcut: bool = True) -> None:
         self.reuse = reuse
+        self.shortcut = shortcut
         self._shape: tuple[int, int] | None = None
         self._exact: osqp.OSQP | None = None
         self._relaxed: osqp.OSQP | None = None
@@ -72,9 +76,10 @@ class OsqpSolver(Solver):
         return res
 
     def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
-        dq = np.linalg.lstsq(p.ee_jacobian, p.dp, rcond=None)[0]  # eq. (11), also at singular poses
-        if np.all(dq >= p.lb) and np.all(dq <= p.ub) and np.all(p.G @ dq >= p.h):
-            return dq, "optimal", 0, "unconstrained minimum is feasible"
+        if self.shortcut:
+            dq = np.linalg.lstsq(p.ee_jacobian, p.dp, rcond=None)[0]  # eq. (11), also at singular poses
+            if np.all(dq >= p.lb) and np.all(dq <= p.ub) and np.all(p.G @ dq >= p.h):
+                return dq, "optimal", 0, "unconstrained minimum is feasible"
         if self._shape != (p.n, p.obstacles):
             self.reset()
             self._shape = (p.n, p.obstacles)

@@ -44,7 +44,7 @@ the fixed joint 1 (zero Jacobian) are left out too: ``dq`` cannot change them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -54,8 +54,7 @@ from tenseg_sim import kinematics
 from tenseg_sim.settings import StepSettings
 
 
-@dataclass(frozen=True)
-class StepProblem:
+class StepProblem(NamedTuple):
     """One redundancy-resolution QP: ``min |dq|^2, J_e dq = dp, G dq >= h, lb <= dq <= ub``.
 
     Attributes:
@@ -94,7 +93,7 @@ class StepProblem:
 
     def without_recovery(self) -> StepProblem:
         """The same step asking rows violated at ``q`` for no push-out (``h <= 0``): ``dq = 0`` is feasible."""
-        return replace(self, h=np.minimum(self.h, 0.0))
+        return self._replace(h=np.minimum(self.h, 0.0))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -114,11 +113,17 @@ def _rows(q, qdot, horizon, b, centers, d0, dq_max, q_max, recovery, activation)
             ex, ey = ex / d, ey / d
             l1 = 0.0
             rate = 0.0
-            for s in range(n):
-                jx, jy = (ee_jac[0, s], ee_jac[1, s]) if i == n else (jac[i, 0, s], jac[i, 1, s])
-                G[k, s] = ex * jx + ey * jy
-                l1 += abs(G[k, s])
-                rate += G[k, s] * qdot[s]
+            if i == n:
+                for s in range(n):
+                    G[k, s] = ex * ee_jac[0, s] + ey * ee_jac[1, s]
+                    l1 += abs(G[k, s])
+                    rate += G[k, s] * qdot[s]
+            else:  # joint i moves with q_0 .. q_{i-1} only
+                for s in range(i):
+                    G[k, s] = ex * jac[i, 0, s] + ey * jac[i, 1, s]
+                    l1 += abs(G[k, s])
+                    rate += G[k, s] * qdot[s]
+                G[k, i:] = 0.0
             gap = d - d0[j]
             drift = min(rate, 0.0) * horizon  # approach the current motion will still make [m]
             if activation and gap + drift > l1 * dq_max or l1 == 0.0:
@@ -168,8 +173,8 @@ def build(
     """
     q = np.ascontiguousarray(q, dtype=float)
     centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
-    d0 = np.asarray(radii, dtype=float) + body_radius + settings.margin
-    qdot = np.zeros_like(q) if qdot is None else np.ascontiguousarray(qdot, dtype=float)
+    d0 = np.asarray(radii, dtype=float) + (body_radius + settings.margin)
+    qdot = np.zeros(q.size) if qdot is None else np.ascontiguousarray(qdot, dtype=float)
     ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, qdot, settings.horizon, b, centers, d0, settings.dq_max, q_max,
                                                  settings.recovery, activation)
     return StepProblem(q, np.asarray(dp, dtype=float), ee_jac, G, h, keys, dist, lb, ub, ee, settings.relax_weight,
