@@ -171,3 +171,18 @@ def test_no_returned_step_violates_a_safety_row_or_limit(seed, n, m, scale):
         r = make_solver(name).solve(p)
         assert max_violation(p, r.dq) <= 1e-9
         assert np.all(np.abs(r.dq) <= StepSettings().dq_max + 1e-12)
+
+
+def test_paper_fallback_on_conflicting_push_outs_keeps_the_rows_it_reports():
+    """Rows already violated push out against each other: the step is re-solved asking for no approach."""
+    q = np.full(4, 0.3)
+    joints, ee = kinematics.forward(q, B)
+    step = StepSettings(recovery=0.01)
+    # two obstacles pressing joint 3 from opposite sides, both inside its safety distance
+    centres = np.array([joints[2] + [0.0, RB + 0.012], joints[2] - [0.0, RB + 0.012]])
+    p = build(q, np.array([0.005, 0.0]), B, RB, centres, np.array([0.01, 0.01]), QMAX, step)
+    assert np.sum(p.h > 0) >= 2
+    for name in ("paper", "daqp", "osqp"):
+        r = make_solver(name).solve(p)
+        assert max_violation(r.problem, r.dq) <= 1e-9
+        assert np.all(r.problem.h <= 0) and "no approach" in r.detail

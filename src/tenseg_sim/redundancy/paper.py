@@ -73,5 +73,7 @@ class PaperSolver(Solver):
         return dq, "optimal", it, ""
 
     def _give_up(self, p: StepProblem, it: int, why: str) -> tuple[np.ndarray, str, int, str]:
-        r = self._fallback.solve(p)
-        return r.dq, "fallback", it, f"paper method failed: {why}"
+        # the exact solver's core on this very problem: if it finds no step either, SolverError reaches
+        # Solver.solve, which retries the whole paper method without recovery push-outs
+        dq, _, _, _ = self._fallback._solve(p)
+        return dq, "fallback", it, f"paper method failed: {why}"
