@@ -70,3 +70,15 @@ def test_an_episode_that_raises_is_recorded_and_the_others_complete(tmp_path):
     good = [r for r in rows if r["step.dq_max"] == 0.02]
     assert len(bad) == 1 and "step.dq_max" in bad[0]["error"] and bad[0]["success"] is False
     assert len(good) == 1 and good[0]["error"] is None and good[0]["steps"] > 0
+
+
+def test_a_different_sweep_into_the_same_folder_is_refused(tmp_path):
+    from tenseg_sim.errors import TensegSimError
+
+    spec = SweepSpec("random", 2, (0,), (("segments", (5,)),))
+    sweep(spec, tmp_path, progress=False)
+    before = (tmp_path / "results.csv").read_text()
+    other = SweepSpec("random", 2, (0,), (("segments", (5,)), ("step.margin", (0.02,))))
+    with pytest.raises(TensegSimError, match="different sweep"):
+        sweep(other, tmp_path, progress=False)
+    assert (tmp_path / "results.csv").read_text() == before

@@ -242,6 +242,11 @@ def sweep(spec: SweepSpec, out: str | Path, workers: int = 1, dask: str | None =
     done = finished(results)
     todo = [ep for ep in spec.episodes() if ep.id not in done]
     columns = _columns(spec)
+    if results.exists():
+        with results.open(newline="") as f:
+            header = next(csv.reader(f), [])
+        if header != columns:
+            raise TensegSimError(f"{results} holds a different sweep (other columns); pick another --out")
     prov = provenance()
     new = not results.exists()
     with results.open("a", newline="") as f:
