@@ -27,7 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
-from tenseg_sim.settings import SOLVER_NAMES, LoopSettings, PlannerSettings, StepSettings, _table_from_dict
+from tenseg_sim.settings import SOLVER_NAMES, LoopSettings, PlannerSettings, StepSettings, table_from_dict
+from tenseg_sim.validation import check_keys
 
 
 def controller_dir() -> Path:
@@ -94,12 +95,9 @@ class Controller:
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Controller:
         """Build a preset from parsed TOML (unknown keys are errors)."""
-        allowed = {f.name for f in fields(cls)} - {"source"}
-        unknown = sorted(set(data) - allowed)
-        if unknown:
-            raise ScenarioError(unknown[0], f"unknown key; allowed: {', '.join(sorted(allowed))}", source)
+        check_keys(data, {f.name for f in fields(cls)} - {"source"}, set(), "")
         tables = {"planner": PlannerSettings, "step": StepSettings, "loop": LoopSettings}
-        values = {k: (_table_from_dict(tables[k], v, k) if k in tables else v) for k, v in data.items()}
+        values = {k: (table_from_dict(tables[k], v, k) if k in tables else v) for k, v in data.items()}
         values.setdefault("name", Path(source).stem if source else "controller")
         return cls(**values, source=source)
 

@@ -23,7 +23,6 @@ key and the allowed values.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -34,6 +33,7 @@ import numpy as np
 from tenseg_sim import geometry, kinematics, segment, statics
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.settings import PlannerSettings, RenderSettings
+from tenseg_sim.validation import check_keys, check_number
 
 #: Default spring stiffness [N/m].
 DEFAULT_STIFFNESS = 2000.0
@@ -49,17 +49,7 @@ SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
 
 def _number(table: dict, key: str, prefix: str, *, positive: bool = True) -> float:
-    return _checked(table[key], f"{prefix}{key}", positive=positive)
-
-
-def _checked(value: Any, name: str, *, positive: bool) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(name, f"must be a number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
-        raise ScenarioError(name, f"must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ScenarioError(name, f"must be > 0, got {value!r}")
-    return float(value)
+    return check_number(table[key], f"{prefix}{key}", minimum=0.0 if positive else None)
 
 
 def _vector(table: dict, key: str, prefix: str, length: int) -> tuple[float, ...]:
@@ -67,23 +57,7 @@ def _vector(table: dict, key: str, prefix: str, length: int) -> tuple[float, ...
     name = f"{prefix}{key}"
     if not isinstance(value, (list, tuple)) or len(value) != length:
         raise ScenarioError(name, f"must be a list of {length} numbers, got {value!r}")
-    return tuple(_checked(v, f"{name}[{i}]", positive=False) for i, v in enumerate(value))
-
-
-def _check_keys(table: Any, allowed: set[str], required: set[str], name: str) -> dict:
-    where = name or "top level"
-    if not isinstance(table, dict):
-        raise ScenarioError(name or "scenario", f"must be a table, got {table!r}")
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ScenarioError(
-            f"{name + '.' if name else ''}{unknown[0]}",
-            f"unknown key in {where}; allowed: {', '.join(sorted(allowed))}",
-        )
-    missing = sorted(required - set(table))
-    if missing:
-        raise ScenarioError(f"{name + '.' if name else ''}{missing[0]}", f"missing required key in {where}")
-    return table
+    return tuple(check_number(v, f"{name}[{i}]") for i, v in enumerate(value))
 
 
 @dataclass(frozen=True)
@@ -227,21 +201,21 @@ class Scenario:
 
     @classmethod
     def _from_dict(cls, data: dict, source: str | None) -> Scenario:
-        _check_keys(data, {"name", "robot", "start", "goal", "obstacles", *TABLES},
+        check_keys(data, {"name", "robot", "start", "goal", "obstacles", *TABLES},
                     {"robot", "goal"}, "")
         name = data.get("name", Path(source).stem if source else "scenario")
         if not isinstance(name, str) or not name:
             raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
-        rt = _check_keys(data["robot"], {"segments", "a", "b", "stiffness", "preload"},
+        rt = check_keys(data["robot"], {"segments", "a", "b", "stiffness", "preload"},
                          {"segments", "a", "b"}, "robot")
         robot = Robot(
             segments=rt["segments"], a=_number(rt, "a", "robot."), b=_number(rt, "b", "robot."),
             stiffness=_number(rt, "stiffness", "robot.") if "stiffness" in rt else DEFAULT_STIFFNESS,
             preload=_number(rt, "preload", "robot.") if "preload" in rt else DEFAULT_PRELOAD,
         )
-        st = _check_keys(data.get("start", {}), {"q"}, set(), "start")
+        st = check_keys(data.get("start", {}), {"q"}, set(), "start")
         start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
-        gt = _check_keys(data["goal"], {"position"}, {"position"}, "goal")
+        gt = check_keys(data["goal"], {"position"}, {"position"}, "goal")
         goal = _vector(gt, "position", "goal.", 2)
         obstacles_raw = data.get("obstacles", [])
         if not isinstance(obstacles_raw, list):
@@ -249,7 +223,7 @@ class Scenario:
         obstacles = []
         for i, ot in enumerate(obstacles_raw):
             key = f"obstacles[{i}]"
-            _check_keys(ot, {"center", "radius"}, {"center", "radius"}, key)
+            check_keys(ot, {"center", "radius"}, {"center", "radius"}, key)
             obstacles.append(Obstacle(_vector(ot, "center", f"{key}.", 2), _number(ot, "radius", f"{key}.")))
         tables = {key: TABLES[key].from_dict(data[key]) for key in TABLES if key in data}
         return cls(name, robot, goal, start, tuple(obstacles), source=source, **tables)

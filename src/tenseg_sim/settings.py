@@ -6,34 +6,20 @@ keys and bad values raise :class:`ScenarioError` naming ``table.key``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from typing import Any
 
 from tenseg_sim.errors import ScenarioError
+from tenseg_sim.validation import check_keys, check_number
 
 PLANNER_METHODS = ("exact", "coarse-to-fine", "naive")
 SOLVER_NAMES = ("paper", "osqp", "daqp", "pinv")
 
 
-def _table_from_dict(cls: type, table: Any, name: str) -> Any:
-    if not isinstance(table, dict):
-        raise ScenarioError(name, f"must be a table, got {table!r}")
-    allowed = {f.name for f in fields(cls)}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ScenarioError(f"{name}.{unknown[0]}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
-    return cls(**values)
-
-
-def _positive(value: Any, name: str, *, integer: bool = False, minimum: float = 0.0, strict: bool = True) -> None:
-    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-    if isinstance(value, bool) or not ok_type or not math.isfinite(value):
-        kind = "an integer" if integer else "a finite number"
-        raise ScenarioError(name, f"must be {kind}, got {value!r}")
-    if value < minimum or (strict and value == minimum):
-        raise ScenarioError(name, f"must be {'>' if strict else '>='} {minimum:g}, got {value!r}")
+def table_from_dict(cls: type, table: Any, name: str) -> Any:
+    """Build the settings dataclass ``cls`` from a TOML table (its fields are the allowed keys)."""
+    check_keys(table, {f.name for f in fields(cls)}, set(), name)
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in table.items()})
 
 
 @dataclass(frozen=True)
@@ -65,21 +51,21 @@ class PlannerSettings:
             if not isinstance(value, tuple) or len(value) != 2:
                 raise ScenarioError(f"planner.{key}", f"must be [rows, cols], got {value!r}")
             for v, lo, what in zip(value, minimum, ("rows", "cols"), strict=True):
-                _positive(v, f"planner.{key}", integer=True, minimum=lo, strict=False)
+                check_number(v, f"planner.{key}", integer=True, minimum=lo, strict=False)
                 if key == "grid" and v < lo:
                     raise ScenarioError("planner.grid", f"{what} must be >= {lo}, got {v}")
         if self.coarse != (0, 0) and (self.coarse[0] < 3 or self.coarse[1] < 2):
             raise ScenarioError("planner.coarse", f"must be [0, 0] or at least [3, 2], got {list(self.coarse)}")
         if self.method not in PLANNER_METHODS:
             raise ScenarioError("planner.method", f"unknown {self.method!r}; allowed: {', '.join(PLANNER_METHODS)}")
-        _positive(self.margin, "planner.margin", strict=False)
-        _positive(self.width, "planner.width", strict=False)
-        _positive(self.band, "planner.band")
+        check_number(self.margin, "planner.margin", strict=False, minimum=0.0)
+        check_number(self.width, "planner.width", strict=False, minimum=0.0)
+        check_number(self.band, "planner.band", minimum=0.0)
 
     @classmethod
     def from_dict(cls, table: Any) -> PlannerSettings:
         """Validate a ``[planner]`` table."""
-        return _table_from_dict(cls, table, "planner")
+        return table_from_dict(cls, table, "planner")
 
 
 @dataclass(frozen=True)
@@ -104,11 +90,11 @@ class StepSettings:
     horizon: float = 0.2
 
     def __post_init__(self) -> None:
-        _positive(self.margin, "step.margin", strict=False)
-        _positive(self.dq_max, "step.dq_max")
-        _positive(self.recovery, "step.recovery", strict=False)
-        _positive(self.relax_weight, "step.relax_weight")
-        _positive(self.horizon, "step.horizon", strict=False)
+        check_number(self.margin, "step.margin", strict=False, minimum=0.0)
+        check_number(self.dq_max, "step.dq_max", minimum=0.0)
+        check_number(self.recovery, "step.recovery", strict=False, minimum=0.0)
+        check_number(self.relax_weight, "step.relax_weight", minimum=0.0)
+        check_number(self.horizon, "step.horizon", strict=False, minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -143,8 +129,8 @@ class LoopSettings:
 
     def __post_init__(self) -> None:
         for key in ("rate", "ee_step", "lookahead", "goal_tolerance", "settle_speed", "stall_time", "timeout"):
-            _positive(getattr(self, key), f"loop.{key}")
-        _positive(self.hold_time, "loop.hold_time", strict=False)
+            check_number(getattr(self, key), f"loop.{key}", minimum=0.0)
+        check_number(self.hold_time, "loop.hold_time", strict=False, minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -163,10 +149,10 @@ class RenderSettings:
 
     def __post_init__(self) -> None:
         for key in ("width", "height"):
-            _positive(getattr(self, key), f"render.{key}", integer=True)
+            check_number(getattr(self, key), f"render.{key}", integer=True, minimum=0.0)
             if getattr(self, key) % 2:
                 raise ScenarioError(f"render.{key}", f"must be even (H.264), got {getattr(self, key)}")
-        _positive(self.fps, "render.fps", integer=True)
+        check_number(self.fps, "render.fps", integer=True, minimum=0.0)
         if self.width > 1920 or self.height > 1080:
             raise ScenarioError("render", f"frame must be at most 1920x1080 (the offscreen buffer), got "
                                           f"{self.width}x{self.height}")
@@ -174,4 +160,4 @@ class RenderSettings:
     @classmethod
     def from_dict(cls, table: Any) -> RenderSettings:
         """Validate a ``[render]`` table."""
-        return _table_from_dict(cls, table, "render")
+        return table_from_dict(cls, table, "render")
