@@ -128,7 +128,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     out = Path(args.out)
     _run_folder(out, args.force)
     result = simulation.run(sc, Controller.load(args.controller))
-    files = record.write_run(result, out)
+    files = record.write_run(result, out)  # written before rendering, so a render failure loses no data
     plots.plot_run(result, out / "plot.png")
     if not args.no_video:
         from tenseg_sim.render import render_video
