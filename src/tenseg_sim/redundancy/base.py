@@ -106,21 +106,13 @@ def _check(G, h, keys, lb, ub, Je, dp, dq):
 
 
 def max_violation(problem: StepProblem, dq: NDArray) -> float:
-    """Largest violation of the safety rows and the limits (0 when all hold)."""
+    """Largest violation of the safety rows and the limits (0 when all hold).
+
+    Plain numpy, independent of the compiled :func:`_check` that :meth:`Solver.solve`
+    uses, so the tests check the guard against a second implementation.
+    """
     p = problem
     v = max(0.0, float((p.lb - dq).max()), float((dq - p.ub).max()))
     if p.h.size:
         v = max(v, float((p.h - p.G @ dq).max()))
     return v
-
-
-def active_keys(problem: StepProblem, dq: NDArray, tol: float = 1e-9) -> NDArray:
-    """Keys of the safety rows that hold with equality at ``dq``."""
-    if not problem.G.size:
-        return np.empty(0, dtype=np.int64)
-    return problem.keys[problem.G @ dq - problem.h <= tol]
-
-
-def ee_error(problem: StepProblem, dq: NDArray) -> float:
-    """``|J_e dq - dp|`` [m]."""
-    return float(np.linalg.norm(problem.ee_jacobian @ dq - problem.dp))
