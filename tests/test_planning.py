@@ -129,10 +129,16 @@ def _scenario(goal, obstacles, start=(0.1,) * 10):
     return Scenario("e", Robot(10, 0.03, 0.05), goal, start, tuple(Obstacle(c, r) for c, r in obstacles))
 
 
-def test_start_blocked_by_inflated_obstacle_is_reported():
+def test_start_inside_an_inflated_circle_is_planned_from_and_the_circle_shrinks_only_to_the_start():
+    """The inflation is a conservative body cover: a start whose body clears the obstacle is not refused."""
     sc = _scenario((0.3, 0.4), [((0.84, 0.37), 0.03)])
-    with pytest.raises(PlanningError, match=r"start end effector .* inside obstacles\[0\]"):
-        planning.plan(sc)
+    p0 = kinematics.forward(sc.start, 0.05)[1]
+    full = 0.03 + np.hypot(0.03, 0.05) + 0.01
+    assert np.linalg.norm(p0 - (0.84, 0.37)) < full  # the start end effector is inside the usual inflation
+    path = planning.plan(sc)
+    assert path.circles.radii[0] == pytest.approx(0.999 * np.linalg.norm(p0 - (0.84, 0.37)))
+    d = geometry.point_segment_distance(path.circles.centers[0], path.waypoints[:-1], path.waypoints[1:])
+    assert np.all(d > path.circles.radii[0])
 
 
 def test_goal_blocked_by_margin_is_reported():

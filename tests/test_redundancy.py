@@ -5,7 +5,8 @@ from hypothesis import strategies as st
 
 from tenseg_sim import kinematics, redundancy
 from tenseg_sim.errors import SolverError, UnknownNameError
-from tenseg_sim.redundancy import build, kkt_residuals, make_solver, max_violation
+from tenseg_sim.redundancy import SAFETY_TOL, build, kkt_residuals, make_solver, max_violation
+from tenseg_sim.redundancy.problem import step_bounds
 from tenseg_sim.segment import working_limit
 from tenseg_sim.settings import StepSettings
 
@@ -36,11 +37,11 @@ def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
             centers.append(c)
             radii.append(r)
     centers = np.array(centers).reshape(-1, 2)
-    args = (B, RB, centers, np.array(radii), QMAX, step, activation)
+    args = (A, B, RB, centers, np.array(radii), QMAX, step, activation)
     if dp_scale is not None:
         return build(q, rng.normal(size=2) * dp_scale, *args)
     probe = build(q, np.zeros(2), *args)
-    dq0 = rng.uniform(-0.5, 0.5, n) * step.dq_max
+    dq0 = rng.uniform(-0.5, 0.5, n) * step_bounds(n, A, B, step)
     slope = probe.G @ dq0
     shrink = np.min(probe.h[slope < 0] / slope[slope < 0], initial=1.0)  # rows hold for alpha <= shrink
     dq0 *= min(1.0, shrink)
@@ -114,11 +115,11 @@ def conflict_problem():
     q = np.full(6, 0.3)
     k = kinematics.evaluate(q, B)
     step = StepSettings(margin=0.01)
-    dp = k.ee_jacobian @ np.full(6, 0.5 * step.dq_max)
+    dp = k.ee_jacobian @ (0.5 * step_bounds(6, A, B, step))
     dp *= 0.01 / np.linalg.norm(dp)
     r = 0.03
     center = k.ee + (r + RB + step.margin + 0.001) * dp / np.linalg.norm(dp)
-    return build(q, dp, B, RB, center[None], np.array([r]), QMAX, step)
+    return build(q, dp, A, B, RB, center[None], np.array([r]), QMAX, step)
 
 
 @pytest.mark.parametrize("name", ["daqp", "osqp", "paper"])
@@ -152,7 +153,7 @@ def test_rows_already_violated_ask_only_for_bounded_recovery():
     joints, _ = kinematics.forward(q, B)
     step = StepSettings(margin=0.01, recovery=0.0)
     centre = joints[2] + np.array([0.0, RB + 0.02 + 0.005])  # inside d0 = r + RB + margin
-    p = build(q, np.zeros(2), B, RB, centre[None], np.array([0.02]), QMAX, step)
+    p = build(q, np.zeros(2), A, B, RB, centre[None], np.array([0.02]), QMAX, step)
     assert np.any(p.distance < 0) and np.all(p.h <= 0)
     r = make_solver("daqp").solve(p)
     assert r.status == "optimal" and max_violation(p, r.dq) <= 1e-9
@@ -170,7 +171,7 @@ def test_no_returned_step_violates_a_safety_row_or_limit(seed, n, m, scale):
     for name in ("daqp", "osqp", "paper"):
         r = make_solver(name).solve(p)
         assert max_violation(p, r.dq) <= 1e-9
-        assert np.all(np.abs(r.dq) <= StepSettings().dq_max + 1e-12)
+        assert np.all(np.abs(r.dq) <= step_bounds(n, A, B, StepSettings()) + SAFETY_TOL)
 
 
 def test_paper_fallback_on_conflicting_push_outs_keeps_the_rows_it_reports():
@@ -180,7 +181,7 @@ def test_paper_fallback_on_conflicting_push_outs_keeps_the_rows_it_reports():
     step = StepSettings(recovery=0.01)
     # two obstacles pressing joint 3 from opposite sides, both inside its safety distance
     centres = np.array([joints[2] + [0.0, RB + 0.012], joints[2] - [0.0, RB + 0.012]])
-    p = build(q, np.array([0.005, 0.0]), B, RB, centres, np.array([0.01, 0.01]), QMAX, step)
+    p = build(q, np.array([0.005, 0.0]), A, B, RB, centres, np.array([0.01, 0.01]), QMAX, step)
     assert np.sum(p.h > 0) >= 2
     for name in ("paper", "daqp", "osqp"):
         r = make_solver(name).solve(p)

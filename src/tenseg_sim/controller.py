@@ -10,8 +10,10 @@ A preset (``controllers/<name>.toml``)::
     grid = [201, 201]
     [step]                       # StepSettings fields (margin, dq_max, recovery, relax_weight)
     margin = 0.01
-    [loop]                       # LoopSettings fields (rate, ee_step, timeout, ...)
+    [loop]                       # LoopSettings fields (rate, speed, lookahead, ...)
     rate = 100.0
+    [tracking]                   # TrackingSettings fields (bandwidth, min_tension)
+    bandwidth = 12.0
 
 ``--controller NAME|FILE`` takes a shipped name or a path. Shipped presets
 are looked up in ``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's
@@ -27,7 +29,14 @@ from pathlib import Path
 from typing import Any
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
-from tenseg_sim.settings import SOLVER_NAMES, LoopSettings, PlannerSettings, StepSettings, table_from_dict
+from tenseg_sim.settings import (
+    SOLVER_NAMES,
+    LoopSettings,
+    PlannerSettings,
+    StepSettings,
+    TrackingSettings,
+    table_from_dict,
+)
 from tenseg_sim.validation import check_keys
 
 
@@ -53,6 +62,7 @@ class Controller:
             the fields it sets).
         step: Step QP settings.
         loop: Control-loop settings.
+        tracking: Joint-level tracker settings.
         description: One line for humans.
         source: File it was read from.
     """
@@ -62,6 +72,7 @@ class Controller:
     planner: PlannerSettings = PlannerSettings()
     step: StepSettings = StepSettings()
     loop: LoopSettings = LoopSettings()
+    tracking: TrackingSettings = TrackingSettings()
     description: str = ""
     source: str | None = field(default=None, compare=False)
 
@@ -96,7 +107,7 @@ class Controller:
     def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Controller:
         """Build a preset from parsed TOML (unknown keys are errors)."""
         check_keys(data, {f.name for f in fields(cls)} - {"source"}, set(), "")
-        tables = {"planner": PlannerSettings, "step": StepSettings, "loop": LoopSettings}
+        tables = {"planner": PlannerSettings, "step": StepSettings, "loop": LoopSettings, "tracking": TrackingSettings}
         values = {k: (table_from_dict(tables[k], v, k) if k in tables else v) for k, v in data.items()}
         values.setdefault("name", Path(source).stem if source else "controller")
         return cls(**values, source=source)

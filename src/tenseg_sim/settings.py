@@ -74,27 +74,31 @@ class StepSettings:
 
     Attributes:
         margin: Clearance added to ``d0_j = r_j + sqrt(a^2+b^2)`` [m].
-        dq_max: Per-step bound ``|dq_i| <=`` this [rad].
+        dq_max: Per-step bound ``|dq_i| <=`` this [rad]; at the control rate it
+            bounds the reference's joint speeds.
+        point_step: Largest displacement of any body point in one step [m]:
+            the step box bounds each joint's share of it, ``dq_max_s <=
+            point_step / R_s`` (:func:`tenseg_sim.redundancy.problem.step_bounds`),
+            and :class:`~tenseg_sim.reference.Reference` scales down a step whose
+            combined motion exceeds it.
         recovery: Largest push-out asked of a row already violated at the
             current pose, per step [m]; 0 asks only for no further approach.
         relax_weight: Weight ``W`` of ``W |J_e dq - dp|^2`` in the relaxed
             problem used when the end-effector equality is infeasible [1/m^2].
-        horizon: Drift compensation of the rows: the approach the measured
-            joint velocity will still make in this time is reserved [s].
     """
 
     margin: float = 0.01
-    dq_max: float = 0.05
-    recovery: float = 0.0005
+    dq_max: float = 0.01
+    point_step: float = 0.002
+    recovery: float = 0.0002
     relax_weight: float = 1e6
-    horizon: float = 0.2
 
     def __post_init__(self) -> None:
         check_number(self.margin, "step.margin", strict=False, minimum=0.0)
         check_number(self.dq_max, "step.dq_max", minimum=0.0)
+        check_number(self.point_step, "step.point_step", minimum=0.0)
         check_number(self.recovery, "step.recovery", strict=False, minimum=0.0)
         check_number(self.relax_weight, "step.relax_weight", minimum=0.0)
-        check_number(self.horizon, "step.horizon", strict=False, minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -105,32 +109,79 @@ class LoopSettings:
         rate: Control rate [Hz]; the physics runs ``1 / (rate * timestep)``
             steps per control step.
         ee_step: Arc-length spacing of the resampled path the loop follows [m].
-        lookahead: The path target advances once the end effector is within
-            this distance of it, and each step asks for at most this
-            end-effector displacement [m]; with the robot's lag it sets the
-            speed.
+        speed: Top speed of the reference end effector along the path [m/s].
+        accel: Its acceleration and braking [m/s^2].
+        lookahead: The reference end effector is steered towards the path
+            point this far ahead of it [m].
         goal_tolerance: Success radius about the goal [m].
         settle_speed: Success also needs every joint slower than this [rad/s].
-        stall_time: Stop when the target has not advanced and the goal
-            distance has not shrunk for this long [s].
-        timeout: Stop after this much simulated time [s].
-        hold_time: After a stop, hold the shape (commands for the measured
-            pose) for this long, still checking contacts [s].
+        stall_time: Stop when neither the reference has advanced along the
+            path nor the body's distance to the goal has shrunk for this long [s].
+        time_factor: The time budget is ``time_factor`` times the expected
+            motion time (planned length over ``speed``) plus ``time_margin``.
+        time_margin: Added to the time budget [s].
+        timeout: Hard cap on the simulated time, 0 for none [s].
+        hold_time: After a stop, hold the reference for this long, still
+            checking contacts [s].
+        slow_error: Share of its clearance (at most ``step.margin``) that a
+            link's tracking error (the largest distance of a point of the
+            link from where the reference puts it) may take before the
+            reference slows down.
+        stop_error: Share at which the reference stops advancing.
+        fault_error: Share that stops the run (a fault); below 1, so that
+            the body never reaches an obstacle.
     """
 
     rate: float = 100.0
     ee_step: float = 0.002
-    lookahead: float = 0.03
+    speed: float = 0.1
+    accel: float = 0.2
+    lookahead: float = 0.01
     goal_tolerance: float = 0.005
     settle_speed: float = 0.05
     stall_time: float = 2.0
-    timeout: float = 60.0
+    time_factor: float = 3.0
+    time_margin: float = 5.0
+    timeout: float = 0.0
     hold_time: float = 0.5
+    slow_error: float = 0.25
+    stop_error: float = 0.5
+    fault_error: float = 0.9
 
     def __post_init__(self) -> None:
-        for key in ("rate", "ee_step", "lookahead", "goal_tolerance", "settle_speed", "stall_time", "timeout"):
+        for key in ("rate", "ee_step", "speed", "accel", "lookahead", "goal_tolerance", "settle_speed", "stall_time",
+                    "time_factor"):
             check_number(getattr(self, key), f"loop.{key}", minimum=0.0)
-        check_number(self.hold_time, "loop.hold_time", strict=False, minimum=0.0)
+        for key in ("time_margin", "timeout", "hold_time"):
+            check_number(getattr(self, key), f"loop.{key}", strict=False, minimum=0.0)
+        for key in ("slow_error", "stop_error", "fault_error"):
+            check_number(getattr(self, key), f"loop.{key}", minimum=0.0)
+        if not self.slow_error < self.stop_error < self.fault_error < 1.0:
+            raise ScenarioError("loop.slow_error", "must satisfy slow_error < stop_error < fault_error < 1, got "
+                                f"{self.slow_error:g}, {self.stop_error:g}, {self.fault_error:g}")
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """The joint-level tracker (the ``[tracking]`` table of a controller preset).
+
+    Attributes:
+        bandwidth: Closed-loop bandwidth ``w`` of the computed-torque tracker [rad/s].
+        min_tension: Smallest spring tension commanded, as a fraction of the preload.
+        max_tension: Largest spring tension commanded, as a fraction of the preload.
+    """
+
+    bandwidth: float = 12.0
+    min_tension: float = 0.1
+    max_tension: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_number(self.bandwidth, "tracking.bandwidth", minimum=0.0)
+        check_number(self.min_tension, "tracking.min_tension", minimum=0.0)
+        check_number(self.max_tension, "tracking.max_tension", minimum=1.0)
+        if self.min_tension >= 1.0:
+            raise ScenarioError("tracking.min_tension", f"must be < 1 (a fraction of the preload), got "
+                                                        f"{self.min_tension!r}")
 
 
 @dataclass(frozen=True)

@@ -1,24 +1,33 @@
-"""The closed loop in MuJoCo: plan once, then control the tendon-driven robot.
+"""The closed loop in MuJoCo: a kinematic reference, a tracker, and the physics.
 
-At the control rate, :func:`run`
+:func:`run` plans the end-effector path once, then at the control rate
 
-1. reads the measured joint angles from MuJoCo (closed loop),
-2. advances the target along the resampled path once the end effector is
-   within ``lookahead`` of it, and asks for ``dp = target - ee`` (at most
-   ``lookahead`` long),
-3. solves the step QP (:mod:`tenseg_sim.redundancy`) at the measured pose,
-4. maps the joint targets ``q + dq`` to rest lengths by inverse statics and
-   sets the actuator controls,
-5. advances the physics, counting robot-obstacle contacts at every physics
-   step.
+1. measures the joint angles and velocities in MuJoCo,
+2. measures the tracking error of every link, ``e_k``: the largest distance of a point of
+   link ``k`` from where the reference puts it (:func:`tenseg_sim.body.displacements`, exact
+   for rigid links), and relates it to the clearance the reference leaves that link,
+   ``rho = max_k e_k / min(margin, c_k)`` (``c_k`` the reference link's exact clearance),
+3. advances the reference (:class:`~tenseg_sim.reference.Reference`) by one QP step towards a
+   point ``lookahead`` ahead on the path, at a speed that ramps up to ``speed`` and brakes
+   before the goal, and slows down (to a stop) as ``rho`` grows from ``slow_error`` to
+   ``stop_error``,
+4. sets the rest lengths that make the body track the reference
+   (:class:`~tenseg_sim.tracking.Tracker`),
+5. advances the physics, counting robot-obstacle contacts at every physics step.
 
-It finishes when the path is done, the end effector is within
-``goal_tolerance`` of the goal and every joint is slower than
-``settle_speed``; otherwise it stops safely -- holding the measured shape --
-on no progress for ``stall_time``, an infeasible step, or ``timeout``, and
-says why. The physical robot lags its commands; the safety margin absorbs the
-lag and the linearisation error, and the measured tracking error (command
-minus measured pose) is reported.
+**Why the body cannot touch an obstacle.** Every reference pose keeps every link at least the
+margin from every obstacle, or, where the start was closer, no closer than at the start
+(:mod:`tenseg_sim.reference`). Link ``k`` of the real body is never farther than ``e_k`` from
+the reference link, so it clears by ``c_k - e_k >= (1 - rho) c_k``. The reference stops
+advancing at ``rho = stop_error`` and the run stops (a fault) at ``rho = fault_error < 1``;
+while the reference stands still, the tracker pulls the body back onto it, i.e. away from the
+obstacle. Between two control steps (10 ms) the body moves by its speed times the period,
+which the slack ``1 - fault_error`` has to cover.
+
+It succeeds when the reference has finished the path, the end effector is within
+``goal_tolerance`` of the goal and every joint is slower than ``settle_speed``; otherwise it
+stops safely -- the reference held, the tracker still on -- on a fault, on no progress for
+``stall_time``, on an infeasible step, or when the time budget is spent, and says why.
 """
 
 from __future__ import annotations
@@ -30,34 +39,43 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim import kinematics, model, planning, statics
+from tenseg_sim import body, kinematics, model, planning
 from tenseg_sim.controller import Controller
 from tenseg_sim.errors import SolverError
 from tenseg_sim.monitor import ContactMonitor
-from tenseg_sim.redundancy import build, make_solver
+from tenseg_sim.redundancy import make_solver
+from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
-from tenseg_sim.segment import tension_limit
+from tenseg_sim.tracking import Tracker
 
 
 @dataclass
 class Trajectory:
-    """Per-control-step records (measured in MuJoCo).
+    """Per-control-step records.
 
     Attributes:
         t: Time [s].
-        q: Joint angles, shape (steps, n) [rad].
-        ee: End-effector position, shape (steps, 2) [m].
+        q: Measured joint angles, shape (steps, n) [rad].
+        qdot: Measured joint velocities, shape (steps, n) [rad/s].
+        ee: Measured end-effector position, shape (steps, 2) [m].
+        q_ref: Reference (commanded) joint angles, shape (steps, n) [rad].
         u: Rest-length commands in force, ``u_1_left, u_1_right, ...`` [m].
-        clearance: Minimum robot-obstacle signed distance [m].
-        status: Solver status of the step taken at that time ("" if none).
+        clearance: Minimum robot-obstacle signed distance measured by MuJoCo [m].
+        ref_clearance: Exact clearance of the reference body [m].
+        tracking_error: Largest distance of a body point from the reference body [m].
+        status: Solver status of the reference step taken at that time ("" if none).
         ee_error: End-effector residual of that step [m].
     """
 
     t: list[float] = field(default_factory=list)
     q: list[NDArray] = field(default_factory=list)
+    qdot: list[NDArray] = field(default_factory=list)
     ee: list[NDArray] = field(default_factory=list)
+    q_ref: list[NDArray] = field(default_factory=list)
     u: list[NDArray] = field(default_factory=list)
     clearance: list[float] = field(default_factory=list)
+    ref_clearance: list[float] = field(default_factory=list)
+    tracking_error: list[float] = field(default_factory=list)
     status: list[str] = field(default_factory=list)
     ee_error: list[float] = field(default_factory=list)
 
@@ -100,28 +118,21 @@ class _Loop:
         mujoco.mj_resetDataKeyframe(self.m, self.d, self.m.key("home").id)
         mujoco.mj_forward(self.m, self.d)
         self.monitor = ContactMonitor(self.m)
-        self.solver = make_solver(controller.solver)
-        self.substeps = max(1, round(1.0 / (controller.loop.rate * self.m.opt.timestep)))
+        self.reference = Reference(scenario, controller.step, make_solver(controller.solver))
+        self.tracker = Tracker(self.m, scenario.robot, controller.tracking)
+        self.h = 1.0 / controller.loop.rate
+        self.substeps = max(1, round(self.h / self.m.opt.timestep))
+        seg = np.linalg.norm(np.diff(targets, axis=0), axis=1)
+        self.remaining = np.concatenate((np.cumsum(seg[::-1])[::-1], [0.0]))  # path left after each target [m]
         self.traj = Trajectory()
-        self.q_cmd = np.asarray(scenario.start, dtype=float)
         self.idx = 0
+        self.speed = 0.0
         self.tracking = 0.0
         self.joint_motion = 0.0
+        self.saturated = 0
         self.control_s = self.physics_s = 0.0
         self.statuses: dict[str, int] = {}
-
-    def command(self, q_target: NDArray) -> None:
-        """Command joint targets (rest lengths by inverse statics).
-
-        The step box keeps ``q + dq`` within the working limit unless the physics already carried a joint
-        past it; such targets are commanded as they are (both springs stay in tension up to the tension
-        limit), since clipping them would move the body in a way no safety row checked. Only a joint past
-        the tension limit (snapped through) is clipped.
-        """
-        r = self.sc.robot
-        limit = (1.0 - 1e-6) * tension_limit(r.a, r.b)
-        self.q_cmd = np.clip(q_target, -limit, limit)
-        self.d.ctrl[:] = statics.inverse(self.q_cmd, r.a, r.b, r.stiffness, r.preload, limit).interleaved()
+        self.corrected = self.shortened = 0
 
     def physics(self, steps: int) -> None:
         t = time.perf_counter()
@@ -130,67 +141,131 @@ class _Loop:
             self.monitor.count(self.d)
         self.physics_s += time.perf_counter() - t
 
-    def record(self, q: NDArray, ee: NDArray, status: str = "", error: float = 0.0) -> None:
-        tr = self.traj
+    def deviation(self, q: NDArray) -> tuple[float, float, int]:
+        """Tracking error and its share of the clearance at the measured pose ``q``.
+
+        Returns:
+            ``(e, rho, k)``: the largest distance of a body point from the reference body [m],
+            ``rho = max_k e_k / min(margin, c_k)``, and the link that attains it (for ``pinv``,
+            which has no safety rows, ``c_k`` is ignored).
+        """
+        r, margin = self.sc.robot, self.ctl.step.margin
+        e = body.displacements(q, self.reference.q, r.a, r.b)
+        room = np.full(e.size, margin)
+        if self.sc.obstacles and self.reference.solver.safe:
+            room = np.minimum(room, self.reference.clearances(self.reference.q).min(axis=1))
+        share = e / np.maximum(room, 1e-12)
+        k = int(np.argmax(share))
+        return float(e.max()), float(share[k]), k
+
+    def record(self, q: NDArray, v: NDArray, ee: NDArray, error: float, status: str = "",
+               ee_error: float = 0.0) -> None:
+        tr, r = self.traj, self.sc.robot
         if tr.q:
             self.joint_motion += float(np.sum((q - tr.q[-1]) ** 2))
         tr.t.append(float(self.d.time))
         tr.q.append(q)
+        tr.qdot.append(v)
         tr.ee.append(ee)
+        tr.q_ref.append(self.reference.q.copy())
         tr.u.append(self.d.ctrl.copy())
         tr.clearance.append(self.monitor.clearance(self.d))
+        tr.ref_clearance.append(body.clearance(self.reference.q, r.a, r.b, self.sc.centers, self.sc.radii))
+        tr.tracking_error.append(error)
         tr.status.append(status)
-        tr.ee_error.append(error)
+        tr.ee_error.append(ee_error)
 
-    def step(self, q: NDArray, ee: NDArray) -> tuple[str, float]:
-        """One control step from the measured pose; returns (solver status, ee residual)."""
-        t0 = time.perf_counter()
+    def gate(self, share: float) -> float:
+        """Speed factor from the share ``rho`` of the clearance the tracking error takes: 1 up to ``slow_error``, 0 from ``stop_error``."""
         lp = self.ctl.loop
+        return float(np.clip((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0, 1.0))
+
+    def displacement(self, scale: float) -> NDArray:
+        """The reference end effector's next displacement along the path [m]."""
+        lp = self.ctl.loop
+        ee = kinematics.forward(self.reference.q, self.sc.robot.b)[1]
         while self.idx < len(self.targets) - 1 and np.linalg.norm(self.targets[self.idx] - ee) < lp.lookahead:
             self.idx += 1
         dp = self.targets[self.idx] - ee
-        norm = np.linalg.norm(dp)
-        if norm > lp.lookahead:
-            dp *= lp.lookahead / norm
-        r = self.sc.robot
-        problem = build(q, dp, r.b, r.body_radius, self.sc.centers, self.sc.radii, r.working_limit, self.ctl.step,
-                        qdot=self.d.qvel)
-        result = self.solver.solve(problem)
-        self.command(q + result.dq)
-        self.statuses[result.status] = self.statuses.get(result.status, 0) + 1
+        left = self.remaining[self.idx] + float(np.linalg.norm(dp))
+        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * left))
+        self.speed = min(wanted, self.speed + lp.accel * self.h)
+        norm = float(np.linalg.norm(dp))
+        step = self.speed * self.h
+        return dp * (step / norm) if norm > step else dp
+
+    def step(self, share: float) -> tuple[str, float]:
+        """One control step: advance the reference (unless the gate holds it) and command the tracker."""
+        t0 = time.perf_counter()
+        scale = self.gate(share)
+        status, ee_error = "", 0.0
+        if scale > 0.0:
+            report = self.reference.step(self.displacement(scale))
+            status, ee_error = report.status, report.ee_error
+            self.statuses[status] = self.statuses.get(status, 0) + 1
+            self.corrected += report.corrections > 0
+            self.shortened += report.scale < 1.0
+        else:
+            self.speed = 0.0
+            self.reference.hold()
+        self.command()
         self.control_s += time.perf_counter() - t0
-        return result.status, result.ee_error
+        return status, ee_error
+
+    def command(self) -> None:
+        """Rest lengths that make the body track the reference."""
+        ref = self.reference
+        ctrl, saturated = self.tracker.command(self.d.qpos.copy(), self.d.qvel.copy(), ref.q, ref.dq / self.h)
+        self.d.ctrl[:] = ctrl
+        self.saturated += int(saturated.any())
+
+    def finished(self) -> bool:
+        """Whether the reference end effector has arrived at the end of the path (within 0.1 mm)."""
+        ee = kinematics.forward(self.reference.q, self.sc.robot.b)[1]
+        return self.idx == len(self.targets) - 1 and float(np.linalg.norm(ee - self.targets[-1])) < 1e-4
+
+    def budget(self) -> float:
+        """Simulated-time budget: a multiple of the expected motion time, capped by ``timeout`` if set [s]."""
+        lp = self.ctl.loop
+        expected = self.remaining[0] / lp.speed + lp.speed / lp.accel
+        budget = lp.time_factor * expected + lp.time_margin
+        return min(budget, lp.timeout) if lp.timeout > 0 else budget
 
     def loop(self) -> tuple[bool, str]:
         lp, goal = self.ctl.loop, np.asarray(self.sc.goal)
+        budget = self.budget()
         best, last_progress, last_idx = np.inf, 0.0, 0
-        status, error = "", 0.0
+        status, ee_error = "", 0.0
         while True:
-            q = self.d.qpos.copy()
+            q, v = self.d.qpos.copy(), self.d.qvel.copy()
             ee = kinematics.forward(q, self.sc.robot.b)[1]
-            self.tracking = max(self.tracking, float(np.max(np.abs(self.q_cmd - q))))
-            self.record(q, ee, status, error)
+            error, share, link = self.deviation(q)
+            self.tracking = max(self.tracking, error)
+            self.record(q, v, ee, error, status, ee_error)
             t, dist = float(self.d.time), float(np.linalg.norm(ee - goal))
-            if self.idx == len(self.targets) - 1 and dist < lp.goal_tolerance and \
-                    np.max(np.abs(self.d.qvel)) < lp.settle_speed:
+            if share > lp.fault_error:
+                return False, (f"fault at t = {t:.3f} s: link_{link} is off the reference by {share:.0%} of the "
+                               f"clearance it has (tracking error {1e3 * error:.1f} mm)")
+            if self.finished() and dist < lp.goal_tolerance and np.max(np.abs(v)) < lp.settle_speed:
                 return True, "reached the goal"
             if self.idx > last_idx or dist < best - 1e-4:
                 best, last_progress, last_idx = min(best, dist), t, self.idx
             if t - last_progress > lp.stall_time:
                 return False, f"no progress for {lp.stall_time:g} s (goal {dist:.4f} m away)"
-            if t >= lp.timeout:
-                return False, f"timeout after {lp.timeout:g} s (goal {dist:.4f} m away)"
+            if t >= budget:
+                return False, f"timeout: the time budget of {budget:.1f} s is spent (goal {dist:.4f} m away)"
             try:
-                status, error = self.step(q, ee)
+                status, ee_error = self.step(share)
             except SolverError as exc:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.physics(self.substeps)
 
-    def hold(self, success: bool) -> None:
-        """Keep the last command (success) or hold the measured shape (stop) for ``hold_time``, counting contacts."""
-        if not success:
-            self.command(self.d.qpos.copy())
-        self.physics(round(self.ctl.loop.hold_time / self.m.opt.timestep))
+    def hold(self) -> None:
+        """Hold the reference for ``hold_time`` with the tracker on, still counting contacts."""
+        self.reference.hold()
+        for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
+            self.command()
+            self.physics(self.substeps)
 
 
 def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
@@ -214,17 +289,19 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
     targets = planning.resample(path.waypoints, ctl.loop.ee_step)[1:]
     lp = _Loop(scenario, ctl, targets)
     success, reason = lp.loop()
-    lp.hold(success)
-    q_end = lp.d.qpos.copy()
+    lp.hold()
+    q_end, v_end = lp.d.qpos.copy(), lp.d.qvel.copy()
     ee_end = kinematics.forward(q_end, scenario.robot.b)[1]
-    lp.record(q_end, ee_end)
+    lp.record(q_end, v_end, ee_end, lp.deviation(q_end)[0])
     tr = lp.traj.arrays()
+    contacts = lp.monitor.contacts
     metrics = {
-        "success": bool(success and lp.monitor.contacts == 0),
-        "reason": reason if lp.monitor.contacts == 0 else f"{reason}; but {lp.monitor.contacts} contacts",
-        "contacts": lp.monitor.contacts,
+        "success": bool(success and contacts == 0),
+        "reason": reason if contacts == 0 else f"{reason}; but {contacts} contacts",
+        "contacts": contacts,
         "first_contact": lp.monitor.first_contact,
         "min_clearance": float(np.min(tr["clearance"])) if lp.monitor.has_obstacles else None,
+        "min_reference_clearance": float(np.min(tr["ref_clearance"])) if lp.monitor.has_obstacles else None,
         "final_error": float(np.linalg.norm(ee_end - np.asarray(scenario.goal))),
         "path_length": float(np.sum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))),
         "planned_length": path.length,
@@ -233,6 +310,9 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
         "max_ee_step_error": float(np.max(tr["ee_error"])),
         "step_status": lp.statuses,
         "steps": int(sum(lp.statuses.values())),
+        "corrected_steps": lp.corrected,
+        "shortened_steps": lp.shortened,
+        "saturated_steps": lp.saturated,
         "sim_time": float(lp.d.time),
         "wall_time": time.perf_counter() - wall,
         "plan_time": plan_s,

@@ -107,6 +107,56 @@ def inverse(q: ArrayLike, a: float, b: float, k: float, preload: float, limit: f
     return Commands(u_l, u_r, t_l, t_r, stiff)
 
 
+def torque_commands(
+    q: ArrayLike, tau: ArrayLike, a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
+    max_tension: float = 3.0,
+) -> tuple[Commands, NDArray]:
+    """Rest lengths that make the springs exert hinge torques ``tau`` at the angles ``q``.
+
+    With the moment arms ``A_l = b s + a c`` and ``A_r = a c - b s`` (``c, s`` of ``q/2``, both
+    positive inside the tension limit) the torque is ``tau = T_l A_l - T_r A_r``. The tension
+    level is fixed as in :func:`inverse`, ``T_l + T_r = 2 P``, which gives
+    ``T_l = (2 P A_r + tau) / (2 a c)``, as long as both tensions stay at or above
+    ``min_tension * P`` (the springs are cables). A larger torque keeps the slack side at that
+    floor and raises the other, up to ``max_tension * P`` and to the tension at which the joint
+    stiffness would fall below a quarter of its spring part ``k (A_l^2 + A_r^2)``; beyond that
+    the torque is clamped, and reported.
+
+    Args:
+        q: Current joint angles, shape (n,) [rad].
+        tau: Desired hinge torques, shape (n,) [N m].
+        a: Half base width [m].
+        b: Triangle height [m].
+        k: Spring stiffness [N/m].
+        preload: Spring tension at ``q = 0`` [N].
+        min_tension: Smallest tension, as a fraction of the preload.
+        max_tension: Largest tension, as a fraction of the preload.
+
+    Returns:
+        ``(commands, saturated)``: the :class:`Commands` (their ``stiffness`` is the joint
+        stiffness at ``q``) and a boolean mask of the clamped joints.
+    """
+    q = np.atleast_1d(np.asarray(q, dtype=float))
+    tau = np.broadcast_to(np.asarray(tau, dtype=float), q.shape)
+    h = 0.5 * q
+    c, s = np.cos(h), np.sin(h)
+    arm_l, arm_r = b * s + a * c, a * c - b * s
+    ll, lr = spring_lengths(q, a, b)
+    low = min_tension * preload
+    t_l = (2.0 * preload * arm_r + tau) / (2.0 * a * c)
+    t_r = 2.0 * preload - t_l
+    spring = 3.0 * k * (arm_l**2 + arm_r**2)  # 4 x (3/4 of the spring part): the stiffness floor
+    push_l, push_r = t_r < low, t_l < low  # the torque needs the left (right) spring above 2P - low
+    t_l = np.where(push_l, (tau + low * arm_r) / arm_l, np.where(push_r, low, t_l))
+    t_r = np.where(push_r, (low * arm_l - tau) / arm_r, np.where(push_l, low, t_r))
+    cap_l = np.minimum(max_tension * preload, (spring - low * lr) / ll)
+    cap_r = np.minimum(max_tension * preload, (spring - low * ll) / lr)
+    saturated = (t_l > cap_l) | (t_r > cap_r)
+    t_l, t_r = np.minimum(t_l, cap_l), np.minimum(t_r, cap_r)
+    stiff = joint_stiffness(q, a, b, k, t_l, t_r)
+    return Commands(ll - t_l / k, lr - t_r / k, t_l, t_r, stiff), saturated
+
+
 def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: float) -> NDArray:
     """Hinge torque of the springs, tension-only [N m]."""
     ll, lr = spring_lengths(q, a, b)

@@ -3,9 +3,9 @@
 A spec (TOML)::
 
     [base]
-    scenario = "random"     # "random" (the random-scenario generator), a shipped name, or a path
-    obstacles = 5           # random only
-    seeds = "0:9"           # random only; "A:B" includes both ends, or a list
+    scenario = "random"     # a generator (tenseg_sim.generators: random, dense), a shipped name, or a path
+    obstacles = 5           # generators only (default: the generator's own)
+    seeds = "0:9"           # generators only; "A:B" includes both ends, or a list
     [vary]                  # every combination is one episode (cartesian product)
     segments = "3:30"
     controller = ["paper", "osqp", "pinv"]
@@ -40,9 +40,10 @@ from tenseg_sim.errors import ScenarioError, TensegSimError
 #: Columns that measure time and so differ between identical runs.
 TIMING_COLUMNS = ("wall_time", "plan_time", "control_time", "physics_time", "control_step_us")
 #: Metrics columns of every row (missing ones stay empty in failed rows).
-METRICS = ("success", "reason", "contacts", "min_clearance", "final_error", "path_length", "planned_length",
-           "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status", "sim_time",
-           "wall_time", "plan_time", "control_time", "physics_time", "control_step_us", "first_contact")
+METRICS = ("success", "reason", "contacts", "min_clearance", "min_reference_clearance", "final_error", "path_length",
+           "planned_length", "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status",
+           "corrected_steps", "shortened_steps", "saturated_steps", "sim_time", "wall_time", "plan_time",
+           "control_time", "physics_time", "control_step_us", "first_contact")
 PACKAGES = ("tenseg-sim", "mujoco", "numpy", "scipy", "osqp", "daqp", "numba")
 
 
@@ -64,14 +65,14 @@ class Episode:
     """One run of a sweep.
 
     Attributes:
-        scenario: ``random``, a shipped name or a path.
+        scenario: A generator name, a shipped name or a path.
         params: Varied values, e.g. ``{"segments": 10, "controller": "paper", "seed": 3}``.
-        obstacles: Obstacle count of random scenarios.
+        obstacles: Obstacle count of generated scenarios (``None``: the generator's own).
     """
 
     scenario: str
     params: tuple[tuple[str, Any], ...]
-    obstacles: int = 5
+    obstacles: int | None = None
 
     @property
     def id(self) -> str:
@@ -85,15 +86,16 @@ class SweepSpec:
     """What to sweep.
 
     Attributes:
-        scenario: ``random``, a shipped scenario name or a path.
-        obstacles: Obstacles per random scenario.
-        seeds: Seeds of random scenarios (ignored otherwise).
+        scenario: A generator name (:data:`tenseg_sim.generators.GENERATORS`), a shipped
+            scenario name or a path.
+        obstacles: Obstacles per generated scenario (``None``: the generator's own).
+        seeds: Seeds of generated scenarios (ignored otherwise).
         vary: Field name -> values; ``segments``, ``controller``, ``robot.*``,
             ``planner.*``, ``step.*``, ``loop.*``.
     """
 
     scenario: str = "random"
-    obstacles: int = 5
+    obstacles: int | None = None
     seeds: tuple[int, ...] = (0,)
     vary: tuple[tuple[str, tuple], ...] = (("controller", ("daqp",)),)
 
@@ -112,12 +114,19 @@ class SweepSpec:
         if bad:
             raise ScenarioError(f"base.{sorted(bad)[0]}", "unknown key; allowed: obstacles, scenario, seeds", str(path))
         vary = {k: tuple(parse_range(v, f"vary.{k}")) for k, v in data.get("vary", {}).items()}
-        return cls(base.get("scenario", "random"), base.get("obstacles", 5),
+        return cls(base.get("scenario", "random"), base.get("obstacles"),
                    tuple(parse_range(base.get("seeds", 0), "base.seeds")), tuple(vary.items()))
+
+    @property
+    def generated(self) -> bool:
+        """Whether the base scenario comes from a generator (and so varies with the seed)."""
+        from tenseg_sim.generators import GENERATORS
+
+        return self.scenario in GENERATORS
 
     def episodes(self) -> list[Episode]:
         """The cartesian product of the varied values (and seeds, for random scenarios)."""
-        axes = list(self.vary) + ([("seed", self.seeds)] if self.scenario == "random" else [])
+        axes = list(self.vary) + ([("seed", self.seeds)] if self.generated else [])
         names = [k for k, _ in axes]
         return [Episode(self.scenario, tuple(zip(names, combo, strict=True)), self.obstacles)
                 for combo in itertools.product(*(v for _, v in axes))]
@@ -135,15 +144,15 @@ def _controller(params: dict):
 
 
 def _scenario(ep: Episode, params: dict):
-    from tenseg_sim.random_scenario import random_scenario
+    from tenseg_sim.generators import GENERATORS, generate
     from tenseg_sim.scenario import Scenario
 
     robot = {k.split(".", 1)[1]: v for k, v in params.items() if k.startswith("robot.")}
     if "segments" in params:
         robot["segments"] = params["segments"]
-    if ep.scenario == "random":
-        sc = random_scenario(robot.pop("segments", 10), ep.obstacles, params.get("seed", 0),
-                             a=robot.pop("a", 0.03), b=robot.pop("b", 0.05))
+    if ep.scenario in GENERATORS:
+        sc = generate(ep.scenario, params.get("seed", 0), robot.pop("segments", None), ep.obstacles,
+                      robot.pop("a", None), robot.pop("b", None))
     else:
         sc = Scenario.load(ep.scenario)
     return sc.with_robot(**robot) if robot else sc
@@ -186,7 +195,7 @@ def provenance() -> dict[str, str]:
 
 
 def _columns(spec: SweepSpec) -> list[str]:
-    varied = [k for k, _ in spec.vary] + (["seed"] if spec.scenario == "random" else [])
+    varied = [k for k, _ in spec.vary] + (["seed"] if spec.generated else [])
     base = ["episode", "scenario"] + [k for k in varied if k != "segments"] + ["segments"]
     return base + list(METRICS) + ["error", "git_revision"] + [f"version_{p}" for p in PACKAGES]
 

@@ -16,6 +16,7 @@ from tenseg_sim.redundancy.pinv import PinvSolver as PinvSolver
 from tenseg_sim.redundancy.problem import StepProblem as StepProblem
 from tenseg_sim.redundancy.problem import build as build
 from tenseg_sim.redundancy.problem import kkt_residuals as kkt_residuals
+from tenseg_sim.redundancy.problem import point_gaps as point_gaps
 
 SOLVERS: dict[str, type[Solver]] = {
     "paper": PaperSolver,

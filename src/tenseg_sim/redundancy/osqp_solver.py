@@ -19,7 +19,7 @@ from tenseg_sim.redundancy.base import Solver
 from tenseg_sim.redundancy.problem import StepProblem
 
 SETTINGS = {"eps_abs": 1e-8, "eps_rel": 1e-8, "polishing": True, "polish_refine_iter": 10,
-            "max_iter": 20000, "verbose": False, "warm_starting": True}
+            "max_iter": 4000, "verbose": False, "warm_starting": True}
 #: Re-solve settings when polishing fails (the rows then hold only to eps).
 TIGHT = {"eps_abs": 1e-12, "eps_rel": 1e-12}
 _SOLVED = ("solved",)

@@ -26,18 +26,20 @@ a row asks for at most ``recovery`` metres of push-out per step,
 forbids further approach; then ``dq = 0`` satisfies every row, so a step
 always exists.
 
-**Drift compensation.** The physical robot does not stop at once: a row
-approached at rate ``e^T J_i qdot < 0`` will still close about
-``|e^T J_i qdot| horizon`` after the command, so that amount is added to its
-right-hand side (receding rows are not loosened). ``horizon`` (default 0.2
-s) is of the order of the hinge time constant.
+**Exactness.** The rows are linear in ``dq``; :func:`point_gaps` gives the
+exact ``d_ij - d0_j`` at any pose, so that a caller can check the pose a step
+leads to (:mod:`tenseg_sim.reference` does, and corrects the step).
 
-**Limits.** ``lb = max(-dq_max, -q_max - q)``, ``ub = min(dq_max, q_max - q)``,
+**Limits.** The step bound of joint ``s`` is ``dq_max_s = min(dq_max, point_step / R_s)``,
+with ``R_s = 2b (n - s) + b + a`` the longest distance from joint ``s`` to a body point it
+moves: no single joint's step moves any body point by more than ``point_step``, so heavy
+proximal joints (long lever arms) move slowly and the light distal ones carry fast motions.
+``lb = max(-dq_max_s, -q_max - q)``, ``ub = min(dq_max_s, q_max - q)``,
 each clipped so that 0 stays inside (a joint pushed past the working limit by
 the physics may only come back).
 
-**Row activation.** Since ``|e^T J_i dq| <= |e^T J_i|_1 dq_max`` inside the
-box, a row with ``d_ij - d0_j > |e^T J_i|_1 dq_max`` cannot be active for any
+**Row activation.** Since ``|e^T J_i dq| <= sum_s |e^T J_i|_s dq_max_s`` inside the
+box, a row with ``d_ij - d0_j`` above that bound cannot be active for any
 admissible ``dq`` and is left out; this never changes the solution. Rows of
 the fixed joint 1 (zero Jacobian) are left out too: ``dq`` cannot change them.
 """
@@ -97,7 +99,7 @@ class StepProblem(NamedTuple):
 
 
 @numba.njit(cache=True, nogil=True)
-def _rows(q, qdot, horizon, b, centers, d0, dq_max, q_max, recovery, activation):
+def _rows(q, b, centers, d0, bound, q_max, recovery, activation):
     n, m = q.size, centers.shape[0]
     joints, ee, jac, ee_jac = kinematics.kernel(q, b)
     G = np.empty(((n + 1) * m, n))
@@ -111,38 +113,41 @@ def _rows(q, qdot, horizon, b, centers, d0, dq_max, q_max, recovery, activation)
             ex, ey = px - centers[j, 0], py - centers[j, 1]
             d = np.sqrt(ex * ex + ey * ey)
             ex, ey = ex / d, ey / d
-            l1 = 0.0
-            rate = 0.0
+            reach = 0.0  # largest change of the row's linear term inside the step box
             if i == n:
                 for s in range(n):
                     G[k, s] = ex * ee_jac[0, s] + ey * ee_jac[1, s]
-                    l1 += abs(G[k, s])
-                    rate += G[k, s] * qdot[s]
+                    reach += abs(G[k, s]) * bound[s]
             else:  # joint i moves with q_0 .. q_{i-1} only
                 for s in range(i):
                     G[k, s] = ex * jac[i, 0, s] + ey * jac[i, 1, s]
-                    l1 += abs(G[k, s])
-                    rate += G[k, s] * qdot[s]
+                    reach += abs(G[k, s]) * bound[s]
                 G[k, i:] = 0.0
             gap = d - d0[j]
-            drift = min(rate, 0.0) * horizon  # approach the current motion will still make [m]
-            if activation and gap + drift > l1 * dq_max or l1 == 0.0:
+            if activation and gap > reach or reach == 0.0:
                 continue  # cannot become active within the step box
-            h[k] = min(-gap, recovery) - drift
+            h[k] = min(-gap, recovery)
             keys[k] = i * m + j
             dist[k] = gap
             k += 1
     lb = np.empty(n)
     ub = np.empty(n)
     for s in range(n):
-        lb[s] = min(max(-dq_max, -q_max - q[s]), 0.0)
-        ub[s] = max(min(dq_max, q_max - q[s]), 0.0)
+        lb[s] = min(max(-bound[s], -q_max - q[s]), 0.0)
+        ub[s] = max(min(bound[s], q_max - q[s]), 0.0)
     return ee, ee_jac, G[:k], h[:k], keys[:k], dist[:k], lb, ub
+
+
+def step_bounds(n: int, a: float, b: float, settings: StepSettings) -> NDArray:
+    """Per-joint step bounds ``min(dq_max, point_step / R_s)`` [rad] (see the module docstring)."""
+    lever = 2.0 * b * (n - 1 - np.arange(n)) + b + a
+    return np.minimum(settings.dq_max, settings.point_step / lever)
 
 
 def build(
     q: NDArray,
     dp: NDArray,
+    a: float,
     b: float,
     body_radius: float,
     centers: NDArray,
@@ -150,23 +155,21 @@ def build(
     q_max: float,
     settings: StepSettings,
     activation: bool = True,
-    qdot: NDArray | None = None,
 ) -> StepProblem:
     """Assemble the step QP at ``q`` (FK, Jacobians, rows, limits in one compiled call).
 
     Args:
         q: Current joint angles, shape (n,) [rad].
         dp: Desired end-effector displacement, shape (2,) [m].
+        a: Triangle half base width [m].
         b: Triangle height [m].
         body_radius: ``sqrt(a^2 + b^2)`` [m].
         centers: Obstacle centres, shape (m, 2) [m].
         radii: Obstacle radii, shape (m,) [m].
         q_max: Joint working limit [rad].
-        settings: Margin, step bound, recovery, relaxation weight.
+        settings: Margin, step bounds, recovery, relaxation weight.
         activation: Leave out rows that cannot become active (see module
             docstring); ``False`` keeps every row (for tests).
-        qdot: Measured joint velocities [rad/s] (default zero), for the
-            drift compensation of ``settings.horizon``.
 
     Returns:
         The :class:`StepProblem`.
@@ -174,11 +177,39 @@ def build(
     q = np.ascontiguousarray(q, dtype=float)
     centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
     d0 = np.asarray(radii, dtype=float) + (body_radius + settings.margin)
-    qdot = np.zeros(q.size) if qdot is None else np.ascontiguousarray(qdot, dtype=float)
-    ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, qdot, settings.horizon, b, centers, d0, settings.dq_max, q_max,
-                                                 settings.recovery, activation)
+    bound = step_bounds(q.size, a, b, settings)
+    ee, ee_jac, G, h, keys, dist, lb, ub = _rows(q, b, centers, d0, bound, q_max, settings.recovery, activation)
     return StepProblem(q, np.asarray(dp, dtype=float), ee_jac, G, h, keys, dist, lb, ub, ee, settings.relax_weight,
                        centers.shape[0])
+
+
+@numba.njit(cache=True, nogil=True)
+def _gaps(q, b, centers, d0):
+    joints, ee, _, _ = kinematics.kernel(q, b)
+    n, m = q.size, centers.shape[0]
+    out = np.empty((n, m))
+    for i in range(1, n + 1):
+        px, py = (ee[0], ee[1]) if i == n else (joints[i, 0], joints[i, 1])
+        for j in range(m):
+            out[i - 1, j] = np.hypot(px - centers[j, 0], py - centers[j, 1]) - d0[j]
+    return out
+
+
+def point_gaps(q: NDArray, b: float, centers: NDArray, d0: NDArray) -> NDArray:
+    """Exact ``d_ij - d0_j`` of every row at ``q``, whether or not the row is active.
+
+    Args:
+        q: Joint angles, shape (n,) [rad].
+        b: Triangle height [m].
+        centers: Obstacle centres, shape (m, 2) [m].
+        d0: Safety distances ``r_j + sqrt(a^2+b^2) + margin``, shape (m,) [m].
+
+    Returns:
+        Shape (n, m): row ``i - 1`` for point ``i`` (joints 2..n, then the end
+        effector), so that row key ``i * m + j`` is flat index ``key - m`` [m].
+    """
+    return _gaps(np.ascontiguousarray(q, dtype=float), float(b), np.ascontiguousarray(centers, dtype=float).reshape(-1, 2),
+                 np.ascontiguousarray(d0, dtype=float))
 
 
 def kkt_residuals(problem: StepProblem, dq: NDArray) -> dict[str, float]:

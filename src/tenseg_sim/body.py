@@ -1,0 +1,190 @@
+"""Exact planar geometry of the body as rigid convex links, compiled with numba.
+
+The triangles of :mod:`tenseg_sim.geometry` pair up into rigid links: ``link_0`` is the
+fixed lower triangle of segment 1 (apex at joint 1, base at the origin); ``link_k``
+(``k = 1 .. n-1``) is the upper triangle of segment ``k`` and the lower triangle of segment
+``k + 1``, which share their base, a rhombus with vertices ``p_k``, ``c_k + a n_k``,
+``p_{k+1}``, ``c_k - a n_k`` (``c_k = p_k + b u_k`` the base centre, ``u_k`` the link
+direction, ``n_k`` its normal); ``link_n`` is the upper triangle of segment ``n`` (base at the
+end effector). Each link is stored as four vertices (a triangle repeats its last one), so a
+pose is an array of shape ``(n + 1, 4, 2)``. Links ``k`` and ``k + 1`` touch at joint ``k + 1``
+by design; every other pair of links can collide.
+
+A point rigidly attached to ``link_k`` at ``x`` moves with joints ``1 .. k`` (joint ``s``
+rotates every link from ``s`` on about ``p_s``), so its Jacobian column ``s`` is
+``perp(x - p_s) = (-(x_y - p_{s,y}), x_x - p_{s,x})`` for ``s <= k`` and zero otherwise.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_JIT = {"cache": True, "nogil": True}
+
+
+@numba.njit(**_JIT)
+def joint_positions(q: NDArray, b: float) -> NDArray:
+    """Joint centres ``p_1 .. p_n`` and the end effector, shape (n + 1, 2) [m]."""
+    n = q.size
+    out = np.empty((n + 1, 2))
+    out[0, 0], out[0, 1] = b, 0.0
+    theta = 0.0
+    for k in range(n):
+        theta += q[k]
+        step = b if k == n - 1 else 2.0 * b
+        out[k + 1, 0] = out[k, 0] + step * np.cos(theta)
+        out[k + 1, 1] = out[k, 1] + step * np.sin(theta)
+    return out
+
+
+@numba.njit(**_JIT)
+def polygons(q: NDArray, a: float, b: float) -> NDArray:
+    """Vertices of every link, shape (n + 1, 4, 2) [m] (see the module docstring)."""
+    n = q.size
+    p = joint_positions(q, b)
+    out = np.empty((n + 1, 4, 2))
+    out[0, 0, 0], out[0, 0, 1] = 0.0, a
+    out[0, 1, 0], out[0, 1, 1] = b, 0.0
+    out[0, 2, 0], out[0, 2, 1] = 0.0, -a
+    out[0, 3] = out[0, 2]
+    theta = 0.0
+    for k in range(1, n + 1):
+        theta += q[k - 1]
+        ux, uy = np.cos(theta), np.sin(theta)
+        cx, cy = p[k - 1, 0] + b * ux, p[k - 1, 1] + b * uy
+        out[k, 0] = p[k - 1]
+        out[k, 1, 0], out[k, 1, 1] = cx - a * uy, cy + a * ux
+        out[k, 3, 0], out[k, 3, 1] = cx + a * uy, cy - a * ux
+        if k < n:
+            out[k, 2] = p[k]
+        else:
+            out[k, 2] = out[k, 3]
+    return out
+
+
+@numba.njit(**_JIT)
+def _point_segment(px, py, ax, ay, bx, by):
+    ex, ey = bx - ax, by - ay
+    ee = ex * ex + ey * ey
+    t = ((px - ax) * ex + (py - ay) * ey) / ee if ee > 0.0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    cx, cy = ax + t * ex, ay + t * ey
+    return np.hypot(px - cx, py - cy), cx, cy
+
+
+@numba.njit(**_JIT)
+def point_polygon(px: float, py: float, poly: NDArray) -> tuple[float, float, float]:
+    """Distance from a point to a convex polygon (0 inside) and the closest point on it [m]."""
+    best, bx, by = np.inf, px, py
+    inside = True
+    sign = 0.0
+    for e in range(4):
+        ax, ay = poly[e, 0], poly[e, 1]
+        cx, cy = poly[(e + 1) % 4, 0], poly[(e + 1) % 4, 1]
+        if ax == cx and ay == cy:
+            continue
+        cross = (cx - ax) * (py - ay) - (cy - ay) * (px - ax)
+        if cross != 0.0:
+            if sign == 0.0:
+                sign = np.sign(cross)
+            elif np.sign(cross) != sign:
+                inside = False
+        d, qx, qy = _point_segment(px, py, ax, ay, cx, cy)
+        if d < best:
+            best, bx, by = d, qx, qy
+    if inside:
+        return 0.0, px, py
+    return best, bx, by
+
+
+@numba.njit(**_JIT)
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
+    d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    return d1 * d2 < 0.0 and d3 * d4 < 0.0
+
+
+@numba.njit(**_JIT)
+def polygon_polygon(P: NDArray, Q: NDArray) -> tuple[float, float, float, float, float]:
+    """Distance between two convex polygons (0 when they overlap) and a closest pair of points.
+
+    Returns:
+        ``(distance, px, py, qx, qy)`` [m]: ``(px, py)`` on ``P``, ``(qx, qy)`` on ``Q``.
+    """
+    best, wx, wy, vx, vy = np.inf, 0.0, 0.0, 0.0, 0.0
+    for first in range(2):
+        A, Bp = (P, Q) if first == 0 else (Q, P)
+        for i in range(4):
+            d, cx, cy = point_polygon(A[i, 0], A[i, 1], Bp)
+            if d < best:
+                if first == 0:
+                    best, wx, wy, vx, vy = d, A[i, 0], A[i, 1], cx, cy
+                else:
+                    best, wx, wy, vx, vy = d, cx, cy, A[i, 0], A[i, 1]
+    if best > 0.0:  # convex polygons overlap only if a vertex is inside or two edges cross
+        for i in range(4):
+            for j in range(4):
+                if _segments_cross(P[i, 0], P[i, 1], P[(i + 1) % 4, 0], P[(i + 1) % 4, 1],
+                                   Q[j, 0], Q[j, 1], Q[(j + 1) % 4, 0], Q[(j + 1) % 4, 1]):
+                    return 0.0, P[i, 0], P[i, 1], P[i, 0], P[i, 1]
+    return best, wx, wy, vx, vy
+
+
+@numba.njit(**_JIT)
+def obstacle_gaps(q: NDArray, a: float, b: float, centers: NDArray, radii: NDArray) -> NDArray:
+    """Signed clearance of every link to every circle, shape (n + 1, m) [m] (``-r`` when the centre is inside)."""
+    polys = polygons(q, a, b)
+    out = np.empty((polys.shape[0], centers.shape[0]))
+    for k in range(polys.shape[0]):
+        for j in range(centers.shape[0]):
+            out[k, j] = point_polygon(centers[j, 0], centers[j, 1], polys[k])[0] - radii[j]
+    return out
+
+
+@numba.njit(**_JIT)
+def self_gaps(q: NDArray, a: float, b: float) -> NDArray:
+    """Distance between every pair of non-adjacent links, shape (n + 1, n + 1) [m] (``inf`` elsewhere)."""
+    polys = polygons(q, a, b)
+    n1 = polys.shape[0]
+    out = np.full((n1, n1), np.inf)
+    for k in range(n1):
+        for ll in range(k + 2, n1):
+            d = polygon_polygon(polys[k], polys[ll])[0]
+            out[k, ll] = d
+            out[ll, k] = d
+    return out
+
+
+@numba.njit(**_JIT)
+def displacements(q1: NDArray, q2: NDArray, a: float, b: float) -> NDArray:
+    """Largest distance a point of each link has between two poses, shape (n + 1,) [m].
+
+    A rigid motion moves a point ``x`` by ``|(R - I) x + t|``, a convex function of ``x``,
+    so over each convex link it is largest at a vertex: the largest vertex displacement is
+    exact.
+    """
+    p1, p2 = polygons(q1, a, b), polygons(q2, a, b)
+    out = np.zeros(p1.shape[0])
+    for k in range(p1.shape[0]):
+        for v in range(4):
+            out[k] = max(out[k], np.hypot(p1[k, v, 0] - p2[k, v, 0], p1[k, v, 1] - p2[k, v, 1]))
+    return out
+
+
+def clearance(q: ArrayLike, a: float, b: float, centers: ArrayLike, radii: ArrayLike) -> float:
+    """Smallest signed clearance between the body and any circle [m] (``inf`` without circles)."""
+    centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
+    if centers.shape[0] == 0:
+        return float("inf")
+    gaps = obstacle_gaps(np.ascontiguousarray(q, dtype=float), float(a), float(b), centers,
+                         np.ascontiguousarray(radii, dtype=float))
+    return float(gaps.min())
+
+
+def self_clearance(q: ArrayLike, a: float, b: float) -> float:
+    """Smallest distance between two non-adjacent links [m] (``inf`` for n < 2)."""
+    return float(self_gaps(np.ascontiguousarray(q, dtype=float), float(a), float(b)).min(initial=np.inf))

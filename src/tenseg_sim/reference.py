@@ -1,0 +1,171 @@
+"""The kinematic reference: the paper's method, stepped at the reference pose and checked exactly.
+
+The paper's controller is kinematic: each step solves the QP of Section 4 at the current
+configuration and moves the configuration by ``dq``. :class:`Reference` does exactly that
+for a configuration of its own, the *reference* ``q_ref``, which the joint-level tracker
+(:mod:`tenseg_sim.tracking`) makes the physical body follow. Solving at the reference rather
+than at the measured pose keeps the method's guarantee honest: the rows constrain the motion
+of the configuration they are written for, not a command to a body that lags it.
+
+**Smooth enough to track.** A step whose exact motion moves some body point by more than
+``point_step`` (:func:`tenseg_sim.body.displacements`) is scaled down until none does: the
+QP can jump (a row becoming active, a push-out), the body cannot.
+
+**Exact check of every step.** The rows are linearised; the distances they bound are not
+linear. After each solve two sets of exact distances at ``q_ref + dq`` are compared with
+their floors:
+
+* the method's own rows, the gaps ``d_ij - d0_j`` of the disks
+  (:func:`~tenseg_sim.redundancy.point_gaps`): a row clear at ``q_ref`` must stay clear
+  (``gap >= 0``), a row already violated must not get worse (``gap >= gap(q_ref)``);
+* the body itself, the clearance of every link to every obstacle
+  (:func:`tenseg_sim.body.obstacle_gaps`, the exact triangles): at least the margin, or,
+  where it is below the margin at ``q_ref``, no less than there. The disks cover the body,
+  but a disk already violated holds only its centre's distance, and a link can turn about
+  its joint towards the obstacle; this floor is what closes that gap.
+
+A row short of its floor by ``delta`` is tightened by ``1.5 delta`` and the step solved again
+(at most :data:`CORRECTIONS` times); if that does not succeed, or the body is short of its
+floor, the step is shortened, ``alpha dq`` with ``alpha`` halved down to ``2**-10``, and
+otherwise not taken. So no reference pose ever has a distance below its floor, in exact
+arithmetic of the distances: the reference cannot creep into an obstacle, and it never
+touches one (a start pose that touches is refused by :class:`~tenseg_sim.scenario.Scenario`).
+The ``pinv`` baseline, which has no safety rows, gets neither check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim import body
+from tenseg_sim.errors import SolverError
+from tenseg_sim.redundancy import Solver, StepProblem, build, point_gaps
+from tenseg_sim.scenario import Scenario
+from tenseg_sim.settings import StepSettings
+
+#: Re-solves with tightened rows before the step is shortened instead.
+CORRECTIONS = 4
+#: Halvings of the step length tried before the step is dropped.
+HALVINGS = 10
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """What one reference step did.
+
+    Attributes:
+        dq: The increment taken, shape (n,) [rad].
+        status: The solver's status of the first solve (see :class:`~tenseg_sim.redundancy.StepResult`).
+        ee_error: ``|J_e dq - dp|`` of the increment taken [m].
+        corrections: Re-solves with tightened rows the exact check needed.
+        scale: Fraction of the solver's step taken (1 unless scaled to ``point_step`` or shortened).
+        problem: The QP of the first solve.
+        active: Keys of its active rows.
+    """
+
+    dq: NDArray
+    status: str
+    ee_error: float
+    corrections: int
+    scale: float
+    problem: StepProblem
+    active: NDArray
+
+
+class Reference:
+    """The reference configuration and its last increment, advanced one QP step at a time.
+
+    Args:
+        scenario: Robot, start pose (the first reference) and obstacles.
+        settings: Margin, step bounds, recovery and relaxation weight.
+        solver: The redundancy solver.
+    """
+
+    def __init__(self, scenario: Scenario, settings: StepSettings, solver: Solver) -> None:
+        self.scenario, self.settings, self.solver = scenario, settings, solver
+        r = scenario.robot
+        self._args = (r.a, r.b, r.body_radius, scenario.centers, scenario.radii, r.working_limit, settings)
+        self.d0 = scenario.radii + r.body_radius + settings.margin
+        self.q = np.asarray(scenario.start, dtype=float).copy()
+        self.dq = np.zeros_like(self.q)
+
+    def gaps(self, q: NDArray) -> NDArray:
+        """Exact gaps ``d_ij - d0_j`` of the disk rows at ``q``, shape (n * m,) [m] (flat index ``key - m``)."""
+        return point_gaps(q, self.scenario.robot.b, self.scenario.centers, self.d0).reshape(-1)
+
+    def clearances(self, q: NDArray) -> NDArray:
+        """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m]."""
+        r, sc = self.scenario.robot, self.scenario
+        return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii)
+
+    def step(self, dp: NDArray) -> StepReport:
+        """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
+
+        Raises:
+            SolverError: The solver found no admissible step.
+        """
+        first = self.solver.solve(build(self.q, dp, *self._args))
+        problem = first.problem
+        dq, corrections = self._governed(first.dq), 0
+        if self.solver.safe and self.scenario.obstacles:
+            dq, corrections = self._exact(problem, dq)
+        scale = float(np.linalg.norm(dq) / np.linalg.norm(first.dq)) if first.dq.any() else 1.0
+        self.dq = dq
+        self.q = self.q + dq
+        ee_error = float(np.linalg.norm(problem.ee_jacobian @ dq - problem.dp))
+        return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active)
+
+    def hold(self) -> None:
+        """Take no step (the reference stands still)."""
+        self.dq = np.zeros_like(self.q)
+
+    def _governed(self, dq: NDArray) -> NDArray:
+        """``dq`` scaled down until no body point moves by more than ``point_step``."""
+        r, limit = self.scenario.robot, self.settings.point_step
+        for _ in range(3):  # the displacement is nearly linear in the scale: one or two passes
+            moved = float(body.displacements(self.q, self.q + dq, r.a, r.b).max())
+            if moved <= limit:
+                break
+            dq = dq * (0.999 * limit / moved)
+        return dq
+
+    def _admissible(self, floors: NDArray, body_floors: NDArray, dq: NDArray) -> bool:
+        q = self.q + dq
+        return bool((self.gaps(q) >= floors).all() and (self.clearances(q) >= body_floors).all())
+
+    def _exact(self, problem: StepProblem, dq: NDArray) -> tuple[NDArray, int]:
+        """The step corrected until every exact distance is at or above its floor (see the module docstring)."""
+        m = self.scenario.centers.shape[0]
+        floors = np.minimum(self.gaps(self.q), 0.0)
+        body_floors = np.minimum(self.clearances(self.q), self.settings.margin)
+        corrections = 0
+        while corrections < CORRECTIONS:
+            deficit = floors - self.gaps(self.q + dq)
+            if deficit.max() <= 0.0:
+                break
+            short = np.flatnonzero(deficit > 0.0)
+            if not np.isin(short, problem.keys - m).all():  # a row left out by activation: keep every row
+                full = build(self.q, problem.dp, *self._args, activation=False)
+                problem = full._replace(h=_carried(problem, full))
+            h = problem.h.copy()
+            h[np.searchsorted(problem.keys - m, short)] += 1.5 * deficit[short] + 1e-12
+            problem = problem._replace(h=h)
+            corrections += 1
+            try:
+                dq = self._governed(self.solver.solve(problem).dq)
+            except SolverError:
+                break
+        for halving in range(HALVINGS + 1):
+            if self._admissible(floors, body_floors, 0.5**halving * dq):
+                return 0.5**halving * dq, corrections
+        return np.zeros_like(dq), corrections
+
+
+def _carried(active: StepProblem, full: StepProblem) -> NDArray:
+    """Right-hand sides of ``full`` with the tightening already applied to the rows of ``active``."""
+    h = full.h.copy()
+    h[np.searchsorted(full.keys, active.keys)] = active.h
+    return h

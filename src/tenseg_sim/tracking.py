@@ -1,0 +1,83 @@
+"""Joint-level tracking: make the body follow the kinematic reference, whatever its damping.
+
+The springs are the only actuators, but they set every hinge torque independently: at the
+measured angles ``q`` the rest lengths of :func:`tenseg_sim.statics.torque_commands` make the
+two springs of a segment exert any torque ``tau`` (within the cable limits), at a fixed tension
+level. So the chain is fully actuated, and the tracker is a computed-torque controller built from
+the controller's model of the robot (mass matrix and bias forces from MuJoCo, joint stiffness and
+damping from statics)::
+
+    tau = M(q) (2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q)
+
+``w`` is the closed-loop bandwidth [rad/s]. The first term places the error dynamics of the
+heavy (proximal, slow) modes at a critically damped ``w``; the last term is the springs' own
+stiffness ``K`` about the reference, which dominates for the light distal hinges whose modes are
+far faster than the control rate (there the springs themselves servo to the reference and the
+hinge damping, far above critical for a light hinge, settles them). The reference is a sequence
+of QP steps, so its velocity jumps; its acceleration is not fed forward (measured: feeding the
+finite-difference acceleration forward kicked the body by up to 18 mm when the reference stopped). The hinge damping ``c`` is
+fed forward along the reference velocity only: cancelling it with the measured velocity would
+leave the light hinges undamped. No term depends on the damping being uniform or critical,
+which is what lets one controller drive lightly damped and overdamped robots alike.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim import statics
+from tenseg_sim.scenario import Robot
+from tenseg_sim.settings import TrackingSettings
+
+
+class Tracker:
+    """Computed-torque tracking through the spring tensions.
+
+    Args:
+        model: The controller's model of the robot (nominal parameters); only its inertia and
+            hinge damping are used.
+        robot: Geometry, spring stiffness and preload the statics assume.
+        settings: Bandwidth and the tension range.
+    """
+
+    def __init__(self, model: mujoco.MjModel, robot: Robot, settings: TrackingSettings) -> None:
+        self.model, self.robot, self.settings = model, robot, settings
+        self.data = mujoco.MjData(model)
+        self.damping = model.dof_damping.copy()
+        n = model.nv
+        self._mass = np.empty((n, n))
+        self._bias = np.empty(n)
+
+    def torque(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray) -> NDArray:
+        """The hinge torques that drive ``(q, v)`` onto the reference [N m].
+
+        Args:
+            q: Measured joint angles [rad].
+            v: Estimated joint velocities [rad/s].
+            q_ref: Reference angles [rad].
+            v_ref: Reference velocities [rad/s].
+        """
+        m, d, r = self.model, self.data, self.robot
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_crb(m, d)
+        mujoco.mj_fullM(m, d, self._mass)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_rne(m, d, 0, self._bias)
+        w = self.settings.bandwidth
+        e = q_ref - q
+        acc = 2.0 * w * (v_ref - v) + w * w * e
+        ratio = (r.b / r.a) * np.tan(0.5 * q)
+        stiffness = statics.joint_stiffness(q, r.a, r.b, r.stiffness, r.preload * (1 - ratio), r.preload * (1 + ratio))
+        return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e
+
+    def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray) -> tuple[NDArray, NDArray]:
+        """Actuator controls (rest lengths, ``u_1_left, u_1_right, ...``) [m] and the saturated joints."""
+        r = self.robot
+        tau = self.torque(q, v, q_ref, v_ref)
+        cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,
+                                                 self.settings.min_tension, self.settings.max_tension)
+        return cmd.interleaved(), saturated
