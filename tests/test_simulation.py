@@ -1,14 +1,18 @@
 """The contact-free assertion tests: closed-loop runs in MuJoCo."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from tenseg_sim import render, simulation
+from tenseg_sim import render, simulation, statics, tracking
 from tenseg_sim.controller import Controller
 from tenseg_sim.errors import PlanningError, ScenarioError, UnknownNameError
+from tenseg_sim.generators import generate
 from tenseg_sim.random_scenario import random_scenario
 from tenseg_sim.scenario import Obstacle, Scenario
 
@@ -90,3 +94,41 @@ def test_mp4_decodes_with_expected_frames_and_size(tmp_path):
 def test_unknown_controller_lists_the_presets():
     with pytest.raises(UnknownNameError, match="available: daqp, osqp, paper, pinv"):
         simulation.run(Scenario.load("free"), "fastest")
+
+
+CREEP = Path(__file__).parent / "data" / "creep-20.toml"
+
+
+@pytest.mark.parametrize("controller", ["paper", "osqp", "daqp"])
+def test_the_creep_fixture_has_no_contacts_with_any_safe_preset(controller):
+    """Issue 9: this start lies inside the disk rows' margin; every safe preset crept into obstacle_5 before."""
+    m = simulation.run(Scenario.load(CREEP), controller).metrics
+    assert m["contacts"] == 0, m["first_contact"]
+    assert m["min_clearance"] > 0 and m["min_reference_clearance"] > 0
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 100_000), controller=st.sampled_from(["paper", "daqp"]))
+def test_closed_loop_in_random_dense_scenes_never_touches_an_obstacle(seed, controller):
+    sc = generate("dense", seed, segments=int(np.random.default_rng(seed).integers(4, 16)))
+    ctl = Controller.load(controller)
+    ctl = replace(ctl, loop=replace(ctl.loop, timeout=3.0))
+    try:
+        m = simulation.run(sc, ctl).metrics
+    except PlanningError:
+        return  # no end-effector path to try; the safety of such scenes is not in question
+    assert m["contacts"] == 0, (seed, m["first_contact"])
+    assert m["min_clearance"] > 0
+
+
+def test_a_body_that_does_not_follow_stops_the_reference(monkeypatch):
+    """The tracking gate fires: with the springs frozen at the start command the reference must not run away."""
+    sc = Scenario.load("narrow-gap")
+    held = statics.inverse(sc.start, sc.robot.a, sc.robot.b, sc.robot.stiffness, sc.robot.preload).interleaved()
+    monkeypatch.setattr(tracking.Tracker, "command", lambda self, q, *args: (held, np.zeros(q.size, bool)))
+    r = simulation.run(sc, "daqp")
+    m, tr = r.metrics, r.trajectory.arrays()
+    assert not m["success"] and m["contacts"] == 0
+    assert m["reason"].startswith(("no progress", "fault"))
+    margin = Controller.load("daqp").step.margin
+    assert tr["tracking_error"].max() <= Controller.load("daqp").loop.stop_error * margin + 0.003

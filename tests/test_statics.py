@@ -82,3 +82,25 @@ def test_rest_lengths_hold_joints_at_target_in_mujoco(n):
         while d.time < 8.0:
             mujoco.mj_step(m, d)
         assert np.degrees(np.abs(d.qpos - q).max()) < 0.05
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(st.floats(-LIM, LIM), st.floats(-3.0, 3.0)), min_size=1, max_size=8))
+def test_torque_commands_exert_the_torque_within_the_tension_range_and_flag_the_rest(pairs):
+    q, tau = (np.array(v) for v in zip(*pairs, strict=True))
+    c, saturated = statics.torque_commands(q, tau, A, B, K, P, min_tension=0.1, max_tension=3.0)
+    exerted = statics.torque(q, c.left, c.right, A, B, K)
+    np.testing.assert_allclose(exerted[~saturated], tau[~saturated], atol=1e-9)
+    assert np.all(np.abs(exerted[saturated]) < np.abs(tau[saturated]))
+    assert np.all(c.tension_left >= 0.1 * P - 1e-9) and np.all(c.tension_right >= 0.1 * P - 1e-9)
+    assert np.all(c.tension_left <= 3.0 * P + 1e-9) and np.all(c.tension_right <= 3.0 * P + 1e-9)
+    assert np.all(c.stiffness > 0)
+
+
+def test_zero_torque_commands_are_the_inverse_statics():
+    q = np.linspace(-LIM, LIM, 11)
+    c, saturated = statics.torque_commands(q, np.zeros_like(q), A, B, K, P)
+    ref = statics.inverse(q, A, B, K, P)
+    assert not saturated.any()
+    np.testing.assert_allclose(c.left, ref.left, atol=1e-15)
+    np.testing.assert_allclose(c.right, ref.right, atol=1e-15)

@@ -71,7 +71,7 @@ class Dense(Generator):
         goal = _reachable_goal(rng, robot)
         m = int(rng.integers(8, 15)) if obstacles is None else obstacles
         near = min(m, int(rng.integers(1, 4)))
-        placed = [_near_obstacle(rng, robot, start) for _ in range(near)]
+        placed = [_near_obstacle(rng, robot, start, goal) for _ in range(near)]
         placed += [_far_obstacle(rng, robot, start, goal) for _ in range(m - near)]
         return Scenario(f"dense-s{seed}", robot, (float(goal[0]), float(goal[1])), tuple(start), tuple(placed))
 
@@ -99,7 +99,7 @@ def _reachable_goal(rng: np.random.Generator, robot: Robot) -> np.ndarray:
     raise ScenarioError("goal", "could not draw a reachable goal")
 
 
-def _near_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray) -> Obstacle:
+def _near_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray, goal: np.ndarray) -> Obstacle:
     a, b, rb = robot.a, robot.b, robot.body_radius
     joints = body.joint_positions(np.asarray(start, dtype=float), b)[1:-1]
     for _ in range(MAX_TRIES):
@@ -109,7 +109,8 @@ def _near_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray) ->
         centre = p + u / np.linalg.norm(u) * (r + rng.uniform(a, rb + 0.01))
         gap = body.clearance(start, a, b, centre[None], [r])
         inside = np.min(np.linalg.norm(joints - centre, axis=1)) < r + rb + 0.01 if len(joints) else False
-        if 0.001 <= gap <= 0.01 and inside and np.linalg.norm(centre - (b, 0.0)) > r + rb:
+        if (0.001 <= gap <= 0.01 and inside and np.linalg.norm(centre - (b, 0.0)) > r + rb
+                and np.linalg.norm(centre - goal) > r + 2 * rb):
             return Obstacle((float(centre[0]), float(centre[1])), float(r))
     raise ScenarioError("obstacles", "could not place an obstacle near the start body")
 

@@ -215,7 +215,7 @@ class _Loop:
     def command(self) -> None:
         """Rest lengths that make the body track the reference."""
         ref = self.reference
-        ctrl, saturated = self.tracker.command(self.d.qpos.copy(), self.d.qvel.copy(), ref.q, ref.dq / self.h)
+        ctrl, saturated = self.tracker.command(self.d.qpos.copy(), self.d.qvel.copy(), ref.q - ref.dq, ref.dq / self.h)
         self.d.ctrl[:] = ctrl
         self.saturated += int(saturated.any())
 

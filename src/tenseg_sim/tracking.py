@@ -7,15 +7,18 @@ level. So the chain is fully actuated, and the tracker is a computed-torque cont
 the controller's model of the robot (mass matrix and bias forces from MuJoCo, joint stiffness and
 damping from statics)::
 
-    tau = M(q) (2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q)
+    tau = M(q) (a_ref + 2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q)
 
 ``w`` is the closed-loop bandwidth [rad/s]. The first term places the error dynamics of the
 heavy (proximal, slow) modes at a critically damped ``w``; the last term is the springs' own
 stiffness ``K`` about the reference, which dominates for the light distal hinges whose modes are
 far faster than the control rate (there the springs themselves servo to the reference and the
-hinge damping, far above critical for a light hinge, settles them). The reference is a sequence
-of QP steps, so its velocity jumps; its acceleration is not fed forward (measured: feeding the
-finite-difference acceleration forward kicked the body by up to 18 mm when the reference stopped). The hinge damping ``c`` is
+hinge damping, far above critical for a light hinge, settles them).
+
+``q_ref`` is the reference at the current time and ``v_ref`` its velocity over the coming control
+period, so that the body arrives where the reference will be at the end of it (aiming at the end
+pose instead makes the body lead the reference by one period: 10.4 mm against 5.0 mm of error
+for 20 segments on a smooth 3 s motion). The hinge damping ``c`` is
 fed forward along the reference velocity only: cancelling it with the measured velocity would
 leave the light hinges undamped. No term depends on the damping being uniform or critical,
 which is what lets one controller drive lightly damped and overdamped robots alike.
@@ -50,14 +53,15 @@ class Tracker:
         self._mass = np.empty((n, n))
         self._bias = np.empty(n)
 
-    def torque(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray) -> NDArray:
+    def torque(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray, a_ref: NDArray | None = None) -> NDArray:
         """The hinge torques that drive ``(q, v)`` onto the reference [N m].
 
         Args:
             q: Measured joint angles [rad].
             v: Estimated joint velocities [rad/s].
-            q_ref: Reference angles [rad].
-            v_ref: Reference velocities [rad/s].
+            q_ref: Reference angles now [rad].
+            v_ref: Reference velocities over the coming control period [rad/s].
+            a_ref: Reference accelerations [rad/s^2] (default none).
         """
         m, d, r = self.model, self.data, self.robot
         d.qpos[:], d.qvel[:] = q, v
@@ -70,14 +74,17 @@ class Tracker:
         w = self.settings.bandwidth
         e = q_ref - q
         acc = 2.0 * w * (v_ref - v) + w * w * e
+        if a_ref is not None:
+            acc = acc + a_ref
         ratio = (r.b / r.a) * np.tan(0.5 * q)
         stiffness = statics.joint_stiffness(q, r.a, r.b, r.stiffness, r.preload * (1 - ratio), r.preload * (1 + ratio))
         return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e
 
-    def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray) -> tuple[NDArray, NDArray]:
-        """Actuator controls (rest lengths, ``u_1_left, u_1_right, ...``) [m] and the saturated joints."""
+    def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray,
+                a_ref: NDArray | None = None) -> tuple[NDArray, NDArray]:
+        """Actuator controls (rest lengths, ``u_1_left, u_1_right, ...``) [m] and the saturated joints (see :meth:`torque`)."""
         r = self.robot
-        tau = self.torque(q, v, q_ref, v_ref)
+        tau = self.torque(q, v, q_ref, v_ref, a_ref)
         cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,
                                                  self.settings.min_tension, self.settings.max_tension)
         return cmd.interleaved(), saturated
