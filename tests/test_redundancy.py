@@ -5,15 +5,27 @@ from hypothesis import strategies as st
 
 from tenseg_sim import kinematics, redundancy
 from tenseg_sim.errors import SolverError, UnknownNameError
-from tenseg_sim.redundancy import SAFETY_TOL, build, kkt_residuals, make_solver, max_violation
-from tenseg_sim.redundancy.problem import step_bounds
+from tenseg_sim.redundancy import SAFETY_TOL, Step, StepState, kkt_residuals, make_solver, max_violation
+from tenseg_sim.redundancy.limits import JointWorkingLimit, ObstacleDistance, StepBound
+from tenseg_sim.redundancy.tasks import EndEffector, MinimumMotion
+from tenseg_sim.scenario import Robot
 from tenseg_sim.segment import working_limit
-from tenseg_sim.settings import StepSettings
 
 A, B = 0.03, 0.05
 RB = np.hypot(A, B)
 QMAX = working_limit(A, B)
 EXACT = ("daqp", "osqp")
+BOUND = StepBound()
+
+
+def step_of(margin=0.01, recovery=0.0002):
+    """The paper's step with the given obstacle margin and recovery."""
+    return Step((MinimumMotion(), EndEffector()), (JointWorkingLimit(), BOUND, ObstacleDistance(margin, recovery)))
+
+
+def build(q, dp, centers, radii, step=None, activation=True):
+    state = StepState.evaluate(q, Robot(len(q), A, B), centers, radii, dp)
+    return (step or step_of()).build(state, activation)
 
 
 def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
@@ -23,7 +35,8 @@ def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
     row and limit (a feasible problem); a number draws ``dp ~ N(0, dp_scale^2)``
     (maybe infeasible).
     """
-    step = step or StepSettings()
+    step = step or step_of()
+    margin = step.margin
     q = rng.uniform(-0.6 * QMAX, 0.6 * QMAX, n)
     joints, ee = kinematics.forward(q, B)
     pts = np.vstack((joints[1:], ee)) if n > 1 else ee[None]
@@ -32,20 +45,20 @@ def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
         p = pts[rng.integers(len(pts))]
         r = rng.uniform(0.01, 0.05)
         ang = rng.uniform(0, 2 * np.pi)
-        c = p + (r + RB + step.margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
-        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + step.margin):  # no row violated at q
+        c = p + (r + RB + margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
+        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + margin):  # no row violated at q
             centers.append(c)
             radii.append(r)
     centers = np.array(centers).reshape(-1, 2)
-    args = (A, B, RB, centers, np.array(radii), QMAX, step, activation)
+    args = (centers, np.array(radii), step, activation)
     if dp_scale is not None:
         return build(q, rng.normal(size=2) * dp_scale, *args)
     probe = build(q, np.zeros(2), *args)
-    dq0 = rng.uniform(-0.5, 0.5, n) * step_bounds(n, A, B, step)
+    dq0 = rng.uniform(-0.5, 0.5, n) * BOUND.bound(n, A, B)
     slope = probe.G @ dq0
     shrink = np.min(probe.h[slope < 0] / slope[slope < 0], initial=1.0)  # rows hold for alpha <= shrink
     dq0 *= min(1.0, shrink)
-    return build(q, probe.ee_jacobian @ dq0, *args)
+    return build(q, probe.A @ dq0, *args)
 
 
 @pytest.mark.parametrize("n", [3, 5, 10, 20, 50])
@@ -114,12 +127,11 @@ def conflict_problem():
     """End effector asked to move 10 mm straight into an obstacle 1 mm beyond its safety distance."""
     q = np.full(6, 0.3)
     k = kinematics.evaluate(q, B)
-    step = StepSettings(margin=0.01)
-    dp = k.ee_jacobian @ (0.5 * step_bounds(6, A, B, step))
+    dp = k.ee_jacobian @ (0.5 * BOUND.bound(6, A, B))
     dp *= 0.01 / np.linalg.norm(dp)
     r = 0.03
-    center = k.ee + (r + RB + step.margin + 0.001) * dp / np.linalg.norm(dp)
-    return build(q, dp, A, B, RB, center[None], np.array([r]), QMAX, step)
+    center = k.ee + (r + RB + 0.01 + 0.001) * dp / np.linalg.norm(dp)
+    return build(q, dp, center[None], np.array([r]))
 
 
 @pytest.mark.parametrize("name", ["daqp", "osqp", "paper"])
@@ -151,10 +163,10 @@ def test_safe_solver_refuses_to_return_a_violating_step():
 def test_rows_already_violated_ask_only_for_bounded_recovery():
     q = np.zeros(5)
     joints, _ = kinematics.forward(q, B)
-    step = StepSettings(margin=0.01, recovery=0.0)
     centre = joints[2] + np.array([0.0, RB + 0.02 + 0.005])  # inside d0 = r + RB + margin
-    p = build(q, np.zeros(2), A, B, RB, centre[None], np.array([0.02]), QMAX, step)
-    assert np.any(p.distance < 0) and np.all(p.h <= 0)
+    state = StepState.evaluate(q, Robot(5, A, B), centre[None], [0.02], np.zeros(2))
+    p = step_of(recovery=0.0).build(state)
+    assert np.any(ObstacleDistance().gaps(state) < 0) and np.all(p.h <= 0)
     r = make_solver("daqp").solve(p)
     assert r.status == "optimal" and max_violation(p, r.dq) <= 1e-9
 
@@ -171,17 +183,16 @@ def test_no_returned_step_violates_a_safety_row_or_limit(seed, n, m, scale):
     for name in ("daqp", "osqp", "paper"):
         r = make_solver(name).solve(p)
         assert max_violation(p, r.dq) <= 1e-9
-        assert np.all(np.abs(r.dq) <= step_bounds(n, A, B, StepSettings()) + SAFETY_TOL)
+        assert np.all(np.abs(r.dq) <= BOUND.bound(n, A, B) + SAFETY_TOL)
 
 
 def test_paper_fallback_on_conflicting_push_outs_keeps_the_rows_it_reports():
     """Rows already violated push out against each other: the step is re-solved asking for no approach."""
     q = np.full(4, 0.3)
     joints, ee = kinematics.forward(q, B)
-    step = StepSettings(recovery=0.01)
     # two obstacles pressing joint 3 from opposite sides, both inside its safety distance
     centres = np.array([joints[2] + [0.0, RB + 0.012], joints[2] - [0.0, RB + 0.012]])
-    p = build(q, np.array([0.005, 0.0]), A, B, RB, centres, np.array([0.01, 0.01]), QMAX, step)
+    p = build(q, np.array([0.005, 0.0]), centres, np.array([0.01, 0.01]), step_of(recovery=0.01))
     assert np.sum(p.h > 0) >= 2
     for name in ("paper", "daqp", "osqp"):
         r = make_solver(name).solve(p)

@@ -8,10 +8,9 @@ from hypothesis import strategies as st
 
 from tenseg_sim import body, kinematics
 from tenseg_sim.generators import generate
-from tenseg_sim.redundancy import build, make_solver
+from tenseg_sim.redundancy import Step, make_solver
 from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
-from tenseg_sim.settings import StepSettings
 
 CREEP = Path(__file__).parent / "data" / "creep-20.toml"
 
@@ -26,11 +25,11 @@ def _towards_obstacles(ref, rng):
 
 def _drive(sc, solver, steps, rng):
     """Step a reference; yield (gaps before, gaps after, clearances before, clearances after, dq)."""
-    ref = Reference(sc, StepSettings(), make_solver(solver))
+    ref = Reference(sc, Step(), make_solver(solver))
     for _ in range(steps):
-        before = ref.gaps(ref.q), ref.clearances(ref.q)
-        report = ref.step(_towards_obstacles(ref, rng))
-        yield before[0], ref.gaps(ref.q), before[1], ref.clearances(ref.q), report
+        before = ref.gaps(ref.q)[0], ref.clearances(ref.q)
+        report = ref.advance(_towards_obstacles(ref, rng))
+        yield before[0], ref.gaps(ref.q)[0], before[1], ref.clearances(ref.q), report
 
 
 @settings(max_examples=25, deadline=None)
@@ -38,7 +37,7 @@ def _drive(sc, solver, steps, rng):
 def test_reference_steps_keep_every_exact_distance_at_or_above_its_floor(seed, solver):
     sc = generate("dense", seed)
     rng = np.random.default_rng(seed)
-    margin = StepSettings().margin
+    margin = Step().margin
     for gaps0, gaps1, clear0, clear1, _ in _drive(sc, solver, 60, rng):
         assert np.all(gaps1 >= np.minimum(gaps0, 0.0))
         assert np.all(clear1 >= np.minimum(clear0, margin))
@@ -49,14 +48,14 @@ def test_without_the_exact_check_linear_steps_cross_the_floors():
     sc = Scenario.load(CREEP)
     rng = np.random.default_rng(0)
     solver = make_solver("daqp")
-    ref = Reference(sc, StepSettings(), solver)
+    ref = Reference(sc, Step(), solver)
     crossed = corrected = 0
     for _ in range(300):
         dp = _towards_obstacles(ref, rng)
-        linear = solver.solve(build(ref.q, dp, *ref._args)).dq
-        floors = np.minimum(ref.gaps(ref.q), 0.0)
-        crossed += bool((ref.gaps(ref.q + linear) < floors).any())
-        report = ref.step(dp)
+        linear = solver.solve(ref.step.build(ref.state(ref.q, dp))).dq
+        floors = np.minimum(ref.gaps(ref.q)[0], 0.0)
+        crossed += bool((ref.gaps(ref.q + linear)[0] < floors).any())
+        report = ref.advance(dp)
         corrected += report.corrections > 0 or report.scale < 1.0
     assert crossed > 0 and corrected >= crossed
 
@@ -64,21 +63,21 @@ def test_without_the_exact_check_linear_steps_cross_the_floors():
 def test_no_step_moves_a_body_point_more_than_point_step():
     sc = generate("dense", 3)
     rng = np.random.default_rng(3)
-    ref = Reference(sc, StepSettings(), make_solver("daqp"))
+    ref = Reference(sc, Step(), make_solver("daqp"))
     r = sc.robot
     for _ in range(100):
         q0 = ref.q.copy()
-        ref.step(_towards_obstacles(ref, rng) * 5.0)
-        assert body.displacements(q0, ref.q, r.a, r.b).max() <= StepSettings().point_step * (1 + 1e-9)
+        ref.advance(_towards_obstacles(ref, rng) * 5.0)
+        assert body.displacements(q0, ref.q, r.a, r.b).max() <= Step().point_step * (1 + 1e-9)
 
 
 def test_the_pinv_baseline_reference_is_not_checked_and_enters_obstacles():
     sc = Scenario.load("default")
-    ref = Reference(sc, StepSettings(), make_solver("pinv"))
+    ref = Reference(sc, Step(), make_solver("pinv"))
     goal = np.asarray(sc.goal)
     for _ in range(800):
         ee = kinematics.forward(ref.q, sc.robot.b)[1]
-        ref.step(0.001 * (goal - ee) / max(np.linalg.norm(goal - ee), 1e-3))
+        ref.advance(0.001 * (goal - ee) / max(np.linalg.norm(goal - ee), 1e-3))
         if ref.clearances(ref.q).min() <= 0:
             break
     assert ref.clearances(ref.q).min() <= 0

@@ -24,7 +24,7 @@ def test_ranges_include_both_ends_and_reject_nonsense():
 def test_spec_file_expands_to_the_cartesian_product(tmp_path):
     f = tmp_path / "spec.toml"
     f.write_text('[base]\nscenario = "random"\nobstacles = 3\nseeds = "0:2"\n'
-                 '[vary]\nsegments = "4:5"\ncontroller = ["paper", "pinv"]\n"step.margin" = [0.01, 0.02]\n')
+                 '[vary]\nsegments = "4:5"\ncontroller = ["paper", "pinv"]\n"limits.obstacle_distance.margin" = [0.01, 0.02]\n')
     spec = SweepSpec.load(f)
     assert len(spec.episodes()) == 2 * 2 * 2 * 3
     assert len({e.id for e in spec.episodes()}) == 24
@@ -64,11 +64,12 @@ def test_killed_sweep_resumes_and_runs_every_episode_exactly_once(tmp_path):
 
 
 def test_an_episode_that_raises_is_recorded_and_the_others_complete(tmp_path):
-    spec = SweepSpec("random", 2, (0,), (("segments", (5,)), ("step.dq_max", (0.02, -1.0))))
+    key = "limits.step_bound.dq_max"
+    spec = SweepSpec("random", 2, (0,), (("segments", (5,)), (key, (0.02, -1.0))))
     rows = read_results(sweep(spec, tmp_path, progress=False))
-    bad = [r for r in rows if r["step.dq_max"] == -1.0]
-    good = [r for r in rows if r["step.dq_max"] == 0.02]
-    assert len(bad) == 1 and "step.dq_max" in bad[0]["error"] and bad[0]["success"] is False
+    bad = [r for r in rows if r[key] == -1.0]
+    good = [r for r in rows if r[key] == 0.02]
+    assert len(bad) == 1 and key in bad[0]["error"] and bad[0]["success"] is False
     assert len(good) == 1 and good[0]["error"] is None and good[0]["steps"] > 0
 
 
@@ -78,7 +79,7 @@ def test_a_different_sweep_into_the_same_folder_is_refused(tmp_path):
     spec = SweepSpec("random", 2, (0,), (("segments", (5,)),))
     sweep(spec, tmp_path, progress=False)
     before = (tmp_path / "results.csv").read_text()
-    other = SweepSpec("random", 2, (0,), (("segments", (5,)), ("step.margin", (0.02,))))
+    other = SweepSpec("random", 2, (0,), (("segments", (5,)), ("limits.obstacle_distance.margin", (0.02,))))
     with pytest.raises(TensegSimError, match="different sweep"):
         sweep(other, tmp_path, progress=False)
     assert (tmp_path / "results.csv").read_text() == before

@@ -4,16 +4,21 @@ A preset (``controllers/<name>.toml``)::
 
     name = "paper"
     description = "DP path + the paper's active-set method"
-    solver = "paper"             # paper | osqp | daqp | pinv
+    solver = "paper"             # a registered solver: paper | osqp | daqp | pinv
     [planner]                    # PlannerSettings fields (method, grid, margin, ...)
     method = "exact"
     grid = [201, 201]
-    [step]                       # StepSettings fields (margin, dq_max, recovery, relax_weight)
+    [tasks.end_effector]         # tasks and limits of the step (tenseg_sim.redundancy.Step)
+    relax_weight = 1e6
+    [limits.obstacle_distance]
     margin = 0.01
     [loop]                       # LoopSettings fields (rate, speed, lookahead, ...)
     rate = 100.0
-    [tracking]                   # TrackingSettings fields (bandwidth, min_tension)
+    [tracking]                   # TrackingSettings fields (bandwidth, min_tension, max_tension)
     bandwidth = 12.0
+
+Without ``[tasks]`` and ``[limits]`` tables the step is the paper's (see
+:meth:`tenseg_sim.redundancy.Step.from_tables`).
 
 ``--controller NAME|FILE`` takes a shipped name or a path. Shipped presets
 are looked up in ``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's
@@ -29,15 +34,12 @@ from pathlib import Path
 from typing import Any
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
-from tenseg_sim.settings import (
-    SOLVER_NAMES,
-    LoopSettings,
-    PlannerSettings,
-    StepSettings,
-    TrackingSettings,
-    table_from_dict,
-)
+from tenseg_sim.redundancy import SOLVERS, Step
+from tenseg_sim.settings import LoopSettings, PlannerSettings, TrackingSettings, table_from_dict
 from tenseg_sim.validation import check_keys
+
+#: Tables of plain settings, by key.
+TABLES = {"planner": PlannerSettings, "loop": LoopSettings, "tracking": TrackingSettings}
 
 
 def controller_dir() -> Path:
@@ -60,7 +62,7 @@ class Controller:
         solver: Redundancy solver name.
         planner: Planner settings (a scenario's ``[planner]`` table overrides
             the fields it sets).
-        step: Step QP settings.
+        step: Tasks and limits of the step QP.
         loop: Control-loop settings.
         tracking: Joint-level tracker settings.
         description: One line for humans.
@@ -70,15 +72,16 @@ class Controller:
     name: str
     solver: str = "daqp"
     planner: PlannerSettings = PlannerSettings()
-    step: StepSettings = StepSettings()
+    step: Step = Step()
     loop: LoopSettings = LoopSettings()
     tracking: TrackingSettings = TrackingSettings()
     description: str = ""
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
-        if self.solver not in SOLVER_NAMES:
-            raise ScenarioError("solver", f"unknown {self.solver!r}; allowed: {', '.join(SOLVER_NAMES)}", self.source)
+        if self.solver not in SOLVERS:
+            raise ScenarioError("solver", f"unknown {self.solver!r}; allowed: {', '.join(sorted(SOLVERS))}",
+                                self.source)
 
     @classmethod
     def load(cls, name_or_path: str | Path) -> Controller:
@@ -106,11 +109,37 @@ class Controller:
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Controller:
         """Build a preset from parsed TOML (unknown keys are errors)."""
-        check_keys(data, {f.name for f in fields(cls)} - {"source"}, set(), "")
-        tables = {"planner": PlannerSettings, "step": StepSettings, "loop": LoopSettings, "tracking": TrackingSettings}
-        values = {k: (table_from_dict(tables[k], v, k) if k in tables else v) for k, v in data.items()}
+        check_keys(data, {f.name for f in fields(cls)} - {"source", "step"} | {"tasks", "limits"}, set(), "")
+        values = {k: (table_from_dict(TABLES[k], v, k) if k in TABLES else v) for k, v in data.items()
+                  if k not in ("tasks", "limits")}
+        values["step"] = Step.from_tables(data.get("tasks"), data.get("limits"))
         values.setdefault("name", Path(source).stem if source else "controller")
         return cls(**values, source=source)
+
+    def override(self, key: str, value: Any) -> Controller:
+        """A copy with one dotted field changed, validated as in a preset file.
+
+        ``planner.*``, ``loop.*`` and ``tracking.*`` set a settings field; ``tasks.<name>.<key>``
+        and ``limits.<name>.<key>`` set a parameter of a task or limit (adding it if the step
+        has none); ``solver`` picks the solver.
+
+        Raises:
+            ScenarioError: Unknown table, field, task or limit, or a bad value.
+        """
+        head, _, rest = key.partition(".")
+        if head == "solver" and not rest:
+            return replace(self, solver=value)
+        if head in TABLES and rest:
+            table = {f.name: getattr(getattr(self, head), f.name) for f in fields(TABLES[head])}
+            check_keys({rest: value}, set(table), set(), head)
+            return replace(self, **{head: table_from_dict(TABLES[head], {**table, rest: value}, head)})
+        name, _, param = rest.partition(".")
+        if head in ("tasks", "limits") and name and param:
+            tables = self.step.to_dict()
+            tables[head] = {**tables[head], name: {**tables[head].get(name, {}), param: value}}
+            return replace(self, step=Step.from_dict(tables))
+        raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, tasks.<name>.* or "
+                                 "limits.<name>.*")
 
     def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
         """The preset's planner with the fields a scenario set explicitly."""
@@ -121,6 +150,5 @@ class Controller:
 
     def to_dict(self) -> dict[str, Any]:
         """The preset as plain data (recorded in ``metrics.json``)."""
-        d = asdict(self)
-        d.pop("source")
-        return d
+        return {"name": self.name, "solver": self.solver, "description": self.description,
+                **{k: asdict(getattr(self, k)) for k in TABLES}, **self.step.to_dict()}

@@ -15,9 +15,10 @@ QP can jump (a row becoming active, a push-out), the body cannot.
 linear. After each solve two sets of exact distances at ``q_ref + dq`` are compared with
 their floors:
 
-* the method's own rows, the gaps ``d_ij - d0_j`` of the disks
-  (:func:`~tenseg_sim.redundancy.point_gaps`): a row clear at ``q_ref`` must stay clear
-  (``gap >= 0``), a row already violated must not get worse (``gap >= gap(q_ref)``);
+* the method's own rows, the exact values of every limit that linearises a distance
+  (:meth:`~tenseg_sim.redundancy.limits.Limit.gaps`; for the disks ``d_ij - d0_j``): a row clear
+  at ``q_ref`` must stay clear (``gap >= 0``), a row already violated must not get worse
+  (``gap >= gap(q_ref)``);
 * the body itself, the clearance of every link to every obstacle
   (:func:`tenseg_sim.body.obstacle_gaps`, the exact triangles): at least the margin, or,
   where it is below the margin at ``q_ref``, no less than there. The disks cover the body,
@@ -42,9 +43,8 @@ from numpy.typing import NDArray
 
 from tenseg_sim import body
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy import Solver, StepProblem, build, point_gaps
+from tenseg_sim.redundancy import QP, Solver, Step, StepState
 from tenseg_sim.scenario import Scenario
-from tenseg_sim.settings import StepSettings
 
 #: Re-solves with tightened rows before the step is shortened instead.
 CORRECTIONS = 4
@@ -63,7 +63,7 @@ class StepReport:
         corrections: Re-solves with tightened rows the exact check needed.
         scale: Fraction of the solver's step taken (1 unless scaled to ``point_step`` or shortened).
         problem: The QP of the first solve.
-        active: Keys of its active rows.
+        active: Slots of its active rows.
     """
 
     dq: NDArray
@@ -71,7 +71,7 @@ class StepReport:
     ee_error: float
     corrections: int
     scale: float
-    problem: StepProblem
+    problem: QP
     active: NDArray
 
 
@@ -80,42 +80,52 @@ class Reference:
 
     Args:
         scenario: Robot, start pose (the first reference) and obstacles.
-        settings: Margin, step bounds, recovery and relaxation weight.
+        step: The tasks and limits of the step.
         solver: The redundancy solver.
     """
 
-    def __init__(self, scenario: Scenario, settings: StepSettings, solver: Solver) -> None:
-        self.scenario, self.settings, self.solver = scenario, settings, solver
-        r = scenario.robot
-        self._args = (r.a, r.b, r.body_radius, scenario.centers, scenario.radii, r.working_limit, settings)
-        self.d0 = scenario.radii + r.body_radius + settings.margin
+    def __init__(self, scenario: Scenario, step: Step, solver: Solver) -> None:
+        self.scenario, self.step, self.solver = scenario, step, solver
         self.q = np.asarray(scenario.start, dtype=float).copy()
         self.dq = np.zeros_like(self.q)
+        self._checked = [(k, limit) for k, limit in enumerate(step.limits)
+                         if solver.safe and limit.gaps(self.state(self.q)) is not None]
 
-    def gaps(self, q: NDArray) -> NDArray:
-        """Exact gaps ``d_ij - d0_j`` of the disk rows at ``q``, shape (n * m,) [m] (flat index ``key - m``)."""
-        return point_gaps(q, self.scenario.robot.b, self.scenario.centers, self.d0).reshape(-1)
+    def state(self, q: NDArray, dp: NDArray = np.zeros(2), q_target: NDArray | None = None) -> StepState:
+        """The :class:`~tenseg_sim.redundancy.StepState` of ``q`` in this scene."""
+        sc = self.scenario
+        return StepState.evaluate(q, sc.robot, sc.centers, sc.radii, dp, q_target)
+
+    def gaps(self, q: NDArray) -> list[NDArray]:
+        """Exact values of the checked limits at ``q``, by key (one array per limit) [m]."""
+        state = self.state(q)
+        return [limit.gaps(state) for _, limit in self._checked]
 
     def clearances(self, q: NDArray) -> NDArray:
         """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m]."""
         r, sc = self.scenario.robot, self.scenario
         return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii)
 
-    def step(self, dp: NDArray) -> StepReport:
+    def advance(self, dp: NDArray, q_target: NDArray | None = None) -> StepReport:
         """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
+
+        Args:
+            dp: Desired end-effector displacement [m].
+            q_target: Joint target of a joint-space task [rad], if the step has one.
 
         Raises:
             SolverError: The solver found no admissible step.
         """
-        first = self.solver.solve(build(self.q, dp, *self._args))
+        state = self.state(self.q, dp, q_target)
+        first = self.solver.solve(self.step.build(state))
         problem = first.problem
         dq, corrections = self._governed(first.dq), 0
         if self.solver.safe and self.scenario.obstacles:
-            dq, corrections = self._exact(problem, dq)
+            dq, corrections = self._exact(state, problem, dq)
         scale = float(np.linalg.norm(dq) / np.linalg.norm(first.dq)) if first.dq.any() else 1.0
         self.dq = dq
         self.q = self.q + dq
-        ee_error = float(np.linalg.norm(problem.ee_jacobian @ dq - problem.dp))
+        ee_error = float(np.linalg.norm(problem.A @ dq - problem.b)) if problem.b.size else 0.0
         return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active)
 
     def hold(self) -> None:
@@ -124,7 +134,7 @@ class Reference:
 
     def _governed(self, dq: NDArray) -> NDArray:
         """``dq`` scaled down until no body point moves by more than ``point_step``."""
-        r, limit = self.scenario.robot, self.settings.point_step
+        r, limit = self.scenario.robot, self.step.point_step
         for _ in range(3):  # the displacement is nearly linear in the scale: one or two passes
             moved = float(body.displacements(self.q, self.q + dq, r.a, r.b).max())
             if moved <= limit:
@@ -132,26 +142,28 @@ class Reference:
             dq = dq * (0.999 * limit / moved)
         return dq
 
-    def _admissible(self, floors: NDArray, body_floors: NDArray, dq: NDArray) -> bool:
+    def _admissible(self, floors: list[NDArray], body_floors: NDArray, dq: NDArray) -> bool:
         q = self.q + dq
-        return bool((self.gaps(q) >= floors).all() and (self.clearances(q) >= body_floors).all())
+        return (all((g >= f).all() for g, f in zip(self.gaps(q), floors, strict=True))
+                and bool((self.clearances(q) >= body_floors).all()))
 
-    def _exact(self, problem: StepProblem, dq: NDArray) -> tuple[NDArray, int]:
+    def _exact(self, state: StepState, problem: QP, dq: NDArray) -> tuple[NDArray, int]:
         """The step corrected until every exact distance is at or above its floor (see the module docstring)."""
-        m = self.scenario.centers.shape[0]
-        floors = np.minimum(self.gaps(self.q), 0.0)
-        body_floors = np.minimum(self.clearances(self.q), self.settings.margin)
+        floors = [np.minimum(g, 0.0) for g in self.gaps(self.q)]
+        body_floors = np.minimum(self.clearances(self.q), self.step.margin)
         corrections = 0
         while corrections < CORRECTIONS:
-            deficit = floors - self.gaps(self.q + dq)
-            if deficit.max() <= 0.0:
+            deficits = [f - g for f, g in zip(floors, self.gaps(self.q + dq), strict=True)]
+            if all(d.max(initial=0.0) <= 0.0 for d in deficits):
                 break
-            short = np.flatnonzero(deficit > 0.0)
-            if not np.isin(short, problem.keys - m).all():  # a row left out by activation: keep every row
-                full = build(self.q, problem.dp, *self._args, activation=False)
+            wanted = np.concatenate([problem.offsets[k] + np.flatnonzero(d > 0.0)
+                                     for (k, _), d in zip(self._checked, deficits, strict=True)])
+            amount = np.concatenate([d[d > 0.0] for d in deficits])
+            if not np.isin(wanted, problem.slots).all():  # a row left out by activation: keep every row
+                full = self.step.build(state, activation=False)
                 problem = full._replace(h=_carried(problem, full))
             h = problem.h.copy()
-            h[np.searchsorted(problem.keys - m, short)] += 1.5 * deficit[short] + 1e-12
+            h[np.searchsorted(problem.slots, wanted)] += 1.5 * amount + 1e-12
             problem = problem._replace(h=h)
             corrections += 1
             try:
@@ -164,8 +176,8 @@ class Reference:
         return np.zeros_like(dq), corrections
 
 
-def _carried(active: StepProblem, full: StepProblem) -> NDArray:
+def _carried(active: QP, full: QP) -> NDArray:
     """Right-hand sides of ``full`` with the tightening already applied to the rows of ``active``."""
     h = full.h.copy()
-    h[np.searchsorted(full.keys, active.keys)] = active.h
+    h[np.searchsorted(full.slots, active.slots)] = active.h
     return h

@@ -13,7 +13,6 @@ from tenseg_sim.errors import ScenarioError
 from tenseg_sim.validation import check_keys, check_number
 
 PLANNER_METHODS = ("exact", "coarse-to-fine", "naive")
-SOLVER_NAMES = ("paper", "osqp", "daqp", "pinv")
 
 
 def table_from_dict(cls: type, table: Any, name: str) -> Any:
@@ -69,39 +68,6 @@ class PlannerSettings:
 
 
 @dataclass(frozen=True)
-class StepSettings:
-    """Parameters of one redundancy-resolution step (paper Section 4).
-
-    Attributes:
-        margin: Clearance added to ``d0_j = r_j + sqrt(a^2+b^2)`` [m].
-        dq_max: Per-step bound ``|dq_i| <=`` this [rad]; at the control rate it
-            bounds the reference's joint speeds.
-        point_step: Largest displacement of any body point in one step [m]:
-            the step box bounds each joint's share of it, ``dq_max_s <=
-            point_step / R_s`` (:func:`tenseg_sim.redundancy.problem.step_bounds`),
-            and :class:`~tenseg_sim.reference.Reference` scales down a step whose
-            combined motion exceeds it.
-        recovery: Largest push-out asked of a row already violated at the
-            current pose, per step [m]; 0 asks only for no further approach.
-        relax_weight: Weight ``W`` of ``W |J_e dq - dp|^2`` in the relaxed
-            problem used when the end-effector equality is infeasible [1/m^2].
-    """
-
-    margin: float = 0.01
-    dq_max: float = 0.01
-    point_step: float = 0.002
-    recovery: float = 0.0002
-    relax_weight: float = 1e6
-
-    def __post_init__(self) -> None:
-        check_number(self.margin, "step.margin", strict=False, minimum=0.0)
-        check_number(self.dq_max, "step.dq_max", minimum=0.0)
-        check_number(self.point_step, "step.point_step", minimum=0.0)
-        check_number(self.recovery, "step.recovery", strict=False, minimum=0.0)
-        check_number(self.relax_weight, "step.relax_weight", minimum=0.0)
-
-
-@dataclass(frozen=True)
 class LoopSettings:
     """The closed control loop (the ``[loop]`` table of a controller preset).
 
@@ -123,7 +89,7 @@ class LoopSettings:
         timeout: Hard cap on the simulated time, 0 for none [s].
         hold_time: After a stop, hold the reference for this long, still
             checking contacts [s].
-        slow_error: Share of its clearance (at most ``step.margin``) that a
+        slow_error: Share of its clearance (at most the obstacle margin) that a
             link's tracking error (the largest distance of a point of the
             link from where the reference puts it) may take before the
             reference slows down.

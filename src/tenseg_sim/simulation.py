@@ -200,7 +200,7 @@ class _Loop:
         scale = self.gate(share)
         status, ee_error = "", 0.0
         if scale > 0.0:
-            report = self.reference.step(self.displacement(scale))
+            report = self.reference.advance(self.displacement(scale))
             status, ee_error = report.status, report.ee_error
             self.statuses[status] = self.statuses.get(status, 0) + 1
             self.corrected += report.corrections > 0

@@ -9,7 +9,7 @@ A spec (TOML)::
     [vary]                  # every combination is one episode (cartesian product)
     segments = "3:30"
     controller = ["paper", "osqp", "pinv"]
-    "step.margin" = [0.01, 0.02]      # any controller field: planner.*, step.*, loop.*
+    "limits.obstacle_distance.margin" = [0.01, 0.02]   # any controller field (Controller.override)
     "robot.stiffness" = [2000.0]      # any robot field
 
 Each episode runs without video; its row holds every ``metrics.json`` field
@@ -90,8 +90,9 @@ class SweepSpec:
             scenario name or a path.
         obstacles: Obstacles per generated scenario (``None``: the generator's own).
         seeds: Seeds of generated scenarios (ignored otherwise).
-        vary: Field name -> values; ``segments``, ``controller``, ``robot.*``,
-            ``planner.*``, ``step.*``, ``loop.*``.
+        vary: Field name -> values; ``segments``, ``controller``, ``robot.*``, or a controller
+            field (``planner.*``, ``loop.*``, ``tracking.*``, ``tasks.<name>.*``,
+            ``limits.<name>.*``; :meth:`tenseg_sim.controller.Controller.override`).
     """
 
     scenario: str = "random"
@@ -132,14 +133,17 @@ class SweepSpec:
                 for combo in itertools.product(*(v for _, v in axes))]
 
 
+#: Prefixes of the controller fields a sweep can vary.
+CONTROLLER_FIELDS = ("planner.", "loop.", "tracking.", "tasks.", "limits.")
+
+
 def _controller(params: dict):
     from tenseg_sim.controller import Controller
 
     ctl = Controller.load(params.get("controller", "daqp"))
-    for table in ("planner", "step", "loop"):
-        changes = {k.split(".", 1)[1]: v for k, v in params.items() if k.startswith(f"{table}.")}
-        if changes:
-            ctl = replace(ctl, **{table: replace(getattr(ctl, table), **changes)})
+    for key, value in params.items():
+        if key.startswith(CONTROLLER_FIELDS):
+            ctl = ctl.override(key, value)
     return ctl
 
 
@@ -165,11 +169,11 @@ def run_episode(ep: Episode) -> dict[str, Any]:
     params = dict(ep.params)
     row: dict[str, Any] = {"episode": ep.id, "scenario": ep.scenario, **params, "error": ""}
     try:
-        unknown = [k for k in params if k not in ("segments", "controller", "seed") and
-                   k.split(".", 1)[0] not in ("robot", "planner", "step", "loop")]
+        unknown = [k for k in params if k not in ("segments", "controller", "seed")
+                   and not k.startswith(("robot.", *CONTROLLER_FIELDS))]
         if unknown:
             raise ScenarioError(f"vary.{unknown[0]}", "unknown field; vary segments, controller, robot.*, "
-                                                      "planner.*, step.* or loop.*")
+                                                      "planner.*, loop.*, tracking.*, tasks.* or limits.*")
         result = simulation.run(_scenario(ep, params), _controller(params))
         row.update({k: result.metrics.get(k) for k in METRICS})
         row["segments"] = result.metrics["segments"]

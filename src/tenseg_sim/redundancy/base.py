@@ -1,19 +1,28 @@
-"""Common interface of the redundancy-resolution solvers."""
+"""Common interface of the redundancy-resolution solvers: the relaxed problem, the retry, the check."""
 
 from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy.problem import StepProblem
+from tenseg_sim.redundancy.qp import QP
 
-#: Largest violation of a safety row or limit any returned step may have [m] / [rad].
+#: Largest violation of a row or bound any returned step may have [m] / [rad].
 SAFETY_TOL = 1e-9
+
+
+class Infeasible(SolverError):
+    """The equality tasks cannot hold together with the rows and the box (the relaxed problem may)."""
+
+
+class Unsupported(SolverError):
+    """The solver cannot solve this kind of problem (e.g. the paper's method and a posture task)."""
 
 
 @dataclass(frozen=True)
@@ -22,20 +31,19 @@ class StepResult:
 
     Attributes:
         dq: Joint increments, shape (n,) [rad].
-        status: ``optimal`` (exact problem solved), ``relaxed`` (end-effector
-            equality infeasible: the penalised problem was solved, every
-            safety row and limit kept), ``not_optimal`` (the paper's method
-            ended on a feasible point that fails the KKT sign conditions),
-            ``fallback`` (the paper's method failed; the exact relaxed solver
-            answered), ``held`` (OSQP did not converge: ``dq = 0``, which
-            keeps every row), ``unsafe`` (the pinv baseline: no safety rows).
-        ee_error: ``|J_e dq - dp|`` [m].
-        active: Keys of the safety rows active at ``dq``.
+        status: ``optimal`` (the exact problem solved), ``relaxed`` (the equalities were
+            infeasible: the penalised problem was solved, every row and bound kept),
+            ``not_optimal`` (the paper's method ended on a feasible point that fails the KKT
+            sign conditions), ``fallback`` (the paper's method failed; the exact solver
+            answered), ``held`` (OSQP did not converge: ``dq = 0``, which keeps every row),
+            ``unsafe`` (the pinv baseline: no rows).
+        ee_error: ``|A dq - b|``, the equality residual (the end effector's) [m].
+        active: Slots of the rows active at ``dq``.
         iterations: Solver iterations.
         solver: Solver name.
         detail: Free-text diagnosis (e.g. why the paper's method failed).
         problem: The problem actually solved (the given one, or its
-            :meth:`~StepProblem.without_recovery` variant).
+            :meth:`~tenseg_sim.redundancy.QP.without_recovery` variant).
     """
 
     dq: NDArray
@@ -45,37 +53,46 @@ class StepResult:
     iterations: int
     solver: str
     detail: str = ""
-    problem: StepProblem | None = None
+    problem: QP | None = None
 
 
 class Solver(abc.ABC):
-    """A redundancy-resolution method; :meth:`solve` guarantees safety rows hold."""
+    """A redundancy-resolution method; :meth:`solve` guarantees that the rows and the box hold.
 
-    name: str = ""
-    #: Whether :meth:`solve` enforces the safety rows (False only for pinv).
-    safe: bool = True
+    A subclass implements :meth:`_solve` for the exact problem, raising :class:`Infeasible` when
+    its equalities cannot hold; the base class then solves the relaxed problem
+    (:meth:`~tenseg_sim.redundancy.QP.relaxed`), retries without recovery push-outs when those
+    conflict, and checks the step. Register it with
+    :func:`~tenseg_sim.redundancy.register_solver` to make it selectable by presets.
+    """
 
-    def solve(self, problem: StepProblem) -> StepResult:
+    name: ClassVar[str] = ""
+    #: Whether :meth:`solve` enforces the rows (False only for pinv).
+    safe: ClassVar[bool] = True
+
+    def solve(self, problem: QP) -> StepResult:
         """Solve one step.
 
-        Rows violated at the current pose first ask for a bounded push-out;
-        if that leaves no admissible step, the step is solved again asking
-        them only not to approach (always admissible).
+        Rows violated at the current pose first ask for a bounded push-out; if that leaves no
+        admissible step, the step is solved again asking them only not to approach (always
+        admissible).
 
         Raises:
-            SolverError: No admissible step exists or a returned step would
-                violate a safety row or limit; carries the problem.
+            Unsupported: The solver cannot solve this kind of problem.
+            SolverError: No admissible step exists, or a returned step would violate a row or
+                bound; carries the problem.
         """
+        self.check(problem)
         try:
-            dq, status, iterations, detail = self._solve(problem)
+            dq, status, iterations, detail = self._attempt(problem)
         except SolverError:
             if not (problem.h > 0).any():
                 raise
             problem = problem.without_recovery()
-            dq, status, iterations, _ = self._solve(problem)
+            dq, status, iterations, _ = self._attempt(problem)
             detail = "recovery push-outs conflicted; asked for no approach"
-        violation, active, error = _check(problem.G, problem.h, problem.keys, problem.lb, problem.ub,
-                                          problem.ee_jacobian, problem.dp, dq)
+        violation, active, error = _check(problem.G, problem.h, problem.slots, problem.lb, problem.ub, problem.A,
+                                          problem.b, dq)
         if self.safe and violation > SAFETY_TOL:
             raise SolverError(
                 f"{self.name}: step violates a safety row or limit by {violation:.3g} (> {SAFETY_TOL:g})", problem
@@ -83,36 +100,47 @@ class Solver(abc.ABC):
         self._remember(problem, active)
         return StepResult(dq, status, error, active, iterations, self.name, detail, problem)
 
-    @abc.abstractmethod
-    def _solve(self, problem: StepProblem) -> tuple[NDArray, str, int, str]:
-        """Return ``(dq, status, iterations, detail)``; raise SolverError if no step is found."""
+    def _attempt(self, problem: QP) -> tuple[NDArray, str, int, str]:
+        """The exact problem, or the relaxed one when its equalities are infeasible."""
+        try:
+            return self._solve(problem)
+        except Infeasible:
+            dq, status, iterations, detail = self._solve(problem.relaxed())
+            return dq, "relaxed" if status == "optimal" else status, iterations, detail
 
-    def _remember(self, problem: StepProblem, active: NDArray) -> None:  # noqa: B027 - optional hook
-        """Hook for warm starts: the active row keys of the step just returned."""
+    def check(self, problem: QP) -> None:  # noqa: B027 - solvers with restrictions override
+        """Raise :class:`Unsupported` if this solver cannot solve ``problem``."""
+
+    @abc.abstractmethod
+    def _solve(self, problem: QP) -> tuple[NDArray, str, int, str]:
+        """Return ``(dq, status, iterations, detail)``; raise :class:`Infeasible` or :class:`SolverError`."""
+
+    def _remember(self, problem: QP, active: NDArray) -> None:  # noqa: B027 - optional hook
+        """Hook for warm starts: the active row slots of the step just returned."""
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget warm-start state (start of a new run)."""
 
 
-@numba.njit(cache=True, nogil=True)
-def _check(G, h, keys, lb, ub, Je, dp, dq):
-    """Largest violation, keys of the active rows (slack <= 1e-9), and |J_e dq - dp|, in one pass."""
-    slack = G @ dq - h
-    violation = max(0.0, np.max(lb - dq), np.max(dq - ub))
-    if h.size:
-        violation = max(violation, -np.min(slack))
-    r = Je @ dq - dp
-    return violation, keys[slack <= 1e-9], np.sqrt(r[0] ** 2 + r[1] ** 2)
+def require_minimum_motion(solver: Solver, problem: QP) -> None:
+    """The check of the solvers that implement the paper's objective only (eq. 9).
 
-
-def max_violation(problem: StepProblem, dq: NDArray) -> float:
-    """Largest violation of the safety rows and the limits (0 when all hold).
-
-    Plain numpy, independent of the compiled :func:`_check` that :meth:`Solver.solve`
-    uses, so the tests check the guard against a second implementation.
+    Raises:
+        Unsupported: ``problem`` has another objective; the message names its tasks.
     """
-    p = problem
-    v = max(0.0, float((p.lb - dq).max()), float((dq - p.ub).max()))
-    if p.h.size:
-        v = max(v, float((p.h - p.G @ dq).max()))
-    return v
+    if not problem.minimum_motion:
+        raise Unsupported(f"{solver.name} solves only the paper's objective, minimum joint motion (eq. 9); this "
+                          f"step has the cost tasks {', '.join(problem.tasks) or 'none'}: use daqp or osqp", problem)
+
+
+@numba.njit(cache=True, nogil=True)
+def _check(G, h, slots, lb, ub, A, b, dq):
+    """Largest violation, slots of the active rows (slack <= 1e-9), and |A dq - b|, in one pass."""
+    violation = max(0.0, np.max(lb - dq), np.max(dq - ub))
+    active = slots[:0]
+    if h.size:
+        slack = G @ dq - h
+        violation = max(violation, -np.min(slack))
+        active = slots[slack <= 1e-9]
+    r = A @ dq - b if b.size else np.zeros(1)
+    return violation, active, np.sqrt(np.sum(r * r))

@@ -1,21 +1,25 @@
-"""Baseline: the pseudo-inverse of eq. (11), no obstacle rows. It collides."""
+"""Baseline: the pseudo-inverse of eq. (11), no rows. It collides."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from tenseg_sim.redundancy.base import Solver
-from tenseg_sim.redundancy.problem import StepProblem
+from tenseg_sim.redundancy.base import Solver, require_minimum_motion
+from tenseg_sim.redundancy.qp import QP
 
 
 class PinvSolver(Solver):
-    """``dq = J_e^T (J_e J_e^T)^-1 dp`` (eq. 11), scaled down uniformly to respect the step bound and limits."""
+    """``dq = J_e^T (J_e J_e^T)^-1 dp`` (eq. 11), scaled down uniformly into the box; the rows are ignored."""
 
     name = "pinv"
     safe = False
 
-    def _solve(self, p: StepProblem) -> tuple[np.ndarray, str, int, str]:
-        dq = np.linalg.lstsq(p.ee_jacobian, p.dp, rcond=None)[0]  # eq. (11); minimum norm at singular poses
+    def check(self, problem: QP) -> None:
+        """Only the paper's objective."""
+        require_minimum_motion(self, problem)
+
+    def _solve(self, p: QP) -> tuple[np.ndarray, str, int, str]:
+        dq = np.linalg.lstsq(p.A, p.b, rcond=None)[0] if p.b.size else np.zeros(p.n)  # minimum norm if singular
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(dq > 0, p.ub / dq, np.where(dq < 0, p.lb / dq, np.inf))
         dq = dq * min(1.0, float(np.min(ratio, initial=np.inf)))

@@ -1,0 +1,46 @@
+"""Common interface of the constraints (limits) of the step QP."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import asdict
+from typing import Any, ClassVar
+
+from numpy.typing import NDArray
+
+from tenseg_sim.redundancy.state import StepState
+
+
+class Limit(abc.ABC):
+    """A set of constraints on ``dq``: box bounds (:meth:`bounds`) and/or rows ``G dq >= h`` (:meth:`rows`).
+
+    Box limits tighten ``lb, ub`` in place; every box limit is applied before any row limit, so
+    that rows can use the final box (for instance to leave out rows that cannot become
+    active). A row limit writes at most :meth:`size` rows, each with a stable key in
+    ``[0, size)`` (its slot in the QP is the limit's offset plus the key) and the joint it
+    belongs to. A limit whose rows linearise a nonlinear distance gives its exact values by
+    key (:meth:`gaps`), which the reference uses to check every step. Subclasses are frozen
+    dataclasses of their parameters with a registry ``name``.
+    """
+
+    name: ClassVar[str] = ""
+
+    def bounds(self, state: StepState, lb: NDArray, ub: NDArray) -> None:  # noqa: B027 - box limits override
+        """Tighten the box ``lb <= dq <= ub`` in place [rad]."""
+
+    def size(self, state: StepState) -> int:
+        """Largest number of rows (the slots this limit owns)."""
+        return 0
+
+    def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,
+             groups: NDArray, activation: bool) -> int:
+        """Write rows ``G dq >= h`` with their keys and joints into the given buffers; return how many."""
+        return 0
+
+    def gaps(self, state: StepState) -> NDArray | None:
+        """Exact values of the linearised constraints by key, ``>= 0`` meaning satisfied [m]; ``None`` if linear."""
+        return None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The limit's parameters (recorded with every run)."""
+        return asdict(self)  # type: ignore[call-overload]

@@ -1,0 +1,118 @@
+"""Obstacle distances of the joint-centre disks (paper eqs. 12-14, corrected).
+
+For every joint centre ``i = 2 .. n`` and the end effector, and every obstacle ``j``::
+
+    e_ij^T J_i dq >= d0_j - d_ij,    d0_j = r_j + sqrt(a^2 + b^2) + margin
+
+with ``d_ij = |p_i - c_j|`` and ``e_ij = (p_i - c_j) / d_ij``. The disks of radius
+``sqrt(a^2 + b^2)`` about the joint centres cover the whole body (:mod:`tenseg_sim.geometry`),
+so a clear disk means a clear body. Joint 1 cannot move and has no rows.
+
+**Correction of eq. (14).** The paper writes ``e^T J_i dq - d0_j >= 0``, which omits the current
+distance: linearising ``d_ij(q + dq) >= d0_j`` gives ``d_ij + e^T J_i dq >= d0_j``.
+
+**Rows violated at the current pose.** The disks are conservative, so a pose whose body clears an
+obstacle can have ``d_ij < d0_j`` (start poses do). Such a row asks for at most ``recovery``
+metres of push-out per step, ``e^T J_i dq >= min(d0_j - d_ij, recovery)``; if such push-outs
+conflict, the solvers retry with none (:meth:`~tenseg_sim.redundancy.QP.without_recovery`), which
+only forbids further approach and which ``dq = 0`` satisfies.
+
+**Row activation.** Inside the box, ``|e^T J_i dq| <= sum_s |e^T J_i|_s max(|lb_s|, |ub_s|)``; a
+row whose gap ``d_ij - d0_j`` exceeds that cannot be active for any admissible ``dq`` and is left
+out, which never changes the solution.
+
+Rows are keyed ``(i - 1) m + j`` for point ``i = 1 .. n`` (the joint centres ``p_2 .. p_n``,
+then the end effector) and obstacle ``j``, and grouped by point (the paper's step 3 picks the
+most violated row of each point).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.redundancy.limits.base import Limit
+from tenseg_sim.redundancy.state import StepState
+from tenseg_sim.validation import check_number
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows(joints, ee, jac, ee_jac, centers, d0, reach_box, recovery, activation, G, h, keys, groups):
+    n, m = joints.shape[0], centers.shape[0]
+    k = 0
+    for i in range(1, n + 1):  # joint centre i + 1 (0-based i), i = n the end effector
+        px, py = (ee[0], ee[1]) if i == n else (joints[i, 0], joints[i, 1])
+        moved = n if i == n else i  # joint i moves with q_0 .. q_{i-1}
+        for j in range(m):
+            ex, ey = px - centers[j, 0], py - centers[j, 1]
+            d = np.sqrt(ex * ex + ey * ey)
+            ex, ey = ex / d, ey / d
+            reach = 0.0  # largest change of the row's linear term inside the box
+            for s in range(moved):
+                if i == n:
+                    g = ex * ee_jac[0, s] + ey * ee_jac[1, s]
+                else:
+                    g = ex * jac[i, 0, s] + ey * jac[i, 1, s]
+                G[k, s] = g
+                reach += abs(g) * reach_box[s]
+            gap = d - d0[j]
+            if activation and gap > reach or reach == 0.0:
+                continue  # cannot become active within the box
+            G[k, moved:] = 0.0
+            h[k] = min(-gap, recovery)
+            keys[k] = (i - 1) * m + j
+            groups[k] = i
+            k += 1
+    return k
+
+
+@numba.njit(cache=True, nogil=True)
+def _gaps(joints, ee, centers, d0):
+    n, m = joints.shape[0], centers.shape[0]
+    out = np.empty(n * m)
+    for i in range(1, n + 1):
+        px, py = (ee[0], ee[1]) if i == n else (joints[i, 0], joints[i, 1])
+        for j in range(m):
+            out[(i - 1) * m + j] = np.hypot(px - centers[j, 0], py - centers[j, 1]) - d0[j]
+    return out
+
+
+@dataclass(frozen=True)
+class ObstacleDistance(Limit):
+    """The paper's disk rows (see the module docstring).
+
+    Attributes:
+        margin: Clearance added to ``d0_j = r_j + sqrt(a^2 + b^2)`` [m].
+        recovery: Largest push-out asked of a row violated at the current pose, per step [m];
+            0 asks only for no further approach.
+    """
+
+    margin: float = 0.01
+    recovery: float = 0.0002
+    name = "obstacle_distance"
+
+    def __post_init__(self) -> None:
+        check_number(self.margin, "limits.obstacle_distance.margin", strict=False, minimum=0.0)
+        check_number(self.recovery, "limits.obstacle_distance.recovery", strict=False, minimum=0.0)
+
+    def _d0(self, state: StepState) -> NDArray:
+        return state.radii + (state.robot.body_radius + self.margin)
+
+    def size(self, state: StepState) -> int:
+        """``n m``: one row per moving joint centre (and the end effector) and obstacle."""
+        return state.n * state.centers.shape[0]
+
+    def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,
+             groups: NDArray, activation: bool) -> int:
+        """The rows of eqs. (12)-(14), corrected, with recovery and activation."""
+        if not state.centers.shape[0]:
+            return 0
+        return _rows(state.joints, state.ee, state.joint_jacobians, state.ee_jacobian, state.centers,
+                     self._d0(state), np.maximum(-lb, ub), self.recovery, activation, G, h, keys, groups)
+
+    def gaps(self, state: StepState) -> NDArray:
+        """Exact ``d_ij - d0_j`` of every row, by key [m]."""
+        return _gaps(state.joints, state.ee, state.centers, self._d0(state))

@@ -1,0 +1,44 @@
+"""The step QP as tasks and limits reproduces the frozen reference of the monolithic step (issue 10).
+
+``tests/data/step_reference.npz`` holds 1,000 random problems (n 3-50, m 0-20, three link
+shapes; feasible, infeasible, already-violated and near-limit kinds) and each solver's
+cold-started answer, written immediately before the refactor by ``tests/data/make_step_reference.py``
+of commit "Freeze a reference of 1,000 steps" (the script used the monolithic API it froze, so it
+went with it). Active rows were keyed ``i m + j`` then; the obstacle limit keys them
+``(i - 1) m + j`` now, and is the only row limit.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tenseg_sim.redundancy import Step, StepState, make_solver
+from tenseg_sim.scenario import Robot
+
+DATA = np.load(Path(__file__).parent / "data" / "step_reference.npz")
+TOLERANCE = {"daqp": 1e-9, "paper": 1e-9, "pinv": 1e-9, "osqp": 1e-7}
+
+
+def problems():
+    n, m = DATA["n"], DATA["m"]
+    q_at, c_at = np.concatenate(([0], np.cumsum(n))), np.concatenate(([0], np.cumsum(m)))
+    for k in range(n.size):
+        centers = DATA["centers"][2 * c_at[k]: 2 * c_at[k + 1]].reshape(-1, 2)
+        robot = Robot(int(n[k]), float(DATA["a"][k]), float(DATA["b"][k]))
+        state = StepState.evaluate(DATA["q"][q_at[k]: q_at[k + 1]], robot, centers,
+                                   DATA["radii"][c_at[k]: c_at[k + 1]], DATA["dp"][k])
+        yield k, slice(q_at[k], q_at[k + 1]), int(m[k]), Step().build(state)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "paper", "pinv", "osqp"])
+def test_every_solver_reproduces_the_frozen_steps_with_the_same_status_and_active_set(solver):
+    active_at = np.concatenate(([0], np.cumsum(DATA[f"{solver}_active_n"])))
+    worst = 0.0
+    for k, at, m, qp in problems():
+        r = make_solver(solver).solve(qp)
+        assert r.status == DATA[f"{solver}_status"][k], k
+        worst = max(worst, float(np.abs(r.dq - DATA[f"{solver}_dq"][at]).max()))
+        frozen = DATA[f"{solver}_active"][active_at[k]: active_at[k + 1]] - m
+        assert sorted(r.active) == sorted(frozen), k
+    assert worst <= TOLERANCE[solver], worst
