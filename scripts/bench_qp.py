@@ -1,13 +1,13 @@
-"""Redundancy-step benchmark: the whole step (FK, Jacobians, rows, solve) per solver.
+"""Redundancy-step benchmark: the whole step (state, assembly, solve, check) per solver.
 
     python scripts/bench_qp.py [--steps 300] [--json FILE]
 
-For each n in {5, 10, 20, 50} and m in {1, 5, 10, 20}, a sequence of steps
-is generated once (a chain curling towards obstacles placed along its body,
-followed with the daqp solver) and every solver then runs the same sequence,
-warm-starting from its own previous step. Prints median and p95 time per
-step and the ratio of medians to OSQP set up from scratch every step
-("osqp-cold"), measured in the same run.
+For each n in {5, 10, 20, 50} and m in {1, 5, 10, 20}, a sequence of steps is generated once
+(a chain curling towards obstacles placed along its body, followed with the daqp solver) and
+every solver then runs the same sequence, warm-starting from its own previous step. Prints
+median and p95 time per step and the ratio of medians to OSQP set up from scratch every step
+("osqp-cold"), measured in the same run; then where the time of the DAQP step at n = 20,
+m = 10 goes.
 """
 
 import argparse
@@ -18,14 +18,13 @@ import numpy as np
 
 from tenseg_sim import kinematics
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy import OsqpSolver, build, make_solver
-from tenseg_sim.segment import working_limit
-from tenseg_sim.settings import StepSettings
+from tenseg_sim.redundancy import OsqpSolver, Step, StepState, make_solver
+from tenseg_sim.redundancy.daqp_solver import _sense
+from tenseg_sim.scenario import Robot
 
 A, B = 0.03, 0.05
 RB = np.hypot(A, B)
-QMAX = working_limit(A, B)
-STEP = StepSettings()
+STEP = Step()
 
 
 def scene(n, m, rng):
@@ -48,25 +47,25 @@ def scene(n, m, rng):
 def sequence(n, m, steps, rng):
     """Problem inputs (q, dp): the end effector circles 1 mm per step, driven by daqp."""
     q, centers, radii = scene(n, m, rng)
+    robot = Robot(n, A, B)
     solver = make_solver("daqp")
     out, statuses = [], []
     for k in range(steps):
         angle = 2 * np.pi * k / steps
         dp = 0.001 * np.array([np.cos(angle), np.sin(angle)])
         out.append((q.copy(), dp))
-        result = solver.solve(build(q, dp, B, RB, centers, radii, QMAX, STEP))
+        result = solver.solve(STEP.build(StepState.evaluate(q, robot, centers, radii, dp)))
         statuses.append(result.status)
         q = q + result.dq
-    return out, centers, radii, statuses
+    return out, robot, centers, radii, statuses
 
 
-def time_solver(solver, seq, centers, radii):
+def time_solver(solver, seq, robot, centers, radii):
     times = []
     for q, dp in seq:
         t = time.perf_counter()
-        p = build(q, dp, B, RB, centers, radii, QMAX, STEP)
         try:
-            solver.solve(p)
+            solver.solve(STEP.build(StepState.evaluate(q, robot, centers, radii, dp)))
         except SolverError:
             pass
         times.append(time.perf_counter() - t)
@@ -78,6 +77,33 @@ def solvers():
             "pinv": make_solver("pinv"), "osqp-cold": OsqpSolver(reuse=False, shortcut=False)}
 
 
+def breakdown(seq, robot, centers, radii, repeats=5):
+    """Median time of each part of the DAQP step [us], each part timed over the whole sequence."""
+    import daqp
+
+    solver = make_solver("daqp")
+    states = [StepState.evaluate(q, robot, centers, radii, dp) for q, dp in seq]
+    qps = [STEP.build(s) for s in states]
+    senses = [_sense(p.n, p.k_eq, p.slots, np.zeros(0, np.bool_)) for p in qps]
+    bounds = [(np.minimum(p.upper, 1e30), np.maximum(p.lower, -1e30)) for p in qps]
+    parts = {
+        "state (FK + Jacobians)": lambda i: StepState.evaluate(seq[i][0], robot, centers, radii, seq[i][1]),
+        "assembly (tasks + limits, one compiled call)": lambda i: STEP.build(states[i]),
+        "daqp.solve alone": lambda i: daqp.solve(qps[i].H, qps[i].c, qps[i].rows, *bounds[i], senses[i]),
+        "Solver.solve (daqp + relaxed when needed + check)": lambda i: solver.solve(qps[i]),
+    }
+    out = {}
+    for name, f in parts.items():
+        best = np.inf
+        for _ in range(repeats):
+            t = time.perf_counter()
+            for i in range(len(seq)):
+                f(i)
+            best = min(best, (time.perf_counter() - t) / len(seq) * 1e6)
+        out[name] = best
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=300)
@@ -85,25 +111,29 @@ def main():
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     rows = []
-    seq, c, r, _ = sequence(5, 1, 5, rng)
+    seq, robot, c, r, _ = sequence(5, 1, 5, rng)
     for s in solvers().values():  # load compiled kernels / libraries
-        time_solver(s, seq, c, r)
+        time_solver(s, seq, robot, c, r)
     print(f"{'n':>3} {'m':>3} {'solver':>10} {'median [us]':>12} {'p95 [us]':>10} {'vs osqp-cold':>13}  steps")
     for n in (5, 10, 20, 50):
         for m in (1, 5, 10, 20):
-            seq, c, r, statuses = sequence(n, m, args.steps, rng)
-            mix = f"{statuses.count('optimal')}/{len(statuses)} exact, rows kept in " \
-                  f"{sum(1 for q, dp in seq if build(q, dp, B, RB, c, r, QMAX, STEP).h.size)}"
-            res = {name: time_solver(s, seq, c, r) for name, s in solvers().items()}
+            seq, robot, c, r, statuses = sequence(n, m, args.steps, rng)
+            mix = f"{statuses.count('optimal')}/{len(statuses)} exact"
+            res = {name: time_solver(s, seq, robot, c, r) for name, s in solvers().items()}
             base = np.median(res["osqp-cold"])
             for name, t in res.items():
                 med, p95 = float(np.median(t)), float(np.percentile(t, 95))
                 note = mix if name == "paper" else ""
                 print(f"{n:>3} {m:>3} {name:>10} {med:12.1f} {p95:10.1f} {base / med:13.2f}  {note}")
                 rows.append({"solver": name, "n": n, "m": m, "median_us": med, "p95_us": p95})
+            if (n, m) == (20, 10):
+                parts = breakdown(seq, robot, c, r)
+    print("\nwhere the time of the daqp step goes, n = 20, m = 10 (best of 5 passes, mean per step):")
+    for name, us in parts.items():
+        print(f"  {name:40s} {us:7.1f} us")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+            json.dump({"steps": rows, "daqp_breakdown_us": parts}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,10 @@ from tenseg_sim.stats import rate
 from tenseg_sim.sweep import SweepSpec, parse_range, read_results, sweep
 
 
+def fmt(v):
+    return f"{1e3 * v:.2f}" if v is not None else "n/a"
+
+
 def reason_class(reason):
     return re.sub(r"[\d.]+", "#", str(reason).split(" (")[0].split(":")[0])
 
@@ -47,7 +51,6 @@ def summary(rows, controllers):
                "successes": ok, "reasons": dict(collections.Counter(reason_class(r["reason"]) for r in mine
                                                                    if not r["success"]))}
         table.append(row)
-        fmt = (lambda v: f"{1e3 * v:.2f}" if v is not None else "n/a")
         print(f"{c:8} {len(mine):>8} {row['errors']:>6} {contacts:>8} {touched:>5} {fmt(row['min_clearance']):>14} "
               f"{fmt(row['min_reference_clearance']):>18} {fmt(row['max_tracking_error']):>14}  {rate(ok, len(ran))}")
     for row in table:

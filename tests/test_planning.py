@@ -33,7 +33,7 @@ def dijkstra_length(sc: Scenario, s: PlannerSettings) -> float:
     return float(dijkstra(graph, indices=i0)[(cols - 1) * rows + i0])
 
 
-def assert_path_clears(path: planning.Path) -> None:
+def assert_path_clears(path: planning.PlannedPath) -> None:
     c = path.circles
     wp = path.waypoints
     d = geometry.point_segment_distance(c.centers[None], wp[:-1, None], wp[1:, None])

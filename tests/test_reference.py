@@ -52,7 +52,7 @@ def test_without_the_exact_check_linear_steps_cross_the_floors():
     crossed = corrected = 0
     for _ in range(300):
         dp = _towards_obstacles(ref, rng)
-        linear = solver.solve(ref.step.build(ref.state(ref.q, dp))).dq
+        linear = solver.solve(ref.step.build(ref.current._replace(dp=dp))).dq
         floors = np.minimum(ref.gaps(ref.q)[0], 0.0)
         crossed += bool((ref.gaps(ref.q + linear)[0] < floors).any())
         report = ref.advance(dp)

@@ -23,8 +23,8 @@ def test_ranges_include_both_ends_and_reject_nonsense():
 
 def test_spec_file_expands_to_the_cartesian_product(tmp_path):
     f = tmp_path / "spec.toml"
-    f.write_text('[base]\nscenario = "random"\nobstacles = 3\nseeds = "0:2"\n'
-                 '[vary]\nsegments = "4:5"\ncontroller = ["paper", "pinv"]\n"limits.obstacle_distance.margin" = [0.01, 0.02]\n')
+    f.write_text('[base]\nscenario = "random"\nobstacles = 3\nseeds = "0:2"\n[vary]\nsegments = "4:5"\n'
+                 'controller = ["paper", "pinv"]\n"limits.obstacle_distance.margin" = [0.01, 0.02]\n')
     spec = SweepSpec.load(f)
     assert len(spec.episodes()) == 2 * 2 * 2 * 3
     assert len({e.id for e in spec.episodes()}) == 24

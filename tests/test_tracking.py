@@ -34,7 +34,8 @@ def _follow(n, damping_scale, seconds=3.0):
         for _ in range(10):
             mujoco.mj_step(m, d)
         s = min((k + 1) * h / seconds, 1.0)
-        worst = max(worst, body.displacements(d.qpos, (10 * s**3 - 15 * s**4 + 6 * s**5) * goal, robot.a, robot.b).max())
+        there = (10 * s**3 - 15 * s**4 + 6 * s**5) * goal
+        worst = max(worst, body.displacements(d.qpos, there, robot.a, robot.b).max())
     final = body.displacements(d.qpos, goal, robot.a, robot.b).max()
     return worst, final
 

@@ -33,7 +33,7 @@ class Generator(abc.ABC):
 
 
 class RandomClutter(Generator):
-    """:func:`tenseg_sim.random_scenario.random_scenario`: a uniform curl among a few obstacles (default 10 segments, 5 obstacles)."""
+    """:func:`~tenseg_sim.random_scenario.random_scenario`: a curl among a few obstacles (default n = 10, m = 5)."""
 
     name = "random"
 

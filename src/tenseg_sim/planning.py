@@ -2,11 +2,11 @@
 
 :func:`plan` lays a :class:`~tenseg_sim.grid.Grid` from the start end
 effector to the goal, solves the shortest-path problem (7) by dynamic
-programming (8) with one of three methods, and returns a :class:`Path`:
+programming (8) with one of three methods, and returns a :class:`PlannedPath`:
 
 * ``exact`` (default): the optimum of (7) on the edge-checked grid graph.
   It first finds an incumbent path by coarse-to-fine (length ``U``), then
-  runs :func:`tenseg_sim.dp.exact` only on nodes ``x`` with
+  runs :func:`tenseg_sim.dynamic_programming.exact` only on nodes ``x`` with
   ``|x - p0| + |x - pg| <= U`` (an ellipse): any path through another node is
   longer than ``U`` (triangle inequality), so the pruning never changes the
   optimum;
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim import dp
+from tenseg_sim import dynamic_programming
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.grid import (
     Circles,
@@ -47,7 +47,7 @@ from tenseg_sim.settings import PLANNER_METHODS, PlannerSettings
 
 
 @dataclass(frozen=True)
-class Path:
+class PlannedPath:
     """A planned end-effector path.
 
     Attributes:
@@ -69,7 +69,7 @@ class Path:
     grid: Grid
     circles: Circles
     time_s: float
-    coarse: Path | None = None
+    coarse: PlannedPath | None = None
 
     def to_json(self) -> dict:
         """The ``path.json`` document (metres, seconds)."""
@@ -91,7 +91,7 @@ def _search(grid: Grid, circles: Circles, max_radius: float, kernel, lo: NDArray
     i0 = grid.start_row
     if not np.isfinite(d[i0]):
         return None
-    return float(d[i0]), dp.backtrack(back, lo, i0)
+    return float(d[i0]), dynamic_programming.backtrack(back, lo, i0)
 
 
 def _check_ends(grid: Grid, circles: Circles, max_radius: float) -> None:
@@ -113,7 +113,7 @@ def _no_path(grid: Grid, circles: Circles, max_radius: float) -> PlanningError:
                          "(obstacles close every monotone route); try a finer grid or a wider planner.width")
 
 
-def _band(grid: Grid, coarse: Path, band: float) -> tuple[NDArray, NDArray]:
+def _band(grid: Grid, coarse: PlannedPath, band: float) -> tuple[NDArray, NDArray]:
     cg = coarse.grid
     v_coarse = (coarse.rows - cg.start_row) * cg.dv
     u_fine = np.arange(grid.cols) * grid.du
@@ -141,13 +141,13 @@ def warm_up() -> None:
         geo = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.5, 0.5, 1.0, 10.0])
         circ = np.array([[0.5, 5.0, 0.5, 0.1]])
         bounds = np.zeros(3, np.int64), np.full(3, 2, np.int64)
-        for kernel in (dp.exact, dp.naive):
+        for kernel in (dynamic_programming.exact, dynamic_programming.naive):
             _, back = kernel(geo, circ, 3, 3, *bounds)
-            dp.backtrack(back, bounds[0], 1)
+            dynamic_programming.backtrack(back, bounds[0], 1)
         _WARM = True
 
 
-def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
+def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> PlannedPath:
     """Plan the shortest collision-free end-effector path.
 
     Args:
@@ -155,7 +155,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
         settings: Grid, method, margin, width; default ``scenario.planner``.
 
     Returns:
-        The optimal :class:`Path` for ``exact``/``naive``; a valid one for
+        The optimal :class:`PlannedPath` for ``exact``/``naive``; a valid one for
         ``coarse-to-fine``.
 
     Raises:
@@ -172,12 +172,12 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
     warm_up()
     t0 = time.perf_counter()
     if s.method == "naive":
-        result, coarse = _search(grid, circles, rmax, dp.naive, *_full(grid)), None
+        result, coarse = _search(grid, circles, rmax, dynamic_programming.naive, *_full(grid)), None
     else:
         coarse_grid = make_grid(scenario, *_coarse_shape(s), width=s.width)
         result, coarse = _coarse_to_fine(grid, coarse_grid, circles, rmax, s.band)
         if s.method == "exact" and result is not None:
-            result = _search(grid, circles, rmax, dp.exact, *_ellipse(grid, result[0]))
+            result = _search(grid, circles, rmax, dynamic_programming.exact, *_ellipse(grid, result[0]))
     elapsed = time.perf_counter() - t0
     if result is None:
         raise _no_path(grid, circles, rmax)
@@ -185,9 +185,9 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Path:
 
 
 def _path(grid: Grid, circles: Circles, result: tuple[float, NDArray], method: str, elapsed: float,
-          coarse: Path | None = None) -> Path:
+          coarse: PlannedPath | None = None) -> PlannedPath:
     length, rows = result
-    return Path(grid.points(rows, np.arange(grid.cols)), rows, length, method, grid, circles, elapsed, coarse)
+    return PlannedPath(grid.points(rows, np.arange(grid.cols)), rows, length, method, grid, circles, elapsed, coarse)
 
 
 def _full(grid: Grid) -> tuple[NDArray, NDArray]:
@@ -197,13 +197,13 @@ def _full(grid: Grid) -> tuple[NDArray, NDArray]:
 def _coarse_to_fine(grid: Grid, coarse_grid: Grid, circles: Circles, rmax: float, band: float):
     """Coarse exact DP, then the fine DP within ``band`` coarse cells, widened until it succeeds."""
     t0 = time.perf_counter()
-    found = _search(coarse_grid, circles, rmax, dp.exact, *_full(coarse_grid))
+    found = _search(coarse_grid, circles, rmax, dynamic_programming.exact, *_full(coarse_grid))
     if found is None:  # a passage too narrow for the coarse grid: search the whole fine grid
-        return _search(grid, circles, rmax, dp.exact, *_full(grid)), None
+        return _search(grid, circles, rmax, dynamic_programming.exact, *_full(grid)), None
     coarse = _path(coarse_grid, circles, found, "exact", time.perf_counter() - t0)
     while True:
         lo, hi = _band(grid, coarse, band)
-        result = _search(grid, circles, rmax, dp.exact, lo, hi)
+        result = _search(grid, circles, rmax, dynamic_programming.exact, lo, hi)
         if result is not None or ((lo == 0).all() and (hi == grid.rows - 1).all()):
             return result, coarse
         band *= 2
@@ -239,4 +239,4 @@ def resample(waypoints: NDArray, step: float) -> NDArray:
     return np.column_stack([np.interp(targets, s, waypoints[:, k]) for k in range(2)])
 
 
-__all__ = ["Path", "plan", "resample"]
+__all__ = ["PlannedPath", "plan", "resample"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import matplotlib
 
@@ -13,14 +13,14 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from tenseg_sim import geometry  # noqa: E402
 from tenseg_sim.grid import occupancy, workspace_radius  # noqa: E402
-from tenseg_sim.planning import Path  # noqa: E402
+from tenseg_sim.planning import PlannedPath  # noqa: E402
 from tenseg_sim.scenario import Scenario  # noqa: E402
 
 #: Grids with at most this many nodes show their blocked nodes.
 MAX_NODES_SHOWN = 80 * 80
 
 
-def draw_scene(ax: plt.Axes, scenario: Scenario, path: Path | None = None) -> None:
+def draw_scene(ax: plt.Axes, scenario: Scenario, path: PlannedPath | None = None) -> None:
     """Obstacles, their inflation, the workspace edge and the goal on ``ax``."""
     for ob in scenario.obstacles:
         ax.add_patch(Circle(ob.center, ob.radius, color="0.45", zorder=2))
@@ -41,7 +41,7 @@ def draw_body(ax: plt.Axes, scenario: Scenario, q: np.ndarray, color: str = "tab
         ax.add_patch(Polygon(tri, closed=True, fc=color, ec="k", lw=0.3, alpha=alpha, zorder=3))
 
 
-def plot_path(scenario: Scenario, path: Path, out: str | FilePath) -> None:
+def plot_path(scenario: Scenario, path: PlannedPath, out: str | Path) -> None:
     """Write a figure of the planned path, like the paper's Fig. 3.
 
     Shows obstacles and their inflation, the grid's extent, blocked nodes on
@@ -74,7 +74,7 @@ def plot_path(scenario: Scenario, path: Path, out: str | FilePath) -> None:
     plt.close(fig)
 
 
-def plot_run(result, out: str | FilePath, snapshots: int = 6) -> None:
+def plot_run(result, out: str | Path, snapshots: int = 6) -> None:
     """Write a run summary: scene, planned and executed paths, the body at several instants, clearance.
 
     Args:
@@ -114,13 +114,13 @@ def plot_run(result, out: str | FilePath, snapshots: int = 6) -> None:
     plt.close(fig)
 
 
-def plot_sweep(rows: list[dict], out: str | FilePath) -> list[FilePath]:
+def plot_sweep(rows: list[dict], out: str | Path) -> list[Path]:
     """Summary plots of a sweep against the number of segments, one line per controller.
 
     Writes ``success_rate.png``, ``min_clearance.png``, ``control_step_time.png`` and
     ``joint_motion.png`` in ``out``; returns their paths.
     """
-    out = FilePath(out)
+    out = Path(out)
     panels = [("success_rate", "success rate", lambda rs: np.mean([bool(r["success"]) for r in rs])),
               ("min_clearance", "min clearance [mm] (median)", lambda rs: _median(rs, "min_clearance", 1e3)),
               ("control_step_time", "control step [us] (median)", lambda rs: _median(rs, "control_step_us", 1.0)),

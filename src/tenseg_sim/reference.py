@@ -86,15 +86,20 @@ class Reference:
 
     def __init__(self, scenario: Scenario, step: Step, solver: Solver) -> None:
         self.scenario, self.step, self.solver = scenario, step, solver
-        self.q = np.asarray(scenario.start, dtype=float).copy()
-        self.dq = np.zeros_like(self.q)
+        self.dq = np.zeros(scenario.robot.segments)
+        self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
-                         if solver.safe and limit.gaps(self.state(self.q)) is not None]
+                         if solver.safe and limit.gaps(self.current) is not None]
 
-    def state(self, q: NDArray, dp: NDArray = np.zeros(2), q_target: NDArray | None = None) -> StepState:
-        """The :class:`~tenseg_sim.redundancy.StepState` of ``q`` in this scene."""
+    @property
+    def q(self) -> NDArray:
+        """The reference configuration [rad]."""
+        return self.current.q
+
+    def state(self, q: NDArray) -> StepState:
+        """The :class:`~tenseg_sim.redundancy.StepState` of ``q`` in this scene (no targets)."""
         sc = self.scenario
-        return StepState.evaluate(q, sc.robot, sc.centers, sc.radii, dp, q_target)
+        return StepState.evaluate(q, sc.robot, sc.centers, sc.radii)
 
     def gaps(self, q: NDArray) -> list[NDArray]:
         """Exact values of the checked limits at ``q``, by key (one array per limit) [m]."""
@@ -116,7 +121,7 @@ class Reference:
         Raises:
             SolverError: The solver found no admissible step.
         """
-        state = self.state(self.q, dp, q_target)
+        state = self.current._replace(dp=np.asarray(dp, dtype=float), q_target=q_target)
         first = self.solver.solve(self.step.build(state))
         problem = first.problem
         dq, corrections = self._governed(first.dq), 0
@@ -124,7 +129,7 @@ class Reference:
             dq, corrections = self._exact(state, problem, dq)
         scale = float(np.linalg.norm(dq) / np.linalg.norm(first.dq)) if first.dq.any() else 1.0
         self.dq = dq
-        self.q = self.q + dq
+        self.current = self.state(self.q + dq)
         ee_error = float(np.linalg.norm(problem.A @ dq - problem.b)) if problem.b.size else 0.0
         return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active)
 
@@ -161,10 +166,10 @@ class Reference:
             amount = np.concatenate([d[d > 0.0] for d in deficits])
             if not np.isin(wanted, problem.slots).all():  # a row left out by activation: keep every row
                 full = self.step.build(state, activation=False)
-                problem = full._replace(h=_carried(problem, full))
+                problem = full.with_h(_carried(problem, full))
             h = problem.h.copy()
             h[np.searchsorted(problem.slots, wanted)] += 1.5 * amount + 1e-12
-            problem = problem._replace(h=h)
+            problem = problem.with_h(h)
             corrections += 1
             try:
                 dq = self._governed(self.solver.solve(problem).dq)

@@ -23,6 +23,7 @@ key and the allowed values.
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -89,17 +90,17 @@ class Robot:
         except StaticsError as exc:
             raise ScenarioError("robot.stiffness", f"{exc}; raise stiffness or lower preload") from None
 
-    @property
+    @functools.cached_property
     def reach(self) -> float:
         """Length of the straight chain from base to end effector [m]."""
         return kinematics.reach(self.segments, self.b)
 
-    @property
+    @functools.cached_property
     def working_limit(self) -> float:
         """Joint range used by statics and control, ``|q| <=`` this [rad]."""
         return segment.working_limit(self.a, self.b)
 
-    @property
+    @functools.cached_property
     def body_radius(self) -> float:
         """Radius of the disk about each joint centre covering the body [m]."""
         return geometry.body_radius(self.a, self.b)
@@ -278,14 +279,14 @@ class Scenario:
                                     f"start pose touches obstacles[{j}] (clearance {clear[j]:.4g} m, must be > 0)")
 
     # -- views ------------------------------------------------------------
-    @property
+    @functools.cached_property
     def centers(self) -> np.ndarray:
-        """Obstacle centres, shape (m, 2) [m]."""
+        """Obstacle centres, shape (m, 2) [m] (computed once: do not modify)."""
         return np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
 
-    @property
+    @functools.cached_property
     def radii(self) -> np.ndarray:
-        """Obstacle radii, shape (m,) [m]."""
+        """Obstacle radii, shape (m,) [m] (computed once: do not modify)."""
         return np.array([o.radius for o in self.obstacles], dtype=float)
 
     def with_robot(self, **changes: Any) -> Scenario:

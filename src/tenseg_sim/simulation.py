@@ -100,7 +100,7 @@ class RunResult:
 
     scenario: Scenario
     controller: Controller
-    path: planning.Path
+    path: planning.PlannedPath
     targets: NDArray
     trajectory: Trajectory
     metrics: dict
@@ -176,14 +176,14 @@ class _Loop:
         tr.ee_error.append(ee_error)
 
     def gate(self, share: float) -> float:
-        """Speed factor from the share ``rho`` of the clearance the tracking error takes: 1 up to ``slow_error``, 0 from ``stop_error``."""
+        """Speed factor from the share ``rho`` of its clearance a link's tracking error takes (1 to 0)."""
         lp = self.ctl.loop
         return float(np.clip((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0, 1.0))
 
     def displacement(self, scale: float) -> NDArray:
         """The reference end effector's next displacement along the path [m]."""
         lp = self.ctl.loop
-        ee = kinematics.forward(self.reference.q, self.sc.robot.b)[1]
+        ee = self.reference.current.ee
         while self.idx < len(self.targets) - 1 and np.linalg.norm(self.targets[self.idx] - ee) < lp.lookahead:
             self.idx += 1
         dp = self.targets[self.idx] - ee
@@ -221,7 +221,7 @@ class _Loop:
 
     def finished(self) -> bool:
         """Whether the reference end effector has arrived at the end of the path (within 0.1 mm)."""
-        ee = kinematics.forward(self.reference.q, self.sc.robot.b)[1]
+        ee = self.reference.current.ee
         return self.idx == len(self.targets) - 1 and float(np.linalg.norm(ee - self.targets[-1])) < 1e-4
 
     def budget(self) -> float:

@@ -82,7 +82,7 @@ class Tracker:
 
     def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray,
                 a_ref: NDArray | None = None) -> tuple[NDArray, NDArray]:
-        """Actuator controls (rest lengths, ``u_1_left, u_1_right, ...``) [m] and the saturated joints (see :meth:`torque`)."""
+        """Actuator controls (rest lengths ``u_1_left, u_1_right, ...``) [m] and the clamped joints (:meth:`torque`)."""
         r = self.robot
         tau = self.torque(q, v, q_ref, v_ref, a_ref)
         cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,

@@ -3,25 +3,39 @@
 :class:`Step` holds the tasks and limits (Python objects, configuration only) and
 :meth:`Step.build` turns a :class:`~tenseg_sim.redundancy.StepState` into a
 :class:`~tenseg_sim.redundancy.QP`: the box limits tighten ``lb, ub``, then every row limit
-writes its rows into one preallocated block (compiled kernels), then the cost tasks add their
-blocks to ``H, c`` and the equality tasks stack their rows. The paper's step is the default:
-minimum joint motion (eq. 9), the end-effector equality (eq. 10), the working limit, the step
-bound and the disk rows (eqs. 12-14).
+writes its rows into one preallocated block, then the cost tasks add their blocks to ``H, c``
+and the equality tasks stack their rows. The paper's step is the default: minimum joint motion
+(eq. 9), the end-effector equality (eq. 10), the working limit, the step bound and the disk
+rows (eqs. 12-14).
+
+**Compiled assembly.** Each built-in task and limit names its kernel and parameters
+(``compiled()``); when every block of a step does, the whole QP is written by one compiled call
+(:func:`_assemble`) that runs the blocks' kernels in order, so composing blocks costs no Python
+per step. A block written in Python alone (``compiled()`` returns ``None``) is assembled through
+its methods instead, with the same result (``test_compiled_and_python_assembly_agree``).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
 from tenseg_sim.redundancy.limits import JointWorkingLimit, Limit, ObstacleDistance, StepBound, limit_class
-from tenseg_sim.redundancy.qp import QP
+from tenseg_sim.redundancy.limits.joint_working import WORKING, working_kernel
+from tenseg_sim.redundancy.limits.obstacle_distance import DISKS, disk_rows
+from tenseg_sim.redundancy.limits.step_bound import BOX, box_kernel
+from tenseg_sim.redundancy.qp import INF, QP
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.redundancy.tasks import EndEffector, MinimumMotion, Task, task_class
+from tenseg_sim.redundancy.tasks.base import IDENTITY, STATE_TARGET, identity_kernel, missing_target
+from tenseg_sim.redundancy.tasks.end_effector import END_EFFECTOR
 from tenseg_sim.validation import check_keys
 
 #: The paper's step.
@@ -54,9 +68,67 @@ class Step:
             state: Configuration, kinematics, scene and targets.
             activation: Let row limits leave out rows that cannot become active (default);
                 ``False`` keeps every row.
+
+        Raises:
+            SolverError: A joint-space task has no joint target in ``state``.
         """
+        plan = self._plan(state.n, state.centers.shape[0], state.robot.a, state.robot.b)
+        if plan is None:
+            return self.build_in_python(state, activation)
+        codes, starts, params, offsets, k_eq, needs_target = plan
+        if needs_target is not None and state.q_target is None:
+            raise missing_target(needs_target)
+        n, total = state.n, int(offsets[-1])
+        H, c, w = np.zeros((n, n)), np.zeros(n), np.empty(k_eq)
+        rows, lower, upper = np.empty((k_eq + total, n)), np.empty(n + k_eq + total), np.empty(n + k_eq + total)
+        slots, groups = np.empty(total, np.int64), np.empty(total, np.int64)
+        target = state.q_target if state.q_target is not None else state.q[:0]
+        k = _assemble(codes, starts, params, offsets, state.q, target, state.dp, state.joints, state.ee,
+                      state.joint_jacobians, state.ee_jacobian, state.robot.working_limit, state.robot.body_radius,
+                      state.centers, state.radii, activation, H, c, w, rows, lower, upper, slots, groups)
+        end = k_eq + k
+        return QP.stacked(H, c, rows[:end], lower[:n + end], upper[:n + end], w, slots[:k], groups[:k], self._names,
+                          offsets[self._limit_index])
+
+    @functools.cached_property
+    def _names(self) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+        return (tuple(t.name for t in self.tasks if not t.equality), tuple(t.name for t in self.tasks if t.equality),
+                tuple(lim.name for lim in self.limits))
+
+    @functools.cached_property
+    def _limit_index(self) -> NDArray:
+        """Positions of the limits' offsets (and the total) among the blocks' offsets."""
+        return np.concatenate((len(self.tasks) + np.arange(len(self.limits)), [len(self.tasks) + len(self.limits)]))
+
+    @functools.cached_property
+    def _plans(self) -> dict:
+        return {}
+
+    def _plan(self, n: int, m: int, a: float, b: float):
+        """Codes, parameters and row offsets of the compiled assembly for this shape, or ``None``."""
+        key = n, m, a, b
+        if key not in self._plans:
+            self._plans[key] = self._make_plan(n, m, a, b)
+        return self._plans[key]
+
+    def _make_plan(self, n: int, m: int, a: float, b: float):
+        blocks = [t.compiled(n) for t in self.tasks] + [lim.compiled(n, a, b) for lim in self.limits]
+        if any(block is None for block in blocks):
+            return None
+        codes = np.array([code for code, _ in blocks], dtype=np.int64)
+        params = [np.asarray(p, dtype=float) for _, p in blocks]
+        starts = np.concatenate(([0], np.cumsum([p.size for p in params]))).astype(np.int64)
+        sizes = [0] * len(self.tasks) + [n * m if code == DISKS else 0 for code in codes[len(self.tasks):]]
+        offsets = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
+        k_eq = 2 * int(np.sum(codes == END_EFFECTOR))
+        needs_target = next((t for t, (code, p) in zip(self.tasks, blocks, strict=False)
+                             if code == IDENTITY and p[1] == STATE_TARGET), None)
+        return codes, starts, np.concatenate(params), offsets, k_eq, needs_target
+
+    def build_in_python(self, state: StepState, activation: bool = True) -> QP:
+        """:meth:`build` through the blocks' Python methods (any block, compiled or not)."""
         n = state.n
-        lb, ub = np.full(n, -np.inf), np.full(n, np.inf)
+        lb, ub = np.full(n, -INF), np.full(n, INF)
         for limit in self.limits:
             limit.bounds(state, lb, ub)
         sizes = [limit.size(state) for limit in self.limits]
@@ -71,22 +143,20 @@ class Step:
                 slots[k:k + count] += offset
                 k += count
         H, c = np.zeros((n, n)), np.zeros(n)
-        rows, rhs, weights, costs, equalities = [], [], [], [], []
+        rows, rhs, weights = [], [], []
         for task in self.tasks:
             if task.equality:
                 J, e, w = task.equation(state)
                 rows.append(J)
                 rhs.append(e)
                 weights.append(w)
-                equalities.append(task.name)
             else:
                 task.add(state, H, c)
-                costs.append(task.name)
         A = np.vstack(rows) if rows else np.empty((0, n))
         b = np.concatenate(rhs) if rhs else np.empty(0)
         w = np.concatenate(weights) if weights else np.empty(0)
-        return QP(H, c, A, b, w, G[:k], h[:k], slots[:k], groups[:k], lb, ub, tuple(costs), tuple(equalities),
-                  tuple(limit.name for limit in self.limits), offsets)
+        return QP.stacked(H, c, np.vstack((A, G[:k])), np.concatenate((lb, b, h[:k])),
+                          np.concatenate((ub, b, np.full(k, INF))), w, slots[:k], groups[:k], self._names, offsets)
 
     def limit(self, name: str) -> Limit | None:
         """The limit called ``name``, or ``None``."""
@@ -128,6 +198,44 @@ class Step:
         """``{"tasks": {name: params}, "limits": {name: params}}`` (recorded in ``metrics.json``)."""
         return {"tasks": {t.name: t.to_dict() for t in self.tasks},
                 "limits": {lim.name: lim.to_dict() for lim in self.limits}}
+
+
+@numba.njit(cache=True, nogil=True)
+def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, ee_jac, q_max, body_radius, centers,
+              radii, activation, H, c, w, rows, lower, upper, slots, groups):
+    """Every block's kernel in order: boxes, then rows (returning their count), then tasks."""
+    n, k_eq = q.size, w.size
+    lb, ub = lower[:n], upper[:n]
+    lb[:] = -INF
+    ub[:] = INF
+    A, b, G, h = rows[:k_eq], lower[n:n + k_eq], rows[k_eq:], lower[n + k_eq:]
+    for i in range(codes.size):
+        p = params[starts[i]:starts[i + 1]]
+        if codes[i] == WORKING:
+            working_kernel(q, q_max, lb, ub)
+        elif codes[i] == BOX:
+            box_kernel(p, lb, ub)
+    k = 0
+    for i in range(codes.size):
+        if codes[i] == DISKS:
+            p = params[starts[i]:starts[i + 1]]
+            count = disk_rows(p, joints, ee, jac, ee_jac, centers, radii, body_radius, lb, ub, activation, G[k:],
+                              h[k:], slots[k:], groups[k:])
+            slots[k:k + count] += offsets[i]
+            k += count
+    e = 0
+    for i in range(codes.size):
+        p = params[starts[i]:starts[i + 1]]
+        if codes[i] == IDENTITY:
+            identity_kernel(p, q, q_target, H, c)
+        elif codes[i] == END_EFFECTOR:
+            A[e:e + 2] = ee_jac
+            b[e:e + 2] = dp
+            w[e:e + 2] = p[0]
+            e += 2
+    upper[n:n + k_eq] = b
+    upper[n + k_eq:n + k_eq + k] = INF
+    return k
 
 
 def _items(table: Any, defaults: tuple, lookup: Callable[[str], type], kind: str) -> tuple:

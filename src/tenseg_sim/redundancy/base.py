@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numba
 import numpy as np
@@ -25,8 +24,7 @@ class Unsupported(SolverError):
     """The solver cannot solve this kind of problem (e.g. the paper's method and a posture task)."""
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):
     """Outcome of one step.
 
     Attributes:

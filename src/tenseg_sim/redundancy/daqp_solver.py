@@ -15,30 +15,20 @@ from tenseg_sim.errors import SolverError
 from tenseg_sim.redundancy.base import Infeasible, Solver
 from tenseg_sim.redundancy.qp import QP
 
-_INF = 1e30
 _EQUALITY, _ACTIVE = 5, 1
 _TOL = {"primal_tol": 1e-11, "dual_tol": 1e-11}
 
 
 @numba.njit(cache=True, nogil=True)
-def _arrays(A, b, G, h, lb, ub, slots, warm):
-    """DAQP's stacked rows and bounds: simple bounds first, then ``[A; G]``, with the sense of each."""
-    n, k_eq, k = lb.size, b.size, h.size
-    rows = np.empty((k_eq + k, n))
-    rows[:k_eq] = A
-    rows[k_eq:] = G
-    upper, lower = np.empty(n + k_eq + k), np.empty(n + k_eq + k)
-    sense = np.zeros(n + k_eq + k, dtype=np.int32)
-    for s in range(n):
-        upper[s], lower[s] = min(ub[s], _INF), max(lb[s], -_INF)
-    for r in range(k_eq):
-        upper[n + r] = lower[n + r] = b[r]
-        sense[n + r] = _EQUALITY
-    for r in range(k):
-        upper[n + k_eq + r], lower[n + k_eq + r] = _INF, h[r]
-        if warm.size and warm[slots[r]]:
-            sense[n + k_eq + r] = _ACTIVE
-    return rows, upper, lower, sense
+def _sense(n, k_eq, slots, warm):
+    """The type of each of DAQP's constraints: the equalities, and the rows active at the last step."""
+    sense = np.zeros(n + k_eq + slots.size, dtype=np.int32)
+    sense[n:n + k_eq] = _EQUALITY
+    if warm.size:
+        for r in range(slots.size):
+            if warm[slots[r]]:
+                sense[n + k_eq + r] = _ACTIVE
+    return sense
 
 
 class DaqpSolver(Solver):
@@ -59,8 +49,8 @@ class DaqpSolver(Solver):
 
     def _solve(self, p: QP) -> tuple[np.ndarray, str, int, str]:
         warm = self._warm if self._warm.size == p.total_slots else self._warm[:0]
-        rows, upper, lower, sense = _arrays(p.A, p.b, p.G, p.h, p.lb, p.ub, p.slots, warm)
-        x, _, flag, info = daqp.solve(p.H, p.c, rows, upper, lower, sense, **_TOL)
+        sense = _sense(p.c.size, p.b.size, p.slots, warm)
+        x, _, flag, info = daqp.solve(p.H, p.c, p.rows, p.upper, p.lower, sense, **_TOL)
         if flag == 1:
             return np.asarray(x), "optimal", int(info["iterations"]), ""
         if p.b.size:

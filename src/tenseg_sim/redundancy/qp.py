@@ -20,22 +20,33 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+#: Bound that means "unbounded" (DAQP's and OSQP's convention).
+INF = 1e30
+
 
 class QP(NamedTuple):
     """One step problem (see the module docstring).
 
+    It is stored twice over without copies: in the stacked form ``lower <= [I; A; G] dq <= upper``
+    that DAQP and OSQP take (``rows``, ``lower``, ``upper``, built once by the assembly), and as
+    the views ``A``, ``b``, ``G``, ``h``, ``lb``, ``ub`` of it. Change the right-hand sides with
+    :meth:`with_h`, which keeps the two consistent. Missing bounds are :data:`INF`.
+
     Attributes:
-        H: Hessian, shape (n, n) [1/rad^2 of cost].
+        H: Hessian, shape (n, n).
         c: Linear cost, shape (n,).
         A: Equality rows, shape (k_eq, n).
         b: Equality right-hand sides, shape (k_eq,).
         weights: Weight ``W`` of each equality row in the relaxed problem, shape (k_eq,).
-        G: Inequality rows, shape (k, n).
+        G: Inequality rows ``G dq >= h``, shape (k, n).
         h: Their right-hand sides, shape (k,).
-        slots: Stable identity of each row, shape (k,) int64.
+        slots: Stable identity of each row, shape (k,) int64, ascending.
         groups: The joint each row belongs to (the paper's step 3 picks one row per joint), shape (k,).
         lb: Lower bounds of ``dq``, shape (n,) [rad].
         ub: Upper bounds of ``dq``, shape (n,) [rad].
+        rows: ``[A; G]``, shape (k_eq + k, n).
+        lower: ``[lb; b; h]``, shape (n + k_eq + k,).
+        upper: ``[ub; b; INF]``, shape (n + k_eq + k,).
         tasks: Names of the cost tasks, in order.
         equalities: Names of the equality tasks, in order.
         limits: Names of the limits, in slot order.
@@ -53,10 +64,21 @@ class QP(NamedTuple):
     groups: NDArray
     lb: NDArray
     ub: NDArray
+    rows: NDArray
+    lower: NDArray
+    upper: NDArray
     tasks: tuple[str, ...]
     equalities: tuple[str, ...]
     limits: tuple[str, ...]
     offsets: NDArray
+
+    @classmethod
+    def stacked(cls, H: NDArray, c: NDArray, rows: NDArray, lower: NDArray, upper: NDArray, weights: NDArray,
+                slots: NDArray, groups: NDArray, names: tuple, offsets: NDArray) -> QP:
+        """The QP of the stacked form (``k_eq = weights.size``), with its views."""
+        n, k = c.size, weights.size
+        return cls(H, c, rows[:k], lower[n:n + k], weights, rows[k:], lower[n + k:], slots, groups, lower[:n],
+                   upper[:n], rows, lower, upper, *names, offsets)
 
     @property
     def n(self) -> int:
@@ -73,20 +95,24 @@ class QP(NamedTuple):
         k = int(np.searchsorted(self.offsets, slot, side="right")) - 1
         return self.limits[k], int(slot - self.offsets[k])
 
-    def slots_of(self, limit: str) -> NDArray:
-        """The rows (indices into ``G``) that ``limit`` wrote."""
-        k = self.limits.index(limit)
-        return np.flatnonzero((self.slots >= self.offsets[k]) & (self.slots < self.offsets[k + 1]))
+    def with_h(self, h: NDArray) -> QP:
+        """The same problem with the inequality right-hand sides ``h``."""
+        lower = np.concatenate((self.lower[: self.n + self.b.size], h))
+        return self._replace(h=lower[self.n + self.b.size:], lower=lower, b=lower[self.n: self.n + self.b.size],
+                             lb=lower[: self.n])
 
     def without_recovery(self) -> QP:
         """The same step asking rows violated now for no push-out (``h <= 0``); then ``dq = 0`` keeps every row."""
-        return self._replace(h=np.minimum(self.h, 0.0))
+        return self.with_h(np.minimum(self.h, 0.0))
 
     def relaxed(self) -> QP:
         """The equalities as penalties: ``+ sum_r W_r (A_r dq - b_r)^2``, every row and bound kept."""
         weighted = self.A.T * self.weights  # A^T W
-        return self._replace(H=self.H + 2.0 * weighted @ self.A, c=self.c - 2.0 * weighted @ self.b,
-                             A=self.A[:0], b=self.b[:0], weights=self.weights[:0], equalities=())
+        n, k = self.n, self.b.size
+        return QP.stacked(self.H + 2.0 * weighted @ self.A, self.c - 2.0 * weighted @ self.b, self.rows[k:],
+                          np.concatenate((self.lower[:n], self.lower[n + k:])),
+                          np.concatenate((self.upper[:n], self.upper[n + k:])), self.weights[:0], self.slots,
+                          self.groups, (self.tasks, (), self.limits), self.offsets)
 
     @property
     def minimum_motion(self) -> bool:

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from tenseg_sim.redundancy.state import StepState
 
 
-class Limit(abc.ABC):
+class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overrides what it needs
     """A set of constraints on ``dq``: box bounds (:meth:`bounds`) and/or rows ``G dq >= h`` (:meth:`rows`).
 
     Box limits tighten ``lb, ub`` in place; every box limit is applied before any row limit, so
@@ -20,7 +20,9 @@ class Limit(abc.ABC):
     ``[0, size)`` (its slot in the QP is the limit's offset plus the key) and the joint it
     belongs to. A limit whose rows linearise a nonlinear distance gives its exact values by
     key (:meth:`gaps`), which the reference uses to check every step. Subclasses are frozen
-    dataclasses of their parameters with a registry ``name``.
+    dataclasses of their parameters with a registry ``name``; the built-in ones also name the
+    compiled kernel that assembles them (:meth:`compiled`), so that the whole QP of a step is
+    written in one compiled call.
     """
 
     name: ClassVar[str] = ""
@@ -39,6 +41,14 @@ class Limit(abc.ABC):
 
     def gaps(self, state: StepState) -> NDArray | None:
         """Exact values of the linearised constraints by key, ``>= 0`` meaning satisfied [m]; ``None`` if linear."""
+        return None
+
+    def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray] | None:
+        """``(code, parameters)`` of this limit in the compiled assembly (:mod:`tenseg_sim.redundancy.assembly`).
+
+        ``None`` (the default) assembles it through :meth:`bounds` and :meth:`rows` instead, which
+        is how a limit written in Python alone takes part.
+        """
         return None
 
     def to_dict(self) -> dict[str, Any]:

@@ -38,17 +38,30 @@ from tenseg_sim.redundancy.limits.base import Limit
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.validation import check_number
 
+#: Code of the disk rows in the compiled assembly.
+DISKS = 20
+
 
 @numba.njit(cache=True, nogil=True)
-def _rows(joints, ee, jac, ee_jac, centers, d0, reach_box, recovery, activation, G, h, keys, groups):
+def disk_rows(params, joints, ee, jac, ee_jac, centers, radii, body_radius, lb, ub, activation, G, h, keys, groups):
+    """Write the rows (see the module docstring) into the buffers; ``params = [margin, recovery]``; return the count."""
     n, m = joints.shape[0], centers.shape[0]
+    margin, recovery = params[0] + body_radius, params[1]
     k = 0
     for i in range(1, n + 1):  # joint centre i + 1 (0-based i), i = n the end effector
         px, py = (ee[0], ee[1]) if i == n else (joints[i, 0], joints[i, 1])
         moved = n if i == n else i  # joint i moves with q_0 .. q_{i-1}
+        screen = 0.0  # sum_s |J_i[:, s]|_1 box_s >= the reach of every row of this point
+        for s in range(moved):
+            jx, jy = (ee_jac[0, s], ee_jac[1, s]) if i == n else (jac[i, 0, s], jac[i, 1, s])
+            screen += (abs(jx) + abs(jy)) * max(-lb[s], ub[s])
         for j in range(m):
             ex, ey = px - centers[j, 0], py - centers[j, 1]
+            far = radii[j] + margin + screen
+            if activation and ex * ex + ey * ey > far * far:
+                continue  # the cheap test first: a fortiori inactive
             d = np.sqrt(ex * ex + ey * ey)
+            gap = d - (radii[j] + margin)
             ex, ey = ex / d, ey / d
             reach = 0.0  # largest change of the row's linear term inside the box
             for s in range(moved):
@@ -57,8 +70,7 @@ def _rows(joints, ee, jac, ee_jac, centers, d0, reach_box, recovery, activation,
                 else:
                     g = ex * jac[i, 0, s] + ey * jac[i, 1, s]
                 G[k, s] = g
-                reach += abs(g) * reach_box[s]
-            gap = d - d0[j]
+                reach += abs(g) * max(-lb[s], ub[s])
             if activation and gap > reach or reach == 0.0:
                 continue  # cannot become active within the box
             G[k, moved:] = 0.0
@@ -108,10 +120,13 @@ class ObstacleDistance(Limit):
     def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,
              groups: NDArray, activation: bool) -> int:
         """The rows of eqs. (12)-(14), corrected, with recovery and activation."""
-        if not state.centers.shape[0]:
-            return 0
-        return _rows(state.joints, state.ee, state.joint_jacobians, state.ee_jacobian, state.centers,
-                     self._d0(state), np.maximum(-lb, ub), self.recovery, activation, G, h, keys, groups)
+        return disk_rows(self.compiled(state.n, 0.0, 0.0)[1], state.joints, state.ee, state.joint_jacobians,
+                         state.ee_jacobian, state.centers, state.radii, state.robot.body_radius, lb, ub, activation,
+                         G, h, keys, groups)
+
+    def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
+        """``[margin, recovery]``."""
+        return DISKS, np.array([self.margin, self.recovery])
 
     def gaps(self, state: StepState) -> NDArray:
         """Exact ``d_ij - d0_j`` of every row, by key [m]."""

@@ -4,12 +4,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.redundancy.limits.base import Limit
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.validation import check_number
+
+#: Code of a constant symmetric box in the compiled assembly.
+BOX = 11
+
+
+@numba.njit(cache=True, nogil=True)
+def box_kernel(bound: NDArray, lb: NDArray, ub: NDArray) -> None:
+    """``-bound <= dq <= bound`` intersected with the box in place."""
+    for s in range(bound.size):
+        lb[s] = max(lb[s], -bound[s])
+        ub[s] = min(ub[s], bound[s])
 
 
 @dataclass(frozen=True)
@@ -41,6 +53,8 @@ class StepBound(Limit):
 
     def bounds(self, state: StepState, lb: NDArray, ub: NDArray) -> None:
         """``lb >= -bound``, ``ub <= bound``."""
-        bound = self.bound(state.n, state.robot.a, state.robot.b)
-        np.maximum(lb, -bound, out=lb)
-        np.minimum(ub, bound, out=ub)
+        box_kernel(self.bound(state.n, state.robot.a, state.robot.b), lb, ub)
+
+    def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
+        """The bound of each joint."""
+        return BOX, self.bound(n, a, b)

@@ -10,6 +10,9 @@ from numpy.typing import NDArray
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.redundancy.tasks.base import Task, check_weight
 
+#: Code of the end-effector equality in the compiled assembly.
+END_EFFECTOR = 2
+
 
 @dataclass(frozen=True)
 class EndEffector(Task):
@@ -30,3 +33,7 @@ class EndEffector(Task):
     def equation(self, state: StepState) -> tuple[NDArray, NDArray, NDArray]:
         """``(J_e, dp, [W, W])``."""
         return state.ee_jacobian, state.dp, np.full(2, self.relax_weight)
+
+    def compiled(self, n: int) -> tuple[int, NDArray]:
+        """Two equality rows ``J_e dq = dp`` weighted ``W`` when relaxed."""
+        return END_EFFECTOR, np.array([self.relax_weight])

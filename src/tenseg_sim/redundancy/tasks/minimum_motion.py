@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.redundancy.tasks.base import Task, add_identity, check_weight
+from tenseg_sim.redundancy.tasks.base import IDENTITY, NO_TARGET, IdentityTask, check_weight
 
 
 @dataclass(frozen=True)
-class MinimumMotion(Task):
+class MinimumMotion(IdentityTask):
     """``weight |dq|^2`` [1/rad^2]: the least joint motion (eq. 9)."""
 
     weight: float = 1.0
@@ -20,6 +20,6 @@ class MinimumMotion(Task):
     def __post_init__(self) -> None:
         check_weight(self.weight, "tasks.minimum_motion.weight")
 
-    def add(self, state: StepState, H: NDArray, c: NDArray) -> None:
+    def compiled(self, n: int) -> tuple[int, NDArray]:
         """``H += 2 w I``."""
-        add_identity(H, c, self.weight, None)
+        return IDENTITY, np.array([self.weight, NO_TARGET])

@@ -8,12 +8,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.redundancy.tasks.base import Task, add_identity, check_weight
+from tenseg_sim.redundancy.tasks.base import FIXED_TARGET, IDENTITY, IdentityTask, check_weight
 
 
 @dataclass(frozen=True)
-class Posture(Task):
+class Posture(IdentityTask):
     """``weight |q + dq - q_ref|^2`` [1/rad^2].
 
     Attributes:
@@ -30,8 +29,9 @@ class Posture(Task):
         if not all(np.isfinite(self.target)):
             raise ScenarioError("tasks.posture.target", f"must be finite, got {list(self.target)}")
 
-    def add(self, state: StepState, H: NDArray, c: NDArray) -> None:
+    def compiled(self, n: int) -> tuple[int, NDArray]:
         """``H += 2 w I``, ``c += 2 w (q - q_ref)``."""
-        if self.target and len(self.target) != state.n:
-            raise ScenarioError("tasks.posture.target", f"must have {state.n} angles, got {len(self.target)}")
-        add_identity(H, c, self.weight, state.q - (np.asarray(self.target) if self.target else 0.0))
+        if self.target and len(self.target) != n:
+            raise ScenarioError("tasks.posture.target", f"must have {n} angles, got {len(self.target)}")
+        target = np.asarray(self.target, dtype=float) if self.target else np.zeros(n)
+        return IDENTITY, np.concatenate(([self.weight, FIXED_TARGET], target))

@@ -1,0 +1,114 @@
+"""Tasks, limits and their assembly into one QP (issue 10)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tenseg_sim import simulation
+from tenseg_sim.controller import Controller
+from tenseg_sim.errors import ScenarioError, SolverError
+from tenseg_sim.generators import generate
+from tenseg_sim.redundancy import (
+    SOLVERS,
+    DaqpSolver,
+    Step,
+    StepState,
+    Unsupported,
+    kkt_residuals,
+    make_solver,
+    register_solver,
+)
+from tenseg_sim.redundancy.assembly import DEFAULT_LIMITS
+from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
+from tenseg_sim.scenario import Scenario
+
+ALL = Step((MinimumMotion(0.5), EndEffector(), Posture(1e-2, ()), JointTarget(0.1)), DEFAULT_LIMITS)
+
+
+def _state(seed, q_target=True):
+    sc = generate("dense", seed)
+    rng = np.random.default_rng(seed)
+    q = np.asarray(sc.start) + rng.normal(scale=0.05, size=sc.robot.segments)
+    target = q + rng.normal(scale=0.1, size=q.size) if q_target else None
+    return StepState.evaluate(q, sc.robot, sc.centers, sc.radii, rng.normal(scale=0.002, size=2), target)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), activation=st.booleans())
+def test_compiled_and_python_assembly_agree(seed, activation):
+    state = _state(seed)
+    fast, slow = ALL.build(state, activation), ALL.build_in_python(state, activation)
+    for name in fast._fields:
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, name
+
+
+def test_posture_and_joint_target_give_the_kkt_optimum_of_their_objective():
+    state = _state(3)
+    qp = ALL.build(state)
+    r = make_solver("daqp").solve(qp)
+    k = kkt_residuals(r.problem, r.dq)
+    assert r.status in ("optimal", "relaxed")
+    if r.status == "optimal":
+        assert k["primal_eq"] <= 1e-9 and k["primal_ineq"] <= 1e-9 and k["stationarity"] <= 1e-8, k
+    # the objective really contains the tasks: with no rows active, dq solves H dq + c = A^T lam
+    free = Step((MinimumMotion(), Posture(0.1)), ()).build(state._replace(centers=state.centers[:0]))
+    dq = make_solver("daqp").solve(free).dq
+    np.testing.assert_allclose(dq, -0.1 * state.q / 1.1, atol=1e-9)  # argmin |dq|^2 + 0.1 |q + dq|^2
+
+
+def test_a_joint_target_task_without_a_target_is_a_clear_error():
+    with pytest.raises(SolverError, match="joint_target task needs a joint target"):
+        ALL.build(_state(1, q_target=False))
+
+
+@pytest.mark.parametrize("solver", ["paper", "pinv"])
+def test_the_paper_method_and_pinv_refuse_other_objectives_and_say_which(solver):
+    with pytest.raises(Unsupported, match=f"{solver} solves only the paper's objective.*posture"):
+        make_solver(solver).solve(ALL.build(_state(2)))
+
+
+def test_presets_choose_tasks_and_limits_and_unknown_names_and_keys_are_errors(tmp_path):
+    f = tmp_path / "mine.toml"
+    f.write_text('solver = "daqp"\n[tasks.posture]\nweight = 0.01\n[limits]\nobstacle_distance = false\n')
+    ctl = Controller.load(f)
+    assert [t.name for t in ctl.step.tasks] == ["minimum_motion", "end_effector", "posture"]
+    assert ctl.step.limit("obstacle_distance") is None and ctl.step.tasks[2].weight == 0.01
+    for text, match in (('[tasks.postur]\nweight = 1.0\n', r"tasks.postur: unknown task 'postur'; available"),
+                        ('[tasks.posture]\nwieght = 1.0\n', r"tasks.posture.wieght: unknown key"),
+                        ('[limits.step_bound]\ndq_max = -1.0\n', r"limits.step_bound.dq_max: must be > 0")):
+        f.write_text('solver = "daqp"\n' + text)
+        with pytest.raises(ScenarioError, match=match):
+            Controller.load(f)
+
+
+def test_a_registered_solver_is_selectable_from_a_preset(tmp_path):
+    calls = []
+
+    class Counting(DaqpSolver):
+        name = "counting"
+
+        def _solve(self, p):
+            calls.append(1)
+            return super()._solve(p)
+
+    register_solver(Counting)
+    try:
+        f = tmp_path / "counting.toml"
+        f.write_text('solver = "counting"\n')
+        m = simulation.run(Scenario.load("free"), Controller.load(f)).metrics
+        assert m["success"] and len(calls) > 100
+    finally:
+        SOLVERS.pop("counting")
+
+
+def test_overrides_reach_every_table_task_and_limit():
+    ctl = Controller.load("daqp")
+    assert ctl.override("limits.obstacle_distance.margin", 0.02).step.margin == 0.02
+    assert ctl.override("tasks.posture.weight", 0.5).step.tasks[-1].weight == 0.5
+    assert ctl.override("loop.speed", 0.2).loop.speed == 0.2
+    with pytest.raises(ScenarioError, match="step.margin: unknown field"):
+        ctl.override("step.margin", 0.02)
+    with pytest.raises(ScenarioError, match="loop.sped: unknown key"):
+        ctl.override("loop.sped", 0.2)
