@@ -20,10 +20,12 @@ from tenseg_sim.redundancy import (
     register_solver,
 )
 from tenseg_sim.redundancy.assembly import DEFAULT_LIMITS
+from tenseg_sim.redundancy.limits import ObstacleClearance, ObstacleDistance, SelfDistance
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.scenario import Robot, Scenario
 
-ALL = Step((MinimumMotion(0.5), EndEffector(), Posture(1e-2, ()), JointTarget(0.1)), DEFAULT_LIMITS)
+ALL = Step((MinimumMotion(0.5), EndEffector(), Posture(1e-2, ()), JointTarget(0.1)),
+           (*DEFAULT_LIMITS, ObstacleClearance()))
 
 
 def _state(seed, q_target=True):
@@ -112,3 +114,27 @@ def test_overrides_reach_every_table_task_and_limit():
         ctl.override("step.margin", 0.02)
     with pytest.raises(ScenarioError, match="loop.sped: unknown key"):
         ctl.override("loop.sped", 0.2)
+
+
+@pytest.mark.parametrize("limit", [ObstacleDistance(), ObstacleClearance(), SelfDistance()], ids=lambda x: x.name)
+def test_every_row_is_the_derivative_of_its_exact_distance(limit):
+    """Rows against central finite differences of the limit's own exact gaps, on curled poses near obstacles."""
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(40):
+        n = int(rng.integers(6, 14))
+        robot = Robot(n, 0.03, 0.05)
+        q = rng.uniform(0.4, 0.95, n) * robot.working_limit * rng.choice([-1, 1])
+        centers = rng.uniform(-0.3, 0.9, (6, 2))
+        state = StepState.evaluate(q, robot, centers, np.full(6, 0.03))
+        qp = Step((MinimumMotion(), EndEffector()), (limit,)).build(state, activation=False)
+        gaps = limit.gaps(state)
+        for row, slot in enumerate(qp.slots):
+            if not np.isfinite(gaps[slot]) or abs(qp.h[row]) > 0.2:
+                continue
+            direction = rng.normal(size=n) * 1e-6
+            plus = limit.gaps(StepState.evaluate(q + direction, robot, centers, np.full(6, 0.03)))[slot]
+            minus = limit.gaps(StepState.evaluate(q - direction, robot, centers, np.full(6, 0.03)))[slot]
+            assert qp.G[row] @ direction == pytest.approx((plus - minus) / 2, abs=1e-10), (limit.name, slot)
+            checked += 1
+    assert checked > 50

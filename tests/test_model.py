@@ -79,18 +79,28 @@ def _contacts(m, d):
     return geoms
 
 
-def test_only_robot_obstacle_pairs_collide():
-    """Random poses: MuJoCo reports no robot-robot contact; an obstacle on the body is reported."""
+def test_links_collide_with_obstacles_and_with_non_adjacent_links_only():
+    """Random poses: a contact between links exactly when two non-adjacent links touch; an obstacle on the body is reported."""
+    from tenseg_sim import body
+
     robot = Robot(8, 0.03, 0.05)
     m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)
-    lim = m.jnt_range[0, 1]
-    for _ in range(200):
-        d.qpos[:] = rng.uniform(-lim, lim, robot.segments)
+    lim = robot.working_limit
+    touching = 0
+    for _ in range(300):
+        curl = rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.0, robot.segments)  # the same way: may fold over
+        d.qpos[:] = lim * (curl if rng.random() < 0.5 else rng.uniform(-1, 1, robot.segments))
         mujoco.mj_forward(m, d)
-        assert d.ncon == 0
-    # the same check fires on a real robot-obstacle overlap
+        apart = body.self_clearance(d.qpos, robot.a, robot.b)
+        links = {tuple(sorted(int(m.body(int(m.geom_bodyid[g])).name.rsplit("_", 1)[1]) for g in c.geom))
+                 for c in d.contact[: d.ncon]}
+        assert all(b - a >= 2 for a, b in links)  # never adjacent links
+        assert (d.ncon > 0) == (apart <= 1e-9), apart
+        touching += d.ncon > 0
+    assert touching > 0  # some random poses do fold over
+    # an obstacle overlapping the body is reported too
     sc = Scenario("t", robot, (0.6, 0.3), (0.3,) * 8)
     spec = model.build(sc)
     spec.worldbody.add_geom(name="obstacle_hit", default=spec.find_default("obstacle"),
@@ -114,7 +124,7 @@ def test_mesh_geometry_matches_planar_triangles():
     mujoco.mj_resetDataKeyframe(m, d, 0)
     mujoco.mj_forward(m, d)
     ob = m.geom("obstacle_0").id
-    robot_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] == 1]
+    robot_geoms = [g for g in range(m.ngeom) if m.geom_group[g] == 3]
     mj = min(mujoco.mj_geomDistance(m, d, g, ob, 1.0, None) for g in robot_geoms)
     analytic = geometry.body_clearance(sc.start, 0.03, 0.05, sc.centers, sc.radii)[0]
     assert mj == pytest.approx(analytic, abs=1e-6)

@@ -34,7 +34,7 @@ def test_good_scenario_loads_with_defaults():
     assert sc.centers.shape == (1, 2)
 
 
-@pytest.mark.parametrize("name", ["default", "narrow-gap", "free"])
+@pytest.mark.parametrize("name", ["default", "narrow-gap", "free", "curl"])
 def test_shipped_scenarios_load(name):
     assert name in shipped()
     sc = Scenario.load(name)
@@ -83,7 +83,7 @@ def test_malformed_toml_names_the_file(tmp_path):
 
 
 def test_missing_file_lists_shipped_scenarios():
-    with pytest.raises(ScenarioError, match="shipped: default"):
+    with pytest.raises(ScenarioError, match="shipped: curl, default"):
         Scenario.load("no-such-scenario")
 
 
@@ -99,3 +99,10 @@ def test_changing_segments_keeps_the_start_shape():
     assert len(sc.start) == 20
     assert sum(sc.start) == pytest.approx(1.0)
     assert all(q == pytest.approx(0.05) for q in sc.start)
+
+
+def test_a_start_that_overlaps_itself_is_refused_naming_the_links():
+    data = {"robot": {"segments": 10, "a": 0.03, "b": 0.05}, "start": {"q": [0.9] * 10},
+            "goal": {"position": [0.3, 0.3]}}
+    with pytest.raises(ScenarioError, match=r"start.q: start pose overlaps itself: link_0 and link_7 touch"):
+        Scenario.from_dict(data)

@@ -9,14 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import render, simulation, statics, tracking
+from tenseg_sim import body, render, simulation, statics, tracking
 from tenseg_sim.controller import Controller
 from tenseg_sim.errors import PlanningError, ScenarioError, UnknownNameError
 from tenseg_sim.generators import generate
 from tenseg_sim.random_scenario import random_scenario
 from tenseg_sim.scenario import Obstacle, Scenario
 
-SHIPPED = ("default", "narrow-gap", "free")
+SHIPPED = ("default", "narrow-gap", "free", "curl")
 
 
 def _admitted(name, n):
@@ -39,10 +39,29 @@ def test_shipped_scenarios_succeed_without_contact(name, n, controller):
     except PlanningError as exc:
         pytest.skip(f"{name} with n = {n} has no end-effector path: {exc}")
     assert m["contacts"] == 0, m["first_contact"]
+    assert m["self_contacts"] == 0, m["first_self_contact"]
     if sc.obstacles:
         assert m["min_clearance"] > 0
     assert m["success"], m["reason"]
     assert m["final_error"] < Controller.load(controller).loop.goal_tolerance + 1e-3
+
+
+@pytest.mark.parametrize("controller", ["paper", "osqp", "daqp"])
+@pytest.mark.parametrize("name", SHIPPED)
+def test_no_pose_of_a_safe_run_has_non_adjacent_links_touching(name, controller):
+    """Issue 11: every recorded pose keeps its non-adjacent links apart (analytic distance), and MuJoCo agrees."""
+    r = simulation.run(Scenario.load(name), controller)
+    rb = r.scenario.robot
+    analytic = [body.self_clearance(q, rb.a, rb.b) for q in r.trajectory.arrays()["q"]]
+    assert min(analytic) > 0 and r.metrics["self_contacts"] == 0 and r.metrics["min_self_clearance"] > 0
+
+
+def test_without_the_self_rows_the_curl_folds_into_itself_and_the_monitor_says_so():
+    ctl = Controller.load("daqp")
+    ctl = replace(ctl, step=replace(ctl.step, limits=tuple(x for x in ctl.step.limits if x.name != "self_distance")))
+    m = simulation.run(Scenario.load("curl"), ctl).metrics
+    assert m["self_contacts"] > 0 and not m["success"] and "self-contacts" in m["reason"]
+    assert m["first_self_contact"] is not None and m["min_self_clearance"] < 0
 
 
 @pytest.mark.parametrize("name", ["default", "narrow-gap"])

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from tenseg_sim.redundancy import Step, StepState, make_solver
+from tenseg_sim.redundancy.assembly import DEFAULT_TASKS, PAPER_LIMITS
 from tenseg_sim.scenario import Robot
 
 DATA = np.load(Path(__file__).parent / "data" / "step_reference.npz")
@@ -28,7 +29,7 @@ def problems():
         robot = Robot(int(n[k]), float(DATA["a"][k]), float(DATA["b"][k]))
         state = StepState.evaluate(DATA["q"][q_at[k]: q_at[k + 1]], robot, centers,
                                    DATA["radii"][c_at[k]: c_at[k + 1]], DATA["dp"][k])
-        yield k, slice(q_at[k], q_at[k + 1]), int(m[k]), Step().build(state)
+        yield k, slice(q_at[k], q_at[k + 1]), int(m[k]), Step(DEFAULT_TASKS, PAPER_LIMITS).build(state)
 
 
 @pytest.mark.parametrize("solver", ["daqp", "paper", "pinv", "osqp"])

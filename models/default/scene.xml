@@ -18,10 +18,16 @@
   </asset>
   <worldbody>
     <geom name="floor" size="0 0 0.05" pos="0 0 -0.05" type="plane" contype="0" conaffinity="0" material="grid" />
-    <geom name="obstacle_0" class="obstacle" size="0.08 0.05" pos="0.81 0.165 0" />
-    <geom name="obstacle_1" class="obstacle" size="0.05 0.05" pos="0.6 -0.25 0" />
-    <geom name="obstacle_2" class="obstacle" size="0.05 0.05" pos="0.3 0.45 0" />
     <camera name="top" pos="0.445 0.120801 1.25732" />
     <light name="sun" castshadow="false" pos="0 0 3" diffuse="0.5 0.5 0.5" type="directional" />
+    <body name="obstacle_0" pos="0.81 0.165 0">
+      <geom name="obstacle_0" class="obstacle" size="0.08 0.05" />
+    </body>
+    <body name="obstacle_1" pos="0.6 -0.25 0">
+      <geom name="obstacle_1" class="obstacle" size="0.05 0.05" />
+    </body>
+    <body name="obstacle_2" pos="0.3 0.45 0">
+      <geom name="obstacle_2" class="obstacle" size="0.05 0.05" />
+    </body>
   </worldbody>
 </mujoco>

@@ -20,7 +20,7 @@
         <geom contype="0" conaffinity="0" group="2" rgba="0.25 0.45 0.75 1" density="0" mesh="triangle"/>
       </default>
       <default class="collision">
-        <geom conaffinity="0" group="3" mesh="triangle"/>
+        <geom group="3" mesh="triangle"/>
       </default>
     </default>
   </default>
@@ -126,6 +126,19 @@
       </body>
     </body>
   </worldbody>
+
+  <contact>
+    <exclude name="hinge_1_links" body1="link_0" body2="link_1"/>
+    <exclude name="hinge_2_links" body1="link_1" body2="link_2"/>
+    <exclude name="hinge_3_links" body1="link_2" body2="link_3"/>
+    <exclude name="hinge_4_links" body1="link_3" body2="link_4"/>
+    <exclude name="hinge_5_links" body1="link_4" body2="link_5"/>
+    <exclude name="hinge_6_links" body1="link_5" body2="link_6"/>
+    <exclude name="hinge_7_links" body1="link_6" body2="link_7"/>
+    <exclude name="hinge_8_links" body1="link_7" body2="link_8"/>
+    <exclude name="hinge_9_links" body1="link_8" body2="link_9"/>
+    <exclude name="hinge_10_links" body1="link_9" body2="link_10"/>
+  </contact>
 
   <tendon>
     <spatial name="spring_1_left" class="tenseg" springlength="0.1">

@@ -18,9 +18,13 @@
   </asset>
   <worldbody>
     <geom name="floor" size="0 0 0.05" pos="0 0 -0.05" type="plane" contype="0" conaffinity="0" material="grid" />
-    <geom name="obstacle_0" class="obstacle" size="0.05 0.05" pos="0.6039 -0.3246 0" />
-    <geom name="obstacle_1" class="obstacle" size="0.05 0.05" pos="0.7953 -0.1659 0" />
     <camera name="top" pos="0.446638 -0.204399 0.989775" />
     <light name="sun" castshadow="false" pos="0 0 3" diffuse="0.5 0.5 0.5" type="directional" />
+    <body name="obstacle_0" pos="0.6039 -0.3246 0">
+      <geom name="obstacle_0" class="obstacle" size="0.05 0.05" />
+    </body>
+    <body name="obstacle_1" pos="0.7953 -0.1659 0">
+      <geom name="obstacle_1" class="obstacle" size="0.05 0.05" />
+    </body>
   </worldbody>
 </mujoco>

@@ -20,7 +20,7 @@
         <geom contype="0" conaffinity="0" group="2" rgba="0.25 0.45 0.75 1" density="0" mesh="triangle"/>
       </default>
       <default class="collision">
-        <geom conaffinity="0" group="3" mesh="triangle"/>
+        <geom group="3" mesh="triangle"/>
       </default>
     </default>
   </default>
@@ -72,6 +72,13 @@
       </body>
     </body>
   </worldbody>
+
+  <contact>
+    <exclude name="hinge_1_links" body1="link_0" body2="link_1"/>
+    <exclude name="hinge_2_links" body1="link_1" body2="link_2"/>
+    <exclude name="hinge_3_links" body1="link_2" body2="link_3"/>
+    <exclude name="hinge_4_links" body1="link_3" body2="link_4"/>
+  </contact>
 
   <tendon>
     <spatial name="spring_1_left" class="tenseg" springlength="0.1">

@@ -188,3 +188,22 @@ def clearance(q: ArrayLike, a: float, b: float, centers: ArrayLike, radii: Array
 def self_clearance(q: ArrayLike, a: float, b: float) -> float:
     """Smallest distance between two non-adjacent links [m] (``inf`` for n < 2)."""
     return float(self_gaps(np.ascontiguousarray(q, dtype=float), float(a), float(b)).min(initial=np.inf))
+
+
+@numba.njit(**_JIT)
+def lever(px: float, py: float, joints: NDArray, s: int, ex: float, ey: float) -> float:
+    """``e . perp(p - p_s)``: how fast the point ``p`` moves along ``e`` per unit of joint ``s + 1`` (0-based ``s``)."""
+    return (px - joints[s, 0]) * ey - (py - joints[s, 1]) * ex
+
+
+@numba.njit(**_JIT)
+def bounding_circles(polys: NDArray) -> NDArray:
+    """Centre and radius of a circle holding each link, shape (links, 3) [m]."""
+    out = np.empty((polys.shape[0], 3))
+    for k in range(polys.shape[0]):
+        cx, cy = 0.5 * (polys[k, 0, 0] + polys[k, 2, 0]), 0.5 * (polys[k, 0, 1] + polys[k, 2, 1])
+        r = 0.0
+        for v in range(4):
+            r = max(r, np.hypot(polys[k, v, 0] - cx, polys[k, v, 1] - cy))
+        out[k, 0], out[k, 1], out[k, 2] = cx, cy, r
+    return out

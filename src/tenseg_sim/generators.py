@@ -49,7 +49,7 @@ class Dense(Generator):
 
     Per seed: ``n`` in 4-30, one of :data:`SHAPES`, 8-14 obstacles, and a start that is
     straight, bent (a uniform curl of 0.5-2.5 rad in all) or wavy (a sine of 1-2.5 periods
-    along the body). Up to three obstacles are placed close to the start body, 1-10 mm from
+    along the body, drawn again until no two non-adjacent links are within 10 mm). Up to three obstacles are placed close to the start body, 1-10 mm from
     it, so that the start lies inside the disk rows' margin (some joint centre nearer than
     ``r + sqrt(a^2 + b^2) + 0.01`` to the obstacle centre) while the body itself clears them;
     the rest are placed anywhere in the workspace at least 1 mm from the start body. The goal
@@ -67,7 +67,10 @@ class Dense(Generator):
         n = drawn_n if segments is None else segments
         a, b = (drawn_a if a is None else a), (drawn_b if b is None else b)
         robot = Robot(n, a, b)
-        start = _start_pose(rng, robot, str(rng.choice(["straight", "bent", "wavy"])))
+        kind = str(rng.choice(["straight", "bent", "wavy"]))
+        start = _start_pose(rng, robot, kind)
+        while body.self_clearance(start, a, b) < 0.01:  # a wave that closes on itself: draw it again
+            start = _start_pose(rng, robot, kind)
         goal = _reachable_goal(rng, robot)
         m = int(rng.integers(8, 15)) if obstacles is None else obstacles
         near = min(m, int(rng.integers(1, 4)))

@@ -17,9 +17,13 @@ sets its rest length (a ``position`` actuator with ``kp`` = stiffness whose
 force is clamped to ``[-k L_max, 0]``, i.e. tension only). The end-effector
 site ``end_effector`` is the base centre of the last upper triangle.
 
-Only robot-obstacle pairs can collide: robot collision geoms have
-``contype=1, conaffinity=0``, obstacles ``contype=0, conaffinity=1``, the
-floor neither; so "zero contacts" means exactly "never touched an obstacle".
+The body is one physical object: robot collision geoms have ``contype=1,
+conaffinity=1`` and so collide with each other, except the links that touch at a
+hinge by design, which each ``<exclude>`` pair ``link_k``/``link_{k+1}`` names
+explicitly (MuJoCo would also filter those parent-child pairs). Obstacles are
+static bodies ``obstacle_j`` holding one cylinder each (``contype=0,
+conaffinity=1``: they collide with every link, not with each other); the floor
+collides with nothing.
 Gravity is along -z, perpendicular to the plane of motion: it loads the
 hinges' axes and does no work on the planar motion.
 """
@@ -107,7 +111,7 @@ def _add_defaults(spec: mujoco.MjSpec, robot: Robot) -> None:
     visual.geom.rgba = [0.25, 0.45, 0.75, 1.0]
     visual.geom.density = 0.0
     collision = spec.add_default("collision", main)
-    collision.geom.contype, collision.geom.conaffinity = 1, 0
+    collision.geom.contype, collision.geom.conaffinity = 1, 1
     collision.geom.group = 3
 
 
@@ -149,6 +153,8 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, home: np.ndarray | None = None)
         for side, y in (("left", a), ("right", -a)):
             body.add_site(name=f"vertex_{k}_{side}", pos=[x, y, 0.0], default=main)
     body.add_site(name="end_effector", pos=[b, 0, 0], size=[0.008] * 3, rgba=[0.9, 0.1, 0.1, 1.0])
+    for k in range(n):
+        spec.add_exclude(name=f"hinge_{k + 1}_links", bodyname1=f"link_{k}", bodyname2=f"link_{k + 1}")
     for k in range(1, n + 1):
         for side in ("left", "right"):
             name = f"spring_{k}_{side}"
@@ -219,8 +225,8 @@ def add_scene(spec: mujoco.MjSpec, scenario: Scenario) -> None:
     pos, fovy = camera_view(scenario)
     spec.worldbody.add_camera(name="top", pos=pos, fovy=fovy)
     for j, ob in enumerate(scenario.obstacles):
-        spec.worldbody.add_geom(name=f"obstacle_{j}", default=obst, size=[ob.radius, OBSTACLE_HEIGHT / 2, 0],
-                                pos=[ob.center[0], ob.center[1], 0.0])
+        holder = spec.worldbody.add_body(name=f"obstacle_{j}", pos=[ob.center[0], ob.center[1], 0.0])
+        holder.add_geom(name=f"obstacle_{j}", default=obst, size=[ob.radius, OBSTACLE_HEIGHT / 2, 0])
 
 
 def build(scenario: Scenario) -> mujoco.MjSpec:

@@ -125,7 +125,7 @@ class Reference:
         first = self.solver.solve(self.step.build(state))
         problem = first.problem
         dq, corrections = self._governed(first.dq), 0
-        if self.solver.safe and self.scenario.obstacles:
+        if self._checked or (self.solver.safe and self.scenario.obstacles):
             dq, corrections = self._exact(state, problem, dq)
         scale = float(np.linalg.norm(dq) / np.linalg.norm(first.dq)) if first.dq.any() else 1.0
         self.dq = dq

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from tenseg_sim import geometry, kinematics, segment, statics
+from tenseg_sim import body, geometry, kinematics, segment, statics
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.settings import PlannerSettings, RenderSettings
 from tenseg_sim.validation import check_keys, check_number
@@ -248,6 +248,7 @@ class Scenario:
         if np.linalg.norm(goal) <= r.b:
             raise ScenarioError("goal.position",
                                 f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
+        self._validate_self(q)
         gap, _ = kinematics.closest_reachable(goal, r.segments, r.b, lim)
         if gap > GOAL_REACH_TOL:
             raise ScenarioError("goal.position",
@@ -255,6 +256,14 @@ class Scenario:
                                 f"{lim:.4f}] rad (the working limit) puts the end effector there; the closest "
                                 f"reachable point is {gap:.4f} m away")
         self._validate_obstacles(goal, q)
+
+    def _validate_self(self, q: np.ndarray) -> None:
+        r = self.robot
+        gaps = body.self_gaps(q, r.a, r.b)
+        if np.isfinite(gaps).any() and gaps.min() <= 0:
+            k, ll = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+            raise ScenarioError("start.q", f"start pose overlaps itself: link_{min(k, ll)} and link_{max(k, ll)} "
+                                           "touch (non-adjacent links must be apart)")
 
     def _validate_obstacles(self, goal: np.ndarray, q: np.ndarray) -> None:
         r = self.robot

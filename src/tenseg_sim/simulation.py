@@ -13,7 +13,8 @@
    ``stop_error``,
 4. sets the rest lengths that make the body track the reference
    (:class:`~tenseg_sim.tracking.Tracker`),
-5. advances the physics, counting robot-obstacle contacts at every physics step.
+5. advances the physics, counting robot-obstacle and robot-robot contacts at every physics
+   step (:class:`~tenseg_sim.monitor.ContactMonitor`).
 
 **Why the body cannot touch an obstacle.** Every reference pose keeps every link at least the
 margin from every obstacle, or, where the start was closer, no closer than at the start
@@ -61,6 +62,7 @@ class Trajectory:
         q_ref: Reference (commanded) joint angles, shape (steps, n) [rad].
         u: Rest-length commands in force, ``u_1_left, u_1_right, ...`` [m].
         clearance: Minimum robot-obstacle signed distance measured by MuJoCo [m].
+        self_clearance: Minimum distance between non-adjacent links measured by MuJoCo [m].
         ref_clearance: Exact clearance of the reference body [m].
         tracking_error: Largest distance of a body point from the reference body [m].
         status: Solver status of the reference step taken at that time ("" if none).
@@ -74,6 +76,7 @@ class Trajectory:
     q_ref: list[NDArray] = field(default_factory=list)
     u: list[NDArray] = field(default_factory=list)
     clearance: list[float] = field(default_factory=list)
+    self_clearance: list[float] = field(default_factory=list)
     ref_clearance: list[float] = field(default_factory=list)
     tracking_error: list[float] = field(default_factory=list)
     status: list[str] = field(default_factory=list)
@@ -169,7 +172,9 @@ class _Loop:
         tr.ee.append(ee)
         tr.q_ref.append(self.reference.q.copy())
         tr.u.append(self.d.ctrl.copy())
+        mujoco.mj_kinematics(self.m, self.d)  # geom poses of the current qpos (mj_step leaves the previous ones)
         tr.clearance.append(self.monitor.clearance(self.d))
+        tr.self_clearance.append(self.monitor.self_clearance(self.d, r.a, r.b))
         tr.ref_clearance.append(body.clearance(self.reference.q, r.a, r.b, self.sc.centers, self.sc.radii))
         tr.tracking_error.append(error)
         tr.status.append(status)
@@ -294,13 +299,18 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
     ee_end = kinematics.forward(q_end, scenario.robot.b)[1]
     lp.record(q_end, v_end, ee_end, lp.deviation(q_end)[0])
     tr = lp.traj.arrays()
-    contacts = lp.monitor.contacts
+    mon = lp.monitor
+    touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [f"{mon.self_contacts} self-contacts"] * bool(
+        mon.self_contacts)
     metrics = {
-        "success": bool(success and contacts == 0),
-        "reason": reason if contacts == 0 else f"{reason}; but {contacts} contacts",
-        "contacts": contacts,
-        "first_contact": lp.monitor.first_contact,
-        "min_clearance": float(np.min(tr["clearance"])) if lp.monitor.has_obstacles else None,
+        "success": bool(success and not touched),
+        "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
+        "contacts": mon.contacts,
+        "first_contact": mon.first_contact,
+        "self_contacts": mon.self_contacts,
+        "first_self_contact": mon.first_self_contact,
+        "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
+        "min_self_clearance": float(np.min(tr["self_clearance"])) if np.isfinite(tr["self_clearance"]).any() else None,
         "min_reference_clearance": float(np.min(tr["ref_clearance"])) if lp.monitor.has_obstacles else None,
         "final_error": float(np.linalg.norm(ee_end - np.asarray(scenario.goal))),
         "path_length": float(np.sum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))),

@@ -40,10 +40,11 @@ from tenseg_sim.errors import ScenarioError, TensegSimError
 #: Columns that measure time and so differ between identical runs.
 TIMING_COLUMNS = ("wall_time", "plan_time", "control_time", "physics_time", "control_step_us")
 #: Metrics columns of every row (missing ones stay empty in failed rows).
-METRICS = ("success", "reason", "contacts", "min_clearance", "min_reference_clearance", "final_error", "path_length",
+METRICS = ("success", "reason", "contacts", "self_contacts", "min_clearance", "min_self_clearance",
+           "min_reference_clearance", "final_error", "path_length",
            "planned_length", "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status",
            "corrected_steps", "shortened_steps", "saturated_steps", "sim_time", "wall_time", "plan_time",
-           "control_time", "physics_time", "control_step_us", "first_contact")
+           "control_time", "physics_time", "control_step_us", "first_contact", "first_self_contact")
 PACKAGES = ("tenseg-sim", "mujoco", "numpy", "scipy", "osqp", "daqp", "numba")
 
 

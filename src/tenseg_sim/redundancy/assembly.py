@@ -4,9 +4,9 @@
 :meth:`Step.build` turns a :class:`~tenseg_sim.redundancy.StepState` into a
 :class:`~tenseg_sim.redundancy.QP`: the box limits tighten ``lb, ub``, then every row limit
 writes its rows into one preallocated block, then the cost tasks add their blocks to ``H, c``
-and the equality tasks stack their rows. The paper's step is the default: minimum joint motion
-(eq. 9), the end-effector equality (eq. 10), the working limit, the step bound and the disk
-rows (eqs. 12-14).
+and the equality tasks stack their rows. The default is the paper's step -- minimum joint motion
+(eq. 9), the end-effector equality (eq. 10), the working limit, the step bound and the disk rows
+(eqs. 12-14) -- with the self-distance rows added (the paper ignores self-collision).
 
 **Compiled assembly.** Each built-in task and limit names its kernel and parameters
 (``compiled()``); when every block of a step does, the whole QP is written by one compiled call
@@ -27,9 +27,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
-from tenseg_sim.redundancy.limits import JointWorkingLimit, Limit, ObstacleDistance, StepBound, limit_class
+from tenseg_sim.redundancy.limits import (
+    JointWorkingLimit,
+    Limit,
+    ObstacleDistance,
+    SelfDistance,
+    StepBound,
+    limit_class,
+)
 from tenseg_sim.redundancy.limits.joint_working import WORKING, working_kernel
+from tenseg_sim.redundancy.limits.obstacle_clearance import LINKS, clearance_rows
 from tenseg_sim.redundancy.limits.obstacle_distance import DISKS, disk_rows
+from tenseg_sim.redundancy.limits.self_distance import SELF, self_rows
 from tenseg_sim.redundancy.limits.step_bound import BOX, box_kernel
 from tenseg_sim.redundancy.qp import INF, QP
 from tenseg_sim.redundancy.state import StepState
@@ -38,9 +47,11 @@ from tenseg_sim.redundancy.tasks.base import IDENTITY, STATE_TARGET, identity_ke
 from tenseg_sim.redundancy.tasks.end_effector import END_EFFECTOR
 from tenseg_sim.validation import check_keys
 
-#: The paper's step.
+#: The paper's step: minimum motion (eq. 9), the end effector (eq. 10), the box, the disk rows (eqs. 12-14).
 DEFAULT_TASKS: tuple[Task, ...] = (MinimumMotion(), EndEffector())
-DEFAULT_LIMITS: tuple[Limit, ...] = (JointWorkingLimit(), StepBound(), ObstacleDistance())
+PAPER_LIMITS: tuple[Limit, ...] = (JointWorkingLimit(), StepBound(), ObstacleDistance())
+#: The default step adds the self-distance rows the paper leaves out (the body is one object).
+DEFAULT_LIMITS: tuple[Limit, ...] = (*PAPER_LIMITS, SelfDistance())
 
 
 @dataclass(frozen=True)
@@ -83,9 +94,10 @@ class Step:
         rows, lower, upper = np.empty((k_eq + total, n)), np.empty(n + k_eq + total), np.empty(n + k_eq + total)
         slots, groups = np.empty(total, np.int64), np.empty(total, np.int64)
         target = state.q_target if state.q_target is not None else state.q[:0]
+        r = state.robot
         k = _assemble(codes, starts, params, offsets, state.q, target, state.dp, state.joints, state.ee,
-                      state.joint_jacobians, state.ee_jacobian, state.robot.working_limit, state.robot.body_radius,
-                      state.centers, state.radii, activation, H, c, w, rows, lower, upper, slots, groups)
+                      state.joint_jacobians, state.ee_jacobian, r.a, r.b, r.working_limit, r.body_radius, state.centers,
+                      state.radii, activation, H, c, w, rows, lower, upper, slots, groups)
         end = k_eq + k
         return QP.stacked(H, c, rows[:end], lower[:n + end], upper[:n + end], w, slots[:k], groups[:k], self._names,
                           offsets[self._limit_index])
@@ -118,7 +130,7 @@ class Step:
         codes = np.array([code for code, _ in blocks], dtype=np.int64)
         params = [np.asarray(p, dtype=float) for _, p in blocks]
         starts = np.concatenate(([0], np.cumsum([p.size for p in params]))).astype(np.int64)
-        sizes = [0] * len(self.tasks) + [n * m if code == DISKS else 0 for code in codes[len(self.tasks):]]
+        sizes = [0] * len(self.tasks) + [limit.size(n, m) for limit in self.limits]
         offsets = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
         k_eq = 2 * int(np.sum(codes == END_EFFECTOR))
         needs_target = next((t for t, (code, p) in zip(self.tasks, blocks, strict=False)
@@ -131,7 +143,7 @@ class Step:
         lb, ub = np.full(n, -INF), np.full(n, INF)
         for limit in self.limits:
             limit.bounds(state, lb, ub)
-        sizes = [limit.size(state) for limit in self.limits]
+        sizes = [limit.size(n, state.centers.shape[0]) for limit in self.limits]
         offsets = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
         total = int(offsets[-1])
         G, h = np.empty((total, n)), np.empty(total)
@@ -180,7 +192,8 @@ class Step:
 
         Each key of a table names a registered task (limit); its sub-table sets the parameters
         (``[tasks.posture] weight = 1e-3``), ``false`` removes a default one (``[limits]
-        obstacle_distance = false``). Missing tables keep the defaults (the paper's step).
+        obstacle_distance = false``). Missing tables keep the defaults (the paper's step and the
+        self-distance rows).
 
         Raises:
             ScenarioError: An unknown name or key, or a bad value.
@@ -201,8 +214,8 @@ class Step:
 
 
 @numba.njit(cache=True, nogil=True)
-def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, ee_jac, q_max, body_radius, centers,
-              radii, activation, H, c, w, rows, lower, upper, slots, groups):
+def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, ee_jac, half_width, height, q_max,
+              body_radius, centers, radii, activation, H, c, w, rows, lower, upper, slots, groups):
     """Every block's kernel in order: boxes, then rows (returning their count), then tasks."""
     n, k_eq = q.size, w.size
     lb, ub = lower[:n], upper[:n]
@@ -217,12 +230,19 @@ def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, 
             box_kernel(p, lb, ub)
     k = 0
     for i in range(codes.size):
+        p = params[starts[i]:starts[i + 1]]
+        count = 0
         if codes[i] == DISKS:
-            p = params[starts[i]:starts[i + 1]]
             count = disk_rows(p, joints, ee, jac, ee_jac, centers, radii, body_radius, lb, ub, activation, G[k:],
                               h[k:], slots[k:], groups[k:])
-            slots[k:k + count] += offsets[i]
-            k += count
+        elif codes[i] == SELF:
+            count = self_rows(p, q, joints, half_width, height, lb, ub, activation, G[k:], h[k:], slots[k:],
+                              groups[k:])
+        elif codes[i] == LINKS:
+            count = clearance_rows(p, q, joints, half_width, height, centers, radii, lb, ub, activation, G[k:], h[k:],
+                                   slots[k:], groups[k:])
+        slots[k:k + count] += offsets[i]
+        k += count
     e = 0
     for i in range(codes.size):
         p = params[starts[i]:starts[i + 1]]

@@ -7,7 +7,9 @@ A new limit is one new class (a frozen dataclass subclassing :class:`Limit`) pas
 from tenseg_sim.errors import UnknownNameError
 from tenseg_sim.redundancy.limits.base import Limit as Limit
 from tenseg_sim.redundancy.limits.joint_working import JointWorkingLimit as JointWorkingLimit
+from tenseg_sim.redundancy.limits.obstacle_clearance import ObstacleClearance as ObstacleClearance
 from tenseg_sim.redundancy.limits.obstacle_distance import ObstacleDistance as ObstacleDistance
+from tenseg_sim.redundancy.limits.self_distance import SelfDistance as SelfDistance
 from tenseg_sim.redundancy.limits.step_bound import StepBound as StepBound
 
 #: Registered limits by name.
@@ -31,5 +33,5 @@ def limit_class(name: str) -> type[Limit]:
     return LIMITS[name]
 
 
-for _cls in (JointWorkingLimit, StepBound, ObstacleDistance):
+for _cls in (JointWorkingLimit, StepBound, ObstacleDistance, ObstacleClearance, SelfDistance):
     register_limit(_cls)

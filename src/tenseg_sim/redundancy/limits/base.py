@@ -30,8 +30,8 @@ class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overri
     def bounds(self, state: StepState, lb: NDArray, ub: NDArray) -> None:  # noqa: B027 - box limits override
         """Tighten the box ``lb <= dq <= ub`` in place [rad]."""
 
-    def size(self, state: StepState) -> int:
-        """Largest number of rows (the slots this limit owns)."""
+    def size(self, n: int, m: int) -> int:
+        """Largest number of rows for ``n`` joints and ``m`` obstacles (the slots this limit owns)."""
         return 0
 
     def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,

@@ -113,9 +113,9 @@ class ObstacleDistance(Limit):
     def _d0(self, state: StepState) -> NDArray:
         return state.radii + (state.robot.body_radius + self.margin)
 
-    def size(self, state: StepState) -> int:
+    def size(self, n: int, m: int) -> int:
         """``n m``: one row per moving joint centre (and the end effector) and obstacle."""
-        return state.n * state.centers.shape[0]
+        return n * m
 
     def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,
              groups: NDArray, activation: bool) -> int:

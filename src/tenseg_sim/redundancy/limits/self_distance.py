@@ -1,0 +1,122 @@
+"""Distances between non-adjacent links: the body must not pass through itself.
+
+For links ``k < l`` that do not share a hinge (``l >= k + 2``), with ``p`` on link ``k`` and ``p'``
+on link ``l`` the closest pair (:func:`tenseg_sim.body.polygon_polygon`, the exact link shapes),
+``d = |p - p'|`` and ``e = (p - p') / d``::
+
+    sum_{s = k+1}^{l} -e . perp(p' - p_s) dq_s >= margin - d
+
+Joints up to ``k`` move both points rigidly and do not change ``d``; joint ``s`` in ``(k, l]``
+moves ``p'`` by ``perp(p' - p_s) dq_s`` (each point's Jacobian, their difference). The rules of the
+obstacle rows apply: a row violated now asks for at most ``recovery`` of push-out, rows that
+cannot become active within the box are left out (first by a bound from the links' bounding
+circles, then exactly), and the reference checks the exact distances (:meth:`SelfDistance.gaps`).
+
+**Grouping** (the paper's step 3, one row per joint): a self row belongs to joint ``l``, the
+last joint that changes it, as an obstacle row belongs to the last joint that moves its point.
+
+**Pairs left out.** Adjacent links touch at their hinge by design and get no row (the model
+excludes them from collisions too). Links a few apart can never meet within the working
+limit: the smallest distance between links ``k`` and ``k + j`` over every pose of the joints
+between them (multi-start optimisation) is 2b for ``j = 2`` and at least 120 mm for ``j <= 4``
+(a = 0.03, b = 0.05), or 43 mm for ``j <= 5`` (a = 0.02, b = 0.04 and a = 0.025, b = 0.05), so
+their rows are always left out by the activation test; ``j = 6`` and more can overlap.
+
+Rows are keyed ``k (n + 1) + l``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim import body
+from tenseg_sim.redundancy.limits.base import Limit
+from tenseg_sim.redundancy.state import StepState
+from tenseg_sim.validation import check_number
+
+#: Code of the self rows in the compiled assembly.
+SELF = 21
+
+
+@numba.njit(cache=True, nogil=True)
+def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
+    """Write the self rows into the buffers; ``params = [margin, recovery]``; return the count."""
+    margin, recovery = params[0], params[1]
+    n = q.size
+    polys = body.polygons(q, a, b)
+    circles = body.bounding_circles(polys)
+    box = np.maximum(-lb, ub)
+    reach_of = np.zeros(n + 1)  # per link l: a bound of the linear term of any row with link l
+    for ll in range(1, n + 1):
+        for s in range(ll):
+            reach_of[ll] += (np.hypot(circles[ll, 0] - joints[s, 0], circles[ll, 1] - joints[s, 1])
+                             + circles[ll, 2]) * box[s]
+    k_out = 0
+    for k in range(n + 1):
+        for ll in range(k + 2, n + 1):
+            lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
+                - circles[ll, 2]
+            if activation and lower - margin > reach_of[ll]:
+                continue  # the cheap test first: a fortiori inactive
+            d, px, py, qx, qy = body.polygon_polygon(polys[k], polys[ll])
+            if d <= 0.0:
+                continue  # overlapping: no direction (the reference's exact check never lets it happen)
+            ex, ey = (px - qx) / d, (py - qy) / d
+            reach = 0.0
+            G[k_out, :] = 0.0
+            for s in range(k, ll):  # joints k + 1 .. l (0-based k .. l - 1) move link l only
+                g = -body.lever(qx, qy, joints, s, ex, ey)
+                G[k_out, s] = g
+                reach += abs(g) * box[s]
+            gap = d - margin
+            if activation and gap > reach or reach == 0.0:
+                continue
+            h[k_out] = min(-gap, recovery)
+            keys[k_out] = k * (n + 1) + ll
+            groups[k_out] = ll
+            k_out += 1
+    return k_out
+
+
+@dataclass(frozen=True)
+class SelfDistance(Limit):
+    """Keep non-adjacent links ``margin`` apart (see the module docstring).
+
+    Attributes:
+        margin: Smallest distance between non-adjacent links [m].
+        recovery: Largest push-out asked of a row violated at the current pose, per step [m].
+    """
+
+    margin: float = 0.01
+    recovery: float = 0.0002
+    name = "self_distance"
+
+    def __post_init__(self) -> None:
+        check_number(self.margin, "limits.self_distance.margin", strict=False, minimum=0.0)
+        check_number(self.recovery, "limits.self_distance.recovery", strict=False, minimum=0.0)
+
+    def size(self, n: int, m: int) -> int:
+        """``(n + 1)^2``: one slot per ordered pair of links (only ``l >= k + 2`` are used)."""
+        return (n + 1) ** 2
+
+    def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,
+             groups: NDArray, activation: bool) -> int:
+        """The self rows."""
+        r = state.robot
+        return self_rows(self.compiled(0, 0.0, 0.0)[1], state.q, state.joints, r.a, r.b, lb, ub, activation, G, h,
+                         keys, groups)
+
+    def gaps(self, state: StepState) -> NDArray:
+        """Exact ``d - margin`` of every pair ``k < l`` by key (``inf`` for adjacent and unused slots) [m]."""
+        r = state.robot
+        gaps = np.triu(body.self_gaps(state.q, r.a, r.b)) - self.margin
+        gaps[np.tril_indices_from(gaps)] = np.inf
+        return gaps.reshape(-1)
+
+    def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
+        """``[margin, recovery]``."""
+        return SELF, np.array([self.margin, self.recovery])
