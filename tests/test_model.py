@@ -80,7 +80,7 @@ def _contacts(m, d):
 
 
 def test_links_collide_with_obstacles_and_with_non_adjacent_links_only():
-    """Random poses: a contact between links exactly when two non-adjacent links touch; an obstacle on the body is reported."""
+    """Random poses: links are in contact exactly when two non-adjacent ones touch; an obstacle is reported."""
     from tenseg_sim import body
 
     robot = Robot(8, 0.03, 0.05)

@@ -49,8 +49,9 @@ class Dense(Generator):
 
     Per seed: ``n`` in 4-30, one of :data:`SHAPES`, 8-14 obstacles, and a start that is
     straight, bent (a uniform curl of 0.5-2.5 rad in all) or wavy (a sine of 1-2.5 periods
-    along the body, drawn again until no two non-adjacent links are within 10 mm). Up to three obstacles are placed close to the start body, 1-10 mm from
-    it, so that the start lies inside the disk rows' margin (some joint centre nearer than
+    along the body, drawn again until no two non-adjacent links are within 10 mm). Up to three
+    obstacles are placed close to the start body, 1-10 mm from it, so that the start lies
+    inside the disk rows' margin (some joint centre nearer than
     ``r + sqrt(a^2 + b^2) + 0.01`` to the obstacle centre) while the body itself clears them;
     the rest are placed anywhere in the workspace at least 1 mm from the start body. The goal
     is the end effector of a random smooth pose within the working limit, so it is reachable.
