@@ -7,7 +7,9 @@ For each n in {5, 10, 20, 50} and m in {1, 5, 10, 20}, a sequence of steps is ge
 every solver then runs the same sequence, warm-starting from its own previous step. Prints
 median and p95 time per step and the ratio of medians to OSQP set up from scratch every step
 ("osqp-cold"), measured in the same run; then where the time of the DAQP step at n = 20,
-m = 10 goes.
+m = 10 goes; then the self-collision case: the reference steps of a closed-loop run of the
+shipped ``curl`` scenario at n = 20 among 10 obstacles (the self rows become active), timed
+with the default step (self rows) and with the paper's step (no self rows).
 """
 
 import argparse
@@ -16,15 +18,16 @@ import time
 
 import numpy as np
 
-from tenseg_sim import kinematics
+from tenseg_sim import body, kinematics, reference, simulation
 from tenseg_sim.errors import SolverError
 from tenseg_sim.redundancy import OsqpSolver, Step, StepState, make_solver
+from tenseg_sim.redundancy.assembly import DEFAULT_TASKS, PAPER_LIMITS
 from tenseg_sim.redundancy.daqp_solver import _sense
-from tenseg_sim.scenario import Robot
+from tenseg_sim.scenario import Obstacle, Robot, Scenario
 
 A, B = 0.03, 0.05
 RB = np.hypot(A, B)
-STEP = Step()
+STEP = Step(DEFAULT_TASKS, PAPER_LIMITS)
 
 
 def scene(n, m, rng):
@@ -84,12 +87,11 @@ def breakdown(seq, robot, centers, radii, repeats=5):
     solver = make_solver("daqp")
     states = [StepState.evaluate(q, robot, centers, radii, dp) for q, dp in seq]
     qps = [STEP.build(s) for s in states]
-    senses = [_sense(p.n, p.k_eq, p.slots, np.zeros(0, np.bool_)) for p in qps]
-    bounds = [(np.minimum(p.upper, 1e30), np.maximum(p.lower, -1e30)) for p in qps]
+    senses = [_sense(p.n, p.b.size, p.slots, np.zeros(0, np.bool_)) for p in qps]
     parts = {
         "state (FK + Jacobians)": lambda i: StepState.evaluate(seq[i][0], robot, centers, radii, seq[i][1]),
         "assembly (tasks + limits, one compiled call)": lambda i: STEP.build(states[i]),
-        "daqp.solve alone": lambda i: daqp.solve(qps[i].H, qps[i].c, qps[i].rows, *bounds[i], senses[i]),
+        "daqp.solve alone": lambda i: daqp.solve(qps[i].H, qps[i].c, qps[i].rows, qps[i].upper, qps[i].lower, senses[i]),
         "Solver.solve (daqp + relaxed when needed + check)": lambda i: solver.solve(qps[i]),
     }
     out = {}
@@ -102,6 +104,45 @@ def breakdown(seq, robot, centers, radii, repeats=5):
             best = min(best, (time.perf_counter() - t) / len(seq) * 1e6)
         out[name] = best
     return out
+
+
+def curl_case(rng):
+    """Reference steps (q, dp) of a daqp run of curl at n = 20 among 10 obstacles clear of its motion."""
+    free = Scenario.load("curl").with_robot(segments=20)
+    poses = simulation.run(free, "daqp").trajectory.arrays()["q"]
+    placed = []
+    while len(placed) < 10:
+        c, r = rng.uniform([-1.0, -1.5], [1.5, 1.0]), rng.uniform(0.03, 0.06)
+        if min(body.clearance(q, A, B, c[None], [r]) for q in poses[::20]) > 0.05:
+            placed.append(Obstacle(tuple(c), r))
+    sc = Scenario("curl-20-10", free.robot, free.goal, free.start, tuple(placed))
+    steps, advance = [], reference.Reference.advance
+
+    def recording(self, dp, q_target=None):
+        steps.append((self.q.copy(), np.asarray(dp, dtype=float).copy()))
+        return advance(self, dp, q_target)
+
+    reference.Reference.advance = recording
+    try:
+        metrics = simulation.run(sc, "daqp").metrics
+    finally:
+        reference.Reference.advance = advance
+    return steps, sc, metrics
+
+
+def time_curl(steps, sc, step, repeats=3):
+    solver = make_solver("daqp")
+    best = None
+    for _ in range(repeats):
+        times, active = [], 0
+        for q, dp in steps:
+            t = time.perf_counter()
+            r = solver.solve(step.build(StepState.evaluate(q, sc.robot, sc.centers, sc.radii, dp)))
+            times.append(time.perf_counter() - t)
+            active += any(r.problem.row(s)[0] == "self_distance" for s in r.active)
+        times = np.array(times) * 1e6
+        best = times if best is None or np.median(times) < np.median(best) else best
+    return best, active
 
 
 def main():
@@ -130,10 +171,21 @@ def main():
                 parts = breakdown(seq, robot, c, r)
     print("\nwhere the time of the daqp step goes, n = 20, m = 10 (best of 5 passes, mean per step):")
     for name, us in parts.items():
-        print(f"  {name:40s} {us:7.1f} us")
+        print(f"  {name:48s} {us:7.1f} us")
+    steps, sc, metrics = curl_case(np.random.default_rng(1))
+    with_self, active = time_curl(steps, sc, Step())
+    without, _ = time_curl(steps, sc, STEP)
+    print(f"\nself-collision case: {len(steps)} reference steps of curl, n = 20, m = 10 ({metrics['reason']}, "
+          f"min self clearance {1e3 * metrics['min_self_clearance']:.1f} mm); self rows active in {active} steps")
+    curl = {"with_self_median_us": float(np.median(with_self)), "with_self_p95_us": float(np.percentile(with_self, 95)),
+            "without_self_median_us": float(np.median(without)), "steps": len(steps), "self_active_steps": active}
+    print(f"  daqp step with self rows    {curl['with_self_median_us']:7.1f} us median, "
+          f"{curl['with_self_p95_us']:7.1f} us p95")
+    print(f"  daqp step without self rows {curl['without_self_median_us']:7.1f} us median; "
+          f"ratio {curl['with_self_median_us'] / curl['without_self_median_us']:.2f}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"steps": rows, "daqp_breakdown_us": parts}, f, indent=1)
+            json.dump({"steps": rows, "daqp_breakdown_us": parts, "curl": curl}, f, indent=1)
 
 
 if __name__ == "__main__":

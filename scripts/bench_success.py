@@ -41,20 +41,22 @@ def main():
             try:
                 m = simulation.run(sc, c).metrics
                 rows.append({"scenario": sc.name, "controller": c, "success": m["success"], "reason": m["reason"],
-                             "contacts": m["contacts"], "min_clearance": m["min_clearance"],
+                             "contacts": m["contacts"], "self_contacts": m["self_contacts"],
+                             "min_clearance": m["min_clearance"],
                              "sim_time": m["sim_time"], "segments": sc.robot.segments})
             except TensegSimError as exc:  # e.g. no end-effector path
                 rows.append({"scenario": sc.name, "controller": c, "success": False, "reason": f"error: {exc}",
-                             "contacts": 0, "min_clearance": None, "sim_time": 0.0, "segments": sc.robot.segments})
+                             "contacts": 0, "self_contacts": 0, "min_clearance": None, "sim_time": 0.0, "segments": sc.robot.segments})
             print(f"{sc.name:24s} {c:6s} {rows[-1]['success']!s:5} contacts={rows[-1]['contacts']:6d} "
                   f"{rows[-1]['reason'][:70]}", flush=True)
-    print(f"\n{'controller':10} {'success':>8} {'contacts':>9} {'min clearance [mm]':>19}  failures by reason")
+    print(f"\n{'controller':10} {'success':>8} {'contacts':>9} {'self':>6} {'min clearance [mm]':>19}  failures by reason")
     for c in CONTROLLERS:
         mine = [r for r in rows if r["controller"] == c]
         ok = sum(r["success"] for r in mine)
         clear = [r["min_clearance"] for r in mine if r["min_clearance"] is not None]
         reasons = collections.Counter(reason_class(r["reason"]) for r in mine if not r["success"])
         print(f"{c:10} {ok:>4}/{len(mine):<3} {sum(r['contacts'] for r in mine):>9} "
+              f"{sum(r['self_contacts'] for r in mine):>6} "
               f"{1e3 * min(clear) if clear else float('nan'):>19.2f}  {dict(reasons)}")
     if args.json:
         with open(args.json, "w") as f:

@@ -51,13 +51,20 @@ class StepState(NamedTuple):
             dp: Desired end-effector displacement [m].
             q_target: Joint target of a joint-space task [rad].
         """
-        q = np.ascontiguousarray(q, dtype=float)
-        joints, ee, jac, ee_jac = kinematics.kernel(q, float(robot.b))
-        target = None if q_target is None else np.ascontiguousarray(q_target, dtype=float)
-        return cls(q, joints, ee, jac, ee_jac, robot, np.ascontiguousarray(centers, dtype=float).reshape(-1, 2),
-                   np.ascontiguousarray(radii, dtype=float).reshape(-1), np.asarray(dp, dtype=float), target)
+        q = _floats(q)
+        joints, ee, jac, ee_jac = kinematics.kernel(q, robot.b)
+        target = None if q_target is None else _floats(q_target)
+        return cls(q, joints, ee, jac, ee_jac, robot, _floats(centers).reshape(-1, 2), _floats(radii).reshape(-1),
+                   _floats(dp), target)
 
     @property
     def n(self) -> int:
         """Number of joints."""
         return self.q.size
+
+
+def _floats(x: ArrayLike) -> NDArray:
+    """``x`` as a contiguous float64 array (itself when it already is one: the per-step fast path)."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous:
+        return x
+    return np.ascontiguousarray(x, dtype=float)
