@@ -31,7 +31,7 @@ def jacobian_error(rng, trials=5):
 
 
 def settle_error(rng, n, hold=8.0):
-    robot = Robot(n, 0.03, 0.05)
+    robot = Robot(n, 0.03, 0.05, damping_ratio=1.0)  # a step command would swing a lightly damped hinge over
     m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     q = rng.uniform(-robot.working_limit, robot.working_limit, n)

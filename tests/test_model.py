@@ -128,3 +128,21 @@ def test_mesh_geometry_matches_planar_triangles():
     mj = min(mujoco.mj_geomDistance(m, d, g, ob, 1.0, None) for g in robot_geoms)
     analytic = geometry.body_clearance(sc.start, 0.03, 0.05, sc.centers, sc.radii)[0]
     assert mj == pytest.approx(analytic, abs=1e-6)
+
+
+def test_hinge_damping_is_the_robots_physical_value_or_its_ratio_of_critical():
+    robot = Robot(10, 0.03, 0.05, damping=0.07)
+    m = model.compile_model(Scenario.for_robot(robot))
+    np.testing.assert_allclose(m.dof_damping, 0.07)
+    ratio = Robot(10, 0.03, 0.05, damping_ratio=0.5)
+    spec = model.build(Scenario.for_robot(ratio))
+    np.testing.assert_allclose(spec.compile().dof_damping, 0.5 * model.critical_damping(spec, ratio))
+
+
+@pytest.mark.parametrize(("field", "value", "fragment"), [("damping", 0.0, "robot.damping: must be > 0"),
+                                                           ("damping_ratio", -1.0, "robot.damping_ratio: must be >= 0")])
+def test_bad_damping_is_refused(field, value, fragment):
+    from tenseg_sim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=fragment):
+        Robot(10, 0.03, 0.05, **{field: value})

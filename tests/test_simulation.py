@@ -151,3 +151,23 @@ def test_a_body_that_does_not_follow_stops_the_reference(monkeypatch):
     assert m["reason"].startswith(("no progress", "fault"))
     margin = Controller.load("daqp").step.margin
     assert tr["tracking_error"].max() <= Controller.load("daqp").loop.stop_error * margin + 0.003
+
+
+def test_snap_through_is_counted_and_the_tracker_prevents_it_on_a_lightly_damped_robot(monkeypatch):
+    """The check fires: open-loop equilibrium commands whip a lightly damped chain past the tension limit."""
+    sc = Scenario.load("free").with_robot(segments=20, damping_ratio=0.2)
+    ctl = Controller.load("daqp")
+    tracked = simulation.run(sc, ctl).metrics
+    assert tracked["snap_throughs"] == 0 and tracked["first_snap_through"] is None and tracked["success"]
+    lim = sc.robot.working_limit
+
+    def open_loop(self, q, v, q_ref, v_ref, a_ref=None):  # a step command to a far pose
+        r = self.robot
+        target = 0.95 * lim * np.sign(np.sin(np.arange(q.size)))
+        return statics.inverse(target, r.a, r.b, r.stiffness, r.preload).interleaved(), np.zeros(q.size, bool)
+
+    monkeypatch.setattr(tracking.Tracker, "command", open_loop)
+    crude = simulation.run(sc, replace(ctl, loop=replace(ctl.loop, fault_error=0.99, stop_error=0.98,
+                                                         slow_error=0.97))).metrics
+    assert crude["snap_throughs"] > 0 and crude["first_snap_through"][1].startswith("hinge_")
+    assert not crude["success"] and "snap-through" in crude["reason"]

@@ -70,8 +70,12 @@ def test_tendon_lengths_in_mujoco_equal_closed_form():
 
 @pytest.mark.parametrize("n", [1, 4, 8])
 def test_rest_lengths_hold_joints_at_target_in_mujoco(n):
-    """Commands from inverse statics settle every hinge within 0.05 deg of its target."""
-    robot = Robot(n, A, B)
+    """Commands from inverse statics settle every hinge within 0.05 deg of its target.
+
+    A step change of the command is a dynamic shock that swings a lightly damped hinge past the
+    tension limit (the tracker exists for that); statics is checked on a critically damped robot.
+    """
+    robot = Robot(n, A, B, damping_ratio=1.0)
     m = model.compile_model(Scenario.for_robot(robot))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(n)

@@ -36,7 +36,7 @@
       <site name="vertex_0_left" pos="0 0.03 0"/>
       <site name="vertex_0_right" pos="0 -0.03 0"/>
       <body name="link_1" pos="0.05 0 0">
-        <joint name="hinge_1" damping="1.24508"/>
+        <joint name="hinge_1" damping="0.05"/>
         <geom name="link_1_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
         <geom name="link_1_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
         <geom name="link_1_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -44,7 +44,7 @@
         <site name="vertex_1_left" pos="0.05 0.03 0"/>
         <site name="vertex_1_right" pos="0.05 -0.03 0"/>
         <body name="link_2" pos="0.1 0 0">
-          <joint name="hinge_2" damping="1.24508"/>
+          <joint name="hinge_2" damping="0.05"/>
           <geom name="link_2_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
           <geom name="link_2_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
           <geom name="link_2_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -52,7 +52,7 @@
           <site name="vertex_2_left" pos="0.05 0.03 0"/>
           <site name="vertex_2_right" pos="0.05 -0.03 0"/>
           <body name="link_3" pos="0.1 0 0">
-            <joint name="hinge_3" damping="1.24508"/>
+            <joint name="hinge_3" damping="0.05"/>
             <geom name="link_3_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
             <geom name="link_3_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
             <geom name="link_3_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -60,7 +60,7 @@
             <site name="vertex_3_left" pos="0.05 0.03 0"/>
             <site name="vertex_3_right" pos="0.05 -0.03 0"/>
             <body name="link_4" pos="0.1 0 0">
-              <joint name="hinge_4" damping="1.24508"/>
+              <joint name="hinge_4" damping="0.05"/>
               <geom name="link_4_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
               <geom name="link_4_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
               <geom name="link_4_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -68,7 +68,7 @@
               <site name="vertex_4_left" pos="0.05 0.03 0"/>
               <site name="vertex_4_right" pos="0.05 -0.03 0"/>
               <body name="link_5" pos="0.1 0 0">
-                <joint name="hinge_5" damping="1.24508"/>
+                <joint name="hinge_5" damping="0.05"/>
                 <geom name="link_5_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                 <geom name="link_5_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                 <geom name="link_5_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -76,7 +76,7 @@
                 <site name="vertex_5_left" pos="0.05 0.03 0"/>
                 <site name="vertex_5_right" pos="0.05 -0.03 0"/>
                 <body name="link_6" pos="0.1 0 0">
-                  <joint name="hinge_6" damping="1.24508"/>
+                  <joint name="hinge_6" damping="0.05"/>
                   <geom name="link_6_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                   <geom name="link_6_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                   <geom name="link_6_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -84,7 +84,7 @@
                   <site name="vertex_6_left" pos="0.05 0.03 0"/>
                   <site name="vertex_6_right" pos="0.05 -0.03 0"/>
                   <body name="link_7" pos="0.1 0 0">
-                    <joint name="hinge_7" damping="1.24508"/>
+                    <joint name="hinge_7" damping="0.05"/>
                     <geom name="link_7_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                     <geom name="link_7_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                     <geom name="link_7_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -92,7 +92,7 @@
                     <site name="vertex_7_left" pos="0.05 0.03 0"/>
                     <site name="vertex_7_right" pos="0.05 -0.03 0"/>
                     <body name="link_8" pos="0.1 0 0">
-                      <joint name="hinge_8" damping="1.24508"/>
+                      <joint name="hinge_8" damping="0.05"/>
                       <geom name="link_8_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                       <geom name="link_8_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                       <geom name="link_8_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -100,7 +100,7 @@
                       <site name="vertex_8_left" pos="0.05 0.03 0"/>
                       <site name="vertex_8_right" pos="0.05 -0.03 0"/>
                       <body name="link_9" pos="0.1 0 0">
-                        <joint name="hinge_9" damping="1.24508"/>
+                        <joint name="hinge_9" damping="0.05"/>
                         <geom name="link_9_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                         <geom name="link_9_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                         <geom name="link_9_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -108,7 +108,7 @@
                         <site name="vertex_9_left" pos="0.05 0.03 0"/>
                         <site name="vertex_9_right" pos="0.05 -0.03 0"/>
                         <body name="link_10" pos="0.1 0 0">
-                          <joint name="hinge_10" damping="1.24508"/>
+                          <joint name="hinge_10" damping="0.05"/>
                           <geom name="link_10_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                           <geom name="link_10_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                           <geom name="link_10_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -116,7 +116,7 @@
                           <site name="vertex_10_left" pos="0.05 0.03 0"/>
                           <site name="vertex_10_right" pos="0.05 -0.03 0"/>
                           <body name="link_11" pos="0.1 0 0">
-                            <joint name="hinge_11" damping="1.24508"/>
+                            <joint name="hinge_11" damping="0.05"/>
                             <geom name="link_11_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                             <geom name="link_11_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                             <geom name="link_11_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -124,7 +124,7 @@
                             <site name="vertex_11_left" pos="0.05 0.03 0"/>
                             <site name="vertex_11_right" pos="0.05 -0.03 0"/>
                             <body name="link_12" pos="0.1 0 0">
-                              <joint name="hinge_12" damping="1.24508"/>
+                              <joint name="hinge_12" damping="0.05"/>
                               <geom name="link_12_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                               <geom name="link_12_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                               <geom name="link_12_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -132,7 +132,7 @@
                               <site name="vertex_12_left" pos="0.05 0.03 0"/>
                               <site name="vertex_12_right" pos="0.05 -0.03 0"/>
                               <body name="link_13" pos="0.1 0 0">
-                                <joint name="hinge_13" damping="1.24508"/>
+                                <joint name="hinge_13" damping="0.05"/>
                                 <geom name="link_13_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                                 <geom name="link_13_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                                 <geom name="link_13_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -140,7 +140,7 @@
                                 <site name="vertex_13_left" pos="0.05 0.03 0"/>
                                 <site name="vertex_13_right" pos="0.05 -0.03 0"/>
                                 <body name="link_14" pos="0.1 0 0">
-                                  <joint name="hinge_14" damping="1.24508"/>
+                                  <joint name="hinge_14" damping="0.05"/>
                                   <geom name="link_14_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                                   <geom name="link_14_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                                   <geom name="link_14_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -148,7 +148,7 @@
                                   <site name="vertex_14_left" pos="0.05 0.03 0"/>
                                   <site name="vertex_14_right" pos="0.05 -0.03 0"/>
                                   <body name="link_15" pos="0.1 0 0">
-                                    <joint name="hinge_15" damping="1.24508"/>
+                                    <joint name="hinge_15" damping="0.05"/>
                                     <geom name="link_15_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                                     <geom name="link_15_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                                     <geom name="link_15_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -156,7 +156,7 @@
                                     <site name="vertex_15_left" pos="0.05 0.03 0"/>
                                     <site name="vertex_15_right" pos="0.05 -0.03 0"/>
                                     <body name="link_16" pos="0.1 0 0">
-                                      <joint name="hinge_16" damping="1.24508"/>
+                                      <joint name="hinge_16" damping="0.05"/>
                                       <geom name="link_16_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
                                       <geom name="link_16_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
                                       <site name="vertex_16_left" pos="0.05 0.03 0"/>

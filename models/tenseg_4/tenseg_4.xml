@@ -36,7 +36,7 @@
       <site name="vertex_0_left" pos="0 0.03 0"/>
       <site name="vertex_0_right" pos="0 -0.03 0"/>
       <body name="link_1" pos="0.05 0 0">
-        <joint name="hinge_1" damping="0.134475"/>
+        <joint name="hinge_1" damping="0.05"/>
         <geom name="link_1_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
         <geom name="link_1_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
         <geom name="link_1_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -44,7 +44,7 @@
         <site name="vertex_1_left" pos="0.05 0.03 0"/>
         <site name="vertex_1_right" pos="0.05 -0.03 0"/>
         <body name="link_2" pos="0.1 0 0">
-          <joint name="hinge_2" damping="0.134475"/>
+          <joint name="hinge_2" damping="0.05"/>
           <geom name="link_2_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
           <geom name="link_2_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
           <geom name="link_2_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -52,7 +52,7 @@
           <site name="vertex_2_left" pos="0.05 0.03 0"/>
           <site name="vertex_2_right" pos="0.05 -0.03 0"/>
           <body name="link_3" pos="0.1 0 0">
-            <joint name="hinge_3" damping="0.134475"/>
+            <joint name="hinge_3" damping="0.05"/>
             <geom name="link_3_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
             <geom name="link_3_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
             <geom name="link_3_lower_visual" class="visual" pos="0.1 0 0" quat="0 0 0 1" mesh="triangle"/>
@@ -60,7 +60,7 @@
             <site name="vertex_3_left" pos="0.05 0.03 0"/>
             <site name="vertex_3_right" pos="0.05 -0.03 0"/>
             <body name="link_4" pos="0.1 0 0">
-              <joint name="hinge_4" damping="0.134475"/>
+              <joint name="hinge_4" damping="0.05"/>
               <geom name="link_4_upper_visual" class="visual" quat="1 0 0 0" mesh="triangle"/>
               <geom name="link_4_upper" class="collision" quat="1 0 0 0" mesh="triangle"/>
               <site name="vertex_4_left" pos="0.05 0.03 0"/>

@@ -43,19 +43,6 @@ from tenseg_sim.segment import geometric_limit
 
 #: Physics timestep [s].
 TIMESTEP = 0.001
-#: Damping ratio of the heaviest hinge. Every hinge gets the same damping
-#: ``DAMPING_RATIO * 2 sqrt(K_0 max_k I_k)``, with ``K_0`` the joint stiffness
-#: at ``q = 0`` and ``I_k`` the inertia of the distal chain about hinge ``k``
-#: in the straight pose (the diagonal of MuJoCo's mass matrix): hinge 1 is
-#: critically damped, the lighter distal hinges over-damped. Two reasons:
-#: an under-damped proximal hinge swings and whips the distal hinges past the
-#: tension limit, where they snap through; and with equal damping every hinge
-#: follows its command with about the same time constant ``c / K_0``, so the
-#: body moves along the commanded joint direction, which the safety rows
-#: constrain (per-hinge critical damping makes distal hinges much faster than
-#: proximal ones, the realised direction then differs, and tight gaps were
-#: touched).
-DAMPING_RATIO = 1.0
 #: Thickness of the triangles along z [m].
 THICKNESS = 0.01
 #: Effective density of the triangles [kg/m^3] (3D-printed plastic at about 30 % infill).
@@ -168,15 +155,24 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, home: np.ndarray | None = None)
     spec.add_key(name="home", qpos=q0.tolist(), ctrl=cmd.interleaved().tolist())
 
 
-def _set_damping(spec: mujoco.MjSpec, robot: Robot) -> None:
-    """Give every hinge the damping of :data:`DAMPING_RATIO` for the heaviest hinge (straight pose)."""
+def critical_damping(spec: mujoco.MjSpec, robot: Robot) -> float:
+    """Critical damping of the heaviest hinge in the straight pose, ``2 sqrt(K_0 max_k I_k)`` [N m s/rad].
+
+    ``K_0`` is the joint stiffness at ``q = 0`` and ``I_k`` the inertia of the distal chain about
+    hinge ``k`` (the diagonal of MuJoCo's mass matrix).
+    """
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)  # qpos0 = 0: the straight chain
     inertia = np.empty((model.nv, model.nv))
     mujoco.mj_fullM(model, data, inertia)
     k0 = float(statics.joint_stiffness(0.0, robot.a, robot.b, robot.stiffness, robot.preload, robot.preload))
-    damping = DAMPING_RATIO * 2.0 * np.sqrt(k0 * np.diag(inertia).max())
+    return 2.0 * np.sqrt(k0 * np.diag(inertia).max())
+
+
+def _set_damping(spec: mujoco.MjSpec, robot: Robot) -> None:
+    """Every hinge the robot's ``damping``, or ``damping_ratio`` of :func:`critical_damping` if that is set."""
+    damping = robot.damping_ratio * critical_damping(spec, robot) if robot.damping_ratio > 0 else robot.damping
     for k in range(1, robot.segments + 1):
         spec.joint(f"hinge_{k}").damping = [damping, 0.0, 0.0]
 

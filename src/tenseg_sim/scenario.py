@@ -9,6 +9,8 @@ A scenario is the robot, its start pose, the goal and the obstacles::
     b = 0.05               # triangle height [m]
     stiffness = 2000.0     # [N/m], optional
     preload = 20.0         # [N], optional
+    damping = 0.05         # hinge damping [N m s/rad], optional
+    damping_ratio = 0.0    # > 0: fraction of critical for the heaviest hinge instead, optional
     [start]
     q = [0.0, ...]         # [rad], length n, optional (default straight)
     [goal]
@@ -40,6 +42,10 @@ from tenseg_sim.validation import check_keys, check_number
 DEFAULT_STIFFNESS = 2000.0
 #: Default spring tension at rest [N].
 DEFAULT_PRELOAD = 20.0
+#: Default viscous damping of each hinge [N m s/rad]: a physical property of the joint, the same
+#: for every hinge whatever follows it. Real tensegrity hinges are lightly damped: this is 0.6 of
+#: critical for the heaviest hinge of a 3-segment chain, 0.08 at n = 10 and 0.007 at n = 50.
+DEFAULT_DAMPING = 0.05
 #: Fraction of the reach that the goal must stay inside (the chain cannot
 #: reach its full length without straightening every joint).
 REACH_MARGIN = 0.02
@@ -71,6 +77,10 @@ class Robot:
         b: Triangle height [m]; joint centres are ``2b`` apart.
         stiffness: Spring stiffness ``k`` [N/m].
         preload: Spring tension at ``q = 0`` [N].
+        damping: Viscous damping of every hinge [N m s/rad] (used unless ``damping_ratio`` is set).
+        damping_ratio: If > 0, every hinge gets this fraction of the critical damping of the
+            heaviest hinge in the straight pose instead (``2 sqrt(K_0 I_max)``, for sweeps from
+            lightly damped to overdamped); 0 uses ``damping``.
     """
 
     segments: int
@@ -78,12 +88,15 @@ class Robot:
     b: float
     stiffness: float = DEFAULT_STIFFNESS
     preload: float = DEFAULT_PRELOAD
+    damping: float = DEFAULT_DAMPING
+    damping_ratio: float = 0.0
 
     def __post_init__(self) -> None:
         if isinstance(self.segments, bool) or not isinstance(self.segments, int) or self.segments < 1:
             raise ScenarioError("robot.segments", f"must be an integer >= 1, got {self.segments!r}")
-        for key in ("a", "b", "stiffness", "preload"):
+        for key in ("a", "b", "stiffness", "preload", "damping"):
             _number({key: getattr(self, key)}, key, "robot.")
+        check_number(self.damping_ratio, "robot.damping_ratio", strict=False, minimum=0.0)
         try:
             statics.inverse([0.0, self.working_limit, -self.working_limit], self.a, self.b,
                             self.stiffness, self.preload)
@@ -207,13 +220,8 @@ class Scenario:
         name = data.get("name", Path(source).stem if source else "scenario")
         if not isinstance(name, str) or not name:
             raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
-        rt = check_keys(data["robot"], {"segments", "a", "b", "stiffness", "preload"},
-                         {"segments", "a", "b"}, "robot")
-        robot = Robot(
-            segments=rt["segments"], a=_number(rt, "a", "robot."), b=_number(rt, "b", "robot."),
-            stiffness=_number(rt, "stiffness", "robot.") if "stiffness" in rt else DEFAULT_STIFFNESS,
-            preload=_number(rt, "preload", "robot.") if "preload" in rt else DEFAULT_PRELOAD,
-        )
+        rt = check_keys(data["robot"], {f.name for f in fields(Robot)}, {"segments", "a", "b"}, "robot")
+        robot = Robot(**rt)
         st = check_keys(data.get("start", {}), {"q"}, set(), "start")
         start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
         gt = check_keys(data["goal"], {"position"}, {"position"}, "goal")
@@ -324,7 +332,7 @@ class Scenario:
         r = self.robot
         lines = [f"name = {_toml(self.name)}", "", "[robot]", f"segments = {r.segments}",
                  f"a = {r.a!r}", f"b = {r.b!r}", f"stiffness = {r.stiffness!r}", f"preload = {r.preload!r}",
-                 "", "[start]", f"q = {_toml(list(self.start))}", "", "[goal]",
+                 f"damping = {r.damping!r}", f"damping_ratio = {r.damping_ratio!r}", "", "[start]", f"q = {_toml(list(self.start))}", "", "[goal]",
                  f"position = {_toml(list(self.goal))}"]
         for ob in self.obstacles:
             lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]

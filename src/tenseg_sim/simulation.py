@@ -47,6 +47,7 @@ from tenseg_sim.monitor import ContactMonitor
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
+from tenseg_sim.segment import tension_limit
 from tenseg_sim.tracking import Tracker
 
 
@@ -136,12 +137,22 @@ class _Loop:
         self.control_s = self.physics_s = 0.0
         self.statuses: dict[str, int] = {}
         self.corrected = self.shortened = 0
+        self.snap_limit = tension_limit(scenario.robot.a, scenario.robot.b)
+        self.snaps = 0
+        self.first_snap: tuple[float, str] | None = None
+        self.time_to_goal: float | None = None
 
     def physics(self, steps: int) -> None:
+        """Advance the physics, counting contacts and snap-throughs (a hinge past the tension limit)."""
         t = time.perf_counter()
         for _ in range(steps):
             mujoco.mj_step(self.m, self.d)
             self.monitor.count(self.d)
+            beyond = np.abs(self.d.qpos) > self.snap_limit
+            if beyond.any():
+                self.snaps += 1
+                if self.first_snap is None:
+                    self.first_snap = (float(self.d.time), f"hinge_{int(np.argmax(beyond)) + 1}")
         self.physics_s += time.perf_counter() - t
 
     def deviation(self, q: NDArray) -> tuple[float, float, int]:
@@ -248,6 +259,8 @@ class _Loop:
             self.tracking = max(self.tracking, error)
             self.record(q, v, ee, error, status, ee_error)
             t, dist = float(self.d.time), float(np.linalg.norm(ee - goal))
+            if self.time_to_goal is None and dist < lp.goal_tolerance:
+                self.time_to_goal = t
             if share > lp.fault_error:
                 return False, (f"fault at t = {t:.3f} s: link_{link} is off the reference by {share:.0%} of the "
                                f"clearance it has (tracking error {1e3 * error:.1f} mm)")
@@ -301,7 +314,9 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
     tr = lp.traj.arrays()
     mon = lp.monitor
     touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [f"{mon.self_contacts} self-contacts"] * bool(
-        mon.self_contacts)
+        mon.self_contacts) + [f"{lp.snaps} snap-through steps"] * bool(lp.snaps)
+    travelled = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
+    arrived = None if lp.time_to_goal is None else int(np.searchsorted(tr["t"], lp.time_to_goal))
     metrics = {
         "success": bool(success and not touched),
         "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
@@ -312,8 +327,12 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
         "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
         "min_self_clearance": float(np.min(tr["self_clearance"])) if np.isfinite(tr["self_clearance"]).any() else None,
         "min_reference_clearance": float(np.min(tr["ref_clearance"])) if lp.monitor.has_obstacles else None,
+        "snap_throughs": lp.snaps,
+        "first_snap_through": lp.first_snap,
+        "time_to_goal": lp.time_to_goal,
+        "speed": None if arrived is None else float(travelled[arrived] / max(lp.time_to_goal, 1e-9)),
         "final_error": float(np.linalg.norm(ee_end - np.asarray(scenario.goal))),
-        "path_length": float(np.sum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))),
+        "path_length": float(travelled[-1]),
         "planned_length": path.length,
         "joint_motion": lp.joint_motion,
         "max_tracking_error": lp.tracking,
