@@ -91,7 +91,8 @@ def breakdown(seq, robot, centers, radii, repeats=5):
     parts = {
         "state (FK + Jacobians)": lambda i: StepState.evaluate(seq[i][0], robot, centers, radii, seq[i][1]),
         "assembly (tasks + limits, one compiled call)": lambda i: STEP.build(states[i]),
-        "daqp.solve alone": lambda i: daqp.solve(qps[i].H, qps[i].c, qps[i].rows, qps[i].upper, qps[i].lower, senses[i]),
+        "daqp.solve alone": lambda i: daqp.solve(qps[i].H, qps[i].c, qps[i].rows, qps[i].upper, qps[i].lower,
+                                                 senses[i]),
         "Solver.solve (daqp + relaxed when needed + check)": lambda i: solver.solve(qps[i]),
     }
     out = {}

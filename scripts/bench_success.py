@@ -46,10 +46,12 @@ def main():
                              "sim_time": m["sim_time"], "segments": sc.robot.segments})
             except TensegSimError as exc:  # e.g. no end-effector path
                 rows.append({"scenario": sc.name, "controller": c, "success": False, "reason": f"error: {exc}",
-                             "contacts": 0, "self_contacts": 0, "min_clearance": None, "sim_time": 0.0, "segments": sc.robot.segments})
+                             "contacts": 0, "self_contacts": 0, "min_clearance": None, "sim_time": 0.0,
+                             "segments": sc.robot.segments})
             print(f"{sc.name:24s} {c:6s} {rows[-1]['success']!s:5} contacts={rows[-1]['contacts']:6d} "
                   f"{rows[-1]['reason'][:70]}", flush=True)
-    print(f"\n{'controller':10} {'success':>8} {'contacts':>9} {'self':>6} {'min clearance [mm]':>19}  failures by reason")
+    print(f"\n{'controller':10} {'success':>8} {'contacts':>9} {'self':>6} {'min clearance [mm]':>19}  "
+          "failures by reason")
     for c in CONTROLLERS:
         mine = [r for r in rows if r["controller"] == c]
         ok = sum(r["success"] for r in mine)

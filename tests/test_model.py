@@ -139,8 +139,8 @@ def test_hinge_damping_is_the_robots_physical_value_or_its_ratio_of_critical():
     np.testing.assert_allclose(spec.compile().dof_damping, 0.5 * model.critical_damping(spec, ratio))
 
 
-@pytest.mark.parametrize(("field", "value", "fragment"), [("damping", 0.0, "robot.damping: must be > 0"),
-                                                           ("damping_ratio", -1.0, "robot.damping_ratio: must be >= 0")])
+@pytest.mark.parametrize(("field", "value", "fragment"), [
+    ("damping", 0.0, "robot.damping: must be > 0"), ("damping_ratio", -1.0, "robot.damping_ratio: must be >= 0")])
 def test_bad_damping_is_refused(field, value, fragment):
     from tenseg_sim.errors import ScenarioError
 

@@ -332,7 +332,8 @@ class Scenario:
         r = self.robot
         lines = [f"name = {_toml(self.name)}", "", "[robot]", f"segments = {r.segments}",
                  f"a = {r.a!r}", f"b = {r.b!r}", f"stiffness = {r.stiffness!r}", f"preload = {r.preload!r}",
-                 f"damping = {r.damping!r}", f"damping_ratio = {r.damping_ratio!r}", "", "[start]", f"q = {_toml(list(self.start))}", "", "[goal]",
+                 f"damping = {r.damping!r}", f"damping_ratio = {r.damping_ratio!r}", "", "[start]",
+                 f"q = {_toml(list(self.start))}", "", "[goal]",
                  f"position = {_toml(list(self.goal))}"]
         for ob in self.obstacles:
             lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]
