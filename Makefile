@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= runs/default
 
-.PHONY: run test lint bench models clean
+.PHONY: run test lint bench models presets figures clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -30,6 +30,12 @@ bench: $(STAMP)
 
 models: $(STAMP)
 	$(PY) scripts/generate_models.py
+
+presets: $(STAMP)
+	$(PY) scripts/generate_presets.py
+
+figures: $(STAMP)
+	$(PY) scripts/fig_narrow_gap.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

@@ -22,7 +22,8 @@ Without ``[tasks]`` and ``[limits]`` tables the step is the paper's (see
 
 ``--controller NAME|FILE`` takes a shipped name or a path. Shipped presets
 are looked up in ``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's
-``controllers/`` folder.
+``controllers/`` folder (a source checkout), else in the copy inside the
+package (``tenseg_sim/presets/``, made by ``make presets``; an installed wheel).
 """
 
 from __future__ import annotations
@@ -42,10 +43,17 @@ from tenseg_sim.validation import check_keys
 TABLES = {"planner": PlannerSettings, "loop": LoopSettings, "tracking": TrackingSettings}
 
 
+#: The presets inside the package: a copy of the repository's ``controllers/`` (``make presets``).
+PACKAGED_PRESETS = Path(__file__).resolve().parent / "presets"
+
+
 def controller_dir() -> Path:
-    """Folder of the shipped presets."""
+    """Folder of the shipped presets: ``$TENSEG_SIM_CONTROLLERS``, the repository's ``controllers/``, or the copy."""
     env = os.environ.get("TENSEG_SIM_CONTROLLERS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "controllers"
+    if env:
+        return Path(env)
+    repository = Path(__file__).resolve().parents[2] / "controllers"
+    return repository if repository.is_dir() else PACKAGED_PRESETS
 
 
 def available() -> list[str]:

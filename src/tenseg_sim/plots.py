@@ -9,11 +9,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
+from matplotlib.colors import Normalize  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from tenseg_sim import geometry  # noqa: E402
 from tenseg_sim.grid import occupancy, workspace_radius  # noqa: E402
 from tenseg_sim.planning import PlannedPath  # noqa: E402
+from tenseg_sim.render import scene_extent  # noqa: E402
 from tenseg_sim.scenario import Scenario  # noqa: E402
 
 #: Grids with at most this many nodes show their blocked nodes.
@@ -22,12 +26,14 @@ MAX_NODES_SHOWN = 80 * 80
 
 def draw_scene(ax: plt.Axes, scenario: Scenario, path: PlannedPath | None = None) -> None:
     """Obstacles, their inflation, the workspace edge and the goal on ``ax``."""
-    for ob in scenario.obstacles:
-        ax.add_patch(Circle(ob.center, ob.radius, color="0.45", zorder=2))
+    for k, ob in enumerate(scenario.obstacles):
+        ax.add_patch(Circle(ob.center, ob.radius, color="0.45", zorder=2, label="obstacle" if k == 0 else None))
     if path is not None:
-        for c, r in zip(path.circles.centers, path.circles.radii, strict=True):
-            ax.add_patch(Circle(c, r, fill=False, ls="--", lw=0.8, color="0.3", zorder=2))
-    ax.add_patch(Circle((0, 0), workspace_radius(scenario), fill=False, ls=":", lw=0.8, color="tab:green"))
+        for k, (c, r) in enumerate(zip(path.circles.centers, path.circles.radii, strict=True)):
+            label = "inflated by sqrt(a²+b²) + margin (planner)" if k == 0 else None
+            ax.add_patch(Circle(c, r, fill=False, ls="--", lw=0.8, color="0.3", zorder=2, label=label))
+    ax.add_patch(Circle((0, 0), workspace_radius(scenario), fill=False, ls=":", lw=0.8, color="tab:green",
+                        label="reach limit of the planner"))
     ax.plot(*scenario.goal, "*", ms=12, color="tab:red", zorder=5, label="goal")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
@@ -74,44 +80,138 @@ def plot_path(scenario: Scenario, path: PlannedPath, out: str | Path) -> None:
     plt.close(fig)
 
 
+def legend_below(ax: plt.Axes) -> None:
+    """The legend under the axes, where it hides nothing."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
+
+
+def set_extent(ax: plt.Axes, lo: np.ndarray, hi: np.ndarray) -> None:
+    """Axis limits from a bounding box [m] (see :func:`tenseg_sim.render.scene_extent`)."""
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+
+
+def draw_snapshots(ax: plt.Axes, result, snapshots: int) -> None:
+    """The body at ``snapshots`` evenly spaced instants, coloured by time, with a colour bar."""
+    tr = result.trajectory.arrays()
+    cmap, norm = plt.get_cmap("viridis"), Normalize(0.0, float(tr["t"][-1]))
+    for i in np.linspace(0, len(tr["t"]) - 1, snapshots).astype(int):
+        draw_body(ax, result.scenario, tr["q"][i], color=cmap(norm(tr["t"][i])), alpha=0.55)
+    bar = ax.figure.colorbar(ScalarMappable(norm, cmap), ax=ax, fraction=0.04, pad=0.02)
+    bar.set_label("time of the body snapshot [s]")
+
+
+def _clearance_panel(ax: plt.Axes, result) -> None:
+    tr, goal = result.trajectory.arrays(), np.asarray(result.scenario.goal)
+    if np.isfinite(tr["clearance"]).any():
+        ax.plot(tr["t"], tr["clearance"] * 1e3, color="tab:blue", label="min clearance (MuJoCo)")
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_ylabel("clearance [mm]")
+    else:
+        ax.text(0.5, 0.5, "no obstacles", transform=ax.transAxes, ha="center", va="center", color="0.4")
+        ax.set_yticks([])
+    ax.set_xlabel("time [s]")
+    twin = ax.twinx()
+    twin.plot(tr["t"], np.linalg.norm(tr["ee"] - goal, axis=1), color="tab:red", lw=1, label="distance to goal")
+    twin.set_ylabel("distance to goal [m]", color="tab:red")
+    ax.set_title(result.metrics["reason"], fontsize=9)
+
+
+def save(fig: plt.Figure, out: str | Path) -> None:
+    """Write ``fig`` (legends below the axes included) and close it."""
+    fig.tight_layout()
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+
+
 def plot_run(result, out: str | Path, snapshots: int = 6) -> None:
-    """Write a run summary: scene, planned and executed paths, the body at several instants, clearance.
+    """Write a run summary (:func:`run_figure`) to ``out`` (PNG)."""
+    save(run_figure(result, snapshots), out)
+
+
+def run_figure(result, snapshots: int = 6) -> plt.Figure:
+    """A run summary: scene, planned and executed paths, the body at several instants, clearance.
+
+    The scene is framed on everything that appears during the run (every body pose, the
+    obstacles, the path and the goal).
 
     Args:
         result: A :class:`tenseg_sim.simulation.RunResult`.
-        out: PNG file to write.
         snapshots: Number of body poses drawn.
+
+    Returns:
+        The figure (close it with ``matplotlib.pyplot.close``).
     """
     sc, tr = result.scenario, result.trajectory.arrays()
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.5), dpi=110, gridspec_kw={"width_ratios": [1.2, 1]})
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.5), dpi=110, gridspec_kw={"width_ratios": [1.3, 1]})
     draw_scene(ax, sc, result.path)
-    cmap = plt.get_cmap("viridis")
-    for k, i in enumerate(np.linspace(0, len(tr["t"]) - 1, snapshots).astype(int)):
-        draw_body(ax, sc, tr["q"][i], color=cmap(k / max(1, snapshots - 1)), alpha=0.55)
+    draw_snapshots(ax, result, snapshots)
     ax.plot(*result.path.waypoints.T, "--", lw=1.5, color="tab:orange", label="planned path", zorder=4)
     ax.plot(*tr["ee"].T, "-", lw=1.5, color="tab:red", label="executed path", zorder=4)
-    reach = sc.robot.reach
-    pts = np.vstack((tr["ee"], result.path.waypoints, [[0, 0]]))
-    lo, hi = pts.min(axis=0) - 0.25 * reach, pts.max(axis=0) + 0.25 * reach
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
+    set_extent(ax, *scene_extent([result]))
     m = result.metrics
     ax.set_title(f"{sc.name} / {m['controller']}: {'success' if m['success'] else 'stopped'}, "
                  f"{m['contacts']} contacts", fontsize=10)
-    ax.legend(loc="lower left", fontsize=7)
-    if np.isfinite(tr["clearance"]).any():
-        ax2.plot(tr["t"], tr["clearance"] * 1e3, color="tab:blue", label="min clearance (MuJoCo)")
+    legend_below(ax)
+    _clearance_panel(ax2, result)
+    return fig
+
+
+def plot_comparison(results, labels, out: str | Path) -> None:
+    """Write one figure of several runs of a scenario: every executed path overlaid, and their clearance.
+
+    Args:
+        results: :class:`tenseg_sim.simulation.RunResult` objects of the same scenario.
+        labels: A name per run (the legend).
+        out: PNG file to write.
+    """
+    sc = results[0].scenario
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.5), dpi=110, gridspec_kw={"width_ratios": [1.3, 1]})
+    draw_scene(ax, sc, results[0].path)
+    draw_body(ax, sc, np.asarray(sc.start), color="0.75", alpha=0.6)
+    for k, (result, label) in enumerate(zip(results, labels, strict=True)):
+        tr, color, m = result.trajectory.arrays(), f"C{k}", result.metrics
+        ax.plot(*result.path.waypoints.T, "--", lw=0.8, color=color, zorder=4)
+        ax.plot(*tr["ee"].T, "-", lw=1.6, color=color, zorder=4,
+                label=f"{label}: {'success' if m['success'] else 'stopped'}, {m['contacts']} contacts")
+        if np.isfinite(tr["clearance"]).any():
+            ax2.plot(tr["t"], tr["clearance"] * 1e3, color=color, label=label)
+    set_extent(ax, *scene_extent(results))
+    ax.set_title(f"{sc.name}: executed end-effector paths (dashed: planned)", fontsize=10)
+    legend_below(ax)
+    if sc.obstacles:
         ax2.axhline(0.0, color="k", lw=0.8)
-        ax2.set_ylabel("clearance [mm]")
+        ax2.set_ylabel("min clearance (MuJoCo) [mm]")
+        ax2.legend(fontsize=8)
+    else:
+        ax2.text(0.5, 0.5, "no obstacles", transform=ax2.transAxes, ha="center", va="center", color="0.4")
     ax2.set_xlabel("time [s]")
-    ax2b = ax2.twinx()
-    ax2b.plot(tr["t"], np.linalg.norm(tr["ee"] - np.asarray(sc.goal), axis=1), color="tab:red", lw=1,
-              label="distance to goal")
-    ax2b.set_ylabel("distance to goal [m]")
-    ax2.set_title(m["reason"], fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    save(fig, out)
+
+
+#: Panels of the sweep summary: file stem, axis label, statistic of a group of rows.
+SWEEP_PANELS = {
+    "success_rate": ("success rate", lambda rs: np.mean([bool(r["success"]) for r in rs])),
+    "min_clearance": ("min clearance [mm] (median)", lambda rs: _median(rs, "min_clearance", 1e3)),
+    "control_step_time": ("control step [us] (median)", lambda rs: _median(rs, "control_step_us", 1.0)),
+    "joint_motion": ("joint motion [rad^2] (median)", lambda rs: _median(rs, "joint_motion", 1.0)),
+}
+
+
+def sweep_figure(rows: list[dict], panel: str) -> plt.Figure:
+    """One summary panel of a sweep (:data:`SWEEP_PANELS`) against n (integer ticks), a line per controller."""
+    label, stat = SWEEP_PANELS[panel]
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
+    for c in sorted({str(r.get("controller", "daqp")) for r in rows}):
+        mine = [r for r in rows if str(r.get("controller", "daqp")) == c and r.get("segments") is not None]
+        ns = sorted({int(r["segments"]) for r in mine})
+        ax.plot(ns, [stat([r for r in mine if int(r["segments"]) == n]) for n in ns], "o-", ms=3, label=c)
+    ax.set_xlabel("segments n")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
 
 
 def plot_sweep(rows: list[dict], out: str | Path) -> list[Path]:
@@ -120,29 +220,10 @@ def plot_sweep(rows: list[dict], out: str | Path) -> list[Path]:
     Writes ``success_rate.png``, ``min_clearance.png``, ``control_step_time.png`` and
     ``joint_motion.png`` in ``out``; returns their paths.
     """
-    out = Path(out)
-    panels = [("success_rate", "success rate", lambda rs: np.mean([bool(r["success"]) for r in rs])),
-              ("min_clearance", "min clearance [mm] (median)", lambda rs: _median(rs, "min_clearance", 1e3)),
-              ("control_step_time", "control step [us] (median)", lambda rs: _median(rs, "control_step_us", 1.0)),
-              ("joint_motion", "joint motion [rad^2] (median)", lambda rs: _median(rs, "joint_motion", 1.0))]
-    controllers = sorted({str(r.get("controller", "daqp")) for r in rows})
     written = []
-    for name, label, stat in panels:
-        fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
-        for c in controllers:
-            mine = [r for r in rows if str(r.get("controller", "daqp")) == c and r.get("segments") is not None]
-            ns = sorted({int(r["segments"]) for r in mine})
-            ys = [stat([r for r in mine if int(r["segments"]) == n]) for n in ns]
-            ax.plot(ns, ys, "o-", ms=3, label=c)
-        ax.set_xlabel("segments n")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = out / f"{name}.png"
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
+    for panel in SWEEP_PANELS:
+        written.append(Path(out) / f"{panel}.png")
+        save(sweep_figure(rows, panel), written[-1])
     return written
 
 

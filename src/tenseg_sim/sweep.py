@@ -10,12 +10,15 @@ A spec (TOML)::
     segments = "3:30"
     controller = ["paper", "osqp", "pinv"]
     "limits.obstacle_distance.margin" = [0.01, 0.02]   # any controller field (Controller.override)
-    "robot.stiffness" = [2000.0]      # any robot field
+    "robot.stiffness" = [2000.0]      # any scenario field (tenseg_sim.overrides)
 
+The whole spec is checked before anything runs (:meth:`SweepSpec.check`): an
+unknown scenario, controller or key, or a value invalid alone, is refused.
 Each episode runs without video; its row holds every ``metrics.json`` field
 (nested ones as JSON), the parameters, the seed, the git revision and the
 package versions. Rows are appended to ``results.csv`` as episodes finish;
-an episode that raises becomes a failed row carrying the error. Re-running
+an episode that raises (values valid alone but not together) becomes a
+failed row carrying the error (:func:`failed`). Re-running
 the same sweep skips episodes already in ``results.csv``, so a sweep killed
 mid-way resumes losing nothing. The same spec gives the same rows apart from
 the timing columns (:data:`TIMING_COLUMNS`).
@@ -24,10 +27,8 @@ the timing columns (:data:`TIMING_COLUMNS`).
 from __future__ import annotations
 
 import csv
-import importlib.metadata
 import itertools
 import json
-import subprocess
 import tomllib
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -35,7 +36,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tenseg_sim import overrides
 from tenseg_sim.errors import ScenarioError, TensegSimError
+from tenseg_sim.record import PACKAGES, provenance
+from tenseg_sim.validation import check_number
 
 #: Columns that measure time and so differ between identical runs.
 TIMING_COLUMNS = ("wall_time", "plan_time", "control_time", "physics_time", "control_step_us")
@@ -44,11 +48,23 @@ METRICS = ("success", "reason", "contacts", "min_clearance", "min_reference_clea
            "planned_length", "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status",
            "corrected_steps", "shortened_steps", "saturated_steps", "sim_time", "wall_time", "plan_time",
            "control_time", "physics_time", "control_step_us", "first_contact")
-PACKAGES = ("tenseg-sim", "mujoco", "numpy", "scipy", "osqp", "daqp", "numba")
 
 
-def parse_range(value: Any, key: str) -> list:
-    """``"A:B"`` (inclusive) or a list or a scalar, as a list."""
+#: Varied keys whose values are integers.
+INTEGER_KEYS = ("segments", "robot.segments")
+
+
+def parse_range(value: Any, key: str, integer: bool = False) -> list:
+    """``"A:B"`` (inclusive), a list or a scalar, as a list.
+
+    Args:
+        value: What the spec or the command line holds.
+        key: Name for the message, e.g. ``vary.segments``.
+        integer: Require integers; strings are parsed (``"3"``, ``"3,5,8"``).
+
+    Raises:
+        ScenarioError: A malformed or empty range, or a value that is not an integer.
+    """
     if isinstance(value, str) and ":" in value:
         try:
             lo, hi = (int(v) for v in value.split(":"))
@@ -57,7 +73,19 @@ def parse_range(value: Any, key: str) -> list:
         if hi < lo:
             raise ScenarioError(key, f"range {value!r} is empty (A must be <= B)")
         return list(range(lo, hi + 1))
-    return list(value) if isinstance(value, list) else [value]
+    if integer and isinstance(value, str):
+        value = value.split(",")
+    values = list(value) if isinstance(value, (list, tuple)) else [value]
+    return [_integer(v, key) for v in values] if integer else values
+
+
+def _integer(value: Any, key: str) -> int:
+    if isinstance(value, str):
+        try:
+            return int(value)
+        except ValueError:
+            raise ScenarioError(key, f"must be an integer, 'A:B' or a comma-separated list, got {value!r}") from None
+    return check_number(value, key, integer=True)
 
 
 @dataclass(frozen=True)
@@ -114,9 +142,9 @@ class SweepSpec:
         bad = set(base) - {"scenario", "obstacles", "seeds"}
         if bad:
             raise ScenarioError(f"base.{sorted(bad)[0]}", "unknown key; allowed: obstacles, scenario, seeds", str(path))
-        vary = {k: tuple(parse_range(v, f"vary.{k}")) for k, v in data.get("vary", {}).items()}
+        vary = {k: tuple(parse_range(v, f"vary.{k}", k in INTEGER_KEYS)) for k, v in data.get("vary", {}).items()}
         return cls(base.get("scenario", "random"), base.get("obstacles"),
-                   tuple(parse_range(base.get("seeds", 0), "base.seeds")), tuple(vary.items()))
+                   tuple(parse_range(base.get("seeds", 0), "base.seeds", True)), tuple(vary.items()))
 
     @property
     def generated(self) -> bool:
@@ -132,70 +160,94 @@ class SweepSpec:
         return [Episode(self.scenario, tuple(zip(names, combo, strict=True)), self.obstacles)
                 for combo in itertools.product(*(v for _, v in axes))]
 
+    def check(self) -> None:
+        """Refuse the spec before anything runs: an unknown scenario, controller or key, or a bad value.
 
-#: Prefixes of the controller fields a sweep can vary.
-CONTROLLER_FIELDS = ("planner.", "loop.", "tracking.", "tasks.", "limits.")
+        Each varied value is checked alone, against every varied preset and the base scenario (the
+        first seed's, for generators; their robot fields are only checked by name). Values valid
+        alone but not together fail their rows instead.
+
+        Raises:
+            TensegSimError: The first problem found, naming the key.
+        """
+        from tenseg_sim.controller import Controller
+
+        vary = dict(self.vary)
+        for key in vary:
+            _check_vary_key(key)
+        if self.obstacles is not None:
+            check_number(self.obstacles, "base.obstacles", integer=True, minimum=0, strict=False)
+        presets = [Controller.load(name) for name in vary.get("controller", ("daqp",))]
+        base = _base_scenario(Episode(self.scenario, (), self.obstacles), {"seed": self.seeds[0]})
+        for key, values in vary.items():
+            for value in values:
+                try:
+                    _check_value(key, value, presets, base, self.generated)
+                except ScenarioError as exc:
+                    if exc.key == key:
+                        raise
+                    raise ScenarioError(f"vary.{key} = {value!r}", str(exc)) from None
 
 
-def _controller(params: dict):
-    from tenseg_sim.controller import Controller
-
-    ctl = Controller.load(params.get("controller", "daqp"))
-    for key, value in params.items():
-        if key.startswith(CONTROLLER_FIELDS):
-            ctl = ctl.override(key, value)
-    return ctl
+def _check_vary_key(key: str) -> None:
+    if key == "seed":
+        raise ScenarioError("vary.seed", "seeds are not varied: set [base] seeds (or --seeds)")
+    if key != "controller":
+        overrides.check_key(key)
 
 
-def _scenario(ep: Episode, params: dict):
+def _check_value(key: str, value: Any, presets: list, base, generated: bool) -> None:
+    if key in INTEGER_KEYS:
+        check_number(value, f"vary.{key}", integer=True, minimum=1, strict=False)
+    if overrides.is_controller_key(key):
+        for preset in presets:
+            preset.override(key, value)
+    if overrides.is_scenario_key(key) and not (generated and key.startswith(("robot.", "segments"))):
+        overrides.override_scenario(base, key, value)
+
+
+def _base_scenario(ep: Episode, params: dict):
+    """The episode's scenario before overrides; a generator consumes (pops) segments, robot.a and robot.b."""
     from tenseg_sim.generators import GENERATORS, generate
     from tenseg_sim.scenario import Scenario
 
-    robot = {k.split(".", 1)[1]: v for k, v in params.items() if k.startswith("robot.")}
-    if "segments" in params:
-        robot["segments"] = params["segments"]
-    if ep.scenario in GENERATORS:
-        sc = generate(ep.scenario, params.get("seed", 0), robot.pop("segments", None), ep.obstacles,
-                      robot.pop("a", None), robot.pop("b", None))
-    else:
-        sc = Scenario.load(ep.scenario)
-    return sc.with_robot(**robot) if robot else sc
+    if ep.scenario not in GENERATORS:
+        return Scenario.load(ep.scenario)
+    segments = params.pop("segments", params.pop("robot.segments", None))
+    return generate(ep.scenario, params.pop("seed", 0), segments, ep.obstacles, params.pop("robot.a", None),
+                    params.pop("robot.b", None))
+
+
+def setup(ep: Episode):
+    """The scenario and controller of an episode, varied values applied.
+
+    Returns:
+        ``(scenario, controller)``.
+
+    Raises:
+        TensegSimError: A value that is invalid (alone or in this combination).
+    """
+    from tenseg_sim.controller import Controller
+
+    params = dict(ep.params)
+    ctl = Controller.load(params.pop("controller", "daqp"))
+    sc = _base_scenario(ep, params)
+    params.pop("seed", None)
+    return overrides.apply(sc, ctl, params.items())
 
 
 def run_episode(ep: Episode) -> dict[str, Any]:
     """Run one episode; never raises: an error becomes a failed row carrying it."""
     from tenseg_sim import simulation
 
-    params = dict(ep.params)
-    row: dict[str, Any] = {"episode": ep.id, "scenario": ep.scenario, **params, "error": ""}
+    row: dict[str, Any] = {"episode": ep.id, "scenario": ep.scenario, **dict(ep.params), "error": ""}
     try:
-        unknown = [k for k in params if k not in ("segments", "controller", "seed")
-                   and not k.startswith(("robot.", *CONTROLLER_FIELDS))]
-        if unknown:
-            raise ScenarioError(f"vary.{unknown[0]}", "unknown field; vary segments, controller, robot.*, "
-                                                      "planner.*, loop.*, tracking.*, tasks.* or limits.*")
-        result = simulation.run(_scenario(ep, params), _controller(params))
+        result = simulation.run(*setup(ep))
         row.update({k: result.metrics.get(k) for k in METRICS})
         row["segments"] = result.metrics["segments"]
-    except (TensegSimError, TypeError, ValueError) as exc:  # TypeError: a field that does not exist
+    except (TensegSimError, TypeError, ValueError) as exc:  # values valid alone but not together, a failed plan
         row.update({"success": False, "reason": f"error: {exc}", "error": f"{type(exc).__name__}: {exc}"})
     return row
-
-
-def provenance() -> dict[str, str]:
-    """Git revision of the source tree and versions of the key packages."""
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).parent,
-                             capture_output=True, text=True, timeout=5).stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        rev = "unknown"
-    versions = {}
-    for pkg in PACKAGES:
-        try:
-            versions[f"version_{pkg}"] = importlib.metadata.version(pkg)
-        except importlib.metadata.PackageNotFoundError:
-            versions[f"version_{pkg}"] = ""
-    return {"git_revision": rev, **versions}
 
 
 def _columns(spec: SweepSpec) -> list[str]:
@@ -246,9 +298,14 @@ def sweep(spec: SweepSpec, out: str | Path, workers: int = 1, dask: str | None =
 
     Returns:
         The results file.
+
+    Raises:
+        TensegSimError: The spec is invalid (:meth:`SweepSpec.check`; nothing runs), or ``out``
+            holds a different sweep.
     """
     from tqdm import tqdm
 
+    spec.check()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.csv"
@@ -293,10 +350,16 @@ def read_results(path: str | Path) -> list[dict[str, Any]]:
         return [{k: v if k == "episode" else parse(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
+def failed(rows: Iterable[dict]) -> list[dict]:
+    """Rows of episodes that raised (their ``error`` column is set)."""
+    return [r for r in rows if r.get("error")]
+
+
 def comparable(rows: Iterable[dict]) -> list[dict]:
     """Rows without timing and provenance columns, sorted by episode (for determinism checks)."""
     drop = set(TIMING_COLUMNS) | {"git_revision"} | {f"version_{p}" for p in PACKAGES}
     return sorted(({k: v for k, v in r.items() if k not in drop} for r in rows), key=lambda r: r["episode"])
 
 
-__all__ = ["Episode", "SweepSpec", "sweep", "run_episode", "read_results", "comparable", "parse_range"]
+__all__ = ["Episode", "SweepSpec", "sweep", "run_episode", "read_results", "comparable", "failed", "parse_range",
+           "provenance"]
