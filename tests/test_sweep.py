@@ -7,7 +7,7 @@ import pytest
 
 from tenseg_sim import cli
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.sweep import SweepSpec, comparable, parse_range, read_results, sweep
+from tenseg_sim.sweep import SweepSpec, comparable, failed, parse_range, read_results, sweep
 
 SMALL = SweepSpec("random", 2, (0, 1), (("segments", (5, 6)), ("controller", ("daqp", "pinv"))))
 
@@ -64,13 +64,58 @@ def test_killed_sweep_resumes_and_runs_every_episode_exactly_once(tmp_path):
 
 
 def test_an_episode_that_raises_is_recorded_and_the_others_complete(tmp_path):
-    key = "limits.step_bound.dq_max"
-    spec = SweepSpec("random", 2, (0,), (("segments", (5,)), (key, (0.02, -1.0))))
+    """slow_error 0.45 and stop_error 0.4 are each valid, but not together."""
+    spec = SweepSpec("random", 2, (0,), (("segments", (5,)), ("loop.slow_error", (0.45,)),
+                                         ("loop.stop_error", (0.4, 0.6))))
     rows = read_results(sweep(spec, tmp_path, progress=False))
-    bad = [r for r in rows if r[key] == -1.0]
-    good = [r for r in rows if r[key] == 0.02]
-    assert len(bad) == 1 and key in bad[0]["error"] and bad[0]["success"] is False
+    bad = [r for r in rows if r["loop.stop_error"] == 0.4]
+    good = [r for r in rows if r["loop.stop_error"] == 0.6]
+    assert len(bad) == 1 and "slow_error < stop_error" in bad[0]["error"] and bad[0]["success"] is False
     assert len(good) == 1 and good[0]["error"] is None and good[0]["steps"] > 0
+    assert failed(rows) == bad
+
+
+def test_failed_rows_end_the_command_with_a_nonzero_exit_and_their_count(tmp_path, capsys):
+    argv = ["sweep", "--segments", "4", "--seeds", "0", "--obstacles", "1", "--out", str(tmp_path), "--quiet",
+            "--set", "loop.slow_error=0.45", "--set", "loop.stop_error=0.4"]
+    assert cli.main(argv) == 1
+    err = capsys.readouterr().err
+    assert "1 of 1 episodes failed" in err and "slow_error < stop_error" in err
+
+
+def test_one_segment_value_on_the_command_line_is_an_integer(tmp_path):
+    """Bug: `--segments 3` reached robot.segments as the string '3' and every row failed."""
+    argv = ["sweep", "--segments", "3", "--controllers", "daqp", "--seeds", "0:0", "--out", str(tmp_path), "--quiet"]
+    assert cli.main(argv) == 0
+    (row,) = read_results(tmp_path / "results.csv")
+    assert row["segments"] == 3 and row["error"] is None and row["steps"] > 0
+    assert parse_range("3", "x", integer=True) == [3] and parse_range("3,5", "x", integer=True) == [3, 5]
+    with pytest.raises(ScenarioError, match="--segments: must be an integer"):
+        parse_range("three", "--segments", integer=True)
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--controllers", "daqp,daqpp"], "unknown controller 'daqpp'; available: daqp, osqp, paper, pinv"),
+    (["--set", "limits.obstacle_distance.margn=0.02"], "limits.obstacle_distance.margn: unknown key"),
+    (["--set", "step.margin=0.02"], "step.margin: unknown field"),
+    (["--set", "robot.stifness=3000"], "robot.stifness: unknown key in robot"),
+    (["--set", "limits.step_bound.dq_max=-1"], "limits.step_bound.dq_max: must be > 0"),
+    (["--scenario", "default", "--segments", "2:3"], "vary.segments = 2: goal.position"),
+    (["--scenario", "nowhere"], "no such file 'nowhere'"),
+])
+def test_the_whole_spec_is_checked_before_the_sweep_starts(tmp_path, capsys, argv, message):
+    assert cli.main(["sweep", "--segments", "4", "--seeds", "0", "--out", str(tmp_path / "o"), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_spec_file_with_a_misspelt_key_is_refused(tmp_path):
+    f = tmp_path / "spec.toml"
+    f.write_text('[vary]\nsegments = "4"\n"limits.obstacle_distance.margn" = [0.01]\n')
+    with pytest.raises(ScenarioError, match="margn: unknown key"):
+        sweep(SweepSpec.load(f), tmp_path / "o", progress=False)
+    assert SweepSpec.load(f).vary[0] == ("segments", (4,))
 
 
 def test_a_different_sweep_into_the_same_folder_is_refused(tmp_path):

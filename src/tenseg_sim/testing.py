@@ -57,8 +57,7 @@ def _obstacle_clearance(result, min_clearance: float) -> str | None:
     r = sc.robot
     gaps = body.obstacle_gaps(np.ascontiguousarray(tr["q"][i], dtype=float), r.a, r.b, sc.centers, sc.radii)
     link, obstacle = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
-    return (f"link_{link} came within {1e3 * worst:.2f} mm of obstacle_{obstacle} at t = {tr['t'][i]:.3f} s "
-            f"(required: at least {1e3 * min_clearance:.2f} mm)")
+    return f"link_{link} {_gap(worst)} obstacle_{obstacle} at t = {tr['t'][i]:.3f} s {_required(min_clearance)}"
 
 
 def _self_clearance(result, min_self_clearance: float) -> str | None:
@@ -72,8 +71,17 @@ def _self_clearance(result, min_self_clearance: float) -> str | None:
         return None
     pair = body.self_gaps(np.ascontiguousarray(tr["q"][i], dtype=float), r.a, r.b)
     k, ll = sorted(np.unravel_index(int(np.argmin(pair)), pair.shape))
-    return (f"link_{k} came within {1e3 * gaps[i]:.2f} mm of link_{ll} at t = {tr['t'][i]:.3f} s "
-            f"(required: at least {1e3 * min_self_clearance:.2f} mm)")
+    return f"link_{k} {_gap(gaps[i])} link_{ll} at t = {tr['t'][i]:.3f} s {_required(min_self_clearance)}"
+
+
+def _gap(distance: float) -> str:
+    if distance < 0:
+        return f"penetrated {-1e3 * distance:.2f} mm into"
+    return f"came within {1e3 * distance:.2f} mm of" if distance > 0 else "touched"
+
+
+def _required(minimum: float) -> str:
+    return f"(required: at least {1e3 * minimum:.2f} mm)" if minimum > 0 else "(required: no contact)"
 
 
 def assert_contact_free(result, min_clearance: float = 0.0, min_self_clearance: float = 0.0) -> None:

@@ -1,0 +1,68 @@
+import numpy as np
+import pytest
+
+from tenseg_sim import overrides
+from tenseg_sim.controller import Controller
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.scenario import Scenario
+
+
+def test_values_are_parsed_as_toml_values_else_kept_as_strings():
+    assert overrides.parse_assignment("robot.stiffness=3000") == ("robot.stiffness", 3000)
+    assert overrides.parse_assignment("goal.position=[0.4, 0.1]") == ("goal.position", [0.4, 0.1])
+    assert overrides.parse_assignment("planner.method=naive") == ("planner.method", "naive")
+    assert overrides.parse_assignment("solver='osqp'") == ("solver", "osqp")
+    with pytest.raises(ScenarioError, match="expected KEY=VALUE"):
+        overrides.parse_assignment("=3")
+
+
+def test_scenario_and_controller_fields_are_set_and_validated_like_the_files():
+    sc, ctl = overrides.apply(Scenario.load("default"), Controller.load("daqp"), [
+        ("robot.stiffness", 3000), ("goal.position", [0.45, 0.05]), ("limits.obstacle_distance.margin", 0.02),
+        ("loop.speed", 0.05), ("render.fps", 10)])
+    assert sc.robot.stiffness == 3000.0 and sc.goal == (0.45, 0.05) and sc.render.fps == 10
+    assert ctl.step.margin == 0.02 and ctl.loop.speed == 0.05
+    assert sc.obstacles == Scenario.load("default").obstacles
+    with pytest.raises(ScenarioError, match="render.fps: must be an integer"):
+        overrides.apply(sc, ctl, [("render.fps", 2.5)])
+    with pytest.raises(ScenarioError, match=r"start.q: must be a list of 10 numbers"):
+        overrides.apply(sc, ctl, [("start.q", [0.0, 0.0])])
+
+
+def test_segments_keep_the_start_shape():
+    sc, _ = overrides.apply(Scenario.load("free"), None, [("segments", 20)])
+    assert sc == Scenario.load("free").with_robot(segments=20) and sc.robot.segments == 20
+    assert np.isclose(sum(sc.start), sum(Scenario.load("free").start))
+
+
+def test_a_planner_field_wins_over_the_scenario_table_and_the_preset():
+    sc = Scenario.from_dict({**_data("default"), "planner": {"grid": [401, 401]}})
+    sc, ctl = overrides.apply(sc, Controller.load("paper"), [("planner.grid", [201, 201])])
+    assert ctl.planner_for(sc.planner).grid == (201, 201)
+    sc, ctl = overrides.apply(sc, ctl, [("planner.grid", [51, 41])])
+    assert ctl.planner_for(sc.planner).grid == (51, 41)
+
+
+@pytest.mark.parametrize(("key", "message"), [
+    ("robot.stifness", "robot.stifness: unknown key in robot; allowed: a, b, preload, segments, stiffness"),
+    ("goal.pos", "goal.pos: unknown key in goal; allowed: position"),
+    ("step.margin", "step.margin: unknown field; allowed: robot.*"),
+    ("planner.gird", "planner.gird: unknown key in planner"),
+    ("limits.obstacle_distanc.margin", "unknown limit 'obstacle_distanc'"),
+])
+def test_unknown_keys_are_refused_naming_the_allowed_ones(key, message):
+    with pytest.raises(ScenarioError, match=message):
+        overrides.apply(Scenario.load("free"), Controller.load("daqp"), [(key, 1.0)])
+
+
+def test_without_a_controller_controller_fields_are_refused():
+    with pytest.raises(ScenarioError, match="loop.rate: is a controller field"):
+        overrides.apply(Scenario.load("free"), None, [("loop.rate", 50.0)])
+    sc, ctl = overrides.apply(Scenario.load("free"), None, [("planner.margin", 0.02)])
+    assert ctl is None and sc.planner.margin == 0.02
+
+
+def _data(name):
+    import tomllib
+
+    return tomllib.loads(Scenario.load(name).to_toml())

@@ -1,0 +1,52 @@
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from tenseg_sim import geometry, plots, simulation
+from tenseg_sim.scenario import Scenario
+
+
+@pytest.fixture(scope="module")
+def default_run():
+    return simulation.run(Scenario.load("default"), "daqp")
+
+
+def _every_vertex(result):
+    r = result.scenario.robot
+    return np.vstack([geometry.triangles(q, r.a, r.b).reshape(-1, 2) for q in result.trajectory.arrays()["q"]])
+
+
+def test_the_run_plot_frames_every_body_pose_obstacle_and_the_path(default_run):
+    """Bug: the default run's plot stopped near y = -0.25 m while the body went lower."""
+    fig = plots.run_figure(default_run)
+    ax = fig.axes[0]
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    pts = np.vstack([_every_vertex(default_run), default_run.path.waypoints, [default_run.scenario.goal]])
+    for ob in default_run.scenario.obstacles:
+        pts = np.vstack([pts, np.asarray(ob.center) + ob.radius * np.array([[1, 1], [-1, -1]])])
+    assert x0 < pts[:, 0].min() and pts[:, 0].max() < x1 and y0 < pts[:, 1].min() and pts[:, 1].max() < y1
+    plt.close(fig)
+
+
+def test_the_run_plot_explains_its_colours_and_dashed_circles(default_run):
+    fig = plots.run_figure(default_run)
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert any("inflated" in s for s in labels) and any("reach" in s for s in labels)
+    assert any(a.get_ylabel() == "time of the body snapshot [s]" for a in fig.axes)  # the colour bar
+    plt.close(fig)
+
+
+def test_the_clearance_panel_says_no_obstacles():
+    fig = plots.run_figure(simulation.run(Scenario.load("free"), "daqp"))
+    assert "no obstacles" in [t.get_text() for t in fig.axes[1].texts]
+    plt.close(fig)
+
+
+def test_sweep_plots_use_integer_ticks_for_n():
+    rows = [{"controller": c, "segments": n, "success": True, "min_clearance": 0.02, "control_step_us": 100.0,
+             "joint_motion": 0.1} for c in ("daqp", "pinv") for n in (3, 4, 5)]
+    for panel in plots.SWEEP_PANELS:
+        fig = plots.sweep_figure(rows, panel)
+        ticks = [t for t in fig.axes[0].get_xticks() if 3 <= t <= 5]
+        assert ticks == [3, 4, 5]
+        plt.close(fig)
