@@ -110,8 +110,10 @@ def test_readme_metrics_table_lists_every_metrics_key(free_run):
     from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    row = next(line for line in readme.splitlines() if line.startswith("| `metrics.json` |"))
-    documented = set(re.findall(r"`([a-z_<>-]+)`", row))
+    lines = readme.splitlines()
+    start = lines.index("| key of `metrics.json` | meaning |") + 2
+    table = lines[start:lines.index("", start)]
+    documented = {key for line in table for key in re.findall(r"`([a-z_<>-]+)`", line.split(" | ")[0])}
     metrics = json.loads((free_run[1] / "metrics.json").read_text())
     keys = {"version_<package>" if k.startswith("version_") else k for k in metrics}
     assert keys - documented == set()

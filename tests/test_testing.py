@@ -74,7 +74,7 @@ def test_a_hinge_beyond_the_tension_limit_fails_naming_it():
     limit = segment.tension_limit(0.03, 0.05)
     assert_no_snap_through(_fake([np.zeros(4), np.full(4, 0.99 * limit)]))
     with pytest.raises(AssertionError, match=r"hinge_3 \(between link_2 and link_3\) snapped through at t = 0.010 s: "
-                                             r"q = -1.1"):
+                                             r"q = -1.09\d+ rad, beyond the tension limit"):
         assert_no_snap_through(_fake([np.zeros(4), [0.0, 0.0, -1.01 * limit, 0.0]]))
     with pytest.raises(AssertionError, match="the run counted 2 snap-throughs"):
         assert_no_snap_through(_fake([np.zeros(4)], {"snap_throughs": 2}))
