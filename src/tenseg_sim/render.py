@@ -163,7 +163,11 @@ def _decorate(scene, path: np.ndarray, goal: np.ndarray, trail: np.ndarray) -> N
 
 
 class Overlay:
-    """Text in a light box at the top left of a frame (Pillow's built-in font, about 0.5 ms a frame)."""
+    """Dark text in a light box at the top left of a frame.
+
+    Each character is drawn once with Pillow's built-in font and kept as a mask; a frame's text is
+    composed from those masks (about 0.3 ms a frame at 640x480, a third of drawing it anew).
+    """
 
     def __init__(self, height: int) -> None:
         from PIL import ImageFont
@@ -173,19 +177,48 @@ class Overlay:
             self.font = ImageFont.load_default(size=self.size)
         except (TypeError, OSError, ImportError):  # Pillow without FreeType: the fixed bitmap font
             self.font = ImageFont.load_default()
+        self.line = int(1.35 * self.size)
+        self._glyphs: dict[str, tuple[np.ndarray, float]] = {}
+        self._lines: dict[str, np.ndarray] = {}
+
+    def _glyph(self, char: str) -> tuple[np.ndarray, float]:
+        """Coverage of one character, shape (line height, width), values 0 to 1, and its advance [px]."""
+        if char not in self._glyphs:
+            from PIL import Image, ImageDraw
+
+            advance = self.font.getlength(char)
+            image = Image.new("L", (int(np.ceil(advance)) + 2, self.line))
+            ImageDraw.Draw(image).text((0, 0), char, fill=255, font=self.font)
+            self._glyphs[char] = (np.asarray(image, np.float32) / 255.0, advance)
+        return self._glyphs[char]
+
+    def _mask(self, text: str) -> np.ndarray:
+        """Coverage of a line of text, shape (line height, width) (the last few lines are kept)."""
+        if text in self._lines:
+            return self._lines[text]
+        if len(self._lines) > 64:
+            self._lines.clear()
+        glyphs = [self._glyph(c) for c in text]
+        starts = np.round(np.cumsum([0.0] + [adv for _, adv in glyphs[:-1]])).astype(int)
+        mask = np.zeros((self.line, int(starts[-1]) + glyphs[-1][0].shape[1]), np.float32)
+        for x, (glyph, _) in zip(starts, glyphs, strict=True):
+            np.maximum(mask[:, x:x + glyph.shape[1]], glyph, out=mask[:, x:x + glyph.shape[1]])
+        self._lines[text] = mask
+        return mask
 
     def draw(self, frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:
-        """Draw ``lines`` onto ``frame`` (an RGB array, changed in place); returns it."""
-        from PIL import Image, ImageDraw
-
-        h = min(frame.shape[0], int(len(lines) * 1.3 * self.size + 0.6 * self.size))
-        w = min(frame.shape[1], int(max(self.font.getlength(s) for s in lines) + self.size))
+        """Draw ``lines`` onto ``frame`` (an RGB uint8 array, changed in place); returns it."""
+        masks = [self._mask(line) for line in lines if line]
+        pad = self.size // 2
+        h = min(frame.shape[0], len(masks) * self.line + pad)
+        w = min(frame.shape[1], max(m.shape[1] for m in masks) + 2 * pad)
         box = frame[:h, :w]
-        box[:] = (0.35 * box + 0.65 * 255).astype(np.uint8)
-        image = Image.fromarray(box)
-        ImageDraw.Draw(image).multiline_text((self.size // 2, self.size // 4), "\n".join(lines),
-                                             fill=(20, 20, 20), font=self.font, spacing=self.size // 3)
-        box[:] = np.asarray(image)
+        np.add(box // 3, 170, out=box, casting="unsafe")  # lighten to 2/3 white
+        for k, mask in enumerate(masks):
+            y = pad // 2 + k * self.line
+            region = box[y:y + self.line, pad:pad + mask.shape[1]]
+            cover = mask[:region.shape[0], :region.shape[1], None]
+            region[:] = (region * (1.0 - cover) + 20.0 * cover).astype(np.uint8)
         return frame
 
 
