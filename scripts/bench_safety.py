@@ -67,7 +67,7 @@ def main():
     ap.add_argument("--json")
     args = ap.parse_args()
     controllers = tuple(args.controllers.split(","))
-    spec = SweepSpec("dense", None, tuple(parse_range(args.seeds, "--seeds")),
+    spec = SweepSpec("dense", None, tuple(parse_range(args.seeds, "--seeds", integer=True)),
                      (("controller", controllers), ("loop.timeout", (10.0,))))
     rows = read_results(sweep(spec, args.out, workers=args.workers))
     table = summary(rows, controllers)

@@ -21,8 +21,9 @@ def main():
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--json")
     args = ap.parse_args()
-    spec = SweepSpec("random", 3, tuple(parse_range(args.seeds, "seeds")),
-                     (("segments", tuple(parse_range(args.segments, "segments"))), ("controller", ("daqp",))))
+    spec = SweepSpec("random", 3, tuple(parse_range(args.seeds, "seeds", integer=True)),
+                     (("segments", tuple(parse_range(args.segments, "segments", integer=True))),
+                      ("controller", ("daqp",))))
     episodes = len(spec.episodes())
     rows, base = [], None
     print(f"{episodes} episodes per run")
