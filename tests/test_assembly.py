@@ -125,16 +125,17 @@ def test_every_row_is_the_derivative_of_its_exact_distance(limit):
         n = int(rng.integers(6, 14))
         robot = Robot(n, 0.03, 0.05)
         q = rng.uniform(0.4, 0.95, n) * robot.working_limit * rng.choice([-1, 1])
-        centers = rng.uniform(-0.3, 0.9, (6, 2))
+        joints = StepState.evaluate(q, robot, np.zeros((0, 2)), []).joints
+        centers = joints[rng.integers(1, n, 6)] + rng.normal(scale=0.07, size=(6, 2))
         state = StepState.evaluate(q, robot, centers, np.full(6, 0.03))
         qp = Step((MinimumMotion(), EndEffector()), (limit,)).build(state, activation=False)
         gaps = limit.gaps(state)
         for row, slot in enumerate(qp.slots):
-            if not np.isfinite(gaps[slot]) or abs(qp.h[row]) > 0.2:
-                continue
+            if not np.isfinite(gaps[slot]) or gaps[slot] > 0.9 * limit.margin:
+                continue  # far rows: the exact check needs (and gaps gives) only a lower bound
             direction = rng.normal(size=n) * 1e-6
             plus = limit.gaps(StepState.evaluate(q + direction, robot, centers, np.full(6, 0.03)))[slot]
             minus = limit.gaps(StepState.evaluate(q - direction, robot, centers, np.full(6, 0.03)))[slot]
             assert qp.G[row] @ direction == pytest.approx((plus - minus) / 2, abs=1e-10), (limit.name, slot)
             checked += 1
-    assert checked > 50
+    assert checked > 30

@@ -237,7 +237,7 @@ def test_run_refuses_a_folder_holding_other_files(tmp_path, capsys):
 def test_unknown_controller_is_one_line_error(capsys):
     assert cli.main(["run", "free", "--out", "/tmp/never", "--controller", "nope", "--no-video"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "unknown controller 'nope'; available: daqp, osqp, paper, pinv" in err[0]
+    assert len(err) == 1 and "unknown controller 'nope'; available: daqp, global, osqp, paper, pinv" in err[0]
 
 
 def test_view_without_display_says_so(monkeypatch, capsys):

@@ -26,7 +26,7 @@ def test_preset_from_file_and_bad_keys(tmp_path):
 
 
 def test_unknown_preset_lists_the_available_ones():
-    with pytest.raises(UnknownNameError, match="available: daqp, osqp, paper, pinv"):
+    with pytest.raises(UnknownNameError, match="available: daqp, global, osqp, paper, pinv"):
         Controller.load("pinvv")
 
 

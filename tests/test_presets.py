@@ -22,7 +22,7 @@ def test_an_install_without_the_repository_finds_the_packaged_presets(monkeypatc
     monkeypatch.delenv("TENSEG_SIM_CONTROLLERS", raising=False)
     monkeypatch.setattr(controller, "__file__", str(tmp_path / "site-packages" / "tenseg_sim" / "controller.py"))
     assert controller.controller_dir() == controller.PACKAGED_PRESETS
-    assert controller.available() == ["daqp", "osqp", "paper", "pinv"]
+    assert controller.available() == ["daqp", "global", "osqp", "paper", "pinv"]
     monkeypatch.undo()
     assert controller.controller_dir() == ROOT / "controllers"
     for name in controller.available():

@@ -111,7 +111,7 @@ def test_mp4_decodes_with_expected_frames_and_size(tmp_path):
 
 
 def test_unknown_controller_lists_the_presets():
-    with pytest.raises(UnknownNameError, match="available: daqp, osqp, paper, pinv"):
+    with pytest.raises(UnknownNameError, match="available: daqp, global, osqp, paper, pinv"):
         simulation.run(Scenario.load("free"), "fastest")
 
 

@@ -95,7 +95,7 @@ def test_one_segment_value_on_the_command_line_is_an_integer(tmp_path):
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["--controllers", "daqp,daqpp"], "unknown controller 'daqpp'; available: daqp, osqp, paper, pinv"),
+    (["--controllers", "daqp,daqpp"], "unknown controller 'daqpp'; available: daqp, global, osqp, paper, pinv"),
     (["--set", "limits.obstacle_distance.margn=0.02"], "limits.obstacle_distance.margn: unknown key"),
     (["--set", "step.margin=0.02"], "step.margin: unknown field"),
     (["--set", "robot.stifness=3000"], "robot.stifness: unknown key in robot"),

@@ -89,7 +89,7 @@ def test_the_pytest_plugin_is_registered_and_parametrises_over_shipped_names(tmp
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_names.py"],
                           cwd=tmp_path, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "11 passed" in proc.stdout  # 4 scenarios + 4 presets + 3 safe presets
+    assert "13 passed" in proc.stdout  # 4 scenarios + 5 presets + 4 safe presets
 
 
 def test_the_readme_pytest_example_passes_under_pytest(tmp_path):

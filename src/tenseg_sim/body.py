@@ -135,25 +135,41 @@ def polygon_polygon(P: NDArray, Q: NDArray) -> tuple[float, float, float, float,
 
 
 @numba.njit(**_JIT)
-def obstacle_gaps(q: NDArray, a: float, b: float, centers: NDArray, radii: NDArray) -> NDArray:
-    """Signed clearance of every link to every circle, shape (n + 1, m) [m] (``-r`` when the centre is inside)."""
+def obstacle_gaps(q: NDArray, a: float, b: float, centers: NDArray, radii: NDArray, cap: float = np.inf) -> NDArray:
+    """Signed clearance of every link to every circle, shape (n + 1, m) [m] (``-r`` when the centre is inside).
+
+    A pair whose bounding circles are ``cap`` or more apart gets that lower bound instead of the exact
+    clearance (default: every pair exact): callers who only ask whether clearances stay above some
+    value below ``cap`` save the exact distances of the far pairs.
+    """
     polys = polygons(q, a, b)
+    circles = bounding_circles(polys)
     out = np.empty((polys.shape[0], centers.shape[0]))
     for k in range(polys.shape[0]):
         for j in range(centers.shape[0]):
-            out[k, j] = point_polygon(centers[j, 0], centers[j, 1], polys[k])[0] - radii[j]
+            lower = np.hypot(circles[k, 0] - centers[j, 0], circles[k, 1] - centers[j, 1]) - circles[k, 2] - radii[j]
+            if lower >= cap:
+                out[k, j] = lower
+            else:
+                out[k, j] = point_polygon(centers[j, 0], centers[j, 1], polys[k])[0] - radii[j]
     return out
 
 
 @numba.njit(**_JIT)
-def self_gaps(q: NDArray, a: float, b: float) -> NDArray:
-    """Distance between every pair of non-adjacent links, shape (n + 1, n + 1) [m] (``inf`` elsewhere)."""
+def self_gaps(q: NDArray, a: float, b: float, cap: float = np.inf) -> NDArray:
+    """Distance between every pair of non-adjacent links, shape (n + 1, n + 1) [m] (``inf`` elsewhere).
+
+    With ``cap``, as in :func:`obstacle_gaps`: far pairs get their bounding circles' lower bound.
+    """
     polys = polygons(q, a, b)
+    circles = bounding_circles(polys)
     n1 = polys.shape[0]
     out = np.full((n1, n1), np.inf)
     for k in range(n1):
         for ll in range(k + 2, n1):
-            d = polygon_polygon(polys[k], polys[ll])[0]
+            lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
+                - circles[ll, 2]
+            d = lower if lower >= cap else polygon_polygon(polys[k], polys[ll])[0]
             out[k, ll] = d
             out[ll, k] = d
     return out
@@ -207,3 +223,69 @@ def bounding_circles(polys: NDArray) -> NDArray:
             r = max(r, np.hypot(polys[k, v, 0] - cx, polys[k, v, 1] - cy))
         out[k, 0], out[k, 1], out[k, 2] = cx, cy, r
     return out
+
+
+@numba.njit(**_JIT)
+def configuration_clearance(q: NDArray, a: float, b: float, centers: NDArray, radii: NDArray,
+                            cap: float = np.inf) -> tuple[float, float]:
+    """Smallest link-obstacle clearance and smallest distance between non-adjacent links at ``q``, capped [m].
+
+    Returns ``min(clearance, cap)`` of each: pairs whose bounding circles are already farther
+    apart than the best distance found or than ``cap`` are skipped, so the result is exact (up
+    to the cap) and usually costs a few pairs.
+    """
+    polys = polygons(q, a, b)
+    circles = bounding_circles(polys)
+    n1 = polys.shape[0]
+    obstacle = cap
+    for k in range(n1):
+        for j in range(centers.shape[0]):
+            lower = np.hypot(circles[k, 0] - centers[j, 0], circles[k, 1] - centers[j, 1]) - circles[k, 2] - radii[j]
+            if lower < obstacle:
+                obstacle = min(obstacle, point_polygon(centers[j, 0], centers[j, 1], polys[k])[0] - radii[j])
+    itself = cap
+    for k in range(n1):
+        for ll in range(k + 2, n1):
+            lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
+                - circles[ll, 2]
+            if lower < itself:
+                itself = min(itself, polygon_polygon(polys[k], polys[ll])[0])
+    return obstacle, itself
+
+
+@numba.njit(**_JIT)
+def levers(n: int, a: float, b: float) -> NDArray:
+    """``R_s = 2b (n - s) + b + a``: a bound of the distance from joint ``s`` to any point it moves [m]."""
+    out = np.empty(n)
+    for s in range(n):
+        out[s] = 2.0 * b * (n - 1 - s) + b + a
+    return out
+
+
+@numba.njit(**_JIT)
+def motion_clear(q1: NDArray, q2: NDArray, a: float, b: float, centers: NDArray, radii: NDArray, margin: float,
+                 self_margin: float) -> bool:
+    """Whether the straight joint-space motion ``q1 -> q2`` keeps its margins, by conservative advancement.
+
+    Along the motion no body point moves farther than ``D = sum_s |q2_s - q1_s| R_s`` (each joint
+    turns the points it moves about itself, by at most ``R_s`` per radian), and two links move
+    apart or together by at most ``2 D``. States are checked from ``q1`` on, each needing the full
+    margins, and the next one is taken ``(c - margin / 2) / D`` further (``c`` the clearance found,
+    and likewise for the self distance), so every state in between keeps at least half of each
+    margin; ``q2`` is checked too.
+    """
+    reach = 0.0
+    lever = levers(q1.size, a, b)
+    for s in range(q1.size):
+        reach += abs(q2[s] - q1[s]) * lever[s]
+    t = 0.0
+    cap = 4.0 * max(margin, self_margin)  # larger clearances only lengthen steps we cap anyway
+    while True:
+        q = q1 + t * (q2 - q1)
+        obstacle, itself = configuration_clearance(q, a, b, centers, radii, cap)
+        if obstacle < margin or itself < self_margin:
+            return False
+        if t >= 1.0 or reach == 0.0:
+            return True
+        step = min((obstacle - 0.5 * margin) / reach, (itself - 0.5 * self_margin) / (2.0 * reach))
+        t = min(1.0, t + max(step, 1e-9))

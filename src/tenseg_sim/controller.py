@@ -36,11 +36,19 @@ from typing import Any
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
 from tenseg_sim.redundancy import SOLVERS, Step
-from tenseg_sim.settings import LoopSettings, PlannerSettings, TrackingSettings, table_from_dict
+from tenseg_sim.settings import (
+    LoopSettings,
+    MotionPlannerSettings,
+    PlannerSettings,
+    StrategySettings,
+    TrackingSettings,
+    table_from_dict,
+)
 from tenseg_sim.validation import check_keys
 
 #: Tables of plain settings, by key.
-TABLES = {"planner": PlannerSettings, "loop": LoopSettings, "tracking": TrackingSettings}
+TABLES = {"planner": PlannerSettings, "loop": LoopSettings, "tracking": TrackingSettings,
+          "strategy": StrategySettings, "motion": MotionPlannerSettings}
 
 
 #: The presets inside the package: a copy of the repository's ``controllers/`` (``make presets``).
@@ -73,6 +81,8 @@ class Controller:
         step: Tasks and limits of the step QP.
         loop: Control-loop settings.
         tracking: Joint-level tracker settings.
+        strategy: Which strategy drives the reference (``local``: the paper's method; ``global``).
+        motion: The joint-space planner of the global strategy.
         description: One line for humans.
         source: File it was read from.
     """
@@ -83,13 +93,20 @@ class Controller:
     step: Step = Step()
     loop: LoopSettings = LoopSettings()
     tracking: TrackingSettings = TrackingSettings()
+    strategy: StrategySettings = StrategySettings()
+    motion: MotionPlannerSettings = MotionPlannerSettings()
     description: str = ""
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
+        from tenseg_sim.strategy import STRATEGIES
+
         if self.solver not in SOLVERS:
             raise ScenarioError("solver", f"unknown {self.solver!r}; allowed: {', '.join(sorted(SOLVERS))}",
                                 self.source)
+        if self.strategy.name not in STRATEGIES:
+            raise ScenarioError("strategy.name", f"unknown {self.strategy.name!r}; allowed: "
+                                                 f"{', '.join(sorted(STRATEGIES))}", self.source)
 
     @classmethod
     def load(cls, name_or_path: str | Path) -> Controller:

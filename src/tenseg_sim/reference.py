@@ -107,9 +107,14 @@ class Reference:
         return [limit.gaps(state) for _, limit in self._checked]
 
     def clearances(self, q: NDArray) -> NDArray:
-        """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m]."""
+        """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m].
+
+        Pairs farther than twice the margin get a lower bound of their clearance instead (all the
+        body floors need of them, which are at most the margin).
+        """
         r, sc = self.scenario.robot, self.scenario
-        return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii)
+        return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii,
+                                  2.0 * self.step.margin)
 
     def advance(self, dp: NDArray, q_target: NDArray | None = None) -> StepReport:
         """Solve, check and take one step towards the end-effector displacement ``dp`` [m].

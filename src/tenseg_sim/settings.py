@@ -13,6 +13,7 @@ from tenseg_sim.errors import ScenarioError
 from tenseg_sim.validation import check_keys, check_number
 
 PLANNER_METHODS = ("exact", "coarse-to-fine", "naive")
+MOTION_PLANNERS = ("rrtconnect", "bkpiece", "kpiece", "prm", "bitstar")
 
 
 def table_from_dict(cls: type, table: Any, name: str) -> Any:
@@ -148,6 +149,51 @@ class TrackingSettings:
         if self.min_tension >= 1.0:
             raise ScenarioError("tracking.min_tension", f"must be < 1 (a fraction of the preload), got "
                                                         f"{self.min_tension!r}")
+
+
+@dataclass(frozen=True)
+class StrategySettings:
+    """The ``[strategy]`` table of a preset (see :mod:`tenseg_sim.strategy`).
+
+    Attributes:
+        name: A registered strategy: ``local`` (the paper's method) or ``global``.
+        replans: Joint-space plans allowed after the first one (``global``).
+    """
+
+    name: str = "local"
+    replans: int = 3
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ScenarioError("strategy.name", f"must be a string, got {self.name!r}")
+        check_number(self.replans, "strategy.replans", integer=True, minimum=0, strict=False)
+
+
+@dataclass(frozen=True)
+class MotionPlannerSettings:
+    """The joint-space planner of the global strategy (the ``[motion]`` table of a preset).
+
+    Attributes:
+        planner: An OMPL planner: one of :data:`MOTION_PLANNERS`.
+        time: Time budget of one search [s].
+        simplify: Time budget of the shortcutting [s].
+        margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
+            checked states [m] (at least half of it in between).
+        goals: Goal configurations to search for.
+    """
+
+    planner: str = "rrtconnect"
+    time: float = 2.0
+    simplify: float = 0.3
+    margin: float = 0.015
+    goals: int = 4
+
+    def __post_init__(self) -> None:
+        if self.planner not in MOTION_PLANNERS:
+            raise ScenarioError("motion.planner", f"unknown {self.planner!r}; allowed: {', '.join(MOTION_PLANNERS)}")
+        for key in ("time", "simplify", "margin"):
+            check_number(getattr(self, key), f"motion.{key}", minimum=0.0)
+        check_number(self.goals, "motion.goals", integer=True, minimum=0)
 
 
 @dataclass(frozen=True)

@@ -42,12 +42,14 @@ from numpy.typing import NDArray
 
 from tenseg_sim import body, kinematics, model, planning
 from tenseg_sim.controller import Controller
-from tenseg_sim.errors import SolverError
+from tenseg_sim.drivers import Driver
+from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.monitor import ContactMonitor
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.segment import tension_limit
+from tenseg_sim.strategy import STRATEGIES, Strategy
 from tenseg_sim.tracking import Tracker
 
 
@@ -114,8 +116,8 @@ class RunResult:
 class _Loop:
     """State of one closed-loop run (kept small: see :func:`run`)."""
 
-    def __init__(self, scenario: Scenario, controller: Controller, targets: NDArray) -> None:
-        self.sc, self.ctl, self.targets = scenario, controller, targets
+    def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy) -> None:
+        self.sc, self.ctl, self.strategy = scenario, controller, strategy
         self.spec = model.build(scenario)
         self.m = self.spec.compile()
         self.d = mujoco.MjData(self.m)
@@ -126,11 +128,7 @@ class _Loop:
         self.tracker = Tracker(self.m, scenario.robot, controller.tracking)
         self.h = 1.0 / controller.loop.rate
         self.substeps = max(1, round(self.h / self.m.opt.timestep))
-        seg = np.linalg.norm(np.diff(targets, axis=0), axis=1)
-        self.remaining = np.concatenate((np.cumsum(seg[::-1])[::-1], [0.0]))  # path left after each target [m]
         self.traj = Trajectory()
-        self.idx = 0
-        self.speed = 0.0
         self.tracking = 0.0
         self.joint_motion = 0.0
         self.saturated = 0
@@ -141,6 +139,9 @@ class _Loop:
         self.snaps = 0
         self.first_snap: tuple[float, str] | None = None
         self.time_to_goal: float | None = None
+        self.last_report = None
+        self.driver: Driver | None = None
+        self.deadline = 0.0
 
     def physics(self, steps: int) -> None:
         """Advance the physics, counting contacts and snap-throughs (a hinge past the tension limit)."""
@@ -160,14 +161,18 @@ class _Loop:
 
         Returns:
             ``(e, rho, k)``: the largest distance of a body point from the reference body [m],
-            ``rho = max_k e_k / min(margin, c_k)``, and the link that attains it (for ``pinv``,
-            which has no safety rows, ``c_k`` is ignored).
+            ``rho = max_k e_k / min(margin, c_k)`` with ``c_k`` the clearance the reference leaves
+            link ``k`` (to the obstacles, and to the other links where the step has self rows),
+            and the link that attains it (for ``pinv``, which has no safety rows, ``c_k`` is ignored).
         """
-        r, margin = self.sc.robot, self.ctl.step.margin
-        e = body.displacements(q, self.reference.q, r.a, r.b)
+        r, ref, margin = self.sc.robot, self.reference, self.ctl.step.margin or 0.01
+        e = body.displacements(q, ref.q, r.a, r.b)
         room = np.full(e.size, margin)
-        if self.sc.obstacles and self.reference.solver.safe:
-            room = np.minimum(room, self.reference.clearances(self.reference.q).min(axis=1))
+        if ref.solver.safe:
+            if self.sc.obstacles:
+                room = np.minimum(room, ref.clearances(ref.q).min(axis=1))
+            if ref.step.limit("self_distance") is not None and r.segments > 1:
+                room = np.minimum(room, body.self_gaps(ref.q, r.a, r.b).min(axis=1))
         share = e / np.maximum(room, 1e-12)
         k = int(np.argmax(share))
         return float(e.max()), float(share[k]), k
@@ -196,33 +201,21 @@ class _Loop:
         lp = self.ctl.loop
         return float(np.clip((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0, 1.0))
 
-    def displacement(self, scale: float) -> NDArray:
-        """The reference end effector's next displacement along the path [m]."""
-        lp = self.ctl.loop
-        ee = self.reference.current.ee
-        while self.idx < len(self.targets) - 1 and np.linalg.norm(self.targets[self.idx] - ee) < lp.lookahead:
-            self.idx += 1
-        dp = self.targets[self.idx] - ee
-        left = self.remaining[self.idx] + float(np.linalg.norm(dp))
-        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * left))
-        self.speed = min(wanted, self.speed + lp.accel * self.h)
-        norm = float(np.linalg.norm(dp))
-        step = self.speed * self.h
-        return dp * (step / norm) if norm > step else dp
-
     def step(self, share: float) -> tuple[str, float]:
         """One control step: advance the reference (unless the gate holds it) and command the tracker."""
         t0 = time.perf_counter()
         scale = self.gate(share)
         status, ee_error = "", 0.0
         if scale > 0.0:
-            report = self.reference.advance(self.displacement(scale))
+            dp, q_target = self.driver.command(self.reference, scale)
+            report = self.reference.advance(dp, q_target)
+            self.last_report = report
             status, ee_error = report.status, report.ee_error
             self.statuses[status] = self.statuses.get(status, 0) + 1
             self.corrected += report.corrections > 0
             self.shortened += report.scale < 1.0
         else:
-            self.speed = 0.0
+            self.driver.stop()
             self.reference.hold()
         self.command()
         self.control_s += time.perf_counter() - t0
@@ -235,22 +228,22 @@ class _Loop:
         self.d.ctrl[:] = ctrl
         self.saturated += int(saturated.any())
 
-    def finished(self) -> bool:
-        """Whether the reference end effector has arrived at the end of the path (within 0.1 mm)."""
-        ee = self.reference.current.ee
-        return self.idx == len(self.targets) - 1 and float(np.linalg.norm(ee - self.targets[-1])) < 1e-4
-
-    def budget(self) -> float:
-        """Simulated-time budget: a multiple of the expected motion time, capped by ``timeout`` if set [s]."""
-        lp = self.ctl.loop
-        expected = self.remaining[0] / lp.speed + lp.speed / lp.accel
-        budget = lp.time_factor * expected + lp.time_margin
-        return min(budget, lp.timeout) if lp.timeout > 0 else budget
+    def follow(self, driver: Driver | None) -> bool:
+        """Make ``driver`` the one the reference follows, with a time budget of its own; ``False`` if none."""
+        if driver is None:
+            return False
+        lp, t = self.ctl.loop, float(self.d.time)
+        self.driver, self.reference.step = driver, driver.step
+        self.deadline = t + lp.time_factor * (driver.remaining() / lp.speed + lp.speed / lp.accel) + lp.time_margin
+        if lp.timeout > 0:
+            self.deadline = min(self.deadline, lp.timeout)
+        return True
 
     def loop(self) -> tuple[bool, str]:
         lp, goal = self.ctl.loop, np.asarray(self.sc.goal)
-        budget = self.budget()
-        best, last_progress, last_idx = np.inf, 0.0, 0
+        if not self.follow(self.strategy.begin(self.reference)):
+            return False, self.strategy.reason
+        best, last_progress, progress = np.inf, 0.0, 0.0
         status, ee_error = "", 0.0
         while True:
             q, v = self.d.qpos.copy(), self.d.qvel.copy()
@@ -264,14 +257,20 @@ class _Loop:
             if share > lp.fault_error:
                 return False, (f"fault at t = {t:.3f} s: link_{link} is off the reference by {share:.0%} of the "
                                f"clearance it has (tracking error {1e3 * error:.1f} mm)")
-            if self.finished() and dist < lp.goal_tolerance and np.max(np.abs(v)) < lp.settle_speed:
-                return True, "reached the goal"
-            if self.idx > last_idx or dist < best - 1e-4:
-                best, last_progress, last_idx = min(best, dist), t, self.idx
+            if self.driver.finished(self.reference):
+                if self.follow(self.strategy.next(self.reference, self.driver)):
+                    best, last_progress, progress = np.inf, t, 0.0
+                elif dist < lp.goal_tolerance and np.max(np.abs(v)) < lp.settle_speed:
+                    return True, "reached the goal"
+            if self.driver.progress() > progress + 1e-4 or dist < best - 1e-4:
+                best, last_progress, progress = min(best, dist), t, max(progress, self.driver.progress())
             if t - last_progress > lp.stall_time:
-                return False, f"no progress for {lp.stall_time:g} s (goal {dist:.4f} m away)"
-            if t >= budget:
-                return False, f"timeout: the time budget of {budget:.1f} s is spent (goal {dist:.4f} m away)"
+                if not self.follow(self.strategy.recover(self.reference)):
+                    why = f"; {self.strategy.reason}" if self.strategy.reason else ""
+                    return False, f"no progress for {lp.stall_time:g} s (goal {dist:.4f} m away){why}"
+                best, last_progress, progress = np.inf, t, 0.0
+            if t >= self.deadline:
+                return False, f"timeout: the time budget of {self.deadline:.1f} s is spent (goal {dist:.4f} m away)"
             try:
                 status, ee_error = self.step(share)
             except SolverError as exc:
@@ -302,10 +301,17 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
     """
     ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
     wall = time.perf_counter()
-    path = planning.plan(scenario, ctl.planner_for(scenario.planner))
+    path, targets, why = None, None, ""
+    try:
+        path = planning.plan(scenario, ctl.planner_for(scenario.planner))
+        targets = planning.resample(path.waypoints, ctl.loop.ee_step)[1:]
+    except PlanningError as exc:
+        if ctl.strategy.name == "local":
+            raise
+        why = f"no end-effector path ({exc})"
     plan_s = time.perf_counter() - wall
-    targets = planning.resample(path.waypoints, ctl.loop.ee_step)[1:]
-    lp = _Loop(scenario, ctl, targets)
+    strategy = STRATEGIES[ctl.strategy.name](scenario, ctl, targets, why)
+    lp = _Loop(scenario, ctl, strategy)
     success, reason = lp.loop()
     lp.hold()
     q_end, v_end = lp.d.qpos.copy(), lp.d.qvel.copy()
@@ -333,7 +339,7 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
         "speed": None if arrived is None else float(travelled[arrived] / max(lp.time_to_goal, 1e-9)),
         "final_error": float(np.linalg.norm(ee_end - np.asarray(scenario.goal))),
         "path_length": float(travelled[-1]),
-        "planned_length": path.length,
+        "planned_length": None if path is None else path.length,
         "joint_motion": lp.joint_motion,
         "max_tracking_error": lp.tracking,
         "max_ee_step_error": float(np.max(tr["ee_error"])),
@@ -348,6 +354,7 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
         "control_time": lp.control_s,
         "physics_time": lp.physics_s,
         "control_step_us": 1e6 * lp.control_s / max(1, sum(lp.statuses.values())),
+        "strategy": strategy.stats,
         "controller": ctl.name,
         "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments,

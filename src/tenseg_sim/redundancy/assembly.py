@@ -176,8 +176,8 @@ class Step:
 
     @property
     def margin(self) -> float:
-        """The obstacle margin the step keeps [m] (0 without an obstacle limit)."""
-        limit = self.limit("obstacle_distance")
+        """The obstacle margin the step keeps [m] (of the disk rows, else of the exact rows; 0 without either)."""
+        limit = self.limit("obstacle_distance") or self.limit("obstacle_clearance")
         return limit.margin if limit is not None else 0.0
 
     @property

@@ -99,9 +99,10 @@ class ObstacleClearance(Limit):
                               state.radii, lb, ub, activation, G, h, keys, groups)
 
     def gaps(self, state: StepState) -> NDArray:
-        """Exact clearance minus the margin of every row by key [m]."""
+        """Exact clearance minus the margin of every row by key [m] (far pairs: a lower bound above the margin)."""
         r = state.robot
-        return body.obstacle_gaps(state.q, r.a, r.b, state.centers, state.radii)[1:].reshape(-1) - self.margin
+        gaps = body.obstacle_gaps(state.q, r.a, r.b, state.centers, state.radii, 2.0 * self.margin)
+        return gaps[1:].reshape(-1) - self.margin
 
     def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
         """``[margin, recovery]``."""

@@ -82,6 +82,17 @@ def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
     return k_out
 
 
+@numba.njit(cache=True, nogil=True)
+def _slot_gaps(gaps, margin):
+    """``gaps - margin`` by key ``k (n + 1) + l`` for ``k < l``, ``inf`` for the other slots."""
+    n1 = gaps.shape[0]
+    out = np.full(n1 * n1, np.inf)
+    for k in range(n1):
+        for ll in range(k + 2, n1):
+            out[k * n1 + ll] = gaps[k, ll] - margin
+    return out
+
+
 @dataclass(frozen=True)
 class SelfDistance(Limit):
     """Keep non-adjacent links ``margin`` apart (see the module docstring).
@@ -111,11 +122,13 @@ class SelfDistance(Limit):
                          keys, groups)
 
     def gaps(self, state: StepState) -> NDArray:
-        """Exact ``d - margin`` of every pair ``k < l`` by key (``inf`` for adjacent and unused slots) [m]."""
+        """Exact ``d - margin`` of every pair ``k < l`` by key (``inf`` for adjacent and unused slots) [m].
+
+        Pairs whose bounding circles are two margins apart get that lower bound instead (a gap
+        above the margin, which is all the exact check needs of them).
+        """
         r = state.robot
-        gaps = np.triu(body.self_gaps(state.q, r.a, r.b)) - self.margin
-        gaps[np.tril_indices_from(gaps)] = np.inf
-        return gaps.reshape(-1)
+        return _slot_gaps(body.self_gaps(state.q, r.a, r.b, 2.0 * self.margin), self.margin)
 
     def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
         """``[margin, recovery]``."""

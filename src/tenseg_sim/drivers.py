@@ -1,0 +1,156 @@
+"""What the reference follows: an end-effector path (the paper's method) or a joint-space path (a plan).
+
+A driver turns the reference's pose into the targets of its next step -- a desired end-effector
+displacement, or a joint target -- and says how far along it is. The loop
+(:mod:`tenseg_sim.simulation`) and the rollout of the global strategy
+(:mod:`tenseg_sim.strategy`) advance the reference with the driver's :attr:`Driver.step`.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim import body
+from tenseg_sim.redundancy import Step
+from tenseg_sim.redundancy.tasks import JointTarget, MinimumMotion
+from tenseg_sim.reference import Reference
+from tenseg_sim.scenario import Robot
+from tenseg_sim.settings import LoopSettings
+
+
+class Driver(abc.ABC):
+    """Targets for the reference's steps.
+
+    Attributes:
+        name: What it follows (``end_effector`` or ``joint_path``).
+        step: The step QP its targets are for.
+    """
+
+    name: str = ""
+    step: Step
+    speed: float = 0.0
+
+    def stop(self) -> None:
+        """The reference stood still: speed up from rest again."""
+        self.speed = 0.0
+
+    @abc.abstractmethod
+    def command(self, reference: Reference, scale: float) -> tuple[NDArray, NDArray | None]:
+        """``(dp [m], q_target [rad] or None)`` for the next step; ``scale`` in [0, 1] slows it down."""
+
+    @abc.abstractmethod
+    def progress(self) -> float:
+        """How far along the driver is (grows while it advances) [m]."""
+
+    @abc.abstractmethod
+    def finished(self, reference: Reference) -> bool:
+        """Whether the reference has arrived at the end."""
+
+    @abc.abstractmethod
+    def remaining(self) -> float:
+        """Length of what is left to follow [m] (for the time budget)."""
+
+
+class EndEffectorDriver(Driver):
+    """The end effector along a path: towards the point ``lookahead`` ahead, at a ramped, braked speed.
+
+    Args:
+        targets: The resampled path, shape (k, 2) [m].
+        step: The step QP (with the end-effector equality).
+        loop: Speed, acceleration, lookahead.
+        rate: Control rate [Hz].
+    """
+
+    name = "end_effector"
+
+    def __init__(self, targets: NDArray, step: Step, loop: LoopSettings, rate: float) -> None:
+        self.targets, self.step, self.loop, self.h = targets, step, loop, 1.0 / rate
+        seg = np.linalg.norm(np.diff(targets, axis=0), axis=1)
+        self.left = np.concatenate((np.cumsum(seg[::-1])[::-1], [0.0]))  # path left after each target [m]
+        self.idx = 0
+        self.speed = 0.0
+
+    def command(self, reference: Reference, scale: float) -> tuple[NDArray, None]:
+        """The end effector's next displacement along the path [m]."""
+        lp, ee = self.loop, reference.current.ee
+        while self.idx < len(self.targets) - 1 and np.linalg.norm(self.targets[self.idx] - ee) < lp.lookahead:
+            self.idx += 1
+        dp = self.targets[self.idx] - ee
+        norm = float(np.linalg.norm(dp))
+        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * (self.left[self.idx] + norm)))
+        self.speed = min(wanted, self.speed + lp.accel * self.h)
+        step = self.speed * self.h
+        return (dp * (step / norm) if norm > step else dp), None
+
+    def progress(self) -> float:
+        """Path length passed [m]."""
+        return float(self.left[0] - self.left[self.idx])
+
+    def finished(self, reference: Reference) -> bool:
+        """The last target reached within 0.1 mm."""
+        return self.idx == len(self.targets) - 1 and float(np.linalg.norm(reference.current.ee - self.targets[-1])) < 1e-4
+
+    def remaining(self) -> float:
+        """Path length left [m]."""
+        return float(self.left[self.idx])
+
+
+def joint_step(step: Step) -> Step:
+    """The step of a joint-space path: a joint target instead of the end-effector equality, the same limits."""
+    return Step((MinimumMotion(0.01), JointTarget(1.0)), step.limits)
+
+
+class JointPathDriver(Driver):
+    """The whole body along a joint-space path, measured by the largest travel of a body point.
+
+    The path is resampled every ``ee_step`` of that travel; the target moves ahead of the
+    reference at a ramped, braked speed ``speed`` [m/s], but no farther than ``lookahead`` ahead
+    of it, so the reference, whose rows may hold it back, is never left behind.
+
+    Args:
+        waypoints: Configurations, shape (k, n) [rad], straight motions in between.
+        robot: For the travel of the body points.
+        step: The step QP (:func:`joint_step`).
+        loop: Speed, acceleration, lookahead, spacing.
+        rate: Control rate [Hz].
+    """
+
+    name = "joint_path"
+
+    def __init__(self, waypoints: NDArray, robot: Robot, step: Step, loop: LoopSettings, rate: float) -> None:
+        self.step, self.loop, self.h, self.robot = step, loop, 1.0 / rate, robot
+        lever = body.levers(robot.segments, robot.a, robot.b)
+        seg = np.abs(np.diff(waypoints, axis=0)) @ lever
+        at = np.concatenate(([0.0], np.cumsum(seg)))
+        s = np.append(np.arange(0.0, at[-1], loop.ee_step), at[-1])
+        self.targets = np.column_stack([np.interp(s, at, waypoints[:, j]) for j in range(waypoints.shape[1])])
+        self.s = s
+        self.idx = 0
+        self.speed = 0.0
+
+    def command(self, reference: Reference, scale: float) -> tuple[NDArray, NDArray]:
+        """A joint target ahead on the path [rad] (no end-effector displacement)."""
+        lp, r = self.loop, self.robot
+        behind = body.displacements(reference.q, self.targets[self.idx], r.a, r.b).max()
+        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * (self.s[-1] - self.s[self.idx])))
+        self.speed = min(wanted, self.speed + lp.accel * self.h)
+        if behind < lp.lookahead:
+            goal = self.s[self.idx] + self.speed * self.h
+            self.idx = int(min(np.searchsorted(self.s, goal), len(self.s) - 1))
+        return np.zeros(2), self.targets[self.idx]
+
+    def progress(self) -> float:
+        """Travel passed [m]."""
+        return float(self.s[self.idx])
+
+    def finished(self, reference: Reference) -> bool:
+        """The last configuration reached within 0.5 mm (largest body-point distance)."""
+        r = self.robot
+        return self.idx == len(self.s) - 1 and body.displacements(reference.q, self.targets[-1], r.a, r.b).max() < 5e-4
+
+    def remaining(self) -> float:
+        """Travel left [m]."""
+        return float(self.s[-1] - self.s[self.idx])

@@ -1,0 +1,221 @@
+"""Whole-body motion planning in joint space with OMPL: the global layer over the paper's local method.
+
+:func:`plan_motion` searches a collision-free joint-space path from a configuration to one of
+several goal configurations:
+
+* **Validity** of a configuration: every joint within the working limit, every link at least
+  ``margin`` from every obstacle and non-adjacent links at least ``margin`` apart, with the exact
+  link shapes (:func:`tenseg_sim.body.configuration_clearance`, compiled).
+* **Motions** between two configurations are checked by conservative advancement
+  (:func:`tenseg_sim.body.motion_clear`): along a straight joint-space motion no body point moves
+  farther than ``D = sum_s |dq_s| R_s`` (``R_s`` a bound of the distance from joint ``s`` to any
+  point it moves), so checking states ``(c - margin / 2) / D`` apart, each with the full margin,
+  bounds every state in between: **a valid edge keeps every link at least ``margin / 2`` from the
+  obstacles and non-adjacent links at least ``margin / 2`` apart**, between its checked states too.
+* **Goal**: configurations within the working limit that put the end effector on the goal
+  (within 0.1 mm) and are valid, found by bounded least squares on the end-effector error plus a
+  clearance penalty, from several starts (:func:`goal_configurations`).
+* **Method**: OMPL's bidirectional RRT-Connect by default (it grows trees from the start and from
+  every goal configuration, which is what gets a long body through a narrow passage where
+  uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
+  shortcutting, checked by the same motion validator.
+
+The plan is never executed open-loop: the closed loop tracks it with the joint-target task, and
+the safety rows, not the plan, guarantee that nothing is touched (:mod:`tenseg_sim.strategy`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+from scipy.optimize import least_squares
+
+from tenseg_sim import body, kinematics
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.scenario import Scenario
+from tenseg_sim.settings import MotionPlannerSettings
+
+ou.setLogLevel(ou.LOG_WARN)
+ou.RNG.setSeed(1)  # OMPL seeds every sampler of this process from it, once: plans repeat run after run
+
+#: OMPL planners by name (the names of :data:`tenseg_sim.settings.MOTION_PLANNERS`).
+PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
+            "bitstar": og.BITstar}
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """A planned joint-space path.
+
+    Attributes:
+        waypoints: Configurations, shape (k, n) [rad]; straight motions in between.
+        length: Largest travel of a body point along it, ``sum_s |dq_s| R_s`` summed [m].
+        time_s: Wall time of the search and the shortcutting [s].
+        stats: What the planner did (states and motions checked, goal configurations, ...).
+    """
+
+    waypoints: NDArray
+    length: float
+    time_s: float
+    stats: dict = field(default_factory=dict)
+
+
+class _Space:
+    """The scene as OMPL sees it: validity and motion checks, counted."""
+
+    def __init__(self, scenario: Scenario, margin: float) -> None:
+        r = scenario.robot
+        self.a, self.b, self.centers, self.radii = r.a, r.b, scenario.centers, scenario.radii
+        self.margin, self.q_max, self.n = margin, r.working_limit, r.segments
+        self.states = self.motions = 0
+
+    def valid(self, q: NDArray) -> bool:
+        self.states += 1
+        if np.abs(q).max() > self.q_max:
+            return False
+        obstacle, itself = body.configuration_clearance(q, self.a, self.b, self.centers, self.radii, self.margin)
+        return bool(obstacle >= self.margin and itself >= self.margin)
+
+    def motion(self, q1: NDArray, q2: NDArray) -> bool:
+        self.motions += 1
+        return bool(body.motion_clear(q1, q2, self.a, self.b, self.centers, self.radii, self.margin, self.margin))
+
+
+def _vector(state, n: int) -> NDArray:
+    return np.fromiter((state[i] for i in range(n)), dtype=float, count=n)
+
+
+class _Validator(ob.MotionValidator):
+    """OMPL motion validator calling :meth:`_Space.motion` (conservative advancement)."""
+
+    def __init__(self, si: ob.SpaceInformation, space: _Space) -> None:
+        super().__init__(si)
+        self.space = space
+
+    def checkMotion(self, s1, s2, *last_valid) -> bool:  # noqa: N802 - OMPL's name
+        """Whether the straight motion between two states is valid."""
+        return self.space.motion(_vector(s1, self.space.n), _vector(s2, self.space.n))
+
+
+def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
+                        near: NDArray | None = None) -> list[NDArray]:
+    """Valid configurations that put the end effector on the goal (within 0.1 mm).
+
+    Bounded least squares on ``[(ee - goal) / 1 mm, penalty]``, the penalty growing as any link
+    comes closer than 1.5 ``margin`` to an obstacle or to a non-adjacent link, from ``near`` (if
+    given), the start pose, uniform curls either way and random poses; solutions closer than
+    2 cm (largest body-point distance) to one already found are dropped.
+
+    Args:
+        scenario: Robot, obstacles, goal.
+        settings: Margin and the number of configurations wanted.
+        seed: Seed of the random starts.
+        near: A configuration to start from first (e.g. the current pose) [rad].
+
+    Returns:
+        Up to ``settings.goals`` configurations, best first.
+    """
+    r = scenario.robot
+    n, lim, goal = r.segments, r.working_limit, np.asarray(scenario.goal, dtype=float)
+    rng = np.random.default_rng(seed)
+    space = _Space(scenario, settings.margin)
+    want = 1.5 * settings.margin
+
+    def residual(q: NDArray) -> NDArray:
+        ee = kinematics.forward(q, r.b)[1]
+        obstacle, itself = body.configuration_clearance(q, r.a, r.b, scenario.centers, scenario.radii, want)
+        return np.array([*(1e3 * (ee - goal)), 30.0 * max(0.0, want - obstacle), 30.0 * max(0.0, want - itself)])
+
+    starts = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
+    starts += [np.full(n, c * lim) for c in np.linspace(-0.8, 0.8, 9)]
+    starts += [rng.uniform(-lim, lim, n) * rng.uniform(0.2, 1.0) for _ in range(12)]
+    found: list[NDArray] = []
+    for q0 in starts:
+        q = least_squares(residual, np.clip(q0, -lim, lim), bounds=(-lim, lim), xtol=1e-10, ftol=1e-10,
+                          max_nfev=60 * n).x
+        on_goal = np.linalg.norm(kinematics.forward(q, r.b)[1] - goal) < 1e-4
+        if on_goal and space.valid(q) and all(body.displacements(q, g, r.a, r.b).max() > 0.02 for g in found):
+            found.append(q)
+            if len(found) >= settings.goals:
+                break
+    return found
+
+
+def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0) -> JointPath:
+    """A valid joint-space path from ``q_from`` to a configuration on the goal (see the module docstring).
+
+    Args:
+        scenario: Robot, obstacles, goal.
+        q_from: The configuration to plan from [rad] (its margin may be violated: it is the
+            current pose; the first motion must still leave it validly).
+        settings: Planner, budgets, margin, goal configurations.
+        seed: Seed of OMPL's sampler and of the goal search.
+
+    Raises:
+        PlanningError: No goal configuration, or no path within the time budget; the message
+            says what was tried and for how long.
+    """
+    t0 = time.perf_counter()
+    r = scenario.robot
+    n = r.segments
+    goals = goal_configurations(scenario, settings, seed, near=q_from)
+    stats = {"planner": settings.planner, "goal_configurations": len(goals), "goal_search_s": time.perf_counter() - t0}
+    if not goals:
+        raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
+                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance (searched "
+                            f"{stats['goal_search_s']:.2f} s)")
+    space = _Space(scenario, settings.margin)
+    # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
+    obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
+    space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
+    path = _search(space, q_from, goals, settings, stats)
+    waypoints = np.array(path)
+    length = float(sum(np.abs(np.diff(waypoints, axis=0)) @ body.levers(n, r.a, r.b)))
+    stats.update(states_checked=space.states, motions_checked=space.motions, margin=space.margin)
+    return JointPath(waypoints, length, time.perf_counter() - t0, stats)
+
+
+def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: MotionPlannerSettings,
+            stats: dict) -> list[NDArray]:
+    """OMPL's search and shortcutting; the waypoints."""
+    n = space.n
+    states = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    bounds.setLow(-space.q_max)
+    bounds.setHigh(space.q_max)
+    states.setBounds(bounds)
+    setup = og.SimpleSetup(states)
+    setup.setStateValidityChecker(lambda s: space.valid(_vector(s, n)))
+    si = setup.getSpaceInformation()
+    validator = _Validator(si, space)
+    si.setMotionValidator(validator)
+    start = states.allocState()
+    for i in range(n):
+        start[i] = q_from[i]
+    setup.setStartState(start)
+    goal = ob.GoalStates(si)
+    for q in goals:
+        g = states.allocState()
+        for i in range(n):
+            g[i] = q[i]
+        goal.addState(g)
+    setup.setGoal(goal)
+    setup.setPlanner(PLANNERS[settings.planner](si))
+    t = time.perf_counter()
+    solved = setup.solve(settings.time)
+    stats["search_s"] = time.perf_counter() - t
+    if not setup.haveExactSolutionPath():
+        raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {settings.time:g} s "
+                            f"({space.states} states and {space.motions} motions checked, {len(goals)} goal "
+                            f"configurations, margin {1e3 * space.margin:.1f} mm): {solved}")
+    t = time.perf_counter()
+    setup.simplifySolution(settings.simplify)
+    stats["simplify_s"] = time.perf_counter() - t
+    result = setup.getSolutionPath()
+    return [_vector(result.getState(k), n) for k in range(result.getStateCount())]
