@@ -328,7 +328,7 @@ def _add_model(sub) -> None:
 def _add_run(sub) -> None:
     r = sub.add_parser("run", help="plan, then run the closed loop in MuJoCo; writes metrics, trajectory, video")
     _add_run_inputs(r)
-    r.add_argument("--controller", default="daqp", help="preset name or TOML file (default daqp)")
+    r.add_argument("--controller", default="global", help="preset name or TOML file (default global)")
     r.add_argument("--no-video", action="store_true", help="skip run.mp4")
     r.set_defaults(func=cmd_run)
     c = sub.add_parser("compare", help="run several controllers on one scenario: table, overlaid paths, video")

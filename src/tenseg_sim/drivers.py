@@ -91,7 +91,8 @@ class EndEffectorDriver(Driver):
 
     def finished(self, reference: Reference) -> bool:
         """The last target reached within 0.1 mm."""
-        return self.idx == len(self.targets) - 1 and float(np.linalg.norm(reference.current.ee - self.targets[-1])) < 1e-4
+        last = self.idx == len(self.targets) - 1
+        return last and float(np.linalg.norm(reference.current.ee - self.targets[-1])) < 1e-4
 
     def remaining(self) -> float:
         """Path length left [m]."""

@@ -14,7 +14,8 @@ several goal configurations:
   obstacles and non-adjacent links at least ``margin / 2`` apart**, between its checked states too.
 * **Goal**: configurations within the working limit that put the end effector on the goal
   (within 0.1 mm) and are valid, found by bounded least squares on the end-effector error plus a
-  clearance penalty, from several starts (:func:`goal_configurations`).
+  clearance penalty, from several starts (:func:`goal_configurations`,
+  :mod:`tenseg_sim.inverse_kinematics`).
 * **Method**: OMPL's bidirectional RRT-Connect by default (it grows trees from the start and from
   every goal configuration, which is what gets a long body through a narrow passage where
   uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
@@ -34,9 +35,8 @@ from numpy.typing import NDArray
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
-from scipy.optimize import least_squares
 
-from tenseg_sim import body, kinematics
+from tenseg_sim import body, inverse_kinematics
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.settings import MotionPlannerSettings
@@ -105,12 +105,7 @@ class _Validator(ob.MotionValidator):
 
 def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
                         near: NDArray | None = None) -> list[NDArray]:
-    """Valid configurations that put the end effector on the goal (within 0.1 mm).
-
-    Bounded least squares on ``[(ee - goal) / 1 mm, penalty]``, the penalty growing as any link
-    comes closer than 1.5 ``margin`` to an obstacle or to a non-adjacent link, from ``near`` (if
-    given), the start pose, uniform curls either way and random poses; solutions closer than
-    2 cm (largest body-point distance) to one already found are dropped.
+    """Valid configurations that put the end effector on the goal (:mod:`tenseg_sim.inverse_kinematics`).
 
     Args:
         scenario: Robot, obstacles, goal.
@@ -122,28 +117,10 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
         Up to ``settings.goals`` configurations, best first.
     """
     r = scenario.robot
-    n, lim, goal = r.segments, r.working_limit, np.asarray(scenario.goal, dtype=float)
-    rng = np.random.default_rng(seed)
-    space = _Space(scenario, settings.margin)
-    want = 1.5 * settings.margin
-
-    def residual(q: NDArray) -> NDArray:
-        ee = kinematics.forward(q, r.b)[1]
-        obstacle, itself = body.configuration_clearance(q, r.a, r.b, scenario.centers, scenario.radii, want)
-        return np.array([*(1e3 * (ee - goal)), 30.0 * max(0.0, want - obstacle), 30.0 * max(0.0, want - itself)])
-
-    starts = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
-    starts += [np.full(n, c * lim) for c in np.linspace(-0.8, 0.8, 9)]
-    starts += [rng.uniform(-lim, lim, n) * rng.uniform(0.2, 1.0) for _ in range(12)]
-    found: list[NDArray] = []
-    for q0 in starts:
-        q = least_squares(residual, np.clip(q0, -lim, lim), bounds=(-lim, lim), xtol=1e-10, ftol=1e-10,
-                          max_nfev=60 * n).x
-        on_goal = np.linalg.norm(kinematics.forward(q, r.b)[1] - goal) < 1e-4
-        if on_goal and space.valid(q) and all(body.displacements(q, g, r.a, r.b).max() > 0.02 for g in found):
-            found.append(q)
-            if len(found) >= settings.goals:
-                break
+    first = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
+    found, _ = inverse_kinematics.clear_configurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
+                                                       r.working_limit, scenario.centers, scenario.radii,
+                                                       settings.margin, settings.goals, first, seed)
     return found
 
 

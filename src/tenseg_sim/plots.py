@@ -146,7 +146,7 @@ def run_figure(result, snapshots: int = 6) -> plt.Figure:
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.5), dpi=110, gridspec_kw={"width_ratios": [1.3, 1]})
     draw_scene(ax, sc, result.path)
     draw_snapshots(ax, result, snapshots)
-    ax.plot(*result.path.waypoints.T, "--", lw=1.5, color="tab:orange", label="planned path", zorder=4)
+    ax.plot(*result.planned.T, "--", lw=1.5, color="tab:orange", label="planned path", zorder=4)
     ax.plot(*tr["ee"].T, "-", lw=1.5, color="tab:red", label="executed path", zorder=4)
     set_extent(ax, *scene_extent([result]))
     m = result.metrics
@@ -171,7 +171,7 @@ def plot_comparison(results, labels, out: str | Path) -> None:
     draw_body(ax, sc, np.asarray(sc.start), color="0.75", alpha=0.6)
     for k, (result, label) in enumerate(zip(results, labels, strict=True)):
         tr, color, m = result.trajectory.arrays(), f"C{k}", result.metrics
-        ax.plot(*result.path.waypoints.T, "--", lw=0.8, color=color, zorder=4)
+        ax.plot(*result.planned.T, "--", lw=0.8, color=color, zorder=4)
         ax.plot(*tr["ee"].T, "-", lw=1.6, color=color, zorder=4,
                 label=f"{label}: {'success' if m['success'] else 'stopped'}, {m['contacts']} contacts")
         if np.isfinite(tr["clearance"]).any():
@@ -202,8 +202,8 @@ def sweep_figure(rows: list[dict], panel: str) -> plt.Figure:
     """One summary panel of a sweep (:data:`SWEEP_PANELS`) against n (integer ticks), a line per controller."""
     label, stat = SWEEP_PANELS[panel]
     fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
-    for c in sorted({str(r.get("controller", "daqp")) for r in rows}):
-        mine = [r for r in rows if str(r.get("controller", "daqp")) == c and r.get("segments") is not None]
+    for c in sorted({str(r.get("controller", "global")) for r in rows}):
+        mine = [r for r in rows if str(r.get("controller", "global")) == c and r.get("segments") is not None]
         ns = sorted({int(r["segments"]) for r in mine})
         ax.plot(ns, [stat([r for r in mine if int(r["segments"]) == n]) for n in ns], "o-", ms=3, label=c)
     ax.set_xlabel("segments n")

@@ -95,7 +95,7 @@ def tenseg_run(_tenseg_runs: dict):
     from tenseg_sim.controller import Controller
     from tenseg_sim.scenario import Scenario
 
-    def run(scenario, controller="daqp"):
+    def run(scenario, controller="global"):
         sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
         ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
         key = (sc.to_toml(), repr(ctl))

@@ -112,7 +112,7 @@ def scene_extent(results: Sequence) -> tuple[np.ndarray, np.ndarray]:
     for result in results:
         sc, r = result.scenario, result.scenario.robot
         points += [geometry.triangles(q, r.a, r.b).reshape(-1, 2) for q in result.trajectory.arrays()["q"]]
-        points += [result.path.waypoints, np.atleast_2d(sc.goal)]
+        points += [result.planned, np.atleast_2d(sc.goal)]
         points += [np.asarray(ob.center) + ob.radius * np.array([[1.0, 1.0], [-1.0, -1.0]]) for ob in sc.obstacles]
     pts = np.vstack(points)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -276,7 +276,7 @@ class _Panel:
     def __init__(self, result, label: str | None) -> None:
         self.result, self.label = result, label
         self.tr = result.trajectory.arrays()
-        self.path = result.path.waypoints[:: max(1, len(result.path.waypoints) // 60)]
+        self.path = result.planned[:: max(1, len(result.planned) // 60)]
         self.goal = np.asarray(result.scenario.goal)
 
     def index(self, t: float) -> int:

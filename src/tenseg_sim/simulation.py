@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from tenseg_sim import body, kinematics, model, planning
 from tenseg_sim.controller import Controller
+from tenseg_sim.diagnosis import diagnose
 from tenseg_sim.drivers import Driver
 from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.monitor import ContactMonitor
@@ -97,8 +98,9 @@ class RunResult:
     Attributes:
         scenario: The task.
         controller: The preset used.
-        path: The planned end-effector path.
-        targets: The resampled path the loop followed, shape (k, 2) [m].
+        path: The planned end-effector path (``None`` if the planner found none and the
+            strategy went on without it).
+        targets: The resampled path, shape (k, 2) [m] (``None`` likewise).
         trajectory: Per-control-step records.
         metrics: The ``metrics.json`` document.
         spec: The exact model simulated.
@@ -106,11 +108,16 @@ class RunResult:
 
     scenario: Scenario
     controller: Controller
-    path: planning.PlannedPath
-    targets: NDArray
+    path: planning.PlannedPath | None
+    targets: NDArray | None
     trajectory: Trajectory
     metrics: dict
     spec: mujoco.MjSpec
+
+    @property
+    def planned(self) -> NDArray:
+        """The planned end-effector path's waypoints, shape (k, 2) [m] (empty without a path)."""
+        return np.empty((0, 2)) if self.path is None else self.path.waypoints
 
 
 class _Loop:
@@ -285,7 +292,7 @@ class _Loop:
             self.physics(self.substeps)
 
 
-def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
+def run(scenario: Scenario, controller: Controller | str = "global") -> RunResult:
     """Plan the end-effector path, then drive the simulated robot along it.
 
     Args:
@@ -313,6 +320,10 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
     strategy = STRATEGIES[ctl.strategy.name](scenario, ctl, targets, why)
     lp = _Loop(scenario, ctl, strategy)
     success, reason = lp.loop()
+    diagnosis = None
+    if not success:
+        diagnosis, summary = diagnose(lp.reference, lp.last_report, lp.statuses, strategy.stats)
+        reason = f"{reason}: {summary}" if summary else reason
     lp.hold()
     q_end, v_end = lp.d.qpos.copy(), lp.d.qvel.copy()
     ee_end = kinematics.forward(q_end, scenario.robot.b)[1]
@@ -355,6 +366,7 @@ def run(scenario: Scenario, controller: Controller | str = "daqp") -> RunResult:
         "physics_time": lp.physics_s,
         "control_step_us": 1e6 * lp.control_s / max(1, sum(lp.statuses.values())),
         "strategy": strategy.stats,
+        "diagnosis": diagnosis,
         "controller": ctl.name,
         "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments,

@@ -120,7 +120,8 @@ class Global(Strategy):
         if finished.name != "joint_path":
             return None
         goal = np.asarray(self.scenario.goal, dtype=float)
-        return self.end_effector(planning.resample(np.vstack((reference.current.ee, goal)), self.controller.loop.ee_step))
+        line = np.vstack((reference.current.ee, goal))
+        return self.end_effector(planning.resample(line, self.controller.loop.ee_step))
 
     def recover(self, reference: Reference) -> Driver | None:
         """Plan again from here, while replans are left."""

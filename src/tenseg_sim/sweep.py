@@ -128,7 +128,7 @@ class SweepSpec:
     scenario: str = "random"
     obstacles: int | None = None
     seeds: tuple[int, ...] = (0,)
-    vary: tuple[tuple[str, tuple], ...] = (("controller", ("daqp",)),)
+    vary: tuple[tuple[str, tuple], ...] = (("controller", ("global",)),)
 
     @classmethod
     def load(cls, path: str | Path) -> SweepSpec:
@@ -179,7 +179,7 @@ class SweepSpec:
             _check_vary_key(key)
         if self.obstacles is not None:
             check_number(self.obstacles, "base.obstacles", integer=True, minimum=0, strict=False)
-        presets = [Controller.load(name) for name in vary.get("controller", ("daqp",))]
+        presets = [Controller.load(name) for name in vary.get("controller", ("global",))]
         base = _base_scenario(Episode(self.scenario, (), self.obstacles), {"seed": self.seeds[0]})
         for key, values in vary.items():
             for value in values:
@@ -232,7 +232,7 @@ def setup(ep: Episode):
     from tenseg_sim.controller import Controller
 
     params = dict(ep.params)
-    ctl = Controller.load(params.pop("controller", "daqp"))
+    ctl = Controller.load(params.pop("controller", "global"))
     sc = _base_scenario(ep, params)
     params.pop("seed", None)
     return overrides.apply(sc, ctl, params.items())
