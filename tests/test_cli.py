@@ -175,7 +175,7 @@ def test_zero_and_negative_values_on_the_command_line_are_validation_errors(tmp_
     ("robot.stifness=3", "robot.stifness: unknown key in robot; allowed: a, b, damping, damping_ratio, preload"),
     ("step.margin=0.02", "step.margin: unknown field; allowed: robot.*"),
     ("limits.obstacle_distance.margn=0.02", "limits.obstacle_distance.margn: unknown key"),
-    ("goal.position=[5.0, 5.0]", "goal.position: [5.0, 5.0] is out of reach"),
+    ("goal.position=[5.0, 5.0]", "goal.position: [5.0, 5.0] is beyond the reach"),
     ("loop.rate", "--set: expected KEY=VALUE, got 'loop.rate'"),
 ])
 def test_bad_set_overrides_are_one_line_errors(tmp_path, capsys, key, message):

@@ -1,7 +1,9 @@
 import math
 
+import numpy as np
 import pytest
 
+from tenseg_sim import geometry, inverse_kinematics, kinematics
 from tenseg_sim.errors import ScenarioError, TensegSimError
 from tenseg_sim.scenario import Scenario, shipped
 
@@ -54,7 +56,7 @@ def test_shipped_scenarios_load(name):
         ("robot.b", KeyError, "robot.b", "missing"),
         ("goal.position", [0.1], "goal.position", "list of 2"),
         ("goal.position", [math.inf, 0.0], "goal.position[0]", "finite"),
-        ("goal.position", [5.0, 0.0], "goal.position", "out of reach"),
+        ("goal.position", [5.0, 0.0], "goal.position", "beyond the reach"),
         ("goal.position", [0.2, 0.19], "goal.position", "inside obstacles[0]"),
         ("goal.position", [0.01, 0.0], "goal.position", "on the fixed base"),
         ("goal.position", [0.2, 0.1], "goal.position", "closest reachable point is 0.0087 m away"),
@@ -106,3 +108,36 @@ def test_a_start_that_overlaps_itself_is_refused_naming_the_links():
             "goal": {"position": [0.3, 0.3]}}
     with pytest.raises(ScenarioError, match=r"start.q: start pose overlaps itself: link_0 and link_7 touch"):
         Scenario.from_dict(data)
+
+
+def _ten(goal, obstacles=()):
+    return {"robot": {"segments": 10, "a": 0.03, "b": 0.05}, "goal": {"position": list(goal)},
+            "obstacles": [{"center": list(c), "radius": r} for c, r in obstacles]}
+
+
+@pytest.mark.parametrize(("fraction", "angle"), [(0.97, 0.1), (0.99, 0.1), (0.995, 0.05), (1.0, 0.0)])
+def test_goals_near_the_full_reach_are_accepted(fraction, angle):
+    goal = (fraction * math.cos(angle), fraction * math.sin(angle))
+    sc = Scenario.from_dict(_ten(goal))
+    gap, q = kinematics.closest_reachable(sc.goal, 10, 0.05, sc.robot.working_limit)
+    assert gap < 1e-6 and np.abs(q).max() <= sc.robot.working_limit
+
+
+def test_a_goal_inside_the_inflated_circle_but_reachable_clear_is_accepted():
+    # 45 mm from the centre of a 40 mm obstacle: inside radius + sqrt(a^2 + b^2) = 98 mm
+    obstacles = [((0.5, 0.345), 0.04)]
+    sc = Scenario.from_dict(_ten((0.5, 0.3), obstacles))
+    found, _ = inverse_kinematics.clear_configurations(np.array(sc.goal), 10, 0.03, 0.05, sc.robot.working_limit,
+                                                       sc.centers, sc.radii, 1e-4, 1, [])
+    assert found
+    _, ee = kinematics.forward(found[0], 0.05)
+    assert np.linalg.norm(ee - sc.goal) < 1e-4
+    assert geometry.body_clearance(found[0], 0.03, 0.05, sc.centers, sc.radii).min() > 0
+
+
+def test_a_goal_that_every_configuration_reaches_touching_an_obstacle_is_refused_naming_it():
+    # a 40 mm slot between two obstacles: the 60 mm base of the last triangle cannot enter it
+    obstacles = [((0.9, 0.9), 0.03), ((0.5, 0.37), 0.05), ((0.5, 0.23), 0.05)]
+    with pytest.raises(ScenarioError, match=r"goal.position: \[0.5, 0.3\] cannot be reached clear: every "
+                                            r"configuration .* touches obstacles\[[12]\]"):
+        Scenario.from_dict(_ten((0.5, 0.3), obstacles))

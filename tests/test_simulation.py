@@ -118,7 +118,7 @@ def test_unknown_controller_lists_the_presets():
 CREEP = Path(__file__).parent / "data" / "creep-20.toml"
 
 
-@pytest.mark.parametrize("controller", ["paper", "osqp", "daqp"])
+@pytest.mark.parametrize("controller", ["paper", "osqp", "daqp", "global"])
 def test_the_creep_fixture_has_no_contacts_with_any_safe_preset(controller):
     """Issue 9: this start lies inside the disk rows' margin; every safe preset crept into obstacle_5 before."""
     m = simulation.run(Scenario.load(CREEP), controller).metrics

@@ -89,3 +89,11 @@ def clear_configurations(goal: NDArray, n: int, a: float, b: float, q_max: float
             if len(found) >= count:
                 break
     return found, tried
+
+
+def blocker(tried: list[Attempt]) -> str:
+    """What keeps the best attempt on the goal from being clear: ``"obstacles[k]"`` or ``"itself"``."""
+    best = max((t for t in tried if t.on_goal), key=lambda t: min(t.obstacle, t.itself), default=None)
+    if best is None:
+        return "the working limit (no attempt reached the goal)"
+    return "itself" if best.itself < best.obstacle else f"obstacles[{best.nearest}]"

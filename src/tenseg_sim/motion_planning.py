@@ -104,7 +104,7 @@ class _Validator(ob.MotionValidator):
 
 
 def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
-                        near: NDArray | None = None) -> list[NDArray]:
+                        near: NDArray | None = None) -> tuple[list[NDArray], list[inverse_kinematics.Attempt]]:
     """Valid configurations that put the end effector on the goal (:mod:`tenseg_sim.inverse_kinematics`).
 
     Args:
@@ -114,14 +114,13 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
         near: A configuration to start from first (e.g. the current pose) [rad].
 
     Returns:
-        Up to ``settings.goals`` configurations, best first.
+        Up to ``settings.goals`` configurations, best first, and every attempt.
     """
     r = scenario.robot
     first = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
-    found, _ = inverse_kinematics.clear_configurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
-                                                       r.working_limit, scenario.centers, scenario.radii,
-                                                       settings.margin, settings.goals, first, seed)
-    return found
+    return inverse_kinematics.clear_configurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
+                                                   r.working_limit, scenario.centers, scenario.radii,
+                                                   settings.margin, settings.goals, first, seed)
 
 
 def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0) -> JointPath:
@@ -141,12 +140,13 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     t0 = time.perf_counter()
     r = scenario.robot
     n = r.segments
-    goals = goal_configurations(scenario, settings, seed, near=q_from)
+    goals, tried = goal_configurations(scenario, settings, seed, near=q_from)
     stats = {"planner": settings.planner, "goal_configurations": len(goals), "goal_search_s": time.perf_counter() - t0}
     if not goals:
         raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
-                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance (searched "
-                            f"{stats['goal_search_s']:.2f} s)")
+                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
+                            f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
+                            f"(searched {stats['goal_search_s']:.2f} s)")
     space = _Space(scenario, settings.margin)
     # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
     obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)

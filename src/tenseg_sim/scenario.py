@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from tenseg_sim import body, geometry, kinematics, segment, statics
+from tenseg_sim import body, geometry, inverse_kinematics, kinematics, segment, statics
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.settings import PlannerSettings, RenderSettings
 from tenseg_sim.validation import check_keys, check_number
@@ -46,11 +46,13 @@ DEFAULT_PRELOAD = 20.0
 #: for every hinge whatever follows it. Real tensegrity hinges are lightly damped: this is 0.6 of
 #: critical for the heaviest hinge of a 3-segment chain, 0.08 at n = 10 and 0.007 at n = 50.
 DEFAULT_DAMPING = 0.05
-#: Fraction of the reach that the goal must stay inside (the chain cannot
-#: reach its full length without straightening every joint).
+#: Fraction of the reach beyond which the end-effector planner's grid has no nodes (the chain
+#: straightens there); the goal and the start end effector extend it (:mod:`tenseg_sim.grid`).
 REACH_MARGIN = 0.02
 #: A goal farther than this from every pose within the working limit is out of reach [m].
 GOAL_REACH_TOL = 1e-4
+#: Clearance from obstacles and between links that some configuration on the goal must have [m].
+GOAL_CLEARANCE = 1e-4
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -248,22 +250,40 @@ class Scenario:
             raise ScenarioError("start.q",
                                 f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
         goal = np.asarray(self.goal, dtype=float)
-        max_reach = (1.0 - REACH_MARGIN) * r.reach
-        if np.linalg.norm(goal) > max_reach:
+        if not np.isfinite(goal).all() or np.linalg.norm(goal) > r.reach:
             raise ScenarioError("goal.position",
-                                f"{list(self.goal)} is out of reach: |goal| must be <= {max_reach:.4f} m "
-                                f"({1 - REACH_MARGIN:.0%} of the reach 2*b*n = {r.reach:.4f} m)")
+                                f"{list(self.goal)} is beyond the reach: |goal| must be <= 2*b*n = {r.reach:.4f} m")
         if np.linalg.norm(goal) <= r.b:
             raise ScenarioError("goal.position",
                                 f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
         self._validate_self(q)
-        gap, _ = kinematics.closest_reachable(goal, r.segments, r.b, lim)
+        self._validate_obstacles(goal, q)
+        self._validate_goal(goal, q)
+
+    def _validate_goal(self, goal: np.ndarray, q: np.ndarray) -> None:
+        """Refuse a goal that no clear configuration within the working limit reaches.
+
+        The closest reachable pose settles most goals at once; otherwise the clearance-penalised
+        inverse kinematics of :mod:`tenseg_sim.inverse_kinematics` looks for one clear configuration.
+        """
+        r = self.robot
+        lim = r.working_limit
+        gap, q_reach = kinematics.closest_reachable(goal, r.segments, r.b, lim)
         if gap > GOAL_REACH_TOL:
             raise ScenarioError("goal.position",
                                 f"{list(self.goal)} is out of reach: no pose with every joint in [-{lim:.4f}, "
                                 f"{lim:.4f}] rad (the working limit) puts the end effector there; the closest "
                                 f"reachable point is {gap:.4f} m away")
-        self._validate_obstacles(goal, q)
+        if min(body.configuration_clearance(q_reach, r.a, r.b, self.centers, self.radii)) > 0:
+            return
+        found, tried = inverse_kinematics.clear_configurations(goal, r.segments, r.a, r.b, lim, self.centers,
+                                                               self.radii, GOAL_CLEARANCE, 1, [q_reach, q])
+        if found:
+            return
+        raise ScenarioError("goal.position",
+                            f"{list(self.goal)} cannot be reached clear: every configuration found within the "
+                            f"working limit that reaches it ({len(tried)} tried) touches "
+                            f"{inverse_kinematics.blocker(tried)}; move the goal or the obstacle")
 
     def _validate_self(self, q: np.ndarray) -> None:
         r = self.robot
@@ -283,11 +303,10 @@ class Scenario:
                 raise ScenarioError(f"obstacles[{i}]",
                                     f"is over the base: its centre must be > radius + sqrt(a^2+b^2) = {need:.4f} m "
                                     f"from joint 1 at ({r.b:g}, 0), which cannot move")
-            if np.linalg.norm(goal - c) <= need:
+            if np.linalg.norm(goal - c) <= ob.radius:
                 raise ScenarioError("goal.position",
-                                    f"{list(self.goal)} is inside obstacles[{i}] inflated by the body radius: "
-                                    "it must be "
-                                    f"> radius + sqrt(a^2+b^2) = {need:.4f} m from {list(ob.center)}")
+                                    f"{list(self.goal)} is inside obstacles[{i}]: it must be > radius = "
+                                    f"{ob.radius:.4f} m from {list(ob.center)}")
         if self.obstacles:
             clear = geometry.body_clearance(q, r.a, r.b, self.centers, self.radii)
             j = int(np.argmin(clear))

@@ -1,0 +1,102 @@
+"""Whole-body motion planning: validity, the motion bound, plans, and the global strategy."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tenseg_sim import body, geometry, kinematics, motion_planning, simulation
+from tenseg_sim.controller import Controller
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.scenario import Scenario
+from tenseg_sim.settings import MotionPlannerSettings
+
+CREEP = Path(__file__).parent / "data" / "creep-20.toml"
+
+
+def _exact_clearance(q, sc):
+    """Independent reference: numpy triangle distances (geometry), and polygon gaps for the self distance."""
+    r = sc.robot
+    return geometry.body_clearance(q, r.a, r.b, sc.centers, sc.radii).min(), body.self_clearance(q, r.a, r.b)
+
+
+def test_state_validity_matches_the_exact_clearance():
+    sc = Scenario.load(CREEP)
+    space = motion_planning._Space(sc, 0.01)
+    rng = np.random.default_rng(0)
+    lim = sc.robot.working_limit
+    verdicts = []
+    for _ in range(400):
+        q = rng.uniform(-lim, lim, 20) * rng.uniform(0.1, 1.0)
+        obstacle, itself = _exact_clearance(q, sc)
+        verdicts.append(space.valid(q))
+        assert verdicts[-1] == (obstacle >= 0.01 and itself >= 0.01)
+    assert 0 < sum(verdicts) < len(verdicts)  # both outcomes were exercised
+
+
+def test_a_valid_motion_keeps_half_the_margin_everywhere_between_its_checked_states():
+    sc = Scenario.load(CREEP)
+    space = motion_planning._Space(sc, 0.01)
+    rng = np.random.default_rng(1)
+    accepted = 0
+    for _ in range(150):
+        q1 = rng.uniform(-0.5, 0.5, 20) * 0.6
+        q2 = q1 + rng.normal(0, 0.08, 20)
+        if not (space.valid(q1) and space.valid(q2)) or not space.motion(q1, q2):
+            continue
+        accepted += 1
+        worst = min(_exact_clearance(q1 + t * (q2 - q1), sc)[0] for t in np.linspace(0, 1, 200))
+        assert worst >= 0.005 - 1e-9
+    assert accepted >= 20
+
+
+def test_the_motion_check_fires_on_a_motion_through_an_obstacle_between_valid_states():
+    sc = Scenario.from_dict({"name": "wall", "robot": {"segments": 3, "a": 0.03, "b": 0.05},
+                             "start": {"q": [0.5, 0.3, 0.3]}, "goal": {"position": [0.2, 0.2]},
+                             "obstacles": [{"center": [0.28, 0.0], "radius": 0.02}]})
+    space = motion_planning._Space(sc, 0.005)
+    q1, q2 = np.array([0.5, 0.3, 0.3]), np.array([-0.5, -0.3, -0.3])  # sweeps the tip across the obstacle
+    assert space.valid(q1) and space.valid(q2)
+    assert min(_exact_clearance(q1 + t * (q2 - q1), sc)[0] for t in np.linspace(0, 1, 200)) < 0
+    assert not space.motion(q1, q2)
+
+
+def test_a_plan_is_valid_and_ends_on_the_goal():
+    sc = Scenario.load(CREEP)
+    settings = Controller.load("global").motion
+    path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+    assert np.allclose(path.waypoints[0], sc.start)
+    _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)
+    assert np.linalg.norm(ee - sc.goal) < 1e-4
+    space = motion_planning._Space(sc, path.stats["margin"])
+    for q1, q2 in zip(path.waypoints[:-1], path.waypoints[1:], strict=True):
+        worst = min(_exact_clearance(q1 + t * (q2 - q1), sc)[0] for t in np.linspace(0, 1, 100))
+        assert worst >= 0.5 * path.stats["margin"] - 1e-9
+        assert space.motion(q1, q2)
+    assert path.stats["goal_configurations"] >= 1
+
+
+def test_no_clear_goal_configuration_is_a_planning_error_naming_the_obstacle():
+    # the goal is reachable clear (the scenario accepts it), but not with a 25 mm margin
+    sc = Scenario.from_dict({"name": "pinch", "robot": {"segments": 10, "a": 0.03, "b": 0.05},
+                             "goal": {"position": [0.5, 0.3]},
+                             "obstacles": [{"center": [0.5, 0.36], "radius": 0.04}]})
+    settings = MotionPlannerSettings(margin=0.025)
+    with pytest.raises(PlanningError, match=r"with 25 mm of clearance: the best of \d+ attempts comes too close "
+                                            r"to obstacles\[0\]"):
+        motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+
+
+def test_the_global_strategy_plans_where_the_rollout_predicts_a_stall_and_reaches_the_goal():
+    m = simulation.run(Scenario.load(CREEP), "global").metrics
+    strategy = m["strategy"]
+    assert strategy["rollout"]["reached"] is False and "stalled" in strategy["rollout"]["outcome"]
+    assert "joint_path" in strategy["drivers"] and strategy["plans"][0]["time_s"] > 0
+    assert m["success"] and m["contacts"] == 0 and m["self_contacts"] == 0
+
+
+def test_the_global_strategy_runs_the_local_method_where_its_rollout_reaches_the_goal():
+    m = simulation.run(Scenario.load("default"), "global").metrics
+    assert m["strategy"]["rollout"]["reached"] is True
+    assert m["strategy"]["drivers"] == ["end_effector"] and "plans" not in m["strategy"]
+    assert m["success"] and m["contacts"] == 0
