@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -37,7 +39,10 @@ def assert_path_clears(path: planning.PlannedPath) -> None:
     c = path.circles
     wp = path.waypoints
     d = geometry.point_segment_distance(c.centers[None], wp[:-1, None], wp[1:, None])
-    assert np.all(d > c.radii), "an edge of the path cuts an inflated obstacle"
+    if path.method == "visibility":  # its tangent segments touch their circles
+        assert np.all(d >= c.radii - 1e-9), "a segment of the visibility path cuts an inflated obstacle"
+    else:
+        assert np.all(d > c.radii), "an edge of the path cuts an inflated obstacle"
 
 
 obstacle = st.tuples(st.floats(0.1, 0.6), st.floats(-0.3, 0.3), st.floats(0.01, 0.08))
@@ -61,7 +66,7 @@ def test_exact_equals_naive_equals_dijkstra(rows, cols, obstacles, goal):
     results = {}
     for method in ("exact", "naive", "coarse-to-fine"):
         try:
-            results[method] = planning.plan(sc, PlannerSettings((rows, cols), method, margin=0.005))
+            results[method] = planning.plan(sc, PlannerSettings((rows, cols), method, margin=0.005, fallback=False))
         except PlanningError:
             results[method] = None
     if not np.isfinite(reference):
@@ -73,6 +78,8 @@ def test_exact_equals_naive_equals_dijkstra(rows, cols, obstacles, goal):
     assert c2f.length >= reference - 1e-12
     for p in results.values():
         assert_path_clears(p)
+    # the DP's path is a collision-free path among the same circles: the exact optimum is no longer
+    assert planning.plan(sc, PlannerSettings(method="visibility", margin=0.005)).length <= reference + 1e-12
 
 
 def test_paths_of_shipped_scenarios_clear_every_inflated_obstacle():
@@ -141,13 +148,25 @@ def test_start_inside_an_inflated_circle_is_planned_from_and_the_circle_shrinks_
     assert np.all(d > path.circles.radii[0])
 
 
-def test_goal_blocked_by_margin_is_reported():
-    # passes validation (outside r + sqrt(a^2+b^2)) but not the planner's extra margin
+@pytest.mark.parametrize("method", ["exact", "coarse-to-fine", "naive", "visibility"])
+def test_goal_inside_an_inflated_circle_is_planned_to_and_the_circle_shrinks_only_to_the_goal(method):
+    """A goal nearer an obstacle than its inflation (but clear of it) is reached, not refused."""
     r = 0.05
-    gap = r + np.hypot(0.03, 0.05) + 0.005
+    gap = r + np.hypot(0.03, 0.05) + 0.005  # passes validation, inside the planner's extra margin
     sc = _scenario((0.3 + gap, 0.4), [((0.3, 0.4), r)])
-    with pytest.raises(PlanningError, match=r"goal end effector .* inside obstacles\[0\]"):
-        planning.plan(sc, PlannerSettings(margin=0.01))
+    path = planning.plan(sc, PlannerSettings(method=method, margin=0.01))
+    assert path.method == method and not path.fallback
+    assert path.circles.radii[0] == pytest.approx(0.999 * gap)
+    np.testing.assert_allclose(path.waypoints[-1], sc.goal, atol=1e-12)
+    assert_path_clears(path)
+
+
+def test_shrinking_to_the_goal_leaves_other_circles_inflated():
+    sc = _scenario((0.45, 0.4), [((0.45 - 0.09, 0.4), 0.03), ((0.6, 0.1), 0.03)])
+    radii = inflated_circles(sc, 0.01).radii
+    full = 0.03 + np.hypot(0.03, 0.05) + 0.01
+    assert radii[0] == pytest.approx(0.999 * 0.09)
+    assert radii[1] == pytest.approx(full)
 
 
 def test_obstacle_wider_than_the_grid_reports_the_blocked_column():
@@ -155,7 +174,16 @@ def test_obstacle_wider_than_the_grid_reports_the_blocked_column():
     goal = np.array([0.3, 0.4])
     sc = _scenario(tuple(goal), [(tuple(0.5 * (p0 + goal)), 0.1)])
     with pytest.raises(PlanningError, match=r"no path: column \d+ of 51 .* fully blocked"):
-        planning.plan(sc, PlannerSettings((21, 51), width=0.15))
+        planning.plan(sc, PlannerSettings((21, 51), width=0.15, fallback=False))
+    path = planning.plan(sc, PlannerSettings((21, 51), width=0.15))  # the visibility planner has no grid width
+    assert path.method == "visibility"
+    assert re.match(r"exact: no path: column \d+ of 51 .* fully blocked", path.fallback)
+    assert_path_clears(path)
+
+
+def test_fallback_must_be_a_boolean():
+    with pytest.raises(ScenarioError, match="planner.fallback: must be true or false"):
+        PlannerSettings(fallback="no")
 
 
 def test_grid_too_small_is_rejected():

@@ -147,8 +147,11 @@ def cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "path.json").write_text(json.dumps(path.to_json(), indent=1) + "\n")
     plots.plot_path(sc, path, out / "path.png")
-    print(f"{sc.name}: {path.method} path of {path.length:.4f} m on a {settings.grid[0]}x{settings.grid[1]} grid "
-          f"in {path.time_s * 1e3:.2f} ms; wrote {out / 'path.json'} and {out / 'path.png'}")
+    where = "the visibility graph" if path.method == "visibility" else f"a {settings.grid[0]}x{settings.grid[1]} grid"
+    print(f"{sc.name}: {path.method} path of {path.length:.4f} m on {where} in {path.time_s * 1e3:.2f} ms; "
+          f"wrote {out / 'path.json'} and {out / 'path.png'}")
+    if path.fallback:
+        print(f"note: no monotone path, so the visibility planner replaced {settings.method} ({path.fallback})")
 
 
 def _run_folder(out: Path, force: bool) -> None:

@@ -46,16 +46,18 @@ def inflated_circles(scenario: Scenario, margin: float) -> Circles:
     """Obstacles and the fixed base disk, inflated by ``sqrt(a^2+b^2) + margin``.
 
     The inflation is a conservative cover of the last link; a start pose whose body clears an
-    obstacle can still have its end effector inside that obstacle's inflated circle. Such a
-    circle is inflated only to 99.9 % of the start end effector's distance from its centre, so
-    that the path can leave the start (the controller's rows, not the path, keep the body clear).
+    obstacle can still have its end effector inside that obstacle's inflated circle, and a goal
+    can lie inside one. Such a circle is inflated only to 99.9 % of the distance of the start end
+    effector (or of the goal, if nearer) from its centre, so that the path can leave the start
+    and reach the goal (the controller's rows, not the path, keep the body clear).
     """
     r = scenario.robot
     grow = r.body_radius + margin
     centers = np.vstack((scenario.centers, [[r.b, 0.0]]))
     radii = np.concatenate((scenario.radii, [r.body_radius])) + grow
     _, p0 = kinematics.forward(scenario.start, r.b)
-    radii = np.minimum(radii, 0.999 * np.linalg.norm(centers - p0, axis=1))
+    for end in (p0, np.asarray(scenario.goal, dtype=float)):
+        radii = np.minimum(radii, 0.999 * np.linalg.norm(centers - end, axis=1))
     labels = tuple(f"obstacles[{j}]" for j in range(len(scenario.obstacles))) + ("base",)
     return Circles(centers, radii, labels)
 

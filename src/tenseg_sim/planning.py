@@ -16,10 +16,15 @@ programming (8) with one of three methods, and returns a :class:`PlannedPath`:
   then searches only rows within ``band`` coarse cells of it. The result is a
   valid path of the fine graph, never shorter than the exact optimum; if the
   band holds no path it is doubled until one is found (at worst the full
-  grid), so it never fails where ``exact`` succeeds.
+  grid), so it never fails where ``exact`` succeeds;
+* ``visibility``: the exact shortest path among the inflated circles in any
+  direction, from the tangent-visibility graph (:mod:`tenseg_sim.visibility`);
+  no grid.
 
-Like the paper, paths are monotone along the start-goal direction (one node
-per column).
+Like the paper, the grid methods' paths are monotone along the start-goal
+direction (one node per column). Where no monotone path exists (the way
+curves back), they fall back to ``visibility`` unless ``planner.fallback`` is
+false; the returned path says so in :attr:`PlannedPath.fallback`.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim import dynamic_programming
+from tenseg_sim import dynamic_programming, visibility
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.grid import (
     Circles,
@@ -51,15 +56,21 @@ class PlannedPath:
     """A planned end-effector path.
 
     Attributes:
-        waypoints: One node per grid column, shape (cols, 2) [m].
-        rows: Row index of each waypoint.
-        length: Length of the polyline, the cost (7) [m].
+        waypoints: One node per grid column, shape (cols, 2) [m]; for
+            ``visibility``, the tangent segments with each arc replaced by a
+            polygon outside its circle, within 0.1 mm of it, shape (k, 2) [m].
+        rows: Row index of each waypoint (empty for ``visibility``).
+        length: Length of the polyline, the cost (7) [m]; for ``visibility``
+            the exact length of its segments and arcs (the polyline is a little
+            longer).
         method: Method that produced it.
-        grid: The fine grid.
+        grid: The fine grid (for ``visibility`` only the plot's frame).
         circles: The inflated circles it clears.
         time_s: Wall time of the search [s], excluding the one-off kernel
-            loading of :func:`warm_up`.
+            loading of :func:`warm_up`; after a fallback, of both searches.
         coarse: For coarse-to-fine, the coarse path (else ``None``).
+        fallback: Why ``visibility`` replaced the requested grid method (the
+            grid search's no-path message), or ``""`` if it did not.
     """
 
     waypoints: NDArray
@@ -70,11 +81,17 @@ class PlannedPath:
     circles: Circles
     time_s: float
     coarse: PlannedPath | None = None
+    fallback: str = ""
 
     def to_json(self) -> dict:
-        """The ``path.json`` document (metres, seconds)."""
-        return {"waypoints": self.waypoints.tolist(), "length": self.length, "method": self.method,
-                "grid": [self.grid.rows, self.grid.cols], "time_s": self.time_s}
+        """The ``path.json`` document (metres, seconds).
+
+        ``grid`` is ``null`` for ``visibility``; ``fallback`` is there only after a fallback.
+        """
+        grid = None if self.method == "visibility" else [self.grid.rows, self.grid.cols]
+        doc = {"waypoints": self.waypoints.tolist(), "length": self.length, "method": self.method, "grid": grid,
+               "time_s": self.time_s}
+        return {**doc, "fallback": self.fallback} if self.fallback else doc
 
 
 def _geometry(grid: Grid, circles: Circles, max_radius: float) -> tuple[NDArray, NDArray]:
@@ -108,9 +125,11 @@ def _no_path(grid: Grid, circles: Circles, max_radius: float) -> PlanningError:
     for j in range(1, grid.cols - 1):
         if blocked(grid.points(np.arange(grid.rows), np.full(grid.rows, j)), circles, max_radius).all():
             return PlanningError(f"no path: column {j} of {grid.cols} (u = {j * grid.du:.4g} m from the start "
-                                 f"towards the goal) is fully blocked; widen planner.width or move obstacles")
+                                 f"towards the goal) is fully blocked; widen planner.width, move obstacles or "
+                                 f"use planner.method = \"visibility\"")
     return PlanningError(f"no collision-free path on the {grid.rows}x{grid.cols} grid "
-                         "(obstacles close every monotone route); try a finer grid or a wider planner.width")
+                         "(obstacles close every monotone route); try a finer grid, a wider planner.width or "
+                         "planner.method = \"visibility\"")
 
 
 def _band(grid: Grid, coarse: PlannedPath, band: float) -> tuple[NDArray, NDArray]:
@@ -152,15 +171,18 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Planned
 
     Args:
         scenario: Start pose (its end effector is ``p0``), goal and obstacles.
-        settings: Grid, method, margin, width; default ``scenario.planner``.
+        settings: Grid, method, margin, width, fallback; default ``scenario.planner``.
 
     Returns:
-        The optimal :class:`PlannedPath` for ``exact``/``naive``; a valid one for
-        ``coarse-to-fine``.
+        The optimal :class:`PlannedPath` for ``exact``/``naive`` (among monotone
+        grid paths) and ``visibility`` (among all paths); a valid one for
+        ``coarse-to-fine``. A grid method that finds no monotone path returns
+        the ``visibility`` path, with the reason in ``fallback``.
 
     Raises:
-        PlanningError: Grid too small, start or goal blocked (says by what),
-            or no path (says which column is fully blocked, if one is).
+        PlanningError: Grid too small, goal outside the workspace, or no path
+            (the visibility planner says which obstacles enclose the goal; with
+            ``fallback = false``, which grid column is fully blocked, if one is).
     """
     s = settings or scenario.planner
     if s.method not in PLANNER_METHODS:
@@ -169,6 +191,8 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Planned
     circles = inflated_circles(scenario, s.margin)
     rmax = workspace_radius(scenario)
     _check_ends(grid, circles, rmax)
+    if s.method == "visibility":
+        return _visibility(grid, circles, rmax, time.perf_counter())
     warm_up()
     t0 = time.perf_counter()
     if s.method == "naive":
@@ -178,10 +202,18 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Planned
         result, coarse = _coarse_to_fine(grid, coarse_grid, circles, rmax, s.band)
         if s.method == "exact" and result is not None:
             result = _search(grid, circles, rmax, dynamic_programming.exact, *_ellipse(grid, result[0]))
-    elapsed = time.perf_counter() - t0
-    if result is None:
-        raise _no_path(grid, circles, rmax)
-    return _path(grid, circles, result, s.method, elapsed, coarse)
+    if result is not None:
+        return _path(grid, circles, result, s.method, time.perf_counter() - t0, coarse)
+    no_path = _no_path(grid, circles, rmax)
+    if not s.fallback:
+        raise no_path
+    return _visibility(grid, circles, rmax, t0, fallback=f"{s.method}: {no_path}")
+
+
+def _visibility(grid: Grid, circles: Circles, rmax: float, t0: float, fallback: str = "") -> PlannedPath:
+    route = visibility.shortest_path(grid.start, grid.goal, circles, rmax)
+    return PlannedPath(route.waypoints, np.empty(0, np.int64), route.length, "visibility", grid, circles,
+                       time.perf_counter() - t0, fallback=fallback)
 
 
 def _path(grid: Grid, circles: Circles, result: tuple[float, NDArray], method: str, elapsed: float,

@@ -50,34 +50,49 @@ def draw_body(ax: plt.Axes, scenario: Scenario, q: np.ndarray, color: str = "tab
 def plot_path(scenario: Scenario, path: PlannedPath, out: str | Path) -> None:
     """Write a figure of the planned path, like the paper's Fig. 3.
 
-    Shows obstacles and their inflation, the grid's extent, blocked nodes on
-    small grids, the start pose, the coarse path (coarse-to-fine) and the path.
+    Shows obstacles and their inflation, the grid's extent and blocked nodes on
+    small grids (not for a ``visibility`` path, which has no grid), the start
+    pose, the coarse path (coarse-to-fine) and the path.
     """
     fig, ax = plt.subplots(figsize=(7, 6), dpi=120)
     draw_scene(ax, scenario, path)
     draw_body(ax, scenario, np.asarray(scenario.start), alpha=0.5)
     g = path.grid
-    corners = g.points(np.array([0, 0, g.rows - 1, g.rows - 1]), np.array([0, g.cols - 1, g.cols - 1, 0]))
-    ax.add_patch(Polygon(corners, closed=True, fill=False, lw=0.8, color="tab:purple", label="grid extent"))
-    if g.rows * g.cols <= MAX_NODES_SHOWN:
-        blocked = occupancy(g, path.circles, workspace_radius(scenario))
-        pts = g.nodes()
-        ax.plot(*pts[blocked].T, ".", ms=2, color="tab:red", alpha=0.5, label="blocked nodes")
-        ax.plot(*pts[~blocked].T, ".", ms=1, color="0.6", alpha=0.5)
+    if path.method == "visibility":
+        body = geometry.triangles(scenario.start, scenario.robot.a, scenario.robot.b).reshape(-1, 2)
+        pts = np.vstack((path.waypoints, [scenario.goal], body))
+        pad = 0.1 * scenario.robot.reach
+        frame = np.vstack((pts.min(axis=0) - pad, pts.max(axis=0) + pad))
+        title = f"{scenario.name}: visibility graph{' (fallback)' if path.fallback else ''}"
+    else:
+        frame = g.points(np.array([0, 0, g.rows - 1, g.rows - 1]), np.array([0, g.cols - 1, g.cols - 1, 0]))
+        ax.add_patch(Polygon(frame, closed=True, fill=False, lw=0.8, color="tab:purple", label="grid extent"))
+        _draw_nodes(ax, scenario, path)
+        title = f"{scenario.name}: grid {g.rows}x{g.cols}"
     if path.coarse is not None:
         ax.plot(*path.coarse.waypoints.T, "-", lw=1, color="tab:orange", label="coarse path")
     ax.plot(*path.waypoints.T, "-", lw=2, color="tab:blue", label=f"{path.method} path, {path.length:.4f} m")
     ax.plot(*g.start, "o", color="tab:blue", zorder=5, label="start")
     reach = scenario.robot.reach
-    lo = np.clip(np.minimum(corners.min(axis=0), [-0.1 * reach, -0.2 * reach]), -1.05 * reach, None)
-    hi = np.clip(np.maximum(corners.max(axis=0), [0.2 * reach, 0.2 * reach]), None, 1.05 * reach)
+    lo = np.clip(np.minimum(frame.min(axis=0), [-0.1 * reach, -0.2 * reach]), -1.05 * reach, None)
+    hi = np.clip(np.maximum(frame.max(axis=0), [0.2 * reach, 0.2 * reach]), None, 1.05 * reach)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
-    ax.set_title(f"{scenario.name}: grid {g.rows}x{g.cols}, {path.time_s * 1e3:.1f} ms")
+    ax.set_title(f"{title}, {path.time_s * 1e3:.1f} ms")
     ax.legend(loc="lower left", fontsize=7)
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
+
+
+def _draw_nodes(ax: plt.Axes, scenario: Scenario, path: PlannedPath) -> None:
+    """Blocked and free nodes of a small grid (at most :data:`MAX_NODES_SHOWN`)."""
+    g = path.grid
+    if g.rows * g.cols <= MAX_NODES_SHOWN:
+        blocked = occupancy(g, path.circles, workspace_radius(scenario))
+        pts = g.nodes()
+        ax.plot(*pts[blocked].T, ".", ms=2, color="tab:red", alpha=0.5, label="blocked nodes")
+        ax.plot(*pts[~blocked].T, ".", ms=1, color="0.6", alpha=0.5)
 
 
 def legend_below(ax: plt.Axes) -> None:

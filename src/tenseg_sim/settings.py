@@ -12,7 +12,7 @@ from typing import Any
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.validation import check_keys, check_number
 
-PLANNER_METHODS = ("exact", "coarse-to-fine", "naive")
+PLANNER_METHODS = ("exact", "coarse-to-fine", "naive", "visibility")
 
 
 def table_from_dict(cls: type, table: Any, name: str) -> Any:
@@ -27,7 +27,8 @@ class PlannerSettings:
 
     Attributes:
         grid: ``(rows, cols)`` of the fine grid; columns run from start to goal.
-        method: ``exact``, ``coarse-to-fine`` or ``naive``.
+        method: ``exact``, ``coarse-to-fine`` or ``naive`` (the paper's monotone
+            grid DP), or ``visibility`` (exact shortest path in any direction).
         margin: Clearance added to the paper's inflation ``sqrt(a^2+b^2)`` [m].
         width: Half-width of the grid across the start-goal line [m]; ``0``
             means the robot's reach ``2bn``.
@@ -35,6 +36,8 @@ class PlannerSettings:
             means a tenth of the fine grid (at least 9 x 5).
         band: Rows searched on each side of the coarse path, in coarse row
             spacings (1: the coarse path's areas and their neighbours).
+        fallback: Where a grid method finds no monotone path, plan with
+            ``visibility`` instead (``false``: raise, as the paper's planner).
     """
 
     grid: tuple[int, int] = (201, 201)
@@ -43,6 +46,7 @@ class PlannerSettings:
     width: float = 0.0
     coarse: tuple[int, int] = (0, 0)
     band: float = 1.0
+    fallback: bool = True
 
     def __post_init__(self) -> None:
         for key, minimum in (("grid", (3, 2)), ("coarse", (0, 0))):
@@ -60,6 +64,8 @@ class PlannerSettings:
         check_number(self.margin, "planner.margin", strict=False, minimum=0.0)
         check_number(self.width, "planner.width", strict=False, minimum=0.0)
         check_number(self.band, "planner.band", minimum=0.0)
+        if not isinstance(self.fallback, bool):
+            raise ScenarioError("planner.fallback", f"must be true or false, got {self.fallback!r}")
 
     @classmethod
     def from_dict(cls, table: Any) -> PlannerSettings:
