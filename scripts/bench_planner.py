@@ -1,4 +1,4 @@
-"""Planner benchmark on the default scenario: naive, exact, coarse-to-fine, scipy Dijkstra.
+"""Planner benchmark on the default scenario: naive, exact, coarse-to-fine, scipy Dijkstra; visibility.
 
     python scripts/bench_planner.py [--sizes 20 100 200 500 1000 2000] [--repeats 5] [--json FILE]
 
@@ -7,20 +7,28 @@ ratios to naive (and to exact) measured in the same run. Naive is skipped once
 its previous size took more than --naive-limit seconds (extrapolated x8 per
 doubling); Dijkstra (scipy.sparse.csgraph on the explicit edge list of the
 same graph) is run while the graph has at most --dijkstra-edges edges.
+
+A second table times the visibility planner (no grid) against exact on the
+default 201x201 grid, in the same run, on: the default scenario,
+scripts/detour.toml, a cup of circles round the goal with no monotone path
+(there exact fails and falls back to visibility, and its time is of both), and
+15 random obstacles (the ``random`` generator, seed 0).
 """
 
 import argparse
 import json
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from tenseg_sim import geometry, planning
+from tenseg_sim import geometry, kinematics, planning
+from tenseg_sim.generators import GENERATORS
 from tenseg_sim.grid import inflated_circles, make_grid, occupancy, workspace_radius
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.scenario import Obstacle, Robot, Scenario
 from tenseg_sim.settings import PlannerSettings
 
 
@@ -54,6 +62,38 @@ def median_plan(sc, rows, cols, method, repeats):
     return statistics.median(times), length
 
 
+def cup():
+    """Six circles round the goal, open away from the start: every path must pass the goal and come back."""
+    goal = np.array([0.3, 0.55])
+    p0 = kinematics.forward([0.1] * 10, 0.05)[1]
+    towards_start = np.arctan2(*(p0 - goal)[::-1])
+    angles = towards_start + np.linspace(-np.pi / 2 - 0.3, np.pi / 2 + 0.3, 6)
+    obstacles = tuple(Obstacle(tuple(goal + 0.15 * np.array([np.cos(a), np.sin(a)])), 0.03) for a in angles)
+    return Scenario("cup (no monotone path)", Robot(10, 0.03, 0.05), tuple(goal), (0.1,) * 10, obstacles)
+
+
+def visibility_cases():
+    detour = Path(__file__).with_name("detour.toml")
+    return [Scenario.load("default"), Scenario.load(str(detour)), cup(),
+            GENERATORS["random"].make(0, segments=12, obstacles=15)]
+
+
+def visibility_table(repeats, rows_out):
+    """Visibility against exact (201x201) on each case, timed in the same run."""
+    print(f"\n{'scenario':>24} {'obstacles':>9} {'method':>18} {'median [ms]':>12} {'length [m]':>11} {'vs exact':>9}")
+    for sc in visibility_cases():
+        res = {}
+        for method in ("exact", "visibility"):
+            paths = [planning.plan(sc, PlannerSettings(method=method)) for _ in range(repeats)]
+            label = f"{method} -> visibility" if paths[0].fallback else method
+            res[label] = statistics.median(p.time_s for p in paths), paths[0].length
+        t_exact = next(iter(res.values()))[0]
+        for label, (t, length) in res.items():
+            print(f"{sc.name:>24} {len(sc.obstacles):>9} {label:>18} {t * 1e3:12.3f} {length:11.6f} {t_exact / t:9.2f}")
+            rows_out.append({"scenario": sc.name, "method": label, "rows": 201, "cols": 201, "median_s": t,
+                             "length": length})
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[20, 100, 200, 500, 1000, 2000])
@@ -81,6 +121,7 @@ def main():
             vs_exact = f"{res['exact'][0] / t:9.2f}"
             print(f"{size:>5}x{size:<5} {method:>15} {t * 1e3:12.3f} {length:14.10f} {vs_naive} {vs_exact}")
             rows_out.append({"method": method, "rows": size, "cols": size, "median_s": t, "length": length})
+    visibility_table(args.repeats, rows_out)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows_out, f, indent=1)
