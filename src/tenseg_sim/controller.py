@@ -166,6 +166,20 @@ class Controller:
         raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, tasks.<name>.* or "
                                  "limits.<name>.*")
 
+    def with_margin(self, extra: float) -> Controller:
+        """A copy keeping ``extra`` [m] more clearance: every limit's ``margin``, the planner's and the motion planner's.
+
+        Used for the clearance that sensor noise, bias and delay cost
+        (:func:`tenseg_sim.estimation.uncertainty_margin`).
+        """
+        if extra == 0.0:
+            return self
+        limits = tuple(replace(lim, margin=lim.margin + extra) if hasattr(lim, "margin") else lim
+                       for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits),
+                       planner=replace(self.planner, margin=self.planner.margin + extra),
+                       motion=replace(self.motion, margin=self.motion.margin + extra))
+
     def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
         """The preset's planner with the fields a scenario set explicitly."""
         default = PlannerSettings()

@@ -4,7 +4,8 @@ Every key is validated as the TOML files are:
 
 - ``robot.<field>`` (``segments`` keeps the start shape, see :meth:`Scenario.with_robot`),
   ``start.q``, ``goal.position``, ``obstacles`` (an array of ``{center, radius}`` tables),
-  ``name`` and ``render.<field>`` change the scenario;
+  ``name``, ``render.<field>`` and ``faults.<field>`` (``faults.tendon_failure`` takes an inline
+  table, ``faults.tendon_failure.<field>`` one of its fields) change the scenario;
 - ``solver``, ``loop.*``, ``tracking.*``, ``tasks.<name>.*`` and ``limits.<name>.*`` change
   the controller (:meth:`tenseg_sim.controller.Controller.override`);
 - ``planner.<field>`` changes both the scenario's ``[planner]`` table and the preset's, so it
@@ -23,13 +24,13 @@ from typing import Any
 from tenseg_sim.errors import ScenarioError
 
 #: Keys of the scenario file that an override may set, as table -> fields (``None``: any field of the table).
-SCENARIO_KEYS = {"start": {"q"}, "goal": {"position"}, "render": None, "planner": None}
+SCENARIO_KEYS = {"start": {"q"}, "goal": {"position"}, "render": None, "planner": None, "faults": None}
 #: Top-level scenario keys an override may set.
 SCENARIO_TOP = ("name", "obstacles")
 #: Prefixes of controller fields.
 CONTROLLER_PREFIXES = ("loop.", "tracking.", "tasks.", "limits.")
-ALLOWED = ("robot.*, start.q, goal.position, obstacles, name, render.*, planner.*, solver, loop.*, tracking.*, "
-           "tasks.<name>.*, limits.<name>.*")
+ALLOWED = ("robot.*, start.q, goal.position, obstacles, name, render.*, faults.*, planner.*, solver, loop.*, "
+           "tracking.*, tasks.<name>.*, limits.<name>.*")
 
 
 def parse_value(text: str) -> Any:
@@ -101,11 +102,13 @@ def override_scenario(scenario, key: str, value: Any):
     if key in ("segments", "robot.segments"):
         return scenario.with_robot(segments=value)
     data = tomllib.loads(scenario.to_toml())
-    head, _, rest = key.partition(".")
-    if rest:
-        data.setdefault(head, {})[rest] = value
-    else:
-        data[head] = value
+    *tables, last = key.split(".")
+    table = data
+    for name in tables:  # faults.tendon_failure.time: a field of a nested table
+        table = table.setdefault(name, {})
+        if not isinstance(table, dict):
+            raise ScenarioError(key, f"{name} is not a table")
+    table[last] = value
     return Scenario.from_dict(data)
 
 

@@ -18,6 +18,8 @@ A scenario is the robot, its start pose, the goal and the obstacles::
     [[obstacles]]
     center = [0.4, 0.1]    # [m]
     radius = 0.04          # [m]
+    [faults]               # optional: how the simulated robot differs from the model (tenseg_sim.faults)
+    sensor_noise = 0.002   # [rad]
 
 Unknown keys are errors. Every check raises :class:`ScenarioError` naming the
 key and the allowed values.
@@ -27,7 +29,7 @@ from __future__ import annotations
 
 import functools
 import tomllib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +37,7 @@ import numpy as np
 
 from tenseg_sim import body, geometry, inverse_kinematics, kinematics, segment, statics
 from tenseg_sim.errors import ScenarioError, StaticsError
+from tenseg_sim.faults import FaultSettings
 from tenseg_sim.settings import PlannerSettings, RenderSettings
 from tenseg_sim.validation import check_keys, check_number
 
@@ -150,6 +153,8 @@ class Scenario:
         obstacles: Cylinders, possibly none.
         planner: The ``[planner]`` table.
         render: The ``[render]`` table.
+        faults: The ``[faults]`` table: how the simulated robot differs from the controller's model
+            (:mod:`tenseg_sim.faults`; none by default).
         source: File the scenario was read from, if any.
     """
 
@@ -160,6 +165,7 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     planner: PlannerSettings = PlannerSettings()
     render: RenderSettings = RenderSettings()
+    faults: FaultSettings = FaultSettings()
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -259,6 +265,7 @@ class Scenario:
         self._validate_self(q)
         self._validate_obstacles(goal, q)
         self._validate_goal(goal, q)
+        self.faults.check(r)
 
     def _validate_goal(self, goal: np.ndarray, q: np.ndarray) -> None:
         """Refuse a goal that no clear configuration within the working limit reaches.
@@ -372,6 +379,8 @@ def _toml(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if is_dataclass(value):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in asdict(value).items()) + "}"
     return repr(float(value)) if isinstance(value, float) else repr(value)
 
 
@@ -381,4 +390,4 @@ def shipped() -> list[str]:
 
 
 #: Optional tables: key in the file -> settings class (also the Scenario field).
-TABLES: dict[str, Any] = {"planner": PlannerSettings, "render": RenderSettings}
+TABLES: dict[str, Any] = {"planner": PlannerSettings, "render": RenderSettings, "faults": FaultSettings}

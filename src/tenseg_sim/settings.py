@@ -142,16 +142,25 @@ class TrackingSettings:
         bandwidth: Closed-loop bandwidth ``w`` of the computed-torque tracker [rad/s].
         min_tension: Smallest spring tension commanded, as a fraction of the preload.
         max_tension: Largest spring tension commanded, as a fraction of the preload.
+        integral_time: Integral time ``T_i`` of the tracker's integral action [s], used when the
+            scenario has faults; 0 for none (:mod:`tenseg_sim.tracking`).
+        velocity_cutoff: Cutoff of the low-pass filters of the state estimator [Hz], used when the
+            scenario has faults (:mod:`tenseg_sim.estimation`; without faults the loop reads the
+            exact state).
     """
 
     bandwidth: float = 12.0
     min_tension: float = 0.1
     max_tension: float = 3.0
+    integral_time: float = 0.5
+    velocity_cutoff: float = 5.0
 
     def __post_init__(self) -> None:
         check_number(self.bandwidth, "tracking.bandwidth", minimum=0.0)
         check_number(self.min_tension, "tracking.min_tension", minimum=0.0)
         check_number(self.max_tension, "tracking.max_tension", minimum=1.0)
+        check_number(self.integral_time, "tracking.integral_time", minimum=0.0, strict=False)
+        check_number(self.velocity_cutoff, "tracking.velocity_cutoff", minimum=0.0)
         if self.min_tension >= 1.0:
             raise ScenarioError("tracking.min_tension", f"must be < 1 (a fraction of the preload), got "
                                                         f"{self.min_tension!r}")

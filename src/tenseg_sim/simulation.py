@@ -34,7 +34,8 @@ stops safely -- the reference held, the tracker still on -- on a fault, on no pr
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -45,13 +46,15 @@ from tenseg_sim.controller import Controller
 from tenseg_sim.diagnosis import diagnose
 from tenseg_sim.drivers import Driver
 from tenseg_sim.errors import PlanningError, SolverError
+from tenseg_sim.estimation import K_SIGMA, Estimator, follow_limit, noise_left, uncertainty_margin
+from tenseg_sim.faults import Actuation, Sensor, apply_springs
 from tenseg_sim.monitor import ContactMonitor
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.segment import tension_limit
 from tenseg_sim.strategy import STRATEGIES, Strategy
-from tenseg_sim.tracking import Tracker
+from tenseg_sim.tracking import Tracker, derated_bandwidth
 
 
 @dataclass
@@ -60,8 +63,11 @@ class Trajectory:
 
     Attributes:
         t: Time [s].
-        q: Measured joint angles, shape (steps, n) [rad].
-        qdot: Measured joint velocities, shape (steps, n) [rad/s].
+        q: Joint angles in MuJoCo, shape (steps, n) [rad].
+        qdot: Joint velocities in MuJoCo, shape (steps, n) [rad/s].
+        q_measured: The angles the controller read (with the sensor faults), shape (steps, n) [rad].
+        qdot_estimated: The velocities it used (MuJoCo's without faults, else estimated from the
+            measured angles, :mod:`tenseg_sim.estimation`), shape (steps, n) [rad/s].
         ee: Measured end-effector position, shape (steps, 2) [m].
         q_ref: Reference (commanded) joint angles, shape (steps, n) [rad].
         u: Rest-length commands in force, ``u_1_left, u_1_right, ...`` [m].
@@ -76,6 +82,8 @@ class Trajectory:
     t: list[float] = field(default_factory=list)
     q: list[NDArray] = field(default_factory=list)
     qdot: list[NDArray] = field(default_factory=list)
+    q_measured: list[NDArray] = field(default_factory=list)
+    qdot_estimated: list[NDArray] = field(default_factory=list)
     ee: list[NDArray] = field(default_factory=list)
     q_ref: list[NDArray] = field(default_factory=list)
     u: list[NDArray] = field(default_factory=list)
@@ -120,20 +128,60 @@ class RunResult:
         return np.empty((0, 2)) if self.path is None else self.path.waypoints
 
 
+class _Seen(NamedTuple):
+    """One control step's state: MuJoCo's, what the controller sees of it, and how far off the reference it is.
+
+    ``q, v, ee, true_error, true_dist`` are MuJoCo's; ``y, v_seen`` the angles and velocities the
+    controller uses; ``error, share, link`` the deviation (:meth:`_Loop.deviation`) and ``dist``
+    the distance to the goal of the pose it sees [rad, rad/s, m].
+    """
+
+    t: float
+    q: NDArray
+    v: NDArray
+    y: NDArray
+    v_seen: NDArray
+    ee: NDArray
+    error: float
+    true_error: float
+    share: float
+    link: int
+    dist: float
+    true_dist: float
+
+
 class _Loop:
     """State of one closed-loop run (kept small: see :func:`run`)."""
 
-    def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy) -> None:
+    def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy, margin: float = 0.0) -> None:
         self.sc, self.ctl, self.strategy = scenario, controller, strategy
+        faults = scenario.faults
+        self.faulty, self.margin = faults.active, margin
+        self.springs = faults.draw(scenario.robot.segments)
         self.spec = model.build(scenario)
+        if self.faulty:
+            apply_springs(self.spec, scenario.robot.stiffness, self.springs)
         self.m = self.spec.compile()
         self.d = mujoco.MjData(self.m)
         mujoco.mj_resetDataKeyframe(self.m, self.d, self.m.key("home").id)
         mujoco.mj_forward(self.m, self.d)
+        self.actuation = Actuation(self.m, self.d, faults)
+        self.command_u = self.d.ctrl.copy()
+        self.sensor = Sensor(faults)
+        self.estimator = Estimator(controller.loop.rate, controller.tracking.velocity_cutoff)
+        self.before_failure: tuple[int, int] | None = None
+        self.follow_limit = follow_limit(faults.sensor_noise, faults.sensor_bias, controller.loop.rate,
+                                         controller.tracking.velocity_cutoff)
+        self.speed_floor = K_SIGMA * noise_left(faults.sensor_noise, controller.loop.rate,
+                                                controller.tracking.velocity_cutoff)[1]
         self.monitor = ContactMonitor(self.m)
         self.reference = Reference(scenario, controller.step, make_solver(controller.solver))
-        self.tracker = Tracker(self.m, scenario.robot, controller.tracking)
         self.h = 1.0 / controller.loop.rate
+        tracking = replace(controller.tracking, integral_time=0.0)  # the ideal robot: no integral action
+        if self.faulty:  # the declared delay derates the bandwidth
+            tracking = replace(controller.tracking, bandwidth=derated_bandwidth(controller.tracking.bandwidth,
+                                                                               faults.delay, self.h))
+        self.tracker = Tracker(self.m, scenario.robot, tracking, self.h)
         self.substeps = max(1, round(self.h / self.m.opt.timestep))
         self.traj = Trajectory()
         self.tracking = 0.0
@@ -154,6 +202,9 @@ class _Loop:
         """Advance the physics, counting contacts and snap-throughs (a hinge past the tension limit)."""
         t = time.perf_counter()
         for _ in range(steps):
+            self.actuation.apply(self.command_u)
+            if self.actuation.failed_at is not None and self.before_failure is None:
+                self.before_failure = (self.monitor.contacts, self.monitor.self_contacts)
             mujoco.mj_step(self.m, self.d)
             self.monitor.count(self.d)
             beyond = np.abs(self.d.qpos) > self.snap_limit
@@ -180,18 +231,33 @@ class _Loop:
                 room = np.minimum(room, ref.clearances(ref.q).min(axis=1))
             if ref.step.limit("self_distance") is not None and r.segments > 1:
                 room = np.minimum(room, body.self_gaps(ref.q, r.a, r.b).min(axis=1))
-        share = e / np.maximum(room, 1e-12)
+        share = e / np.maximum(room - self.margin, 1e-12)
         k = int(np.argmax(share))
         return float(e.max()), float(share[k]), k
 
+    def sense(self, q: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """What the controller sees of MuJoCo's state ``(q, v)``: ``(angles, velocities, pose)``.
+
+        Without faults all three are the exact state; with faults the angles are the sensor's and
+        the velocities and the pose (for the gate and the goal test) the estimator's.
+        """
+        if not self.faulty:
+            return q, v, q
+        y = self.sensor.read(q)
+        v_hat, pose = self.estimator.update(y, self.reference.q)
+        return y, v_hat, pose
+
     def record(self, q: NDArray, v: NDArray, ee: NDArray, error: float, status: str = "",
-               ee_error: float = 0.0) -> None:
+               ee_error: float = 0.0, seen: tuple[NDArray, NDArray] | None = None) -> None:
         tr, r = self.traj, self.sc.robot
         if tr.q:
             self.joint_motion += float(np.sum((q - tr.q[-1]) ** 2))
         tr.t.append(float(self.d.time))
         tr.q.append(q)
         tr.qdot.append(v)
+        y, v_seen = (q, v) if seen is None else seen
+        tr.q_measured.append(y)
+        tr.qdot_estimated.append(v_seen)
         tr.ee.append(ee)
         tr.q_ref.append(self.reference.q.copy())
         tr.u.append(self.d.ctrl.copy())
@@ -208,8 +274,8 @@ class _Loop:
         lp = self.ctl.loop
         return float(np.clip((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0, 1.0))
 
-    def step(self, share: float) -> tuple[str, float]:
-        """One control step: advance the reference (unless the gate holds it) and command the tracker."""
+    def step(self, share: float, q: NDArray, v: NDArray) -> tuple[str, float]:
+        """One control step: advance the reference (unless the gate holds it) and command the tracker at ``(q, v)``."""
         t0 = time.perf_counter()
         scale = self.gate(share)
         status, ee_error = "", 0.0
@@ -224,15 +290,16 @@ class _Loop:
         else:
             self.driver.stop()
             self.reference.hold()
-        self.command()
+        self.command(q, v)
         self.control_s += time.perf_counter() - t0
         return status, ee_error
 
-    def command(self) -> None:
-        """Rest lengths that make the body track the reference."""
+    def command(self, q: NDArray, v: NDArray) -> None:
+        """Rest lengths that make the body, seen at ``(q, v)``, track the reference (they reach the springs
+        through :class:`~tenseg_sim.faults.Actuation`)."""
         ref = self.reference
-        ctrl, saturated = self.tracker.command(self.d.qpos.copy(), self.d.qvel.copy(), ref.q - ref.dq, ref.dq / self.h)
-        self.d.ctrl[:] = ctrl
+        ctrl, saturated = self.tracker.command(q, v, ref.q - ref.dq, ref.dq / self.h)
+        self.command_u = ctrl
         self.saturated += int(saturated.any())
 
     def follow(self, driver: Driver | None) -> bool:
@@ -246,30 +313,67 @@ class _Loop:
             self.deadline = min(self.deadline, lp.timeout)
         return True
 
+    def observe(self) -> _Seen:
+        """Measure, estimate and record the state; the deviation of the pose the controller sees."""
+        r, goal = self.sc.robot, np.asarray(self.sc.goal)
+        q, v = self.d.qpos.copy(), self.d.qvel.copy()
+        y, v_seen, pose = self.sense(q, v)
+        ee = kinematics.forward(q, r.b)[1]
+        error, share, link = self.deviation(pose)
+        true_error = float(body.displacements(q, self.reference.q, r.a, r.b).max()) if self.faulty else error
+        self.tracking = max(self.tracking, true_error)
+        true_dist = float(np.linalg.norm(ee - goal))
+        dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
+        return _Seen(float(self.d.time), q, v, y, v_seen, ee, error, true_error, share, link, dist, true_dist)
+
+    def settled(self, seen: _Seen) -> bool:
+        """Whether the body has come to rest on the start pose (from the second measurement on)."""
+        lp = self.ctl.loop
+        return (len(self.traj.t) > 1 and seen.share < lp.slow_error
+                and float(np.max(np.abs(seen.v_seen))) < lp.settle_speed + self.speed_floor)
+
+    def fault(self, seen: _Seen, settled: bool) -> str:
+        """Why the run must stop now for a fault, or ``""``."""
+        lp, t = self.ctl.loop, seen.t
+        if self.faulty and settled:
+            off = np.abs(self.estimator.error)
+            j = int(np.argmax(off))
+            if off[j] > self.follow_limit:
+                return (f"fault: segment {j + 1} is not following its command (tendon failure?) at t = {t:.3f} s: "
+                        f"hinge_{j + 1} is {off[j]:.3f} rad off the reference (limit {self.follow_limit:.3f} rad)")
+        if seen.share > lp.fault_error and settled:
+            return (f"fault at t = {t:.3f} s: link_{seen.link} is off the reference by {seen.share:.0%} of the "
+                    f"clearance it has (tracking error {1e3 * seen.error:.1f} mm)")
+        if not settled and t > lp.stall_time:
+            return (f"fault at t = {t:.3f} s: the body did not settle on the start pose within {lp.stall_time:g} s "
+                    f"(link_{seen.link} is off it by {seen.share:.0%} of its clearance)")
+        return ""
+
     def loop(self) -> tuple[bool, str]:
-        lp, goal = self.ctl.loop, np.asarray(self.sc.goal)
+        lp = self.ctl.loop
         if not self.follow(self.strategy.begin(self.reference)):
             return False, self.strategy.reason
         best, last_progress, progress = np.inf, 0.0, 0.0
-        status, ee_error = "", 0.0
+        status, ee_error, settled = "", 0.0, not self.faulty
         while True:
-            q, v = self.d.qpos.copy(), self.d.qvel.copy()
-            ee = kinematics.forward(q, self.sc.robot.b)[1]
-            error, share, link = self.deviation(q)
-            self.tracking = max(self.tracking, error)
-            self.record(q, v, ee, error, status, ee_error)
-            t, dist = float(self.d.time), float(np.linalg.norm(ee - goal))
-            if self.time_to_goal is None and dist < lp.goal_tolerance:
+            seen = self.observe()
+            self.record(seen.q, seen.v, seen.ee, seen.true_error, status, ee_error, (seen.y, seen.v_seen))
+            t, dist = seen.t, seen.dist
+            if self.time_to_goal is None and seen.true_dist < lp.goal_tolerance:
                 self.time_to_goal = t
-            if share > lp.fault_error:
-                return False, (f"fault at t = {t:.3f} s: link_{link} is off the reference by {share:.0%} of the "
-                               f"clearance it has (tracking error {1e3 * error:.1f} mm)")
+            settled = settled or self.settled(seen)
+            why = self.fault(seen, settled)
+            if why:
+                return False, why
             if self.driver.finished(self.reference):
                 if self.follow(self.strategy.next(self.reference, self.driver)):
                     best, last_progress, progress = np.inf, t, 0.0
-                elif dist < lp.goal_tolerance and np.max(np.abs(v)) < lp.settle_speed:
+                elif dist < lp.goal_tolerance and np.max(np.abs(seen.v_seen)) < lp.settle_speed + self.speed_floor:
+                    if seen.true_dist >= lp.goal_tolerance:
+                        return False, (f"the end effector looks {1e3 * dist:.1f} mm from the goal but is "
+                                       f"{1e3 * seen.true_dist:.1f} mm from it (sensor error)")
                     return True, "reached the goal"
-            if self.driver.progress() > progress + 1e-4 or dist < best - 1e-4:
+            if self.driver.progress() > progress + 1e-4 or dist < best - 1e-4 or not settled:
                 best, last_progress, progress = min(best, dist), t, max(progress, self.driver.progress())
             if t - last_progress > lp.stall_time:
                 if not self.follow(self.strategy.recover(self.reference)):
@@ -279,16 +383,36 @@ class _Loop:
             if t >= self.deadline:
                 return False, f"timeout: the time budget of {self.deadline:.1f} s is spent (goal {dist:.4f} m away)"
             try:
-                status, ee_error = self.step(share)
+                status, ee_error = self.step(seen.share if settled else np.inf, seen.y, seen.v_seen)
             except SolverError as exc:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.physics(self.substeps)
+
+    def fault_report(self, stopped: float) -> dict | None:
+        """The faults applied and what they did, for ``metrics.json`` (``None`` without faults).
+
+        Args:
+            stopped: When the loop ended (the hold began) [s].
+        """
+        if not self.faulty:
+            return None
+        act, mon = self.actuation, self.monitor
+        after = None if self.before_failure is None else (mon.contacts - self.before_failure[0],
+                                                         mon.self_contacts - self.before_failure[1])
+        return {"settings": self.sc.faults.to_dict(), "stiffness_factors": self.springs.stiffness.tolist(),
+                "rest_length_offsets": self.springs.rest_length.tolist(), "delay_steps": act.steps,
+                "margin": self.margin, "velocity_cutoff": self.ctl.tracking.velocity_cutoff,
+                "bandwidth": self.tracker.settings.bandwidth, "follow_limit": self.follow_limit,
+                "failed_at": act.failed_at, "stopped_after_failure": None if act.failed_at is None else
+                stopped - act.failed_at, "contacts_after_failure": None if after is None else after[0],
+                "self_contacts_after_failure": None if after is None else after[1]}
 
     def hold(self) -> None:
         """Hold the reference for ``hold_time`` with the tracker on, still counting contacts."""
         self.reference.hold()
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
-            self.command()
+            y, v_seen, _ = self.sense(self.d.qpos.copy(), self.d.qvel.copy())
+            self.command(y, v_seen)
             self.physics(self.substeps)
 
 
@@ -307,6 +431,10 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         PlanningError: No end-effector path exists.
     """
     ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
+    f = scenario.faults
+    margin = uncertainty_margin(f.sensor_noise, f.sensor_bias, f.delay, scenario.robot, ctl.loop.rate,
+                                ctl.tracking.velocity_cutoff, ctl.step.point_step) if f.active else 0.0
+    ctl = ctl.with_margin(margin)
     wall = time.perf_counter()
     path, targets, why = None, None, ""
     try:
@@ -318,12 +446,13 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         why = f"no end-effector path ({exc})"
     plan_s = time.perf_counter() - wall
     strategy = STRATEGIES[ctl.strategy.name](scenario, ctl, targets, why)
-    lp = _Loop(scenario, ctl, strategy)
+    lp = _Loop(scenario, ctl, strategy, margin)
     success, reason = lp.loop()
     diagnosis = None
     if not success:
         diagnosis, summary = diagnose(lp.reference, lp.last_report, lp.statuses, strategy.stats)
         reason = f"{reason}: {summary}" if summary else reason
+    stopped = float(lp.d.time)
     lp.hold()
     q_end, v_end = lp.d.qpos.copy(), lp.d.qvel.copy()
     ee_end = kinematics.forward(q_end, scenario.robot.b)[1]
@@ -367,6 +496,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         "control_step_us": 1e6 * lp.control_s / max(1, sum(lp.statuses.values())),
         "strategy": strategy.stats,
         "diagnosis": diagnosis,
+        "faults": lp.fault_report(stopped),
         "controller": ctl.name,
         "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments,

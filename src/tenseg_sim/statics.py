@@ -157,17 +157,19 @@ def torque_commands(
     return Commands(ll - t_l / k, lr - t_r / k, t_l, t_r, stiff), saturated
 
 
-def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: float) -> NDArray:
-    """Hinge torque of the springs, tension-only [N m]."""
+def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: ArrayLike,
+           k_right: ArrayLike | None = None) -> NDArray:
+    """Hinge torque of the springs, tension-only [N m] (``k_right``: the right springs' stiffness, default ``k``)."""
     ll, lr = spring_lengths(q, a, b)
     dl, dr = moment_arms(q, a, b)
-    t_l = k * np.maximum(ll - np.asarray(u_left), 0.0)
-    t_r = k * np.maximum(lr - np.asarray(u_right), 0.0)
+    t_l = np.asarray(k) * np.maximum(ll - np.asarray(u_left), 0.0)
+    t_r = np.asarray(k if k_right is None else k_right) * np.maximum(lr - np.asarray(u_right), 0.0)
     return -(t_l * dl + t_r * dr)
 
 
 def forward(
-    u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: float, samples: int = 721
+    u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: ArrayLike, samples: int = 721,
+    k_right: ArrayLike | None = None,
 ) -> NDArray:
     """Stable equilibrium angle of each hinge for given rest lengths.
 
@@ -180,8 +182,10 @@ def forward(
         u_right: Right rest lengths, shape (n,) [m].
         a: Half base width [m].
         b: Triangle height [m].
-        k: Spring stiffness [N/m].
+        k: Spring stiffness [N/m], one value or one per joint (of the left springs if ``k_right``
+            is given).
         samples: Scan resolution over the geometric range.
+        k_right: Stiffness of the right springs [N/m], one value or one per joint (default ``k``).
 
     Returns:
         Equilibrium angles, shape (n,) [rad].
@@ -193,13 +197,16 @@ def forward(
     lim = geometric_limit(a, b)
     grid = np.linspace(-lim, lim, samples)
     out = np.empty(u_left.shape)
+    k_left = np.broadcast_to(np.asarray(k, dtype=float), u_left.shape)
+    k_right = k_left if k_right is None else np.broadcast_to(np.asarray(k_right, dtype=float), u_left.shape)
     for i, (ul, ur) in enumerate(zip(u_left, u_right, strict=True)):
-        tau = torque(grid, ul, ur, a, b, k)
+        springs = (ul, ur, a, b, float(k_left[i]), float(k_right[i]))
+        tau = torque(grid, *springs)
         idx = np.flatnonzero((tau[:-1] > 0) & (tau[1:] <= 0))
         if idx.size == 0:
             raise StaticsError(f"joint {i + 1}: rest lengths ({ul:.4g}, {ur:.4g}) m hold no stable angle")
         j = idx[np.argmin(np.abs(grid[idx]))]
         lo, hi = grid[j], grid[j + 1]
-        tau_hi = float(torque(hi, ul, ur, a, b, k))
-        out[i] = hi if tau_hi == 0 else brentq(torque, lo, hi, args=(ul, ur, a, b, k), xtol=1e-15, rtol=1e-15)
+        tau_hi = float(torque(hi, *springs))
+        out[i] = hi if tau_hi == 0 else brentq(torque, lo, hi, args=springs, xtol=1e-15, rtol=1e-15)
     return out

@@ -49,7 +49,7 @@ METRICS = ("success", "reason", "contacts", "self_contacts", "min_clearance", "m
            "planned_length", "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status",
            "corrected_steps", "shortened_steps", "saturated_steps", "sim_time", "wall_time", "plan_time",
            "control_time", "physics_time", "control_step_us", "first_contact", "first_self_contact",
-           "snap_throughs", "time_to_goal", "speed")
+           "snap_throughs", "time_to_goal", "speed", "faults")
 
 
 #: Varied keys whose values are integers.

@@ -7,7 +7,7 @@ level. So the chain is fully actuated, and the tracker is a computed-torque cont
 the controller's model of the robot (mass matrix and bias forces from MuJoCo, joint stiffness and
 damping from statics)::
 
-    tau = M(q) (a_ref + 2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q)
+    tau = M(q) (a_ref + 2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q) + tau_I
 
 ``w`` is the closed-loop bandwidth [rad/s]. The first term places the error dynamics of the
 heavy (proximal, slow) modes at a critically damped ``w``; the last term is the springs' own
@@ -22,6 +22,13 @@ for 20 segments on a smooth 3 s motion). The hinge damping ``c`` is
 fed forward along the reference velocity only: cancelling it with the measured velocity would
 leave the light hinges undamped. No term depends on the damping being uniform or critical,
 which is what lets one controller drive lightly damped and overdamped robots alike.
+
+``tau_I`` is integral action for a robot that is not its model (:mod:`tenseg_sim.faults`): a
+spring stiffer than the model or a rest length off by a millimetre exerts a torque the statics do
+not know, which the stiffness terms alone leave as a steady error of up to 0.1 rad. With an
+``integral_time`` ``T_i > 0`` the stiffness feedback is integrated,
+``tau_I += (h / T_i) (w^2 M(q) + K(q)) (q_ref - q)`` every control period ``h``, except on joints
+whose command was clamped (no wind-up); ``T_i = 0`` (the default) leaves it out.
 """
 
 from __future__ import annotations
@@ -35,6 +42,26 @@ from tenseg_sim.scenario import Robot
 from tenseg_sim.settings import TrackingSettings
 
 
+#: Phase margin the tracker keeps against a known actuation delay [rad] (45 deg).
+PHASE_MARGIN = np.pi / 4
+
+
+def derated_bandwidth(bandwidth: float, delay: float, period: float) -> float:
+    """The bandwidth [rad/s] that keeps :data:`PHASE_MARGIN` with an actuation delay ``delay`` [s].
+
+    The error dynamics ``e'' + 2 w e' + w^2 e`` of the computed-torque law cross over at
+    ``omega_c = sqrt(2 + sqrt(5)) w = 2.06 w`` with 76 deg of phase margin; a delay ``T`` (the
+    actuation delay plus half the control ``period`` of the zero-order hold) costs ``omega_c T``
+    of it, so 45 deg are left for ``w <= (76 deg - 45 deg) / (2.06 T) = 0.266 / T`` (10.6 rad/s at
+    20 ms, 5.9 rad/s at 40 ms; the default 12 rad/s is kept up to 17 ms).
+    """
+    if delay <= 0:
+        return bandwidth
+    crossover = np.sqrt(2.0 + np.sqrt(5.0))
+    room = np.arctan(2.0 * crossover) - PHASE_MARGIN
+    return float(min(bandwidth, room / (crossover * (delay + 0.5 * period))))
+
+
 class Tracker:
     """Computed-torque tracking through the spring tensions.
 
@@ -42,16 +69,19 @@ class Tracker:
         model: The controller's model of the robot (nominal parameters); only its inertia and
             hinge damping are used.
         robot: Geometry, spring stiffness and preload the statics assume.
-        settings: Bandwidth and the tension range.
+        settings: Bandwidth, the tension range and the integral time.
+        period: The control period ``h`` [s] (the time between calls of :meth:`command`).
     """
 
-    def __init__(self, model: mujoco.MjModel, robot: Robot, settings: TrackingSettings) -> None:
-        self.model, self.robot, self.settings = model, robot, settings
+    def __init__(self, model: mujoco.MjModel, robot: Robot, settings: TrackingSettings, period: float = 0.01) -> None:
+        self.model, self.robot, self.settings, self.period = model, robot, settings, period
         self.data = mujoco.MjData(model)
         self.damping = model.dof_damping.copy()
         n = model.nv
         self._mass = np.empty((n, n))
         self._bias = np.empty(n)
+        self.integral = np.zeros(n)
+        self._clamped = np.zeros(n, dtype=bool)
 
     def torque(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray, a_ref: NDArray | None = None) -> NDArray:
         """The hinge torques that drive ``(q, v)`` onto the reference [N m].
@@ -78,6 +108,10 @@ class Tracker:
             acc = acc + a_ref
         ratio = (r.b / r.a) * np.tan(0.5 * q)
         stiffness = statics.joint_stiffness(q, r.a, r.b, r.stiffness, r.preload * (1 - ratio), r.preload * (1 + ratio))
+        if self.settings.integral_time > 0:
+            grow = (self.period / self.settings.integral_time) * (w * w * (self._mass @ e) + stiffness * e)
+            self.integral += np.where(self._clamped, 0.0, grow)
+            return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e + self.integral
         return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e
 
     def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray,
@@ -87,4 +121,5 @@ class Tracker:
         tau = self.torque(q, v, q_ref, v_ref, a_ref)
         cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,
                                                  self.settings.min_tension, self.settings.max_tension)
+        self._clamped = saturated
         return cmd.interleaved(), saturated
