@@ -202,7 +202,9 @@ def test_no_monotone_path_is_solved_by_the_visibility_fallback(method):
 
 
 def test_goal_enclosed_by_circles_names_the_enclosing_obstacles():
-    ring = _around((0.3, 0.55), 0.13, np.linspace(0, 2 * np.pi, 8, endpoint=False))
+    # 70 mm gaps between the obstacles: the 60 mm wide body reaches the goal (the scenario accepts
+    # it), but the inflated circles overlap
+    ring = _around((0.3, 0.55), 0.17, np.linspace(0, 2 * np.pi, 8, endpoint=False))
     sc = _scenario(ring + [(0.6, 0.1)])
     for method in ("visibility", "exact"):
         with pytest.raises(PlanningError, match=r"the goal \[0.3, 0.55\] is enclosed by the overlapping inflated "

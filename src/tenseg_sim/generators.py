@@ -54,7 +54,8 @@ class Dense(Generator):
     inside the disk rows' margin (some joint centre nearer than
     ``r + sqrt(a^2 + b^2) + 0.01`` to the obstacle centre) while the body itself clears them;
     the rest are placed anywhere in the workspace at least 1 mm from the start body. The goal
-    is the end effector of a random smooth pose within the working limit, so it is reachable.
+    is the end effector of a random smooth pose within the working limit, and every obstacle
+    clears that pose by 1 mm, so the goal is reachable clear.
     """
 
     name = "dense"
@@ -72,11 +73,11 @@ class Dense(Generator):
         start = _start_pose(rng, robot, kind)
         while body.self_clearance(start, a, b) < 0.01:  # a wave that closes on itself: draw it again
             start = _start_pose(rng, robot, kind)
-        goal = _reachable_goal(rng, robot)
+        goal, q_goal = _reachable_goal(rng, robot)
         m = int(rng.integers(8, 15)) if obstacles is None else obstacles
         near = min(m, int(rng.integers(1, 4)))
-        placed = [_near_obstacle(rng, robot, start, goal) for _ in range(near)]
-        placed += [_far_obstacle(rng, robot, start, goal) for _ in range(m - near)]
+        placed = [_near_obstacle(rng, robot, start, goal, q_goal) for _ in range(near)]
+        placed += [_far_obstacle(rng, robot, start, goal, q_goal) for _ in range(m - near)]
         return Scenario(f"dense-s{seed}", robot, (float(goal[0]), float(goal[1])), tuple(start), tuple(placed))
 
 
@@ -91,19 +92,22 @@ def _start_pose(rng: np.random.Generator, robot: Robot, kind: str) -> np.ndarray
     return amplitude * np.sin(2.0 * np.pi * periods * np.arange(n) / n + phase)
 
 
-def _reachable_goal(rng: np.random.Generator, robot: Robot) -> np.ndarray:
+def _reachable_goal(rng: np.random.Generator, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """A goal and the smooth pose within the working limit that reaches it [m, rad]."""
     lim = robot.working_limit
     for _ in range(MAX_TRIES):
         curl = rng.uniform(-0.6, 0.6) * lim
         q = np.clip(curl + 0.3 * lim * np.sin(np.linspace(0, rng.uniform(1, 4), robot.segments) + rng.uniform(0, 6)),
                     -lim, lim)
         goal = kinematics.forward(q, robot.b)[1]
-        if robot.b * 1.5 < np.linalg.norm(goal) < 0.9 * robot.reach:
-            return goal
+        if robot.b * 1.5 < np.linalg.norm(goal) < 0.9 * robot.reach and body.self_clearance(q, robot.a, robot.b) > 0:
+            return goal, q
     raise ScenarioError("goal", "could not draw a reachable goal")
 
 
-def _near_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray, goal: np.ndarray) -> Obstacle:
+def _near_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray, goal: np.ndarray,
+                   q_goal: np.ndarray) -> Obstacle:
+    """An obstacle 1-10 mm from the start body, inside the disk rows' margin, clear of the goal pose."""
     a, b, rb = robot.a, robot.b, robot.body_radius
     joints = body.joint_positions(np.asarray(start, dtype=float), b)[1:-1]
     for _ in range(MAX_TRIES):
@@ -114,18 +118,22 @@ def _near_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray, go
         gap = body.clearance(start, a, b, centre[None], [r])
         inside = np.min(np.linalg.norm(joints - centre, axis=1)) < r + rb + 0.01 if len(joints) else False
         if (0.001 <= gap <= 0.01 and inside and np.linalg.norm(centre - (b, 0.0)) > r + rb
-                and np.linalg.norm(centre - goal) > r + 2 * rb):
+                and np.linalg.norm(centre - goal) > r + 2 * rb
+                and body.clearance(q_goal, a, b, centre[None], [r]) > 0.001):
             return Obstacle((float(centre[0]), float(centre[1])), float(r))
     raise ScenarioError("obstacles", "could not place an obstacle near the start body")
 
 
-def _far_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray, goal: np.ndarray) -> Obstacle:
+def _far_obstacle(rng: np.random.Generator, robot: Robot, start: np.ndarray, goal: np.ndarray,
+                  q_goal: np.ndarray) -> Obstacle:
+    """An obstacle anywhere in the workspace, at least 1 mm clear of the start and goal poses."""
     a, b, rb, reach = robot.a, robot.b, robot.body_radius, robot.reach
     for _ in range(MAX_TRIES):
         r = rng.uniform(0.02, 0.08)
         centre = rng.uniform([-0.3 * reach, -0.9 * reach], [reach, 0.9 * reach])
         if (np.linalg.norm(centre - (b, 0.0)) > r + rb + 0.01 and np.linalg.norm(centre - goal) > r + 2 * rb
-                and body.clearance(start, a, b, centre[None], [r]) > 0.001):
+                and body.clearance(start, a, b, centre[None], [r]) > 0.001
+                and body.clearance(q_goal, a, b, centre[None], [r]) > 0.001):
             return Obstacle((float(centre[0]), float(centre[1])), float(r))
     raise ScenarioError("obstacles", "could not place an obstacle; ask for fewer")
 

@@ -11,8 +11,9 @@ A node is blocked (``B = 1``) when it lies inside an obstacle inflated by
 covers the last triangle around the end-effector point), inside the fixed base
 disk (radius ``sqrt(a^2+b^2)`` about joint 1, inflated the same way), or
 farther from the base than the reach ``2bn`` less :data:`REACH_MARGIN`, or
-than the start end effector if that is farther (a straight start pose puts it
-at the full reach; the start node itself is always usable).
+than the start end effector or the goal if that is farther (a straight start
+pose puts it at the full reach, and a goal may lie as far as some clear
+configuration reaches; the start node itself is always usable).
 """
 
 from __future__ import annotations
@@ -167,11 +168,13 @@ def blocked(points: NDArray, circles: Circles, max_radius: float) -> NDArray:
 def workspace_radius(scenario: Scenario) -> float:
     """Radius beyond which nodes are blocked [m].
 
-    ``(1 - REACH_MARGIN) 2bn``, or the distance of the start end effector if
-    that is larger (a straight start pose is at the full reach).
+    ``(1 - REACH_MARGIN) 2bn``, or the distance of the start end effector or of the goal if that
+    is larger (a straight start pose is at the full reach; a goal may be anywhere some clear
+    configuration reaches).
     """
     _, p0 = kinematics.forward(scenario.start, scenario.robot.b)
-    return max((1.0 - REACH_MARGIN) * scenario.robot.reach, float(np.linalg.norm(p0)))
+    return max((1.0 - REACH_MARGIN) * scenario.robot.reach, float(np.linalg.norm(p0)),
+               float(np.linalg.norm(scenario.goal)))
 
 
 def blocked_by_obstacle(point: NDArray, circles: Circles) -> bool:

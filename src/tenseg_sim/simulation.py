@@ -351,6 +351,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         "final_error": float(np.linalg.norm(ee_end - np.asarray(scenario.goal))),
         "path_length": float(travelled[-1]),
         "planned_length": None if path is None else path.length,
+        "planner": None if path is None else {"method": path.method, "fallback": path.fallback or None},
         "joint_motion": lp.joint_motion,
         "max_tracking_error": lp.tracking,
         "max_ee_step_error": float(np.max(tr["ee_error"])),
