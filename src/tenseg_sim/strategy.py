@@ -105,10 +105,11 @@ class Global(Strategy):
 
         ctl = self.controller
         plans = self.stats.setdefault("plans", [])
+        t = time.perf_counter()
         try:
             path = plan_motion(self.scenario, reference.q, ctl.motion, seed=len(plans))
         except PlanningError as exc:
-            plans.append({"error": str(exc)})
+            plans.append({"error": str(exc), "time_s": time.perf_counter() - t})
             self.reason = f"the joint-space planner failed: {exc}"
             return None
         plans.append({"time_s": path.time_s, "waypoints": len(path.waypoints), "length": path.length, **path.stats})
