@@ -36,7 +36,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from tenseg_sim import body, inverse_kinematics
+from tenseg_sim import body, inverse_kinematics, kinematics
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.settings import MotionPlannerSettings
@@ -73,6 +73,7 @@ class _Space:
         r = scenario.robot
         self.a, self.b, self.centers, self.radii = r.a, r.b, scenario.centers, scenario.radii
         self.margin, self.q_max, self.n = margin, r.working_limit, r.segments
+        self.goal = np.asarray(scenario.goal, dtype=float)
         self.states = self.motions = 0
 
     def valid(self, q: NDArray) -> bool:
@@ -185,12 +186,18 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
     setup.setGoal(goal)
     setup.setPlanner(PLANNERS[settings.planner](si))
     t = time.perf_counter()
-    solved = setup.solve(settings.time)
+    setup.solve(settings.time)
     stats["search_s"] = time.perf_counter() - t
     if not setup.haveExactSolutionPath():
+        nearest = ""
+        if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
+            approximate = setup.getSolutionPath()
+            last = _vector(approximate.getState(approximate.getStateCount() - 1), n)
+            gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
+            nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
         raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {settings.time:g} s "
                             f"({space.states} states and {space.motions} motions checked, {len(goals)} goal "
-                            f"configurations, margin {1e3 * space.margin:.1f} mm): {solved}")
+                            f"configurations, margin {1e3 * space.margin:.1f} mm){nearest}")
     t = time.perf_counter()
     setup.simplifySolution(settings.simplify)
     stats["simplify_s"] = time.perf_counter() - t
