@@ -42,11 +42,30 @@ def test_the_clearance_panel_says_no_obstacles():
     plt.close(fig)
 
 
+def _sweep_rows(seeds, ns=(3, 4, 5)):
+    return [{"controller": c, "segments": n, "seed": k, "success": k % 3 != 0, "min_clearance": 0.02,
+             "control_step_us": 100.0, "joint_motion": 0.1, "speed": 0.09} for c in ("daqp", "pinv") for n in ns
+            for k in range(seeds)]
+
+
 def test_sweep_plots_use_integer_ticks_for_n():
-    rows = [{"controller": c, "segments": n, "success": True, "min_clearance": 0.02, "control_step_us": 100.0,
-             "joint_motion": 0.1} for c in ("daqp", "pinv") for n in (3, 4, 5)]
     for panel in plots.SWEEP_PANELS:
-        fig = plots.sweep_figure(rows, panel)
+        fig = plots.sweep_figure(_sweep_rows(plots.SWEEP_BIN_EPISODES), panel)
         ticks = [t for t in fig.axes[0].get_xticks() if 3 <= t <= 5]
-        assert ticks == [3, 4, 5]
+        assert ticks == [3, 4, 5] and fig.axes[0].get_xlabel() == "segments n"
         plt.close(fig)
+
+
+def test_sweep_success_is_binned_with_wilson_bands_and_distinct_lines():
+    rows = _sweep_rows(2, ns=range(3, 51))  # two seeds per n: points of 0, 1/2 or 1 unless binned
+    fig = plots.sweep_figure(rows, "success_rate")
+    ax = fig.axes[0]
+    assert "bins" in ax.get_xlabel()
+    assert len(ax.lines[0].get_xdata()) == len(plots.sweep_bins(list(range(3, 51)), 2)) == 5
+    assert len(ax.collections) == 2  # one band per controller
+    daqp, pinv = ax.lines
+    assert daqp.get_marker() != pinv.get_marker() and daqp.get_linestyle() != pinv.get_linestyle()
+    assert not np.allclose(daqp.get_xdata(), pinv.get_xdata())  # offset: equal rates stay visible
+    low, high = ax.collections[0].get_paths()[0].vertices[:, 1].min(), 1.0
+    assert 0 < low < 2 / 3 < high
+    plt.close(fig)
