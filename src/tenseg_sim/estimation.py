@@ -45,10 +45,8 @@ from tenseg_sim import body
 
 #: Standard deviations of the noise the margin covers.
 K_SIGMA = 3.0
-#: A hinge whose filtered error exceeds this (plus the noise it can hold) is not following its
-#: command [rad]: five times the largest hinge error seen on the shipped scenarios with every fault
-#: at its target magnitude but no failure (0.015 rad), a third of what a broken spring causes within
-#: 20 ms (0.09 rad or more).
+#: A hinge whose measured error exceeds this (plus the noise and bias it can hold) is not following
+#: its command [rad] (:func:`follow_limit`).
 FOLLOW_LIMIT = 0.05
 
 
@@ -88,13 +86,15 @@ def uncertainty_margin(sigma: float, bias: float, delay: float, robot, rate: flo
     return float(K_SIGMA * sigma_eps * np.linalg.norm(levers) + abs(bias) * levers.sum() + moved)
 
 
-def follow_limit(sigma: float, bias: float, rate: float, cutoff: float) -> float:
-    """The filtered hinge error [rad] beyond which a segment is not following its command.
+def follow_limit(sigma: float, bias: float) -> float:
+    """The measured hinge error ``|y - q_ref|`` [rad] beyond which a segment is not following its command.
 
-    :data:`FOLLOW_LIMIT` plus what noise and bias can put in the filtered error,
-    ``K_SIGMA sigma_eps + |bias|`` (:func:`noise_left`).
+    :data:`FOLLOW_LIMIT` plus what noise and bias can put in one measurement,
+    ``K_SIGMA sigma + |bias|``. The raw measurement, not the filtered error, is compared: the
+    filter would add its lag (32 ms at 5 Hz) to the detection, and at the noise levels accepted
+    :data:`FOLLOW_LIMIT` is already many standard deviations.
     """
-    return FOLLOW_LIMIT + K_SIGMA * noise_left(sigma, rate, cutoff)[0] + abs(bias)
+    return FOLLOW_LIMIT + K_SIGMA * sigma + abs(bias)
 
 
 class Estimator:

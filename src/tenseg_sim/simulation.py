@@ -170,17 +170,18 @@ class _Loop:
         self.sensor = Sensor(faults)
         self.estimator = Estimator(controller.loop.rate, controller.tracking.velocity_cutoff)
         self.before_failure: tuple[int, int] | None = None
-        self.follow_limit = follow_limit(faults.sensor_noise, faults.sensor_bias, controller.loop.rate,
-                                         controller.tracking.velocity_cutoff)
+        self.follow_limit = follow_limit(faults.sensor_noise, faults.sensor_bias)
+        self.following = 0.0  # largest measured hinge error before a tendon failed [rad]
+        self.limp: int | None = None  # the segment found not following (index), made limp for the hold
         self.speed_floor = K_SIGMA * noise_left(faults.sensor_noise, controller.loop.rate,
                                                 controller.tracking.velocity_cutoff)[1]
         self.monitor = ContactMonitor(self.m)
         self.reference = Reference(scenario, controller.step, make_solver(controller.solver))
         self.h = 1.0 / controller.loop.rate
         tracking = replace(controller.tracking, integral_time=0.0)  # the ideal robot: no integral action
-        if self.faulty:  # the declared delay derates the bandwidth
-            tracking = replace(controller.tracking, bandwidth=derated_bandwidth(controller.tracking.bandwidth,
-                                                                               faults.delay, self.h))
+        if self.faulty:  # the velocity estimate and the declared delay derate the bandwidth
+            tracking = replace(controller.tracking, bandwidth=derated_bandwidth(
+                controller.tracking.bandwidth, faults.delay, self.h, controller.tracking.velocity_cutoff))
         self.tracker = Tracker(self.m, scenario.robot, tracking, self.h)
         self.substeps = max(1, round(self.h / self.m.opt.timestep))
         self.traj = Trajectory()
@@ -336,9 +337,12 @@ class _Loop:
         """Why the run must stop now for a fault, or ``""``."""
         lp, t = self.ctl.loop, seen.t
         if self.faulty and settled:
-            off = np.abs(self.estimator.error)
+            off = np.abs(seen.y - self.reference.q)
             j = int(np.argmax(off))
+            if self.actuation.failed_at is None:
+                self.following = max(self.following, float(off[j]))
             if off[j] > self.follow_limit:
+                self.limp = j
                 return (f"fault: segment {j + 1} is not following its command (tendon failure?) at t = {t:.3f} s: "
                         f"hinge_{j + 1} is {off[j]:.3f} rad off the reference (limit {self.follow_limit:.3f} rad)")
         if seen.share > lp.fault_error and settled:
@@ -403,16 +407,26 @@ class _Loop:
                 "rest_length_offsets": self.springs.rest_length.tolist(), "delay_steps": act.steps,
                 "margin": self.margin, "velocity_cutoff": self.ctl.tracking.velocity_cutoff,
                 "bandwidth": self.tracker.settings.bandwidth, "follow_limit": self.follow_limit,
+                "max_hinge_error": self.following, "limp_segment": None if self.limp is None else self.limp + 1,
                 "failed_at": act.failed_at, "stopped_after_failure": None if act.failed_at is None else
                 stopped - act.failed_at, "contacts_after_failure": None if after is None else after[0],
                 "self_contacts_after_failure": None if after is None else after[1]}
 
     def hold(self) -> None:
-        """Hold the reference for ``hold_time`` with the tracker on, still counting contacts."""
+        """Hold the reference for ``hold_time`` with the tracker on, still counting contacts.
+
+        A segment found not following its command (:meth:`fault`) is made limp instead: both its
+        rest lengths at the longest (no tension), so that the spring left to it cannot swing its
+        hinge to the limit and the distal body with it; the other hinges hold the reference.
+        """
         self.reference.hold()
+        slack = self.m.actuator_ctrlrange[:, 1]
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             y, v_seen, _ = self.sense(self.d.qpos.copy(), self.d.qvel.copy())
             self.command(y, v_seen)
+            if self.limp is not None:
+                pair = slice(2 * self.limp, 2 * self.limp + 2)
+                self.command_u[pair] = slack[pair]
             self.physics(self.substeps)
 
 

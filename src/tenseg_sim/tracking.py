@@ -36,30 +36,66 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import brentq
 
 from tenseg_sim import statics
 from tenseg_sim.scenario import Robot
 from tenseg_sim.settings import TrackingSettings
 
 
-#: Phase margin the tracker keeps against a known actuation delay [rad] (45 deg).
-PHASE_MARGIN = np.pi / 4
+#: Phase margin the tracker keeps with its velocity estimate and the declared delay [rad] (30 deg).
+PHASE_MARGIN = np.radians(30.0)
 
 
-def derated_bandwidth(bandwidth: float, delay: float, period: float) -> float:
-    """The bandwidth [rad/s] that keeps :data:`PHASE_MARGIN` with an actuation delay ``delay`` [s].
+def phase_margin(bandwidth: float, delay: float, period: float, cutoff: float) -> float:
+    """Phase margin [rad] of the tracking loop when the velocity is estimated and the commands are late.
 
-    The error dynamics ``e'' + 2 w e' + w^2 e`` of the computed-torque law cross over at
-    ``omega_c = sqrt(2 + sqrt(5)) w = 2.06 w`` with 76 deg of phase margin; a delay ``T`` (the
-    actuation delay plus half the control ``period`` of the zero-order hold) costs ``omega_c T``
-    of it, so 45 deg are left for ``w <= (76 deg - 45 deg) / (2.06 T) = 0.266 / T`` (10.6 rad/s at
-    20 ms, 5.9 rad/s at 40 ms; the default 12 rad/s is kept up to 17 ms).
+    With a perfect model the computed-torque law leaves the error dynamics of a double integrator
+    under the loop gain::
+
+        L(s) = exp(-s T) (w^2 + 2 w s F(s)) / s^2,    T = delay + period / 2,
+        F(s) = exp(-s period / 2) / (1 + s / (2 pi f_c)),
+
+    ``T`` the actuation delay plus the zero-order hold of the control period, ``F`` the velocity
+    estimate of :mod:`tenseg_sim.estimation` (a backward difference lags half a period, the
+    low-pass of cutoff ``f_c`` its own). The margin is ``arg(w^2 + 2 w j omega_c F) - omega_c T`` at
+    the crossover ``|L(j omega_c)| = 1``: 76 deg with the exact velocity and no delay; 29 deg at
+    12 rad/s with the 5 Hz estimate; 1.5 deg with a 20 ms delay on top. The springs' own
+    stiffness acts undelayed and adds margin the model leaves out.
+
+    Args:
+        bandwidth: The tracker's ``w`` [rad/s].
+        delay: Actuation delay [s].
+        period: Control period ``h`` [s].
+        cutoff: Cutoff ``f_c`` of the velocity filter [Hz].
     """
-    if delay <= 0:
+    tau = 1.0 / (2.0 * np.pi * cutoff)
+
+    def numerator(omega: float) -> complex:
+        return bandwidth ** 2 + 2j * bandwidth * omega * np.exp(-0.5j * omega * period) / (1.0 + 1j * omega * tau)
+
+    crossover = brentq(lambda omega: abs(numerator(omega)) - omega ** 2, 1e-3 * bandwidth, 1e3 * bandwidth)
+    return float(np.angle(numerator(crossover)) - crossover * (delay + 0.5 * period))
+
+
+def derated_bandwidth(bandwidth: float, delay: float, period: float, cutoff: float) -> float:
+    """The largest ``w <= bandwidth`` [rad/s] that keeps :data:`PHASE_MARGIN` (:func:`phase_margin`).
+
+    With the 5 Hz estimate at 100 Hz: 11.5 rad/s without delay, 8.4 at 10 ms, 6.7 at 20 ms, 4.9
+    at 40 ms (the margin falls as ``w`` grows).
+
+    Args:
+        bandwidth: The preset's ``w`` [rad/s].
+        delay: Declared actuation delay [s].
+        period: Control period ``h`` [s].
+        cutoff: Cutoff of the velocity filter [Hz].
+    """
+    def excess(w: float) -> float:
+        return phase_margin(w, delay, period, cutoff) - PHASE_MARGIN
+
+    if excess(bandwidth) >= 0.0:
         return bandwidth
-    crossover = np.sqrt(2.0 + np.sqrt(5.0))
-    room = np.arctan(2.0 * crossover) - PHASE_MARGIN
-    return float(min(bandwidth, room / (crossover * (delay + 0.5 * period))))
+    return float(brentq(excess, 1e-3 * bandwidth, bandwidth, xtol=1e-6))
 
 
 class Tracker:
