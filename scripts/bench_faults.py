@@ -1,28 +1,32 @@
 """Faults and model mismatch: success and contacts against each fault's magnitude.
 
-    python scripts/bench_faults.py [--out docs/faults] [--controllers global,paper] [--seeds 0:29]
-                                   [--workers 2] [--json FILE]
+    python scripts/bench_faults.py [--out docs/faults] [--controllers global] [--seeds 0:29]
+                                   [--levels all|targets] [--workers 1]
 
-Scenarios: the shipped ones (default, narrow-gap, free, curl) and the ``random`` generator's
-seeds (n = 10, 5 obstacles). Each fault is swept alone, the others off, and all four together at
-the same fraction of their targets (0.5, 1 and 2 times: +-20 % stiffness spread, 1 mm rest-length
-error, 2 mrad noise, 20 ms delay):
+Scenarios: the shipped ones (default, narrow-gap, free, curl: every one is a task) and the
+``random`` generator's seeds (n = 10, 5 obstacles). Each fault is swept alone, the others off
+(``--levels targets``: at its target magnitude only), and all four together at a fraction of
+their targets (+-20 % per-spring stiffness spread, 1 mm rest-length error, 2 mrad noise, 20 ms
+delay):
 
 * ``none``: no ``[faults]`` table (the ideal robot; the controller reads MuJoCo's exact state);
 * ``zero``: ``sensor_noise = 1e-9`` rad, i.e. the controller for an uncertain robot (estimator,
-  integral action, start-up settle, failure detection) on the ideal robot;
-* ``stiffness_spread``, ``rest_length_error`` [m], ``sensor_noise`` [rad], ``delay`` [s], ``combined``;
+  integral action, derated bandwidth, start-up settle, failure detection) on the ideal robot;
+* ``stiffness_spread``, ``rest_length_error`` [m], ``sensor_noise`` [rad], ``delay`` [s], ``combined``
+  (the fraction of the targets);
 * ``broken``: the left spring of segment 1, n/2 or n breaks at t = 2 s; ``stuck``: that of
-  segment n/2 sticks at t = 2 s.
+  segment n/2 keeps its rest length from t = 2 s (``--levels all`` only).
 
-Every episode runs through the sweep machinery (:func:`tenseg_sim.sweep.run_episode`) on a pool of
-``--workers`` processes; rows are appended to ``OUT/results.jsonl`` as they finish, so a killed run
-resumes where it stopped. Prints the tables and writes ``OUT/faults.png`` (success with Wilson 95 %
-bands and episodes with contacts, against each magnitude).
+Episodes run through the sweep machinery (:func:`tenseg_sim.sweep.run_episode`); rows are appended
+to ``OUT/results.jsonl`` as they finish, so a killed run resumes where it stopped. Prints the
+tables and writes ``OUT/summary.csv``, ``OUT/failures.csv``, ``OUT/summary.json`` and
+``OUT/faults.png`` (success with Wilson 95 % bands, and episodes with contacts, against each
+magnitude).
 """
 
 import argparse
 import collections
+import csv
 import json
 import re
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -37,29 +41,30 @@ from tenseg_sim.stats import rate, wilson  # noqa: E402
 from tenseg_sim.sweep import Episode, parse_range, run_episode  # noqa: E402
 
 SHIPPED = ("default", "narrow-gap", "free", "curl")
-#: Each swept fault: the key and its magnitudes (the target magnitude second).
+#: Each swept fault: its magnitudes (besides 0, the ``none`` case) and its target.
 AXES = {
-    "stiffness_spread": (0.1, 0.2, 0.4),
+    "stiffness_spread": (0.1, 0.2, 0.3),
     "rest_length_error": (0.0005, 0.001, 0.002),
     "sensor_noise": (0.001, 0.002, 0.004),
     "delay": (0.01, 0.02, 0.04),
 }
+TARGETS = {"stiffness_spread": 0.2, "rest_length_error": 0.001, "sensor_noise": 0.002, "delay": 0.02}
 #: Fractions of the targets of the combined sweep.
-COMBINED = (0.5, 1.0, 2.0)
-TARGETS = {key: values[1] for key, values in AXES.items()}
+COMBINED = (0.5, 1.0, 1.5)
 UNITS = {"stiffness_spread": ("", 1.0), "rest_length_error": ("mm", 1e3), "sensor_noise": ("mrad", 1e3),
          "delay": ("ms", 1e3), "combined": ("x targets", 1.0)}
 FAILURE_TIME = 2.0
+ORDER = ["none", "zero", *AXES, "combined"]
 
 
-def cases():
+def cases(levels):
     """``(axis, magnitude, overrides)`` of every fault setting."""
     yield "none", 0.0, ()
     yield "zero", 0.0, (("faults.sensor_noise", 1e-9),)
     for key, values in AXES.items():
-        for value in values:
+        for value in values if levels == "all" else (TARGETS[key],):
             yield key, value, ((f"faults.{key}", value),)
-    for frac in COMBINED:
+    for frac in COMBINED if levels == "all" else (1.0,):
         yield "combined", frac, tuple((f"faults.{k}", v * frac) for k, v in TARGETS.items())
 
 
@@ -72,35 +77,28 @@ def failures(n):
                                                              "time": FAILURE_TIME, "mode": "stuck"}),)
 
 
-def episodes(controllers, seeds):
-    """Every episode, with its axis and magnitude."""
-    bases = [(name, ()) for name in SHIPPED] + [("random", (("seed", s),)) for s in seeds]
-    for scenario, seed in bases:
-        n = 10 if scenario == "random" else _segments(scenario)
-        settings = list(cases()) + list(failures(n))
+def episodes(controllers, seeds, levels):
+    """Every ``(axis, magnitude, episode)``."""
+    from tenseg_sim.scenario import Scenario
+
+    bases = [(name, (), Scenario.load(name).robot.segments) for name in SHIPPED]
+    bases += [("random", (("seed", s),), 10) for s in seeds]
+    for scenario, seed, n in bases:
+        settings = list(cases(levels)) + (list(failures(n)) if levels == "all" else [])
         for c in controllers:
             for axis, magnitude, sets in settings:
                 yield axis, magnitude, Episode(scenario, (("controller", c), *sets, *seed))
 
 
-def _segments(name):
-    from tenseg_sim.scenario import Scenario
-
-    return Scenario.load(name).robot.segments
-
-
 def _run(job):
     axis, magnitude, ep = job
-    return {"axis": axis, "magnitude": magnitude, "scenario_id": _label(ep), **run_episode(ep)}
-
-
-def _label(ep):
     params = dict(ep.params)
-    return f"{ep.scenario}-s{params['seed']}" if "seed" in params else ep.scenario
+    label = f"{ep.scenario}-s{params['seed']}" if "seed" in params else ep.scenario
+    return {"axis": axis, "magnitude": magnitude, "scenario_id": label, **run_episode(ep)}
 
 
 def run_all(jobs, out, workers):
-    """Run the episodes not yet in ``out``; returns every row."""
+    """Run the episodes not yet in ``out``; returns the rows of ``jobs``."""
     done = {}
     if out.exists():
         for line in out.read_text().splitlines():
@@ -108,26 +106,37 @@ def run_all(jobs, out, workers):
             done[row["episode"]] = row
     todo = [job for job in jobs if job[2].id not in done]
     print(f"{len(jobs)} episodes, {len(todo)} to run", flush=True)
-    with out.open("a") as f, ProcessPoolExecutor(max_workers=workers) as pool:
-        for k, fut in enumerate(as_completed([pool.submit(_run, job) for job in todo])):
-            row = fut.result()
+    with out.open("a") as f:
+        for k, row in enumerate(_results(todo, workers)):
             done[row["episode"]] = row
             f.write(json.dumps(row) + "\n")
             f.flush()
-            if k % 20 == 0:
+            if k % 25 == 0:
                 print(f"  {k + 1}/{len(todo)}: {row['scenario_id']} {row['controller']} {row['axis']} "
                       f"{row['magnitude']:g}: {row['success']} {str(row['reason'])[:80]}", flush=True)
-    return list(done.values())
+    return [done[job[2].id] for job in jobs]
+
+
+def _results(todo, workers):
+    if workers <= 1:
+        yield from map(_run, todo)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for fut in as_completed([pool.submit(_run, job) for job in todo]):
+            yield fut.result()
 
 
 def reason_class(reason):
+    """A short class of a stop reason, for the tables."""
     reason = str(reason)
     if reason.startswith("fault: segment"):
         return "segment not following"
     if "did not settle" in reason:
         return "did not settle"
-    if "looks" in reason and "sensor error" in reason:
+    if "sensor error" in reason:
         return "off the goal (sensor)"
+    if reason.startswith("fault at"):
+        return "tracking fault"
     return re.sub(r"[\d.]+", "#", reason.split(" (")[0].split(":")[0].split(";")[0])
 
 
@@ -136,59 +145,91 @@ def _mag(axis, magnitude):
     return f"{magnitude * scale:g} {unit}".strip()
 
 
+def _group(rows, **keys):
+    return [r for r in rows if all(r[k] == v for k, v in keys.items())]
+
+
 def sweep_table(rows, controllers):
-    """Success, contacts and stop reasons per axis, magnitude and preset."""
-    print(f"\n{'fault':18} {'magnitude':>12} {'preset':7} {'success (95 % CI)':>34} {'contacts':>8} "
-          f"{'with':>4} {'median final [mm]':>17}  stops")
+    """Success, contacts, the largest hinge error and the stop reasons per fault, magnitude and preset."""
+    print(f"\n{'fault':18} {'magnitude':>11} {'preset':7} {'success (95 % CI)':>34} {'contacts':>8} {'with':>4} "
+          f"{'hinge err max [mrad]':>20}  stops")
     table = []
-    for axis in ["none", "zero", *AXES, "combined"]:
+    for axis in ORDER:
         for magnitude in sorted({r["magnitude"] for r in rows if r["axis"] == axis}):
             for c in controllers:
-                mine = [r for r in rows if r["axis"] == axis and r["magnitude"] == magnitude and r["controller"] == c]
+                mine = _group(rows, axis=axis, magnitude=magnitude, controller=c)
                 if not mine:
                     continue
                 ok = sum(bool(r["success"]) for r in mine)
                 contacts = sum(int(r.get("contacts") or 0) for r in mine)
                 touched = sum(1 for r in mine if r.get("contacts"))
-                finals = sorted(1e3 * r["final_error"] for r in mine if r.get("final_error") is not None)
-                median = finals[len(finals) // 2] if finals else float("nan")
+                hinge = max((r["faults"]["max_hinge_error"] for r in mine if isinstance(r.get("faults"), dict)),
+                            default=None)
                 stops = collections.Counter(reason_class(r["reason"]) for r in mine if not r["success"])
-                table.append({"axis": axis, "magnitude": magnitude, "controller": c, "episodes": len(mine),
-                              "successes": ok, "contacts": contacts, "episodes_with_contacts": touched,
-                              "median_final_error_mm": median, "stops": dict(stops)})
-                print(f"{axis:18} {_mag(axis, magnitude):>12} {c:7} {rate(ok, len(mine)):>34} {contacts:>8} "
-                      f"{touched:>4} {median:>17.2f}  {dict(stops.most_common(3))}")
+                lo, hi = wilson(ok, len(mine))
+                table.append({"fault": axis, "magnitude": magnitude, "controller": c, "episodes": len(mine),
+                              "successes": ok, "success_low": lo, "success_high": hi, "contacts": contacts,
+                              "episodes_with_contacts": touched, "max_hinge_error_rad": hinge,
+                              "stops": json.dumps(dict(stops.most_common()))})
+                hinge_text = "" if hinge is None else f"{1e3 * hinge:.1f}"
+                print(f"{axis:18} {_mag(axis, magnitude):>11} {c:7} {rate(ok, len(mine)):>34} {contacts:>8} "
+                      f"{touched:>4} {hinge_text:>20}  {dict(stops.most_common(3))}")
     return table
+
+
+def drops(table, controllers):
+    """Per fault and preset: the first magnitude with fewer successes than ``none``, and the first whose
+    95 % interval lies wholly below the rate of ``none``."""
+    print("\nwhere success begins to drop (against no faults):")
+    found = []
+    for c in controllers:
+        base = next(r for r in table if r["fault"] == "none" and r["controller"] == c)
+        share = base["successes"] / base["episodes"]
+        for axis in [*AXES, "combined"]:
+            pts = sorted(_group(table, fault=axis, controller=c), key=lambda r: r["magnitude"])
+            fewer = next((r["magnitude"] for r in pts if r["successes"] < base["successes"]), None)
+            below = next((r["magnitude"] for r in pts if r["success_high"] < share), None)
+            found.append({"fault": axis, "controller": c, "first_fewer": fewer, "first_significant": below})
+            print(f"  {c:7} {axis:18} fewer successes from {_from(axis, fewer):>22}; significantly fewer from "
+                  f"{_from(axis, below)}")
+    return found
+
+
+def _from(axis, magnitude):
+    return "none up to the largest" if magnitude is None else _mag(axis, magnitude)
 
 
 def failure_table(rows, controllers):
     """Detection, naming, time to stop and contacts after the failure, per mode and segment position."""
-    print(f"\n{'failure':8} {'segment':>8} {'preset':7} {'episodes':>8} {'failed':>6} {'named':>6} "
+    print(f"\n{'failure':8} {'segment':>7} {'preset':7} {'episodes':>8} {'failed':>6} {'named':>5} {'other':>5} "
           f"{'stop max [s]':>12} {'stop median [s]':>15} {'contacts after':>14} {'with':>4} {'success':>7}")
     table = []
     for mode in ("broken", "stuck"):
         for where in ("1", "n/2", "n"):
             for c in controllers:
-                mine = [r for r in rows if r["axis"] == mode and r["controller"] == c and _where(r) == where]
+                mine = [r for r in _group(rows, axis=mode, controller=c) if _where(r) == where]
                 if not mine:
                     continue
-                report = [r["faults"] for r in mine if isinstance(r.get("faults"), dict)]
-                failed = [f for f in report if f.get("failed_at") is not None]
-                named = sum(1 for r in mine if str(r["reason"]).startswith(f"fault: segment {int(r['magnitude'])} "))
-                stops = sorted(f["stopped_after_failure"] for f in failed)
-                after = sum(int(f["contacts_after_failure"] or 0) for f in failed)
-                touched = sum(1 for f in failed if f["contacts_after_failure"])
+                hit = [r for r in mine if r["faults"]["failed_at"] is not None]
+                named = sum(1 for r in hit if str(r["reason"]).startswith(f"fault: segment {int(r['magnitude'])} "))
+                other = sum(1 for r in hit if reason_class(r["reason"]) == "segment not following") - named
+                stops = sorted(r["faults"]["stopped_after_failure"] for r in hit)
+                after = sum(int(r["faults"]["contacts_after_failure"] or 0) for r in hit)
+                touched = sum(1 for r in hit if r["faults"]["contacts_after_failure"])
                 ok = sum(bool(r["success"]) for r in mine)
-                row = {"mode": mode, "segment": where, "controller": c, "episodes": len(mine), "failed": len(failed),
-                       "named": named, "stop_max_s": max(stops, default=None),
+                row = {"mode": mode, "segment": where, "controller": c, "episodes": len(mine), "failed": len(hit),
+                       "named": named, "named_other": other, "stop_max_s": max(stops, default=None),
                        "stop_median_s": stops[len(stops) // 2] if stops else None,
                        "contacts_after_failure": after, "episodes_with_contacts_after": touched, "successes": ok}
                 table.append(row)
-                fmt = (lambda v: "n/a" if v is None else f"{v:.3f}")
-                print(f"{mode:8} {where:>8} {c:7} {len(mine):>8} {len(failed):>6} {named:>6} "
-                      f"{fmt(row['stop_max_s']):>12} {fmt(row['stop_median_s']):>15} {after:>14} {touched:>4} "
+                print(f"{mode:8} {where:>7} {c:7} {len(mine):>8} {len(hit):>6} {named:>5} {other:>5} "
+                      f"{_num(row['stop_max_s']):>12} {_num(row['stop_median_s']):>15} {after:>14} {touched:>4} "
                       f"{ok:>7}")
     return table
+
+
+def _num(value):
+    return "n/a" if value is None else f"{value:.3f}"
 
 
 def _where(row):
@@ -198,57 +239,65 @@ def _where(row):
 
 def figure(table, controllers, out):
     """Success (Wilson 95 % bands) and episodes with contacts against each magnitude, a column per fault."""
-    axes_names = [*AXES, "combined"]
-    fig, ax = plt.subplots(2, len(axes_names), figsize=(3.2 * len(axes_names), 6), dpi=110, sharey="row")
-    for col, axis in enumerate(axes_names):
+    names = [*AXES, "combined"]
+    fig, ax = plt.subplots(2, len(names), figsize=(3.2 * len(names), 6), dpi=110, sharey="row")
+    for col, axis in enumerate(names):
         unit, scale = UNITS[axis]
         for c in controllers:
-            pts = sorted([r for r in table if r["controller"] == c and r["axis"] in (axis, "none")
-                          and (r["axis"] == axis or True)], key=lambda r: (r["magnitude"], r["axis"] != "none"))
-            pts = [r for r in pts if r["axis"] == axis or r["axis"] == "none"]
+            pts = sorted((r for r in table if r["controller"] == c and r["fault"] in (axis, "none")),
+                         key=lambda r: r["magnitude"])
             x = [r["magnitude"] * scale for r in pts]
-            p = [r["successes"] / r["episodes"] for r in pts]
-            lo, hi = zip(*(wilson(r["successes"], r["episodes"]) for r in pts), strict=True)
-            line, = ax[0, col].plot(x, p, "o-", ms=3, label=c)
-            ax[0, col].fill_between(x, lo, hi, color=line.get_color(), alpha=0.15)
-            ax[1, col].plot(x, [r["episodes_with_contacts"] for r in pts], "o-", ms=3, color=line.get_color(),
-                            label=c)
+            line, = ax[0, col].plot(x, [r["successes"] / r["episodes"] for r in pts], "o-", ms=3, label=c)
+            ax[0, col].fill_between(x, [r["success_low"] for r in pts], [r["success_high"] for r in pts],
+                                    color=line.get_color(), alpha=0.15)
+            ax[1, col].plot(x, [r["episodes_with_contacts"] for r in pts], "o-", ms=3, color=line.get_color())
         target = 1.0 if axis == "combined" else TARGETS[axis] * scale
         for row in (0, 1):
             ax[row, col].axvline(target, color="0.5", ls=":", lw=0.8)
             ax[row, col].grid(alpha=0.3)
-        ax[1, col].set_xlabel(f"{axis.replace('_', ' ')}" + (f" [{unit}]" if unit else ""))
+        ax[1, col].set_xlabel(axis.replace("_", " ") + (f" [{unit}]" if unit else ""))
     ax[0, 0].set_ylabel("success rate (95 % Wilson band)")
     ax[1, 0].set_ylabel("episodes with contacts")
     ax[0, 0].set_ylim(-0.02, 1.02)
+    ax[1, 0].set_ylim(-0.5, max(3, max(r["episodes_with_contacts"] for r in table) + 1))
     ax[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{table[0]['episodes']} scenarios per point; dotted: the target magnitude", fontsize=9)
+    fig.suptitle(f"{table[0]['episodes']} scenarios per point (4 shipped, the rest random); dotted: the target "
+                 "magnitude; 0: no faults", fontsize=9)
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
 
 
+def write_csv(rows, path):
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/faults")
-    ap.add_argument("--controllers", default="global,paper")
+    ap.add_argument("--controllers", default="global")
     ap.add_argument("--seeds", default="0:29")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--json")
+    ap.add_argument("--levels", choices=("all", "targets"), default="all")
+    ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     controllers = args.controllers.split(",")
-    jobs = list(episodes(controllers, parse_range(args.seeds, "--seeds", integer=True)))
+    jobs = list(episodes(controllers, parse_range(args.seeds, "--seeds", integer=True), args.levels))
     rows = run_all(jobs, out / "results.jsonl", args.workers)
-    wanted = {job[2].id for job in jobs}
-    rows = [r for r in rows if r["episode"] in wanted]
-    table = sweep_table(rows, controllers)
+    table = sweep_table([r for r in rows if r["axis"] in ORDER], controllers)
+    found = drops(table, controllers)
     fails = failure_table(rows, controllers)
+    write_csv(table, out / "summary.csv")
+    if fails:
+        write_csv(fails, out / "failures.csv")
+    (out / "summary.json").write_text(json.dumps({"sweep": table, "drops": found, "failures": fails}, indent=1)
+                                      + "\n")
     figure(table, controllers, out / "faults.png")
-    print(f"\nwrote {out / 'results.jsonl'} and {out / 'faults.png'}")
-    if args.json:
-        Path(args.json).write_text(json.dumps({"sweep": table, "failures": fails}, indent=1) + "\n")
+    print(f"\nwrote {out}/results.jsonl, summary.csv, failures.csv, summary.json and faults.png")
 
 
 if __name__ == "__main__":

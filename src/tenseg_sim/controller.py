@@ -167,7 +167,7 @@ class Controller:
                                  "limits.<name>.*")
 
     def with_margin(self, extra: float) -> Controller:
-        """A copy keeping ``extra`` [m] more clearance: every limit's ``margin``, the planner's and the motion planner's.
+        """A copy keeping ``extra`` [m] more clearance: every limit's margin, the planner's and the motion planner's.
 
         Used for the clearance that sensor noise, bias and delay cost
         (:func:`tenseg_sim.estimation.uncertainty_margin`).

@@ -194,8 +194,11 @@ class FaultSettings:
                                                             f"{self.rest_length_error!r}")
 
     def draw(self, segments: int) -> SpringFaults:
-        """The per-spring factors and offsets of this seed (independent streams, so one magnitude's draws
-        are the same unit draws scaled whatever the others are)."""
+        """The per-spring factors and offsets of this seed.
+
+        The two draw from independent streams, so one magnitude's draws are the same unit draws
+        scaled, whatever the other magnitudes are.
+        """
         stiff, rest = (np.random.default_rng([self.seed, stream]) for stream in (0, 1))
         factors = self.stiffness_scale * (1.0 + self.stiffness_spread * stiff.uniform(-1.0, 1.0, 2 * segments))
         return SpringFaults(factors, self.rest_length_error * rest.uniform(-1.0, 1.0, 2 * segments))

@@ -296,8 +296,10 @@ class _Loop:
         return status, ee_error
 
     def command(self, q: NDArray, v: NDArray) -> None:
-        """Rest lengths that make the body, seen at ``(q, v)``, track the reference (they reach the springs
-        through :class:`~tenseg_sim.faults.Actuation`)."""
+        """Rest lengths that make the body, seen at ``(q, v)``, track the reference.
+
+        They reach the springs through :class:`~tenseg_sim.faults.Actuation`.
+        """
         ref = self.reference
         ctrl, saturated = self.tracker.command(q, v, ref.q - ref.dq, ref.dq / self.h)
         self.command_u = ctrl
@@ -470,7 +472,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     lp.hold()
     q_end, v_end = lp.d.qpos.copy(), lp.d.qvel.copy()
     ee_end = kinematics.forward(q_end, scenario.robot.b)[1]
-    lp.record(q_end, v_end, ee_end, lp.deviation(q_end)[0])
+    lp.record(q_end, v_end, ee_end, lp.deviation(q_end)[0], seen=lp.sense(q_end, v_end)[:2])
     tr = lp.traj.arrays()
     mon = lp.monitor
     touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [f"{mon.self_contacts} self-contacts"] * bool(

@@ -42,7 +42,6 @@ from tenseg_sim import statics
 from tenseg_sim.scenario import Robot
 from tenseg_sim.settings import TrackingSettings
 
-
 #: Phase margin the tracker keeps with its velocity estimate and the declared delay [rad] (30 deg).
 PHASE_MARGIN = np.radians(30.0)
 

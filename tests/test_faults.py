@@ -1,0 +1,361 @@
+"""Faults and model mismatch (``[faults]``): each fault reaches the simulation, the loop copes or stops safely.
+
+References are independent of the code under test: the statics' torque balance for the settled
+angle of mismatched springs, the undelayed response for the delay, a re-implementation of the
+documented filter for the velocity estimate, Monte Carlo of the filtered noise against the exact
+body displacement for the margin, and the closed form of the nominal phase margin.
+"""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from tenseg_sim import body, cli, estimation, model, simulation, statics
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.faults import Actuation, FaultSettings, apply_springs
+from tenseg_sim.overrides import override_scenario
+from tenseg_sim.random_scenario import random_scenario
+from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.sweep import SweepSpec, read_results, sweep
+from tenseg_sim.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
+
+A, B, K, P = 0.03, 0.05, 2000.0, 20.0
+#: A short task (5 segments, 2 obstacles; 2.3 s simulated) for the closed-loop tests.
+SMALL = random_scenario(5, 2, 0)
+
+
+def faulty(scenario, **faults):
+    """``scenario`` with the ``[faults]`` fields given (dotted overrides, validated)."""
+    for key, value in faults.items():
+        scenario = override_scenario(scenario, f"faults.{key}", value)
+    return scenario
+
+
+def settle(scenario, q0, u, seconds=6.0):
+    """MuJoCo's settled angles of the scenario's springs (faults applied) under the fixed commands ``u``."""
+    spec = model.build(scenario)
+    apply_springs(spec, scenario.robot.stiffness, scenario.faults.draw(scenario.robot.segments))
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    d.qpos[:], d.ctrl[:] = q0, u
+    while d.time < seconds:
+        mujoco.mj_step(m, d)
+    return d.qpos.copy()
+
+
+@pytest.mark.parametrize("faults", [{"stiffness_spread": 0.3, "seed": 4}, {"rest_length_error": 0.002, "seed": 7},
+                                    {"stiffness_scale": 1.3, "stiffness_spread": 0.2, "rest_length_error": 0.001}])
+def test_per_spring_stiffness_and_rest_length_errors_move_the_settled_angle_as_statics_predicts(faults):
+    robot = Robot(4, A, B, K, P, damping_ratio=1.0)
+    sc = faulty(Scenario.for_robot(robot), **faults)
+    q0 = np.array([0.3, -0.2, 0.1, 0.0])
+    cmd = statics.inverse(q0, A, B, K, P)
+    springs = sc.faults.draw(4)
+    k = K * springs.stiffness
+    predicted = statics.forward(cmd.left + springs.rest_length[0::2], cmd.right + springs.rest_length[1::2], A, B,
+                                k[0::2], k_right=k[1::2])
+    settled = settle(sc, q0, cmd.interleaved())
+    assert np.abs(predicted - q0).max() > 0.02  # the fault moves the hinges ...
+    np.testing.assert_allclose(settled, predicted, atol=np.radians(0.05))  # ... by what statics predicts
+
+
+def test_a_uniform_stiffness_scale_leaves_the_settled_angle_where_it_was():
+    robot = Robot(4, A, B, K, P, damping_ratio=1.0)
+    sc = faulty(Scenario.for_robot(robot), stiffness_scale=1.5)
+    q0 = np.array([0.3, -0.2, 0.1, 0.0])
+    cmd = statics.inverse(q0, A, B, K, P)
+    assert sc.faults.draw(4).stiffness == pytest.approx(np.full(8, 1.5))
+    np.testing.assert_allclose(settle(sc, q0, cmd.interleaved()), q0, atol=np.radians(0.05))
+
+
+def step_response(delay):
+    """Hinge angles at every physics step when the command steps at 0.1 s, through :class:`Actuation`."""
+    sc = faulty(Scenario.for_robot(Robot(2, A, B, K, P, damping_ratio=1.0)), delay=delay)
+    m = model.compile_model(sc)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    act = Actuation(m, d, sc.faults)
+    start, step = d.ctrl.copy(), statics.inverse([0.3, -0.2], A, B, K, P).interleaved()
+    out = []
+    while d.time < 0.6:
+        act.apply(start if d.time < 0.1 - 1e-9 else step)
+        mujoco.mj_step(m, d)
+        out.append(d.qpos.copy())
+    return np.array(out), m.opt.timestep
+
+
+def test_a_delay_shifts_the_response_by_the_delay():
+    on_time, dt = step_response(0.0)
+    late, _ = step_response(0.04)
+    shift = round(0.04 / dt)
+    assert np.abs(on_time[-1]).max() > 0.15  # the step moves the hinges
+    assert np.abs(late[:shift + 100] - on_time[0]).max() < 1e-12  # nothing happens for 0.1 s + delay
+    np.testing.assert_allclose(late[shift:], on_time[:-shift], atol=1e-9)
+
+
+class Spy:
+    """Records what the loop commands: the state it saw and the rest lengths it sent."""
+
+    def __init__(self, monkeypatch):
+        self.seen, self.sent = [], []
+        original = simulation._Loop.command
+
+        def command(loop, q, v):
+            original(loop, q, v)
+            self.seen.append((q.copy(), v.copy()))
+            self.sent.append(loop.command_u.copy())
+
+        monkeypatch.setattr(simulation._Loop, "command", command)
+
+
+def test_the_delay_of_the_scenario_delays_the_commands_of_the_closed_loop(monkeypatch):
+    spy = Spy(monkeypatch)
+    result = simulation.run(faulty(SMALL, delay=0.02))
+    u = result.trajectory.arrays()["u"][:-1]  # the last row is the state after the hold
+    periods = 2  # 20 ms at 100 Hz
+    assert result.metrics["faults"]["delay_steps"] == 20
+    assert result.metrics["success"], result.metrics["reason"]
+    # the record of step k holds the command in force: that of step k - 1 without delay, k - 1 - 2 with it
+    np.testing.assert_allclose(u[1 + periods:], np.array(spy.sent[:len(u) - 1 - periods]), atol=0)
+    assert np.abs(u[1 + periods:] - np.array(spy.sent[periods:len(u) - 1])).max() > 1e-6
+
+
+def test_sensor_noise_and_bias_reach_the_controller_and_velocities_come_from_the_measurements(monkeypatch):
+    spy = Spy(monkeypatch)
+    result = simulation.run(faulty(SMALL, sensor_noise=0.002, sensor_bias=0.001, seed=3))
+    tr, m = result.trajectory.arrays(), result.metrics
+    assert m["faults"]["settings"]["sensor_noise"] == 0.002 and m["faults"]["settings"]["seed"] == 3
+    error = tr["q_measured"] - tr["q"]
+    assert np.mean(error) == pytest.approx(0.001, abs=2e-4)
+    assert np.std(error) == pytest.approx(0.002, rel=0.1)
+    # the loop commands from what it measured and estimated, not from MuJoCo's state; the last two rows
+    # are the loop's last (the run ended, nothing commanded) and the state after the hold
+    rows = len(tr["t"]) - 1
+    np.testing.assert_array_equal(np.array([s[0] for s in spy.seen[:rows - 1]]), tr["q_measured"][:rows - 1])
+    np.testing.assert_array_equal(np.array([s[1] for s in spy.seen[:rows - 1]]), tr["qdot_estimated"][:rows - 1])
+    # the velocity is the documented filter of the measured angles' differences ...
+    h, alpha = 0.01, np.exp(-2.0 * np.pi * 5.0 * 0.01)
+    v = np.zeros((rows, SMALL.robot.segments))
+    for k in range(1, rows):
+        v[k] = alpha * v[k - 1] + (1.0 - alpha) * (tr["q_measured"][k] - tr["q_measured"][k - 1]) / h
+    np.testing.assert_allclose(tr["qdot_estimated"][:rows], v, atol=1e-9)
+    # ... which is not MuJoCo's qvel
+    assert np.abs(tr["qdot_estimated"] - tr["qdot"]).max() > 0.05
+
+
+def test_the_noise_margin_covers_the_filtered_noise_of_the_exact_body_and_the_bias_margin_bounds_the_bias():
+    robot, sigma, rate, cutoff = Robot(10, A, B), 0.002, 100.0, 5.0
+    margin = estimation.uncertainty_margin(sigma, 0.0, 0.0, robot, rate, cutoff, np.inf)
+    alpha, rng, q = estimation.smoothing(rate, cutoff), np.random.default_rng(0), np.full(10, 0.1)
+    eps, moved = np.zeros(10), []
+    for k in range(4000):
+        eps = alpha * eps + (1.0 - alpha) * sigma * rng.standard_normal(10)
+        if k >= 100:
+            moved.append(body.displacements(q + eps, q, A, B).max())
+    assert np.mean(np.array(moved) > margin) < 0.01
+    assert np.std(np.array(moved)) > 0  # the Monte Carlo is not degenerate
+    bias_margin = estimation.uncertainty_margin(0.0, 0.002, 0.0, robot, rate, cutoff, np.inf)
+    assert body.displacements(q + 0.002, q, A, B).max() <= bias_margin
+    delay_margin = estimation.uncertainty_margin(0.0, 0.0, 0.02, robot, rate, cutoff, 0.002)
+    assert delay_margin == pytest.approx(2 * 0.002)  # two reference steps of at most 2 mm
+
+
+def test_the_declared_noise_and_delay_raise_every_margin_the_loop_keeps():
+    result = simulation.run(faulty(SMALL, sensor_noise=0.002, delay=0.02))
+    m = result.metrics
+    extra = m["faults"]["margin"]
+    expected = estimation.uncertainty_margin(0.002, 0.0, 0.02, SMALL.robot, 100.0, 5.0, 0.002)
+    assert extra == pytest.approx(expected) and extra > 0.005
+    preset = m["controller_preset"]
+    assert preset["limits"]["obstacle_clearance"]["margin"] == pytest.approx(0.01 + extra)
+    assert preset["planner"]["margin"] == pytest.approx(0.01 + extra)
+    assert m["min_reference_clearance"] >= 0.01 + extra - 1e-9
+    assert m["contacts"] == 0 and m["success"], m["reason"]
+
+
+def test_the_bandwidth_is_derated_to_keep_the_phase_margin():
+    exact = phase_margin(12.0, 0.0, 0.0, 1e12)
+    crossover = 12.0 * np.sqrt(2.0 + np.sqrt(5.0))
+    assert exact == pytest.approx(np.arctan(2.0 * crossover / 12.0), abs=1e-6)  # 76 deg, closed form
+    for delay in (0.0, 0.01, 0.02, 0.04):
+        w = derated_bandwidth(12.0, delay, 0.01, 5.0)
+        assert w < 12.0
+        assert phase_margin(w, delay, 0.01, 5.0) == pytest.approx(PHASE_MARGIN, abs=1e-4)
+    assert derated_bandwidth(12.0, 0.04, 0.01, 5.0) < derated_bandwidth(12.0, 0.02, 0.01, 5.0)
+    assert derated_bandwidth(2.0, 0.0, 0.01, 5.0) == 2.0  # already within the margin
+
+
+@pytest.mark.parametrize(("segment", "side"), [(1, "left"), (3, "right"), (5, "left")])
+def test_a_broken_spring_is_detected_within_0_2_s_and_its_segment_named(segment, side):
+    failure = {"segment": segment, "side": side, "time": 1.0}
+    m = simulation.run(faulty(SMALL, tendon_failure=failure)).metrics
+    f = m["faults"]
+    assert not m["success"]
+    assert m["reason"].startswith(f"fault: segment {segment} is not following its command (tendon failure?)")
+    assert f["failed_at"] == pytest.approx(1.0, abs=1e-3)
+    assert 0.0 < f["stopped_after_failure"] <= 0.2
+    assert f["limp_segment"] == segment
+    assert f["contacts_after_failure"] is not None  # reported (a count, 0 here)
+
+
+def test_a_broken_spring_really_loses_its_tension():
+    sc = faulty(SMALL, tendon_failure={"segment": 2, "side": "right", "time": 1.0})
+    loop = simulation._Loop(sc, simulation.Controller.load("global"), None)
+    index = 2 * (2 - 1) + 1
+    assert loop.m.actuator_gainprm[index, 0] > 0
+    while loop.d.time < 1.0 + 1e-6:
+        loop.physics(1)
+    assert loop.actuation.failed_at == pytest.approx(1.0, abs=1e-3)
+    assert loop.m.actuator_gainprm[index, 0] == 0.0 and loop.d.actuator_force[index] == 0.0
+    assert loop.d.actuator_force[index - 1] < 0.0  # its partner still pulls
+
+
+def test_a_stuck_spring_keeps_its_rest_length():
+    sc = faulty(SMALL, tendon_failure={"segment": 3, "side": "left", "time": 0.5, "mode": "stuck"})
+    loop = simulation._Loop(sc, simulation.Controller.load("global"), None)
+    index = 2 * (3 - 1)
+    while loop.d.time < 0.5 + 1e-6:
+        loop.physics(1)
+    stuck = loop.d.ctrl[index]
+    loop.command_u = loop.command_u + 0.005
+    loop.physics(20)
+    assert loop.d.ctrl[index] == stuck and loop.d.ctrl[index + 1] == pytest.approx(loop.command_u[index + 1])
+
+
+def test_every_fault_at_its_target_together_keeps_the_run_clear_and_raises_no_false_alarm():
+    sc = faulty(Scenario.load("default"), stiffness_spread=0.2, rest_length_error=0.001, sensor_noise=0.002,
+                delay=0.02)
+    m = simulation.run(sc).metrics
+    assert m["success"], m["reason"]
+    assert m["contacts"] == 0 and m["self_contacts"] == 0
+    assert m["faults"]["max_hinge_error"] < m["faults"]["follow_limit"] / 2
+
+
+def test_a_bias_the_loop_cannot_see_fails_the_run_as_a_sensor_error():
+    m = simulation.run(faulty(SMALL, sensor_bias=0.01)).metrics
+    assert not m["success"]
+    assert "(sensor error)" in m["reason"], m["reason"]
+    assert m["final_error"] > m["controller_preset"]["loop"]["goal_tolerance"]
+
+
+def test_without_faults_the_loop_reads_the_exact_state():
+    result = simulation.run(SMALL)
+    tr = result.trajectory.arrays()
+    assert result.metrics["faults"] is None
+    np.testing.assert_array_equal(tr["q_measured"], tr["q"])
+    np.testing.assert_array_equal(tr["qdot_estimated"], tr["qdot"])
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("stiffness_scale", 0.0, "faults.stiffness_scale: must be > 0"),
+    ("stiffness_spread", 1.0, "faults.stiffness_spread: must be in [0, 1)"),
+    ("stiffness_spread", -0.1, "faults.stiffness_spread: must be >= 0"),
+    ("rest_length_error", -0.001, "faults.rest_length_error: must be >= 0"),
+    ("rest_length_error", 0.02, "faults.rest_length_error: must be below the stiffest spring's stretch"),
+    ("sensor_noise", 0.2, "faults.sensor_noise: must be within [0, 0.1] rad"),
+    ("sensor_noise", -0.001, "faults.sensor_noise: must be >= 0"),
+    ("sensor_bias", -0.2, "faults.sensor_bias: must be within [-0.1, 0.1] rad"),
+    ("delay", 1.5, "faults.delay: must be within [0, 1] s"),
+    ("delay", "soon", "faults.delay: must be a number"),
+    ("seed", -1, "faults.seed: must be >= 0"),
+    ("seed", 1.5, "faults.seed: must be an integer"),
+    ("stiffness_scale", 0.05, "faults.stiffness_scale: the softest spring"),
+    ("bogus", 1.0, "faults.bogus: unknown key in faults; allowed: delay, rest_length_error, seed"),
+    ("tendon_failure", {"segment": 0, "side": "left", "time": 1.0}, "faults.tendon_failure.segment: must be >= 1"),
+    ("tendon_failure", {"segment": 11, "side": "left", "time": 1.0},
+     "faults.tendon_failure.segment: must be in [1, 10] (robot.segments)"),
+    ("tendon_failure", {"segment": 2, "side": "up", "time": 1.0},
+     "faults.tendon_failure.side: unknown 'up'; allowed: left, right"),
+    ("tendon_failure", {"segment": 2, "side": "left", "time": -1.0}, "faults.tendon_failure.time: must be >= 0"),
+    ("tendon_failure", {"segment": 2, "side": "left", "time": 1.0, "mode": "cut"},
+     "faults.tendon_failure.mode: unknown 'cut'; allowed: broken, stuck"),
+    ("tendon_failure", {"segment": 2, "side": "left"}, "faults.tendon_failure.time: missing required key"),
+    ("tendon_failure.time", 2.0, "faults.tendon_failure.segment: missing required key"),
+])
+def test_bad_faults_name_the_field_and_the_allowed_range(key, value, message, tmp_path):
+    with pytest.raises(ScenarioError) as exc:
+        faulty(Scenario.load("free"), **{key: value})
+    assert message in str(exc.value)
+    if "." in key:
+        return
+    text = Scenario.load("free").to_toml() + "\n[faults]\n" + f"{key} = {_toml(value)}\n"
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as exc:
+        Scenario.load(str(path))
+    assert message in str(exc.value) and str(path) in str(exc.value)
+
+
+def _toml(value):
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    return json.dumps(value)
+
+
+def test_a_field_of_the_tendon_failure_can_be_overridden_alone():
+    sc = faulty(Scenario.load("free"), tendon_failure={"segment": 2, "side": "left", "time": 1.0})
+    sc = override_scenario(sc, "faults.tendon_failure.time", 2.5)
+    assert sc.faults.tendon_failure.time == 2.5 and sc.faults.tendon_failure.segment == 2
+
+
+def test_the_faults_table_round_trips_through_the_scenario_file(tmp_path):
+    sc = faulty(Scenario.load("free"), stiffness_spread=0.2, delay=0.01, seed=5,
+                tendon_failure={"segment": 2, "side": "right", "time": 1.5, "mode": "stuck"})
+    path = tmp_path / "sc.toml"
+    path.write_text(sc.to_toml())
+    assert Scenario.load(str(path)).faults == sc.faults
+    assert FaultSettings().active is False and FaultSettings(seed=3).active is False
+    assert sc.faults.active
+
+
+def test_the_fault_flags_of_the_cli_set_the_faults_table():
+    args = cli.parser().parse_args(["run", "free", "--out", "x", "--stiffness-spread", "0.2", "--rest-length-error",
+                                    "0.001", "--sensor-noise", "0.002", "--sensor-bias", "0.001", "--delay", "0.02",
+                                    "--tendon-failure", "3:right:1.5:stuck", "--fault-seed", "4",
+                                    "--set", "faults.delay=0.03"])
+    sc, _ = cli._inputs(args, "global")
+    f = sc.faults
+    assert (f.stiffness_spread, f.rest_length_error, f.sensor_noise, f.sensor_bias, f.seed) == (0.2, 0.001, 0.002,
+                                                                                               0.001, 4)
+    assert f.delay == 0.03  # --set wins
+    assert (f.tendon_failure.segment, f.tendon_failure.side, f.tendon_failure.time, f.tendon_failure.mode) == (
+        3, "right", 1.5, "stuck")
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--sensor-noise", "0.5"], "faults.sensor_noise: must be within [0, 0.1] rad"),
+    (["--stiffness-spread", "1"], "faults.stiffness_spread: must be in [0, 1)"),
+    (["--delay", "-0.01"], "faults.delay: must be >= 0"),
+    (["--tendon-failure", "3:left"], "--tendon-failure: must be SEGMENT:SIDE:TIME[:MODE]"),
+    (["--tendon-failure", "x:left:1"], "--tendon-failure: must be SEGMENT:SIDE:TIME[:MODE]"),
+    (["--tendon-failure", "12:left:1"], "faults.tendon_failure.segment: must be in [1, 10]"),
+    (["--set", "faults.sensor_bias=1"], "faults.sensor_bias: must be within [-0.1, 0.1] rad"),
+])
+def test_bad_fault_flags_are_one_line_errors_naming_the_field(flags, message, tmp_path, capsys):
+    assert cli.main(["run", "free", "--out", str(tmp_path / "run"), "--no-video", *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("tenseg-sim: error: ") and message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("faults.sensor_noise", 0.5, "faults.sensor_noise: must be within [0, 0.1] rad"),
+    ("faults.stiffness_spread", 2.0, "faults.stiffness_spread: must be in [0, 1)"),
+    ("faults.bogus", 1.0, "faults.bogus"),
+])
+def test_a_sweep_refuses_bad_fault_values_before_running(key, value, message, tmp_path):
+    spec = SweepSpec("free", vary=((key, (0.0 if key != "faults.bogus" else 1.0, value)),))
+    with pytest.raises(ScenarioError) as exc:
+        sweep(spec, tmp_path, progress=False)
+    assert message in str(exc.value)
+    assert not (tmp_path / "results.csv").exists()
+
+
+def test_a_sweep_varies_a_fault_and_records_it(tmp_path):
+    path = tmp_path / "spec.toml"
+    path.write_text('[base]\nscenario = "random"\nseeds = [0]\n[vary]\nsegments = [4]\n'
+                    '"faults.sensor_noise" = [0.0, 0.002]\n')
+    rows = read_results(sweep(SweepSpec.load(path), tmp_path / "out", progress=False))
+    assert [float(r["faults.sensor_noise"]) for r in rows] == [0.0, 0.002]
+    assert rows[0]["faults"] is None and rows[1]["faults"]["settings"]["sensor_noise"] == 0.002
