@@ -15,7 +15,7 @@ The ``[faults]`` table of a scenario (also ``--set faults.<key>=...`` and sweep 
 The controller keeps its nominal model: the statics and the tracker use the scenario's
 ``robot.stiffness`` and the commanded rest lengths, never the drawn values. What it is told is
 what a datasheet would tell it: the noise's standard deviation, a bound of the bias and the delay
-(:func:`safety_margin` turns them into clearance it keeps).
+(:func:`tenseg_sim.estimation.uncertainty_margin` turns them into clearance it keeps).
 
 The simulated springs (:func:`apply_springs`) are MuJoCo position actuators with gain
 ``s_i k`` and a bias ``s_i k e_i`` (force ``s_i k (u_i + e_i - L_i)``, tension only), so spring

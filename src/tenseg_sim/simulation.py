@@ -29,6 +29,30 @@ It succeeds when the reference has finished the path, the end effector is within
 ``goal_tolerance`` of the goal and every joint is slower than ``settle_speed``; otherwise it
 stops safely -- the reference held, the tracker still on -- on a fault, on no progress for
 ``stall_time``, on an infeasible step, or when the time budget is spent, and says why.
+
+**With faults** (a scenario's ``[faults]`` table, :mod:`tenseg_sim.faults`) the springs, the
+sensors and the actuation are not the model's, and the loop reads only the measured angles:
+
+* velocities and the pose the gate and the goal test see come from the measurements
+  (:class:`~tenseg_sim.estimation.Estimator`: differences through a low-pass filter), never from
+  MuJoCo's ``qvel``;
+* every margin (the step's limits, the planners') is raised by the clearance the declared noise,
+  bias and delay cost (:func:`~tenseg_sim.estimation.uncertainty_margin`), and the gate measures
+  the tracking error against the clearance less it;
+* the tracker's bandwidth is derated to keep its phase margin with the velocity estimate and the
+  declared delay (:func:`~tenseg_sim.tracking.derated_bandwidth`), with integral action for the
+  springs' mismatch;
+* the reference waits until the body has settled on the start pose (within ``stall_time``);
+* a hinge whose measured angle is farther than
+  :func:`~tenseg_sim.estimation.follow_limit` from its reference stops the run, naming the
+  segment (a failed tendon); for the hold that segment is made limp (both rest lengths at the
+  longest), so the spring left to it cannot swing the distal body into an obstacle;
+* success is judged on MuJoCo's state: an end effector that only looks within
+  ``goal_tolerance`` fails the run as a sensor error.
+
+``metrics.json`` records the faults applied (``faults``: the table, the drawn factors and offsets,
+the margin, the derated bandwidth, the follow limit, when a tendon failed, how long the stop took
+and the contacts after it).
 """
 
 from __future__ import annotations
@@ -220,11 +244,14 @@ class _Loop:
 
         Returns:
             ``(e, rho, k)``: the largest distance of a body point from the reference body [m],
-            ``rho = max_k e_k / min(margin, c_k)`` with ``c_k`` the clearance the reference leaves
-            link ``k`` (to the obstacles, and to the other links where the step has self rows),
-            and the link that attains it (for ``pinv``, which has no safety rows, ``c_k`` is ignored).
+            ``rho = max_k e_k / (min(margin, c_k) - B)`` with ``c_k`` the clearance the reference
+            leaves link ``k`` (to the obstacles, and to the other links where the step has self
+            rows) and ``B`` the clearance the declared faults cost (0 without faults; the margins
+            were raised by it), and the link that attains it (for ``pinv``, which has no safety
+            rows, ``c_k`` is ignored).
         """
-        r, ref, margin = self.sc.robot, self.reference, self.ctl.step.margin or 0.01
+        r, ref = self.sc.robot, self.reference
+        margin = self.ctl.step.margin or 0.01 + self.margin  # without obstacle rows the margin was not raised
         e = body.displacements(q, ref.q, r.a, r.b)
         room = np.full(e.size, margin)
         if ref.solver.safe:
