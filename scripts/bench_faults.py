@@ -19,9 +19,9 @@ delay):
 
 Episodes run through the sweep machinery (:func:`tenseg_sim.sweep.run_episode`); rows are appended
 to ``OUT/results.jsonl`` as they finish, so a killed run resumes where it stopped. Prints the
-tables and writes ``OUT/summary.csv``, ``OUT/failures.csv``, ``OUT/summary.json`` and
+tables and writes ``OUT/summary.csv``, ``OUT/failures.csv``, ``OUT/summary.json``, ``OUT/tables.md``,
 ``OUT/faults.png`` (success with Wilson 95 % bands, and episodes with contacts, against each
-magnitude).
+magnitude) and ``OUT/failures.png`` (time to the stop and contacts after each broken spring).
 """
 
 import argparse
@@ -43,10 +43,10 @@ from tenseg_sim.sweep import Episode, parse_range, run_episode  # noqa: E402
 SHIPPED = ("default", "narrow-gap", "free", "curl")
 #: Each swept fault: its magnitudes (besides 0, the ``none`` case) and its target.
 AXES = {
-    "stiffness_spread": (0.1, 0.2, 0.3),
-    "rest_length_error": (0.0005, 0.001, 0.002),
-    "sensor_noise": (0.001, 0.002, 0.004),
-    "delay": (0.01, 0.02, 0.04),
+    "stiffness_spread": (0.1, 0.2, 0.3, 0.5),
+    "rest_length_error": (0.0005, 0.001, 0.002, 0.004),
+    "sensor_noise": (0.001, 0.002, 0.003, 0.004),
+    "delay": (0.01, 0.02, 0.04, 0.08),
 }
 TARGETS = {"stiffness_spread": 0.2, "rest_length_error": 0.001, "sensor_noise": 0.002, "delay": 0.02}
 #: Fractions of the targets of the combined sweep.
@@ -268,6 +268,51 @@ def figure(table, controllers, out):
     plt.close(fig)
 
 
+def failure_figure(rows, controllers, out):
+    """Time from each broken spring to the stop, and the contacts after it, by the segment's position."""
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4), dpi=110)
+    places = ("1", "n/2", "n")
+    for offset, c in enumerate(controllers):
+        hit = [r for r in _group(rows, axis="broken", controller=c) if r["faults"]["failed_at"] is not None]
+        x = [places.index(_where(r)) + 0.15 * offset for r in hit]
+        ax[0].plot(x, [1e3 * r["faults"]["stopped_after_failure"] for r in hit], "o", ms=4, alpha=0.5, label=c)
+        ax[1].plot(x, [r["faults"]["contacts_after_failure"] for r in hit], "o", ms=4, alpha=0.5, label=c)
+    ax[0].axhline(200, color="C3", ls="--", lw=0.8, label="0.2 s")
+    ax[0].set_ylabel("failure to stop [ms]")
+    ax[1].set_ylabel("contacts after the failure [physics steps]")
+    for a in ax:
+        a.set_xticks(range(3), [f"segment {p}" for p in places])
+        a.grid(alpha=0.3)
+    ax[0].set_ylim(0, 220)
+    ax[1].set_ylim(bottom=-0.5)
+    ax[0].legend(fontsize=8)
+    fig.suptitle(f"the left spring breaks at t = {FAILURE_TIME:g} s", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def markdown(table, fails):
+    """The two tables as Markdown (for docs/faults/README.md)."""
+    lines = ["| fault | magnitude | preset | success (95 % CI) | contacts | episodes with contacts | "
+             "largest hinge error [mrad] | stops |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in table:
+        hinge = "" if r["max_hinge_error_rad"] is None else f"{1e3 * r['max_hinge_error_rad']:.1f}"
+        stops = ", ".join(f"{k} {v}" for k, v in json.loads(r["stops"]).items())
+        lines.append(f"| {r['fault']} | {_mag(r['fault'], r['magnitude'])} | {r['controller']} | "
+                     f"{rate(r['successes'], r['episodes'])} | {r['contacts']} | {r['episodes_with_contacts']} | "
+                     f"{hinge} | {stops} |")
+    if fails:
+        lines += ["", "| failure | segment | preset | episodes | failed during the run | stopped naming it | "
+                      "naming another | stop after failure, max / median [s] | contacts after failure | "
+                      "episodes with contacts after | successes |", "| --- " * 11 + "|"]
+        for r in fails:
+            lines.append(f"| {r['mode']} | {r['segment']} | {r['controller']} | {r['episodes']} | {r['failed']} | "
+                         f"{r['named']} | {r['named_other']} | {_num(r['stop_max_s'])} / {_num(r['stop_median_s'])} | "
+                         f"{r['contacts_after_failure']} | {r['episodes_with_contacts_after']} | {r['successes']} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_csv(rows, path):
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -296,8 +341,11 @@ def main():
         write_csv(fails, out / "failures.csv")
     (out / "summary.json").write_text(json.dumps({"sweep": table, "drops": found, "failures": fails}, indent=1)
                                       + "\n")
+    (out / "tables.md").write_text(markdown(table, fails))
     figure(table, controllers, out / "faults.png")
-    print(f"\nwrote {out}/results.jsonl, summary.csv, failures.csv, summary.json and faults.png")
+    if fails:
+        failure_figure(rows, controllers, out / "failures.png")
+    print(f"\nwrote {out}: results.jsonl, summary.csv, failures.csv, summary.json, tables.md, faults.png, failures.png")
 
 
 if __name__ == "__main__":
