@@ -190,14 +190,26 @@ def test_the_bandwidth_is_derated_to_keep_the_phase_margin():
 @pytest.mark.parametrize(("segment", "side"), [(1, "left"), (3, "right"), (5, "left")])
 def test_a_broken_spring_is_detected_within_0_2_s_and_its_segment_named(segment, side):
     failure = {"segment": segment, "side": side, "time": 1.0}
-    m = simulation.run(faulty(SMALL, tendon_failure=failure)).metrics
-    f = m["faults"]
+    result = simulation.run(faulty(SMALL, tendon_failure=failure))
+    m, f = result.metrics, result.metrics["faults"]
     assert not m["success"]
     assert m["reason"].startswith(f"fault: segment {segment} is not following its command (tendon failure?)")
     assert f["failed_at"] == pytest.approx(1.0, abs=1e-3)
     assert 0.0 < f["stopped_after_failure"] <= 0.2
-    assert f["limp_segment"] == segment
     assert f["contacts_after_failure"] is not None  # reported (a count, 0 here)
+    # the hold leaves the named segment limp: both its springs at the longest rest length
+    assert f["limp_segment"] == segment
+    longest = result.spec.compile().actuator_ctrlrange[:, 1]
+    pair = slice(2 * segment - 2, 2 * segment)
+    np.testing.assert_array_equal(result.trajectory.arrays()["u"][-1][pair], longest[pair])
+
+
+def test_a_body_that_never_settles_on_the_start_pose_stops_the_run(monkeypatch):
+    monkeypatch.setattr(simulation._Loop, "settled", lambda loop, seen: False)
+    m = simulation.run(faulty(SMALL, sensor_noise=0.001)).metrics
+    assert not m["success"]
+    assert "the body did not settle on the start pose within 2 s" in m["reason"]
+    assert m["steps"] == 0  # the reference never moved
 
 
 def test_a_broken_spring_really_loses_its_tension():
