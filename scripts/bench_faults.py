@@ -150,9 +150,14 @@ def _group(rows, **keys):
 
 
 def sweep_table(rows, controllers):
-    """Success, contacts, the largest hinge error and the stop reasons per fault, magnitude and preset."""
-    print(f"\n{'fault':18} {'magnitude':>11} {'preset':7} {'success (95 % CI)':>34} {'contacts':>8} {'with':>4} "
-          f"{'hinge err max [mrad]':>20}  stops")
+    """Success, scenarios lost against no faults, contacts, the largest hinge error and the stop reasons.
+
+    ``lost``: scenarios reached without faults that this setting does not reach (the joint-space
+    planner has a time budget, so a loaded machine alone may lose one).
+    """
+    print(f"\n{'fault':18} {'magnitude':>11} {'preset':7} {'success (95 % CI)':>34} {'lost':>4} {'contacts':>8} "
+          f"{'with':>4} {'hinge err max [mrad]':>20}  stops")
+    reached = {(r["controller"], r["scenario_id"]) for r in rows if r["axis"] == "none" and r["success"]}
     table = []
     for axis in ORDER:
         for magnitude in sorted({r["magnitude"] for r in rows if r["axis"] == axis}):
@@ -161,6 +166,7 @@ def sweep_table(rows, controllers):
                 if not mine:
                     continue
                 ok = sum(bool(r["success"]) for r in mine)
+                lost = sum(1 for r in mine if not r["success"] and (c, r["scenario_id"]) in reached)
                 contacts = sum(int(r.get("contacts") or 0) for r in mine)
                 touched = sum(1 for r in mine if r.get("contacts"))
                 hinge = max((r["faults"]["max_hinge_error"] for r in mine if isinstance(r.get("faults"), dict)),
@@ -168,18 +174,19 @@ def sweep_table(rows, controllers):
                 stops = collections.Counter(reason_class(r["reason"]) for r in mine if not r["success"])
                 lo, hi = wilson(ok, len(mine))
                 table.append({"fault": axis, "magnitude": magnitude, "controller": c, "episodes": len(mine),
-                              "successes": ok, "success_low": lo, "success_high": hi, "contacts": contacts,
+                              "successes": ok, "success_low": lo, "success_high": hi, "lost": lost,
+                              "contacts": contacts,
                               "episodes_with_contacts": touched, "max_hinge_error_rad": hinge,
                               "stops": json.dumps(dict(stops.most_common()))})
                 hinge_text = "" if hinge is None else f"{1e3 * hinge:.1f}"
-                print(f"{axis:18} {_mag(axis, magnitude):>11} {c:7} {rate(ok, len(mine)):>34} {contacts:>8} "
+                print(f"{axis:18} {_mag(axis, magnitude):>11} {c:7} {rate(ok, len(mine)):>34} {lost:>4} {contacts:>8} "
                       f"{touched:>4} {hinge_text:>20}  {dict(stops.most_common(3))}")
     return table
 
 
 def drops(table, controllers):
-    """Per fault and preset: the first magnitude with fewer successes than ``none``, and the first whose
-    95 % interval lies wholly below the rate of ``none``."""
+    """Per fault and preset: the first magnitude that loses two scenarios reached without faults, and the
+    first whose 95 % interval lies wholly below the success rate without faults."""
     print("\nwhere success begins to drop (against no faults):")
     found = []
     for c in controllers:
@@ -187,11 +194,11 @@ def drops(table, controllers):
         share = base["successes"] / base["episodes"]
         for axis in [*AXES, "combined"]:
             pts = sorted(_group(table, fault=axis, controller=c), key=lambda r: r["magnitude"])
-            fewer = next((r["magnitude"] for r in pts if r["successes"] < base["successes"]), None)
+            fewer = next((r["magnitude"] for r in pts if r["lost"] >= 2), None)
             below = next((r["magnitude"] for r in pts if r["success_high"] < share), None)
-            found.append({"fault": axis, "controller": c, "first_fewer": fewer, "first_significant": below})
-            print(f"  {c:7} {axis:18} fewer successes from {_from(axis, fewer):>22}; significantly fewer from "
-                  f"{_from(axis, below)}")
+            found.append({"fault": axis, "controller": c, "first_losing_two": fewer, "first_significant": below})
+            print(f"  {c:7} {axis:18} two scenarios lost from {_from(axis, fewer):>22}; significantly fewer "
+                  f"successes from {_from(axis, below)}")
     return found
 
 
@@ -210,7 +217,7 @@ def failure_table(rows, controllers):
                 mine = [r for r in _group(rows, axis=mode, controller=c) if _where(r) == where]
                 if not mine:
                     continue
-                hit = [r for r in mine if r["faults"]["failed_at"] is not None]
+                hit = [r for r in mine if _during(r["faults"])]
                 named = sum(1 for r in hit if str(r["reason"]).startswith(f"fault: segment {int(r['magnitude'])} "))
                 other = sum(1 for r in hit if reason_class(r["reason"]) == "segment not following") - named
                 stops = sorted(r["faults"]["stopped_after_failure"] for r in hit)
@@ -226,6 +233,12 @@ def failure_table(rows, controllers):
                       f"{_num(row['stop_max_s']):>12} {_num(row['stop_median_s']):>15} {after:>14} {touched:>4} "
                       f"{ok:>7}")
     return table
+
+
+def _during(faults):
+    """Whether the tendon failed while the loop ran (not before the run's end, nor during the final hold)."""
+    stop = faults["stopped_after_failure"]
+    return faults["failed_at"] is not None and stop is not None and stop >= 0.0
 
 
 def _num(value):
@@ -273,7 +286,7 @@ def failure_figure(rows, controllers, out):
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.4), dpi=110)
     places = ("1", "n/2", "n")
     for offset, c in enumerate(controllers):
-        hit = [r for r in _group(rows, axis="broken", controller=c) if r["faults"]["failed_at"] is not None]
+        hit = [r for r in _group(rows, axis="broken", controller=c) if _during(r["faults"])]
         x = [places.index(_where(r)) + 0.15 * offset for r in hit]
         ax[0].plot(x, [1e3 * r["faults"]["stopped_after_failure"] for r in hit], "o", ms=4, alpha=0.5, label=c)
         ax[1].plot(x, [r["faults"]["contacts_after_failure"] for r in hit], "o", ms=4, alpha=0.5, label=c)
@@ -294,13 +307,14 @@ def failure_figure(rows, controllers, out):
 
 def markdown(table, fails):
     """The two tables as Markdown (for docs/faults/README.md)."""
-    lines = ["| fault | magnitude | preset | success (95 % CI) | contacts | episodes with contacts | "
-             "largest hinge error [mrad] | stops |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| fault | magnitude | preset | success (95 % CI) | lost | contacts | episodes with contacts | "
+             "largest hinge error [mrad] | stops |", "| --- " * 9 + "|"]
     for r in table:
         hinge = "" if r["max_hinge_error_rad"] is None else f"{1e3 * r['max_hinge_error_rad']:.1f}"
         stops = ", ".join(f"{k} {v}" for k, v in json.loads(r["stops"]).items())
         lines.append(f"| {r['fault']} | {_mag(r['fault'], r['magnitude'])} | {r['controller']} | "
-                     f"{rate(r['successes'], r['episodes'])} | {r['contacts']} | {r['episodes_with_contacts']} | "
+                     f"{rate(r['successes'], r['episodes'])} | {r['lost']} | {r['contacts']} | "
+                     f"{r['episodes_with_contacts']} | "
                      f"{hinge} | {stops} |")
     if fails:
         lines += ["", "| failure | segment | preset | episodes | failed during the run | stopped naming it | "

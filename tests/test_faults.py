@@ -371,3 +371,13 @@ def test_a_sweep_varies_a_fault_and_records_it(tmp_path):
     rows = read_results(sweep(SweepSpec.load(path), tmp_path / "out", progress=False))
     assert [float(r["faults.sensor_noise"]) for r in rows] == [0.0, 0.002]
     assert rows[0]["faults"] is None and rows[1]["faults"]["settings"]["sensor_noise"] == 0.002
+
+
+def test_a_failure_after_the_run_ended_is_recorded_but_no_stop_is_timed():
+    late = simulation.run(faulty(SMALL, tendon_failure={"segment": 2, "side": "left", "time": 30.0})).metrics
+    assert late["success"] and late["faults"]["failed_at"] is None and late["faults"]["contacts_after_failure"] is None
+    during_hold = late["sim_time"] - 0.4  # the hold lasts 0.5 s
+    m = simulation.run(faulty(SMALL, tendon_failure={"segment": 2, "side": "left", "time": during_hold})).metrics
+    assert m["success"], m["reason"]
+    assert m["faults"]["failed_at"] == pytest.approx(during_hold, abs=1e-3)
+    assert m["faults"]["stopped_after_failure"] is None and m["faults"]["contacts_after_failure"] == 0

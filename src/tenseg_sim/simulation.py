@@ -424,22 +424,26 @@ class _Loop:
     def fault_report(self, stopped: float) -> dict | None:
         """The faults applied and what they did, for ``metrics.json`` (``None`` without faults).
 
+        ``stopped_after_failure`` is ``None`` unless a tendon failed before the loop ended (a failure
+        during the final hold still counts its contacts).
+
         Args:
             stopped: When the loop ended (the hold began) [s].
         """
         if not self.faulty:
             return None
         act, mon = self.actuation, self.monitor
-        after = None if self.before_failure is None else (mon.contacts - self.before_failure[0],
-                                                         mon.self_contacts - self.before_failure[1])
+        failed = act.failed_at is not None
+        after = (mon.contacts - self.before_failure[0], mon.self_contacts - self.before_failure[1]) if failed \
+            else (None, None)
         return {"settings": self.sc.faults.to_dict(), "stiffness_factors": self.springs.stiffness.tolist(),
                 "rest_length_offsets": self.springs.rest_length.tolist(), "delay_steps": act.steps,
                 "margin": self.margin, "velocity_cutoff": self.ctl.tracking.velocity_cutoff,
                 "bandwidth": self.tracker.settings.bandwidth, "follow_limit": self.follow_limit,
                 "max_hinge_error": self.following, "limp_segment": None if self.limp is None else self.limp + 1,
-                "failed_at": act.failed_at, "stopped_after_failure": None if act.failed_at is None else
-                stopped - act.failed_at, "contacts_after_failure": None if after is None else after[0],
-                "self_contacts_after_failure": None if after is None else after[1]}
+                "failed_at": act.failed_at,
+                "stopped_after_failure": stopped - act.failed_at if failed and act.failed_at <= stopped else None,
+                "contacts_after_failure": after[0], "self_contacts_after_failure": after[1]}
 
     def hold(self) -> None:
         """Hold the reference for ``hold_time`` with the tracker on, still counting contacts.
