@@ -36,6 +36,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from scipy.stats import binomtest  # noqa: E402
 
 from tenseg_sim.stats import rate, wilson  # noqa: E402
 from tenseg_sim.sweep import Episode, parse_range, run_episode  # noqa: E402
@@ -152,12 +153,15 @@ def _group(rows, **keys):
 def sweep_table(rows, controllers):
     """Success, scenarios lost against no faults, contacts, the largest hinge error and the stop reasons.
 
-    ``lost``: scenarios reached without faults that this setting does not reach (the joint-space
-    planner has a time budget, so a loaded machine alone may lose one).
+    ``lost`` (``gained``): scenarios reached without faults that this setting does not reach (and
+    the reverse; the joint-space planner has a time budget, so a loaded machine alone may lose one);
+    ``p``: one-sided exact McNemar test of the paired outcomes, the chance of losing at least
+    ``lost`` of the ``lost + gained`` discordant scenarios if the fault made no difference.
     """
-    print(f"\n{'fault':18} {'magnitude':>11} {'preset':7} {'success (95 % CI)':>34} {'lost':>4} {'contacts':>8} "
-          f"{'with':>4} {'hinge err max [mrad]':>20}  stops")
+    print(f"\n{'fault':18} {'magnitude':>11} {'preset':7} {'success (95 % CI)':>34} {'lost':>4} {'gain':>4} "
+          f"{'p':>6} {'contacts':>8} {'with':>4} {'hinge err max [mrad]':>20}  stops")
     reached = {(r["controller"], r["scenario_id"]) for r in rows if r["axis"] == "none" and r["success"]}
+    missed = {(r["controller"], r["scenario_id"]) for r in rows if r["axis"] == "none" and not r["success"]}
     table = []
     for axis in ORDER:
         for magnitude in sorted({r["magnitude"] for r in rows if r["axis"] == axis}):
@@ -167,6 +171,8 @@ def sweep_table(rows, controllers):
                     continue
                 ok = sum(bool(r["success"]) for r in mine)
                 lost = sum(1 for r in mine if not r["success"] and (c, r["scenario_id"]) in reached)
+                gained = sum(1 for r in mine if r["success"] and (c, r["scenario_id"]) in missed)
+                p = binomtest(lost, lost + gained, 0.5, alternative="greater").pvalue if lost + gained else 1.0
                 contacts = sum(int(r.get("contacts") or 0) for r in mine)
                 touched = sum(1 for r in mine if r.get("contacts"))
                 hinge = max((r["faults"]["max_hinge_error"] for r in mine if isinstance(r.get("faults"), dict)),
@@ -175,30 +181,29 @@ def sweep_table(rows, controllers):
                 lo, hi = wilson(ok, len(mine))
                 table.append({"fault": axis, "magnitude": magnitude, "controller": c, "episodes": len(mine),
                               "successes": ok, "success_low": lo, "success_high": hi, "lost": lost,
-                              "contacts": contacts,
+                              "gained": gained, "p": p, "contacts": contacts,
                               "episodes_with_contacts": touched, "max_hinge_error_rad": hinge,
                               "stops": json.dumps(dict(stops.most_common()))})
                 hinge_text = "" if hinge is None else f"{1e3 * hinge:.1f}"
-                print(f"{axis:18} {_mag(axis, magnitude):>11} {c:7} {rate(ok, len(mine)):>34} {lost:>4} {contacts:>8} "
+                print(f"{axis:18} {_mag(axis, magnitude):>11} {c:7} {rate(ok, len(mine)):>34} {lost:>4} {gained:>4} "
+                      f"{p:>6.3f} {contacts:>8} "
                       f"{touched:>4} {hinge_text:>20}  {dict(stops.most_common(3))}")
     return table
 
 
 def drops(table, controllers):
-    """Per fault and preset: the first magnitude that loses two scenarios reached without faults, and the
-    first whose 95 % interval lies wholly below the success rate without faults."""
+    """Per fault and preset: the first magnitude that loses a scenario reached without faults, and the
+    first whose loss is significant (McNemar p < 0.05, :func:`sweep_table`)."""
     print("\nwhere success begins to drop (against no faults):")
     found = []
     for c in controllers:
-        base = next(r for r in table if r["fault"] == "none" and r["controller"] == c)
-        share = base["successes"] / base["episodes"]
         for axis in [*AXES, "combined"]:
             pts = sorted(_group(table, fault=axis, controller=c), key=lambda r: r["magnitude"])
-            fewer = next((r["magnitude"] for r in pts if r["lost"] >= 2), None)
-            below = next((r["magnitude"] for r in pts if r["success_high"] < share), None)
-            found.append({"fault": axis, "controller": c, "first_losing_two": fewer, "first_significant": below})
-            print(f"  {c:7} {axis:18} two scenarios lost from {_from(axis, fewer):>22}; significantly fewer "
-                  f"successes from {_from(axis, below)}")
+            first = next((r["magnitude"] for r in pts if r["lost"] > r["gained"]), None)
+            below = next((r["magnitude"] for r in pts if r["p"] < 0.05), None)
+            found.append({"fault": axis, "controller": c, "first_net_loss": first, "first_significant": below})
+            print(f"  {c:7} {axis:18} more scenarios lost than gained from {_from(axis, first):>22}; "
+                  f"significantly (p < 0.05) from {_from(axis, below)}")
     return found
 
 
@@ -307,13 +312,14 @@ def failure_figure(rows, controllers, out):
 
 def markdown(table, fails):
     """The two tables as Markdown (for docs/faults/README.md)."""
-    lines = ["| fault | magnitude | preset | success (95 % CI) | lost | contacts | episodes with contacts | "
-             "largest hinge error [mrad] | stops |", "| --- " * 9 + "|"]
+    lines = ["| fault | magnitude | preset | success (95 % CI) | lost / gained | p | contacts | episodes with "
+             "contacts | largest hinge error [mrad] | stops |", "| --- " * 10 + "|"]
     for r in table:
         hinge = "" if r["max_hinge_error_rad"] is None else f"{1e3 * r['max_hinge_error_rad']:.1f}"
         stops = ", ".join(f"{k} {v}" for k, v in json.loads(r["stops"]).items())
         lines.append(f"| {r['fault']} | {_mag(r['fault'], r['magnitude'])} | {r['controller']} | "
-                     f"{rate(r['successes'], r['episodes'])} | {r['lost']} | {r['contacts']} | "
+                     f"{rate(r['successes'], r['episodes'])} | {r['lost']} / {r['gained']} | {r['p']:.3f} | "
+                     f"{r['contacts']} | "
                      f"{r['episodes_with_contacts']} | "
                      f"{hinge} | {stops} |")
     if fails:

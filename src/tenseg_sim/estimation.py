@@ -46,7 +46,10 @@ from tenseg_sim import body
 #: Standard deviations of the noise the margin covers.
 K_SIGMA = 3.0
 #: A hinge whose measured error exceeds this (plus the noise and bias it can hold) is not following
-#: its command [rad] (:func:`follow_limit`).
+#: its command [rad] (:func:`follow_limit`). Measured on the 34 scenarios of
+#: ``scripts/bench_faults.py`` without a failure: at most 29 mrad in a successful run with every fault
+#: at its target together (median 15 mrad), 45 mrad with a 40 ms delay alone; a broken spring
+#: exceeds it within 10-20 ms.
 FOLLOW_LIMIT = 0.05
 
 
