@@ -18,8 +18,9 @@ delay):
   segment n/2 keeps its rest length from t = 2 s (``--levels all`` only).
 
 Episodes run through the sweep machinery (:func:`tenseg_sim.sweep.run_episode`); rows are appended
-to ``OUT/results.jsonl`` as they finish, so a killed run resumes where it stopped. Prints the
-tables and writes ``OUT/summary.csv``, ``OUT/failures.csv``, ``OUT/summary.json``, ``OUT/tables.md``,
+to ``OUT/results.jsonl`` as they finish (every metric; not committed), so a killed run resumes
+where it stopped. Prints the tables and writes ``OUT/episodes.csv`` (one flat row per episode),
+``OUT/summary.csv``, ``OUT/failures.csv``, ``OUT/summary.json``, ``OUT/tables.md``,
 ``OUT/faults.png`` (success with Wilson 95 % bands, and episodes with contacts, against each
 magnitude) and ``OUT/failures.png`` (time to the stop and contacts after each broken spring).
 """
@@ -138,6 +139,8 @@ def reason_class(reason):
         return "off the goal (sensor)"
     if reason.startswith("fault at"):
         return "tracking fault"
+    if reason.startswith("no progress"):
+        return "stall"
     return re.sub(r"[\d.]+", "#", reason.split(" (")[0].split(":")[0].split(";")[0])
 
 
@@ -333,6 +336,22 @@ def markdown(table, fails):
     return "\n".join(lines) + "\n"
 
 
+#: Columns of ``episodes.csv``: the row's own, then ``faults.<key>`` of its fault report.
+EPISODE_COLUMNS = ("scenario_id", "axis", "magnitude", "controller", "segments", "success", "reason", "contacts",
+                   "self_contacts", "min_clearance", "final_error", "max_tracking_error", "sim_time", "wall_time")
+FAULT_COLUMNS = ("margin", "bandwidth", "follow_limit", "max_hinge_error", "limp_segment", "failed_at",
+                 "stopped_after_failure", "contacts_after_failure")
+
+
+def episode_rows(rows):
+    """One flat row per episode (the committed record; ``results.jsonl`` holds everything)."""
+    out = []
+    for r in rows:
+        faults = r["faults"] if isinstance(r.get("faults"), dict) else {}
+        out.append({**{k: r.get(k) for k in EPISODE_COLUMNS}, **{f"faults.{k}": faults.get(k) for k in FAULT_COLUMNS}})
+    return out
+
+
 def write_csv(rows, path):
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -357,15 +376,17 @@ def main():
     found = drops(table, controllers)
     fails = failure_table(rows, controllers)
     write_csv(table, out / "summary.csv")
-    if fails:
-        write_csv(fails, out / "failures.csv")
+    write_csv(episode_rows(rows), out / "episodes.csv")
     (out / "summary.json").write_text(json.dumps({"sweep": table, "drops": found, "failures": fails}, indent=1)
                                       + "\n")
     (out / "tables.md").write_text(markdown(table, fails))
     figure(table, controllers, out / "faults.png")
+    written = ["results.jsonl", "episodes.csv", "summary.csv", "summary.json", "tables.md", "faults.png"]
     if fails:
+        write_csv(fails, out / "failures.csv")
         failure_figure(rows, controllers, out / "failures.png")
-    print(f"\nwrote {out}: results.jsonl, summary.csv, failures.csv, summary.json, tables.md, faults.png, failures.png")
+        written += ["failures.csv", "failures.png"]
+    print(f"\nwrote {out}: {', '.join(written)}")
 
 
 if __name__ == "__main__":
