@@ -25,10 +25,13 @@ which is what lets one controller drive lightly damped and overdamped robots ali
 
 ``tau_I`` is integral action for a robot that is not its model (:mod:`tenseg_sim.faults`): a
 spring stiffer than the model or a rest length off by a millimetre exerts a torque the statics do
-not know, which the stiffness terms alone leave as a steady error of up to 0.1 rad. With an
+not know, which the stiffness terms alone leave as a steady error (0.15 rad on the shipped ``free``
+with 2 mm and +-30 %; 1.4 mrad with the integral action). With an
 ``integral_time`` ``T_i > 0`` the stiffness feedback is integrated,
 ``tau_I += (h / T_i) (w^2 M(q) + K(q)) (q_ref - q)`` every control period ``h``, except on joints
-whose command was clamped (no wind-up); ``T_i = 0`` (the default) leaves it out.
+whose command was clamped (no wind-up); ``T_i = 0`` leaves it out. The loop
+(:mod:`tenseg_sim.simulation`) uses it only with faults, and then also derates ``w`` to keep its
+phase margin with the estimated velocity and the declared delay (:func:`derated_bandwidth`).
 """
 
 from __future__ import annotations
