@@ -7,7 +7,8 @@ import pytest
 
 from tenseg_sim import body, geometry, kinematics, motion_planning, simulation
 from tenseg_sim.controller import Controller
-from tenseg_sim.errors import PlanningError
+from tenseg_sim.errors import PlanningError, ScenarioError
+from tenseg_sim.random_scenario import random_scenario
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.settings import MotionPlannerSettings
 
@@ -100,3 +101,19 @@ def test_the_global_strategy_runs_the_local_method_where_its_rollout_reaches_the
     assert m["strategy"]["rollout"]["reached"] is True
     assert m["strategy"]["drivers"] == ["end_effector"] and "plans" not in m["strategy"]
     assert m["success"] and m["contacts"] == 0
+
+
+def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tried():
+    # n = 3, seed 2: start and goal lie in different free components (an exhaustive 121^3 joint
+    # grid finds no connection), so every search must fail
+    sc = random_scenario(3, 12, 2)
+    settings = MotionPlannerSettings(time=0.05, attempts=3, growth=2.0)
+    with pytest.raises(PlanningError, match=r"no joint-space path in 0\.35 s \(3 searches of 0\.05, 0\.1, 0\.2 s;"):
+        motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+
+
+def test_search_settings_are_validated():
+    with pytest.raises(ScenarioError, match="motion.attempts"):
+        MotionPlannerSettings(attempts=0)
+    with pytest.raises(ScenarioError, match="motion.growth"):
+        MotionPlannerSettings(growth=0.5)

@@ -185,9 +185,15 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
         goal.addState(g)
     setup.setGoal(goal)
     setup.setPlanner(PLANNERS[settings.planner](si))
+    budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
     t = time.perf_counter()
-    setup.solve(settings.time)
-    stats["search_s"] = time.perf_counter() - t
+    for k, budget in enumerate(budgets):
+        if k:
+            setup.clear()  # fresh trees: the start and goals stay
+        setup.solve(budget)
+        if setup.haveExactSolutionPath():
+            break
+    stats.update(search_s=time.perf_counter() - t, searches=k + 1)
     if not setup.haveExactSolutionPath():
         nearest = ""
         if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
@@ -195,9 +201,11 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
             last = _vector(approximate.getState(approximate.getStateCount() - 1), n)
             gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
             nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
-        raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {settings.time:g} s "
-                            f"({space.states} states and {space.motions} motions checked, {len(goals)} goal "
-                            f"configurations, margin {1e3 * space.margin:.1f} mm){nearest}")
+        tries = ", ".join(f"{b:g}" for b in budgets)
+        raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {sum(budgets):g} s "
+                            f"({len(budgets)} searches of {tries} s; {space.states} states and {space.motions} "
+                            f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
+                            f"{nearest}")
     t = time.perf_counter()
     setup.simplifySolution(settings.simplify)
     stats["simplify_s"] = time.perf_counter() - t

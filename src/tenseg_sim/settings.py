@@ -181,7 +181,11 @@ class MotionPlannerSettings:
 
     Attributes:
         planner: An OMPL planner: one of :data:`MOTION_PLANNERS`.
-        time: Time budget of one search [s].
+        time: Time budget of the first search [s].
+        attempts: Searches before giving up, each from fresh trees with ``growth`` times the
+            previous one's budget (sampling planners' times have heavy tails: a restart often
+            succeeds where a longer search would not).
+        growth: Budget factor from one search to the next.
         simplify: Time budget of the shortcutting [s].
         margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
             checked states [m] (at least half of it in between).
@@ -190,6 +194,8 @@ class MotionPlannerSettings:
 
     planner: str = "rrtconnect"
     time: float = 2.0
+    attempts: int = 3
+    growth: float = 3.0
     simplify: float = 0.3
     margin: float = 0.015
     goals: int = 4
@@ -200,6 +206,8 @@ class MotionPlannerSettings:
         for key in ("time", "simplify", "margin"):
             check_number(getattr(self, key), f"motion.{key}", minimum=0.0)
         check_number(self.goals, "motion.goals", integer=True, minimum=0)
+        check_number(self.attempts, "motion.attempts", integer=True, minimum=1)
+        check_number(self.growth, "motion.growth", minimum=1.0)
 
 
 @dataclass(frozen=True)
