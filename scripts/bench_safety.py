@@ -1,6 +1,6 @@
 """Safety falsification benchmark: dense random fields, every safe preset, zero contacts required.
 
-    python scripts/bench_safety.py [--seeds 0:999] [--controllers paper,osqp,daqp] [--workers 2]
+    python scripts/bench_safety.py [--seeds 0:999] [--controllers global,paper,osqp,daqp] [--workers 2]
                                    [--out runs/bench_safety] [--json FILE]
 
 Each seed is a scenario of the ``dense`` generator (:class:`tenseg_sim.generators.Dense`:
@@ -61,7 +61,7 @@ def summary(rows, controllers):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0:999")
-    ap.add_argument("--controllers", default="paper,osqp,daqp")
+    ap.add_argument("--controllers", default="global,paper,osqp,daqp")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/bench_safety")
     ap.add_argument("--json")
