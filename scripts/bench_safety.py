@@ -1,7 +1,7 @@
 """Safety falsification benchmark: dense random fields, every safe preset, zero contacts required.
 
     python scripts/bench_safety.py [--seeds 0:999] [--controllers global,paper,osqp,daqp] [--workers 2]
-                                   [--out runs/bench_safety] [--json FILE]
+                                   [--set KEY=VALUE ...] [--out runs/bench_safety] [--json FILE]
 
 Each seed is a scenario of the ``dense`` generator (:class:`tenseg_sim.generators.Dense`:
 n 4-30, three link shapes, 8-14 obstacles, straight, bent and wavy starts, up to three
@@ -11,7 +11,10 @@ machinery, so the benchmark is seeded and resumable: run it again with the same 
 it continues where it stopped (``OUT/results.csv``). It prints, per preset: the episodes, the
 contacts (required: 0), the smallest clearance MuJoCo measured, the smallest exact clearance of
 any commanded (reference) pose, the tracking error, the success rate (not the point of this
-benchmark: short episodes in dense fields) and the stop reasons.
+benchmark: short episodes in dense fields) and the stop reasons. ``--set`` fixes a field in every
+episode as ``tenseg-sim sweep --set`` does, e.g. ``--set motion.attempts=1`` (one 2 s joint-space
+search: the global preset's planning budget decides how often it reaches the goal, not whether
+it touches anything, and failed 26 s searches would dominate the benchmark's time).
 """
 
 import argparse
@@ -20,6 +23,7 @@ import json
 import re
 from pathlib import Path
 
+from tenseg_sim.overrides import parse_assignment
 from tenseg_sim.stats import rate
 from tenseg_sim.sweep import SweepSpec, parse_range, read_results, sweep
 
@@ -63,12 +67,14 @@ def main():
     ap.add_argument("--seeds", default="0:999")
     ap.add_argument("--controllers", default="global,paper,osqp,daqp")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--out", default="runs/bench_safety")
     ap.add_argument("--json")
     args = ap.parse_args()
     controllers = tuple(args.controllers.split(","))
     spec = SweepSpec("dense", None, tuple(parse_range(args.seeds, "--seeds", integer=True)),
-                     (("controller", controllers), ("loop.timeout", (10.0,))))
+                     (("controller", controllers), ("loop.timeout", (10.0,)),
+                      *((key, (value,)) for key, value in map(parse_assignment, args.set))))
     rows = read_results(sweep(spec, args.out, workers=args.workers))
     table = summary(rows, controllers)
     if args.json:

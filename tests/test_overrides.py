@@ -67,3 +67,11 @@ def _data(name):
     import tomllib
 
     return tomllib.loads(Scenario.load(name).to_toml())
+
+
+def test_strategy_and_motion_fields_are_set_and_validated():
+    _, ctl = overrides.apply(Scenario.load("default"), Controller.load("global"),
+                             [("motion.attempts", 1), ("strategy.replans", 0)])
+    assert ctl.motion.attempts == 1 and ctl.strategy.replans == 0
+    with pytest.raises(ScenarioError, match="motion.attempts: must be >= 1"):
+        overrides.apply(Scenario.load("default"), Controller.load("global"), [("motion.attempts", 0)])

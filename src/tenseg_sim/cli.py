@@ -36,7 +36,7 @@ _START = time.perf_counter()
 SET_HELP = ("override a scenario or preset field, validated like the TOML files; repeatable. VALUE is a TOML "
             "value: --set robot.stiffness=3000 --set goal.position=[0.4,0.1] --set limits.obstacle_distance.margin=0.02"
             " (keys: robot.*, start.q, goal.position, obstacles, name, render.*, planner.*, solver, loop.*, "
-            "tracking.*, tasks.<name>.*, limits.<name>.*)")
+            "tracking.*, strategy.*, motion.*, tasks.<name>.*, limits.<name>.*)")
 
 
 def _command_line(argv: Sequence[str]) -> str:

@@ -144,9 +144,9 @@ class Controller:
     def override(self, key: str, value: Any) -> Controller:
         """A copy with one dotted field changed, validated as in a preset file.
 
-        ``planner.*``, ``loop.*`` and ``tracking.*`` set a settings field; ``tasks.<name>.<key>``
-        and ``limits.<name>.<key>`` set a parameter of a task or limit (adding it if the step
-        has none); ``solver`` picks the solver.
+        ``planner.*``, ``loop.*``, ``tracking.*``, ``strategy.*`` and ``motion.*`` set a settings field;
+        ``tasks.<name>.<key>`` and ``limits.<name>.<key>`` set a parameter of a task or limit (adding
+        it if the step has none); ``solver`` picks the solver.
 
         Raises:
             ScenarioError: Unknown table, field, task or limit, or a bad value.
@@ -163,7 +163,8 @@ class Controller:
             tables = self.step.to_dict()
             tables[head] = {**tables[head], name: {**tables[head].get(name, {}), param: value}}
             return replace(self, step=Step.from_dict(tables))
-        raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, tasks.<name>.* or "
+        raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, strategy.*, motion.*, "
+                                 "tasks.<name>.* or "
                                  "limits.<name>.*")
 
     def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:

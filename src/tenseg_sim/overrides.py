@@ -27,9 +27,9 @@ SCENARIO_KEYS = {"start": {"q"}, "goal": {"position"}, "render": None, "planner"
 #: Top-level scenario keys an override may set.
 SCENARIO_TOP = ("name", "obstacles")
 #: Prefixes of controller fields.
-CONTROLLER_PREFIXES = ("loop.", "tracking.", "tasks.", "limits.")
+CONTROLLER_PREFIXES = ("loop.", "tracking.", "strategy.", "motion.", "tasks.", "limits.")
 ALLOWED = ("robot.*, start.q, goal.position, obstacles, name, render.*, planner.*, solver, loop.*, tracking.*, "
-           "tasks.<name>.*, limits.<name>.*")
+           "strategy.*, motion.*, tasks.<name>.*, limits.<name>.*")
 
 
 def parse_value(text: str) -> Any:

@@ -206,8 +206,8 @@ class MotionPlannerSettings:
         for key in ("time", "simplify", "margin"):
             check_number(getattr(self, key), f"motion.{key}", minimum=0.0)
         check_number(self.goals, "motion.goals", integer=True, minimum=0)
-        check_number(self.attempts, "motion.attempts", integer=True, minimum=1)
-        check_number(self.growth, "motion.growth", minimum=1.0)
+        check_number(self.attempts, "motion.attempts", integer=True, minimum=1, strict=False)
+        check_number(self.growth, "motion.growth", minimum=1.0, strict=False)
 
 
 @dataclass(frozen=True)
