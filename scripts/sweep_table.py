@@ -1,17 +1,22 @@
 """Tables of a sweep's results: success with 95 % Wilson intervals, contacts, snap-throughs, timeouts, speed.
 
-    python scripts/sweep_table.py RESULTS.csv [--by controller,robot.damping_ratio] [--bins 3:12,13:30,31:50]
+    python scripts/sweep_table.py RESULTS.csv [MORE.csv ...] [--by controller,robot.damping_ratio]
+                                  [--bins 3:12,13:30,31:50] [--plots OUT]
 
 Rows are grouped by the ``--by`` columns (any column of ``results.csv``) and, with ``--bins``, by
 bins of the number of segments. Per group: episodes, success ``k/N (p %, CI)``, obstacle
 contacts and self-contacts summed, episodes with a snap-through, timeouts (reason starting
 ``timeout``), episodes that raised, and the mean speed to the goal [m/s] of those that arrived.
+Several files are read as one (e.g. sweeps of one scenario set run per controller); ``--plots``
+draws the sweep's summary figures of all of them into OUT (:func:`tenseg_sim.plots.plot_sweep`).
 """
 
 import argparse
 import collections
 import math
+from pathlib import Path
 
+from tenseg_sim.plots import plot_sweep
 from tenseg_sim.stats import rate
 from tenseg_sim.sweep import parse_range, read_results
 
@@ -64,12 +69,17 @@ def table(rows, by, bins):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("results")
+    ap.add_argument("results", nargs="+")
     ap.add_argument("--by", default="controller", help="comma-separated columns to group by")
     ap.add_argument("--bins", default="", help="bins of n, e.g. 3:12,13:30,31:50")
+    ap.add_argument("--plots", help="folder for the summary figures of all the rows")
     args = ap.parse_args()
     bins = [tuple(parse_range(b, "bins", integer=True)[i] for i in (0, -1)) for b in args.bins.split(",") if b]
-    table(read_results(args.results), [c for c in args.by.split(",") if c], bins)
+    rows = [r for path in args.results for r in read_results(path)]
+    table(rows, [c for c in args.by.split(",") if c], bins)
+    if args.plots:
+        Path(args.plots).mkdir(parents=True, exist_ok=True)
+        print("wrote", ", ".join(str(p) for p in plot_sweep(rows, args.plots)))
 
 
 if __name__ == "__main__":
