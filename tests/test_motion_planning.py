@@ -117,3 +117,16 @@ def test_search_settings_are_validated():
         MotionPlannerSettings(attempts=0)
     with pytest.raises(ScenarioError, match="motion.growth"):
         MotionPlannerSettings(growth=0.5)
+
+
+def test_a_pose_held_at_the_working_limit_plans_and_one_beyond_it_is_refused():
+    # a reference held at a limit exceeds it by rounding; OMPL refuses a start outside its bounds
+    sc = Scenario.load("free")
+    lim = sc.robot.working_limit
+    q = np.asarray(sc.start, dtype=float).copy()
+    q[-1] = lim + 1e-13
+    path = motion_planning.plan_motion(sc, q, MotionPlannerSettings())
+    assert np.abs(path.waypoints).max() <= lim and np.allclose(path.waypoints[0], q)
+    q[-1] = lim + 0.01
+    with pytest.raises(PlanningError, match="0.01 rad beyond the working limit"):
+        motion_planning.plan_motion(sc, q, MotionPlannerSettings())

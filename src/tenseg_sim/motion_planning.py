@@ -44,6 +44,9 @@ from tenseg_sim.settings import MotionPlannerSettings
 ou.setLogLevel(ou.LOG_WARN)
 ou.RNG.setSeed(1)  # OMPL seeds every sampler of this process from it, once: plans repeat run after run
 
+#: Rounding by which a pose held at the working limit may exceed it [rad].
+LIMIT_TOLERANCE = 1e-9
+
 #: OMPL planners by name (the names of :data:`tenseg_sim.settings.MOTION_PLANNERS`).
 PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
             "bitstar": og.BITstar}
@@ -149,6 +152,11 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
                             f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                             f"(searched {stats['goal_search_s']:.2f} s)")
     space = _Space(scenario, settings.margin)
+    excess = float(np.abs(q_from).max()) - space.q_max
+    if excess > LIMIT_TOLERANCE:
+        raise PlanningError(f"the pose to plan from lies {excess:.3g} rad beyond the working limit "
+                            f"{space.q_max:.4f} rad")
+    q_from = np.clip(q_from, -space.q_max, space.q_max)  # a reference held at a limit may exceed it by rounding
     # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
     obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
     space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
