@@ -7,6 +7,7 @@ import pytest
 
 from tenseg_sim import body, geometry, kinematics, motion_planning, simulation
 from tenseg_sim.controller import Controller
+from tenseg_sim.drivers import JointPathDriver, joint_step
 from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.random_scenario import random_scenario
 from tenseg_sim.scenario import Scenario
@@ -130,3 +131,24 @@ def test_a_pose_held_at_the_working_limit_plans_and_one_beyond_it_is_refused():
     q[-1] = lim + 0.01
     with pytest.raises(PlanningError, match="0.01 rad beyond the working limit"):
         motion_planning.plan_motion(sc, q, MotionPlannerSettings())
+
+
+def test_a_joint_path_is_timed_by_the_exact_travel_of_its_fastest_point_not_by_the_bound():
+    ctl = Controller.load("global")
+    robot = Scenario.load(CREEP).robot
+    rng = np.random.default_rng(3)
+    waypoints = rng.uniform(-0.3, 0.3, (4, robot.segments))
+    driver = JointPathDriver(waypoints, robot, joint_step(ctl.step), ctl.loop, ctl.loop.rate)
+    # independent reference: every straight motion sampled 2000 times, exact vertex displacements summed
+    exact = bound = 0.0
+    for q1, q2 in zip(waypoints[:-1], waypoints[1:], strict=True):
+        states = q1 + np.linspace(0.0, 1.0, 2001)[:, None] * (q2 - q1)
+        exact += sum(body.displacements(p, q, robot.a, robot.b).max() for p, q in zip(states[:-1], states[1:],
+                                                                                          strict=True))
+        bound += np.abs(q2 - q1) @ body.levers(robot.segments, robot.a, robot.b)
+    assert driver.remaining() == pytest.approx(exact, rel=1e-3)
+    assert driver.remaining() < 0.5 * bound  # the bound overstates a 20-segment chain's travel
+    assert np.allclose(driver.targets[0], waypoints[0]) and np.allclose(driver.targets[-1], waypoints[-1])
+    steps = np.array([body.displacements(p, q, robot.a, robot.b).max()
+                      for p, q in zip(driver.targets[:-1], driver.targets[1:], strict=True)])
+    assert steps.max() <= ctl.loop.ee_step * (1 + 1e-6)

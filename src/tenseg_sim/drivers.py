@@ -104,12 +104,28 @@ def joint_step(step: Step) -> Step:
     return Step((MinimumMotion(0.01), JointTarget(1.0)), step.limits)
 
 
+def _fine_samples(waypoints: NDArray, robot: Robot, spacing: float) -> NDArray:
+    """The waypoints with samples in between, no body point moving more than ``spacing`` [m] (by the bound)."""
+    bound = np.abs(np.diff(waypoints, axis=0)) @ body.levers(robot.segments, robot.a, robot.b)
+    parts = [waypoints[:1]]
+    for k, d in enumerate(bound):
+        m = max(1, int(np.ceil(d / spacing)))
+        t = np.arange(1, m + 1)[:, None] / m
+        parts.append(waypoints[k] + t * (waypoints[k + 1] - waypoints[k]))
+    return np.vstack(parts)
+
+
 class JointPathDriver(Driver):
     """The whole body along a joint-space path, measured by the largest travel of a body point.
 
-    The path is resampled every ``ee_step`` of that travel; the target moves ahead of the
-    reference at a ramped, braked speed ``speed`` [m/s], but no farther than ``lookahead`` ahead
-    of it, so the reference, whose rows may hold it back, is never left behind.
+    Each straight motion is sampled so finely that its conservative bound (``sum |dq_s| R_s``,
+    :func:`~tenseg_sim.body.levers`) moves no point more than ``ee_step`` between samples; the
+    travel is the sum of the exact largest body-point displacements between samples
+    (:func:`~tenseg_sim.body.displacements`), and the path is resampled every ``ee_step`` of it.
+    (The bound alone overstates the travel of a long chain many times over, and so made its
+    motion that much slower than ``speed``.) The target moves ahead of the reference at a ramped,
+    braked speed ``speed`` [m/s] of the fastest body point, but no farther than ``lookahead``
+    ahead of it, so the reference, whose rows may hold it back, is never left behind.
 
     Args:
         waypoints: Configurations, shape (k, n) [rad], straight motions in between.
@@ -123,11 +139,11 @@ class JointPathDriver(Driver):
 
     def __init__(self, waypoints: NDArray, robot: Robot, step: Step, loop: LoopSettings, rate: float) -> None:
         self.step, self.loop, self.h, self.robot = step, loop, 1.0 / rate, robot
-        lever = body.levers(robot.segments, robot.a, robot.b)
-        seg = np.abs(np.diff(waypoints, axis=0)) @ lever
-        at = np.concatenate(([0.0], np.cumsum(seg)))
+        fine = _fine_samples(waypoints, robot, loop.ee_step)
+        moved = [body.displacements(p, q, robot.a, robot.b).max() for p, q in zip(fine[:-1], fine[1:], strict=True)]
+        at = np.concatenate(([0.0], np.cumsum(moved)))
         s = np.append(np.arange(0.0, at[-1], loop.ee_step), at[-1])
-        self.targets = np.column_stack([np.interp(s, at, waypoints[:, j]) for j in range(waypoints.shape[1])])
+        self.targets = np.column_stack([np.interp(s, at, fine[:, j]) for j in range(fine.shape[1])])
         self.s = s
         self.idx = 0
         self.speed = 0.0
