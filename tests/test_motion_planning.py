@@ -7,7 +7,9 @@ import pytest
 
 from tenseg_sim import body, geometry, kinematics, motion_planning, simulation
 from tenseg_sim.controller import Controller
-from tenseg_sim.errors import PlanningError
+from tenseg_sim.drivers import JointPathDriver, joint_step
+from tenseg_sim.errors import PlanningError, ScenarioError
+from tenseg_sim.random_scenario import random_scenario
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.settings import MotionPlannerSettings
 
@@ -100,3 +102,53 @@ def test_the_global_strategy_runs_the_local_method_where_its_rollout_reaches_the
     assert m["strategy"]["rollout"]["reached"] is True
     assert m["strategy"]["drivers"] == ["end_effector"] and "plans" not in m["strategy"]
     assert m["success"] and m["contacts"] == 0
+
+
+def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tried():
+    # n = 3, seed 2: start and goal lie in different free components (an exhaustive 121^3 joint
+    # grid finds no connection), so every search must fail
+    sc = random_scenario(3, 12, 2)
+    settings = MotionPlannerSettings(time=0.05, attempts=3, growth=2.0)
+    with pytest.raises(PlanningError, match=r"no joint-space path in 0\.35 s \(3 searches of 0\.05, 0\.1, 0\.2 s;"):
+        motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+
+
+def test_search_settings_are_validated():
+    with pytest.raises(ScenarioError, match="motion.attempts"):
+        MotionPlannerSettings(attempts=0)
+    with pytest.raises(ScenarioError, match="motion.growth"):
+        MotionPlannerSettings(growth=0.5)
+
+
+def test_a_pose_held_at_the_working_limit_plans_and_one_beyond_it_is_refused():
+    # a reference held at a limit exceeds it by rounding; OMPL refuses a start outside its bounds
+    sc = Scenario.load("free")
+    lim = sc.robot.working_limit
+    q = np.asarray(sc.start, dtype=float).copy()
+    q[-1] = lim + 1e-13
+    path = motion_planning.plan_motion(sc, q, MotionPlannerSettings())
+    assert np.abs(path.waypoints).max() <= lim and np.allclose(path.waypoints[0], q)
+    q[-1] = lim + 0.01
+    with pytest.raises(PlanningError, match="0.01 rad beyond the working limit"):
+        motion_planning.plan_motion(sc, q, MotionPlannerSettings())
+
+
+def test_a_joint_path_is_timed_by_the_exact_travel_of_its_fastest_point_not_by_the_bound():
+    ctl = Controller.load("global")
+    robot = Scenario.load(CREEP).robot
+    rng = np.random.default_rng(3)
+    waypoints = rng.uniform(-0.3, 0.3, (4, robot.segments))
+    driver = JointPathDriver(waypoints, robot, joint_step(ctl.step), ctl.loop, ctl.loop.rate)
+    # independent reference: every straight motion sampled 2000 times, exact vertex displacements summed
+    exact = bound = 0.0
+    for q1, q2 in zip(waypoints[:-1], waypoints[1:], strict=True):
+        states = q1 + np.linspace(0.0, 1.0, 2001)[:, None] * (q2 - q1)
+        exact += sum(body.displacements(p, q, robot.a, robot.b).max() for p, q in zip(states[:-1], states[1:],
+                                                                                          strict=True))
+        bound += np.abs(q2 - q1) @ body.levers(robot.segments, robot.a, robot.b)
+    assert driver.remaining() == pytest.approx(exact, rel=1e-3)
+    assert driver.remaining() < 0.5 * bound  # the bound overstates a 20-segment chain's travel
+    assert np.allclose(driver.targets[0], waypoints[0]) and np.allclose(driver.targets[-1], waypoints[-1])
+    steps = np.array([body.displacements(p, q, robot.a, robot.b).max()
+                      for p, q in zip(driver.targets[:-1], driver.targets[1:], strict=True)])
+    assert steps.max() <= ctl.loop.ee_step * (1 + 1e-6)

@@ -46,7 +46,7 @@ FAULT_FLAGS = {
 SET_HELP = ("override a scenario or preset field, validated like the TOML files; repeatable. VALUE is a TOML "
             "value: --set robot.stiffness=3000 --set goal.position=[0.4,0.1] --set limits.obstacle_distance.margin=0.02"
             " --set faults.sensor_noise=0.002 (keys: robot.*, start.q, goal.position, obstacles, name, render.*, "
-            "faults.*, planner.*, solver, loop.*, tracking.*, tasks.<name>.*, limits.<name>.*)")
+            "faults.*, planner.*, solver, loop.*, tracking.*, strategy.*, motion.*, tasks.<name>.*, limits.<name>.*)")
 
 
 def _command_line(argv: Sequence[str]) -> str:

@@ -44,6 +44,9 @@ from tenseg_sim.settings import MotionPlannerSettings
 ou.setLogLevel(ou.LOG_WARN)
 ou.RNG.setSeed(1)  # OMPL seeds every sampler of this process from it, once: plans repeat run after run
 
+#: Rounding by which a pose held at the working limit may exceed it [rad].
+LIMIT_TOLERANCE = 1e-9
+
 #: OMPL planners by name (the names of :data:`tenseg_sim.settings.MOTION_PLANNERS`).
 PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
             "bitstar": og.BITstar}
@@ -149,6 +152,11 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
                             f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                             f"(searched {stats['goal_search_s']:.2f} s)")
     space = _Space(scenario, settings.margin)
+    excess = float(np.abs(q_from).max()) - space.q_max
+    if excess > LIMIT_TOLERANCE:
+        raise PlanningError(f"the pose to plan from lies {excess:.3g} rad beyond the working limit "
+                            f"{space.q_max:.4f} rad")
+    q_from = np.clip(q_from, -space.q_max, space.q_max)  # a reference held at a limit may exceed it by rounding
     # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
     obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
     space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
@@ -185,9 +193,15 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
         goal.addState(g)
     setup.setGoal(goal)
     setup.setPlanner(PLANNERS[settings.planner](si))
+    budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
     t = time.perf_counter()
-    setup.solve(settings.time)
-    stats["search_s"] = time.perf_counter() - t
+    for k, budget in enumerate(budgets):
+        if k:
+            setup.clear()  # fresh trees: the start and goals stay
+        setup.solve(budget)
+        if setup.haveExactSolutionPath():
+            break
+    stats.update(search_s=time.perf_counter() - t, searches=k + 1)
     if not setup.haveExactSolutionPath():
         nearest = ""
         if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
@@ -195,9 +209,11 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
             last = _vector(approximate.getState(approximate.getStateCount() - 1), n)
             gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
             nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
-        raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {settings.time:g} s "
-                            f"({space.states} states and {space.motions} motions checked, {len(goals)} goal "
-                            f"configurations, margin {1e3 * space.margin:.1f} mm){nearest}")
+        tries = ", ".join(f"{b:g}" for b in budgets)
+        raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {sum(budgets):g} s "
+                            f"({len(budgets)} searches of {tries} s; {space.states} states and {space.motions} "
+                            f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
+                            f"{nearest}")
     t = time.perf_counter()
     setup.simplifySolution(settings.simplify)
     stats["simplify_s"] = time.perf_counter() - t
