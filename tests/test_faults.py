@@ -262,12 +262,12 @@ def test_without_faults_the_loop_reads_the_exact_state():
 
 @pytest.mark.parametrize(("key", "value", "message"), [
     ("stiffness_scale", 0.0, "faults.stiffness_scale: must be > 0"),
-    ("stiffness_spread", 1.0, "faults.stiffness_spread: must be in [0, 1)"),
-    ("stiffness_spread", -0.1, "faults.stiffness_spread: must be >= 0"),
+    ("stiffness_spread", 1.0, "faults.stiffness_spread: must be within [0, 1)"),
+    ("stiffness_spread", -0.1, "faults.stiffness_spread: must be within [0, 1)"),
     ("rest_length_error", -0.001, "faults.rest_length_error: must be >= 0"),
     ("rest_length_error", 0.02, "faults.rest_length_error: must be below the stiffest spring's stretch"),
     ("sensor_noise", 0.2, "faults.sensor_noise: must be within [0, 0.1] rad"),
-    ("sensor_noise", -0.001, "faults.sensor_noise: must be >= 0"),
+    ("sensor_noise", -0.001, "faults.sensor_noise: must be within [0, 0.1] rad"),
     ("sensor_bias", -0.2, "faults.sensor_bias: must be within [-0.1, 0.1] rad"),
     ("delay", 1.5, "faults.delay: must be within [0, 1] s"),
     ("delay", "soon", "faults.delay: must be a number"),
@@ -338,8 +338,8 @@ def test_the_fault_flags_of_the_cli_set_the_faults_table():
 
 @pytest.mark.parametrize(("flags", "message"), [
     (["--sensor-noise", "0.5"], "faults.sensor_noise: must be within [0, 0.1] rad"),
-    (["--stiffness-spread", "1"], "faults.stiffness_spread: must be in [0, 1)"),
-    (["--delay", "-0.01"], "faults.delay: must be >= 0"),
+    (["--stiffness-spread", "1"], "faults.stiffness_spread: must be within [0, 1)"),
+    (["--delay", "-0.01"], "faults.delay: must be within [0, 1] s"),
     (["--tendon-failure", "3:left"], "--tendon-failure: must be SEGMENT:SIDE:TIME[:MODE]"),
     (["--tendon-failure", "x:left:1"], "--tendon-failure: must be SEGMENT:SIDE:TIME[:MODE]"),
     (["--tendon-failure", "12:left:1"], "faults.tendon_failure.segment: must be in [1, 10]"),
@@ -353,7 +353,7 @@ def test_bad_fault_flags_are_one_line_errors_naming_the_field(flags, message, tm
 
 @pytest.mark.parametrize(("key", "value", "message"), [
     ("faults.sensor_noise", 0.5, "faults.sensor_noise: must be within [0, 0.1] rad"),
-    ("faults.stiffness_spread", 2.0, "faults.stiffness_spread: must be in [0, 1)"),
+    ("faults.stiffness_spread", 2.0, "faults.stiffness_spread: must be within [0, 1)"),
     ("faults.bogus", 1.0, "faults.bogus"),
 ])
 def test_a_sweep_refuses_bad_fault_values_before_running(key, value, message, tmp_path):

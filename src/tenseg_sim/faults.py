@@ -37,7 +37,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim.errors import ScenarioError
+from tenseg_sim import statics
+from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.validation import check_keys, check_number
 
 #: Spring sides, in actuator order within a segment.
@@ -131,19 +132,11 @@ class FaultSettings:
 
     def __post_init__(self) -> None:
         check_number(self.stiffness_scale, "faults.stiffness_scale", minimum=0.0)
-        check_number(self.stiffness_spread, "faults.stiffness_spread", minimum=0.0, strict=False)
-        if self.stiffness_spread >= 1.0:
-            raise ScenarioError("faults.stiffness_spread", f"must be in [0, 1), got {self.stiffness_spread!r}")
+        _check_range(self.stiffness_spread, "stiffness_spread", 0.0, 1.0, open_high=True)
         check_number(self.rest_length_error, "faults.rest_length_error", minimum=0.0, strict=False)
-        for key in ("sensor_noise", "sensor_bias"):
-            value = check_number(getattr(self, key), f"faults.{key}", minimum=None if key == "sensor_bias" else 0.0,
-                                 strict=False)
-            if abs(value) > MAX_ANGLE_ERROR:
-                raise ScenarioError(f"faults.{key}", f"must be within [{0 if key == 'sensor_noise' else -0.1:g}, "
-                                                     f"{MAX_ANGLE_ERROR:g}] rad, got {value!r}")
-        check_number(self.delay, "faults.delay", minimum=0.0, strict=False)
-        if self.delay > MAX_DELAY:
-            raise ScenarioError("faults.delay", f"must be within [0, {MAX_DELAY:g}] s, got {self.delay!r}")
+        _check_range(self.sensor_noise, "sensor_noise", 0.0, MAX_ANGLE_ERROR, " rad")
+        _check_range(self.sensor_bias, "sensor_bias", -MAX_ANGLE_ERROR, MAX_ANGLE_ERROR, " rad")
+        _check_range(self.delay, "delay", 0.0, MAX_DELAY, " s")
         if self.tendon_failure is not None and not isinstance(self.tendon_failure, TendonFailure):
             raise ScenarioError("faults.tendon_failure", "must be a table {segment, side, time, mode}, got "
                                                          f"{self.tendon_failure!r}")
@@ -173,9 +166,6 @@ class FaultSettings:
             ScenarioError: The failed segment is beyond ``n``, the softest drawn spring is too soft for
                 the preload, or the rest-length error reaches the preload's stretch ``P / k``.
         """
-        from tenseg_sim import statics
-        from tenseg_sim.errors import StaticsError
-
         failure = self.tendon_failure
         if failure is not None and failure.segment > robot.segments:
             raise ScenarioError("faults.tendon_failure.segment",
@@ -206,6 +196,14 @@ class FaultSettings:
     def to_dict(self) -> dict[str, Any]:
         """The table as plain data."""
         return asdict(self)
+
+
+def _check_range(value: Any, key: str, low: float, high: float, unit: str = "", open_high: bool = False) -> None:
+    """Refuse a ``faults.<key>`` outside ``[low, high]`` (``[low, high)`` if ``open_high``), naming the range."""
+    check_number(value, f"faults.{key}")
+    if value < low or value > high or (open_high and value == high):
+        raise ScenarioError(f"faults.{key}", f"must be within [{low:g}, {high:g}{')' if open_high else ']'}{unit}, "
+                                             f"got {value!r}")
 
 
 def apply_springs(spec: mujoco.MjSpec, stiffness: float, springs: SpringFaults) -> None:
