@@ -162,17 +162,28 @@ def test_the_noise_margin_covers_the_filtered_noise_of_the_exact_body_and_the_bi
     assert delay_margin == pytest.approx(2 * 0.002)  # two reference steps of at most 2 mm
 
 
-def test_the_declared_noise_and_delay_raise_every_margin_the_loop_keeps():
+def test_the_declared_noise_and_delay_raise_every_margin_and_slow_the_reference_with_the_bandwidth():
     result = simulation.run(faulty(SMALL, sensor_noise=0.002, delay=0.02))
-    m = result.metrics
+    m, preset = result.metrics, result.metrics["controller_preset"]
+    bandwidth = derated_bandwidth(12.0, 0.02, 0.01, 5.0)
+    assert m["faults"]["bandwidth"] == preset["tracking"]["bandwidth"] == pytest.approx(bandwidth)
+    slowed = bandwidth / 12.0  # the tracking lag, speed over bandwidth, as without faults
+    assert preset["loop"]["speed"] == pytest.approx(0.1 * slowed)
+    assert preset["limits"]["step_bound"]["point_step"] == pytest.approx(0.002 * slowed)
+    assert preset["limits"]["step_bound"]["dq_max"] == pytest.approx(0.01 * slowed)
     extra = m["faults"]["margin"]
-    expected = estimation.uncertainty_margin(0.002, 0.0, 0.02, SMALL.robot, 100.0, 5.0, 0.002)
-    assert extra == pytest.approx(expected) and extra > 0.005
-    preset = m["controller_preset"]
+    expected = estimation.uncertainty_margin(0.002, 0.0, 0.02, SMALL.robot, 100.0, 5.0, 0.002 * slowed)
+    assert extra == pytest.approx(expected) and extra > 0.003
     assert preset["limits"]["obstacle_clearance"]["margin"] == pytest.approx(0.01 + extra)
     assert preset["planner"]["margin"] == pytest.approx(0.01 + extra)
     assert m["min_reference_clearance"] >= 0.01 + extra - 1e-9
     assert m["contacts"] == 0 and m["success"], m["reason"]
+
+
+def test_without_faults_the_preset_is_kept_and_runs_without_integral_action():
+    ctl, margin = simulation.adapted(simulation.Controller.load("global"), SMALL)
+    assert margin == 0.0 and ctl.tracking.integral_time == 0.0
+    assert ctl.loop == simulation.Controller.load("global").loop
 
 
 def test_the_bandwidth_is_derated_to_keep_the_phase_margin():

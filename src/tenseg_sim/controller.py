@@ -181,6 +181,19 @@ class Controller:
                        planner=replace(self.planner, margin=self.planner.margin + extra),
                        motion=replace(self.motion, margin=self.motion.margin + extra))
 
+    def slowed(self, factor: float) -> Controller:
+        """A copy whose reference moves ``factor`` (<= 1) times as fast: ``loop.speed`` and the step bound.
+
+        Used with a derated tracking bandwidth (:func:`tenseg_sim.tracking.derated_bandwidth`), so
+        that the tracking lag, which grows as speed over bandwidth, stays what it was.
+        """
+        if factor >= 1.0:
+            return self
+        limits = tuple(replace(lim, dq_max=lim.dq_max * factor, point_step=lim.point_step * factor)
+                       if lim.name == "step_bound" else lim for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits),
+                       loop=replace(self.loop, speed=self.loop.speed * factor))
+
     def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
         """The preset's planner with the fields a scenario set explicitly."""
         default = PlannerSettings()

@@ -40,8 +40,8 @@ sensors and the actuation are not the model's, and the loop reads only the measu
   bias and delay cost (:func:`~tenseg_sim.estimation.uncertainty_margin`), and the gate measures
   the tracking error against the clearance less it;
 * the tracker's bandwidth is derated to keep its phase margin with the velocity estimate and the
-  declared delay (:func:`~tenseg_sim.tracking.derated_bandwidth`), with integral action for the
-  springs' mismatch;
+  declared delay (:func:`~tenseg_sim.tracking.derated_bandwidth`), the reference slowed by the
+  same factor, with integral action for the springs' mismatch (:func:`adapted`);
 * the reference waits until the body has settled on the start pose (within ``stall_time``);
 * a hinge whose measured angle is farther than
   :func:`~tenseg_sim.estimation.follow_limit` from its reference stops the run, naming the
@@ -175,7 +175,7 @@ class _Seen(NamedTuple):
 
 
 class _Loop:
-    """State of one closed-loop run (kept small: see :func:`run`)."""
+    """State of one closed-loop run (kept small: see :func:`run`; the controller as :func:`adapted` makes it)."""
 
     def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy, margin: float = 0.0) -> None:
         self.sc, self.ctl, self.strategy = scenario, controller, strategy
@@ -202,11 +202,7 @@ class _Loop:
         self.monitor = ContactMonitor(self.m)
         self.reference = Reference(scenario, controller.step, make_solver(controller.solver))
         self.h = 1.0 / controller.loop.rate
-        tracking = replace(controller.tracking, integral_time=0.0)  # the ideal robot: no integral action
-        if self.faulty:  # the velocity estimate and the declared delay derate the bandwidth
-            tracking = replace(controller.tracking, bandwidth=derated_bandwidth(
-                controller.tracking.bandwidth, faults.delay, self.h, controller.tracking.velocity_cutoff))
-        self.tracker = Tracker(self.m, scenario.robot, tracking, self.h)
+        self.tracker = Tracker(self.m, scenario.robot, controller.tracking, self.h)
         self.substeps = max(1, round(self.h / self.m.opt.timestep))
         self.traj = Trajectory()
         self.tracking = 0.0
@@ -463,6 +459,25 @@ class _Loop:
             self.physics(self.substeps)
 
 
+def adapted(ctl: Controller, scenario: Scenario) -> tuple[Controller, float]:
+    """The preset for the scenario's declared faults, and the clearance ``B`` [m] they cost.
+
+    Without faults: the preset, no integral action (the robot is its model), ``B = 0``. With
+    faults: the bandwidth derated to keep its phase margin with the velocity estimate and the
+    delay (:func:`~tenseg_sim.tracking.derated_bandwidth`), the reference slowed by the same factor
+    (speed and step bound: the tracking lag, speed over bandwidth, stays as it was), and every
+    margin raised by ``B`` (:func:`~tenseg_sim.estimation.uncertainty_margin`, of the slowed step).
+    """
+    f, tr = scenario.faults, ctl.tracking
+    if not f.active:
+        return replace(ctl, tracking=replace(tr, integral_time=0.0)), 0.0
+    bandwidth = derated_bandwidth(tr.bandwidth, f.delay, 1.0 / ctl.loop.rate, tr.velocity_cutoff)
+    ctl = replace(ctl.slowed(bandwidth / tr.bandwidth), tracking=replace(tr, bandwidth=bandwidth))
+    margin = uncertainty_margin(f.sensor_noise, f.sensor_bias, f.delay, scenario.robot, ctl.loop.rate,
+                                tr.velocity_cutoff, ctl.step.point_step)
+    return ctl.with_margin(margin), margin
+
+
 def run(scenario: Scenario, controller: Controller | str = "global") -> RunResult:
     """Plan the end-effector path, then drive the simulated robot along it.
 
@@ -477,11 +492,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     Raises:
         PlanningError: No end-effector path exists.
     """
-    ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
-    f = scenario.faults
-    margin = uncertainty_margin(f.sensor_noise, f.sensor_bias, f.delay, scenario.robot, ctl.loop.rate,
-                                ctl.tracking.velocity_cutoff, ctl.step.point_step) if f.active else 0.0
-    ctl = ctl.with_margin(margin)
+    ctl, margin = adapted(controller if isinstance(controller, Controller) else Controller.load(controller), scenario)
     wall = time.perf_counter()
     path, targets, why = None, None, ""
     try:
