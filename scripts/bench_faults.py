@@ -141,6 +141,8 @@ def reason_class(reason):
         return "tracking fault"
     if reason.startswith("no progress"):
         return "stall"
+    if "snap-through" in reason:
+        return "snap-through"
     return re.sub(r"[\d.]+", "#", reason.split(" (")[0].split(":")[0].split(";")[0])
 
 

@@ -47,8 +47,8 @@ from tenseg_sim import body
 K_SIGMA = 3.0
 #: A hinge whose measured error exceeds this (plus the noise and bias it can hold) is not following
 #: its command [rad] (:func:`follow_limit`). Measured on the 34 scenarios of
-#: ``scripts/bench_faults.py`` without a failure: at most 29 mrad in a successful run with every fault
-#: at its target together (median 15 mrad), 45 mrad with a 40 ms delay alone; a broken spring
+#: ``scripts/bench_faults.py`` without a failure: at most 20 mrad with every fault at its target
+#: together (median 14 mrad), 20 mrad with a 40 ms delay alone, 25 mrad at 80 ms; a broken spring
 #: exceeds it within 10-20 ms.
 FOLLOW_LIMIT = 0.05
 
