@@ -34,7 +34,7 @@ stops safely -- the reference held, the tracker still on -- on a fault, on no pr
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -51,7 +51,7 @@ from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.segment import tension_limit
 from tenseg_sim.strategy import STRATEGIES, Strategy
-from tenseg_sim.tracking import Tracker
+from tenseg_sim.tracking import Tracker, acceleration_limit
 
 
 @dataclass
@@ -284,8 +284,29 @@ class _Loop:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.physics(self.substeps)
 
+    def brake(self) -> None:
+        """Bring the reference to rest along its driver at the loop's ``accel``, the rows on, the gate obeyed.
+
+        Held at once, a long chain moving at speed whips its base hinge past the tension limit
+        (:mod:`tenseg_sim.tracking`, *Authority*); braking takes ``speed / accel`` at most.
+        """
+        lp, driver = self.ctl.loop, self.driver
+        while driver is not None and driver.speed > 0.0 and not driver.finished(self.reference):
+            scale = min(self.gate(self.deviation(self.d.qpos.copy())[1]),
+                        max(0.0, driver.speed - lp.accel * self.h) / lp.speed)
+            if scale <= 0.0:
+                break
+            dp, q_target = driver.command(self.reference, scale)
+            try:
+                self.reference.advance(dp, q_target)
+            except SolverError:
+                break
+            self.command()
+            self.physics(self.substeps)
+
     def hold(self) -> None:
-        """Hold the reference for ``hold_time`` with the tracker on, still counting contacts."""
+        """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts."""
+        self.brake()
         self.reference.hold()
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             self.command()
@@ -307,6 +328,9 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         PlanningError: No end-effector path exists.
     """
     ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
+    scale = acceleration_limit(scenario.robot, ctl.tracking) / ctl.loop.accel  # a long chain's springs hold less
+    if scale < 1.0:  # every acceleration of the reference, A and v^2 terms alike, scales by `scale`
+        ctl = replace(ctl, loop=replace(ctl.loop, accel=scale * ctl.loop.accel, speed=np.sqrt(scale) * ctl.loop.speed))
     wall = time.perf_counter()
     path, targets, why = None, None, ""
     try:

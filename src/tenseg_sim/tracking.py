@@ -22,6 +22,23 @@ for 20 segments on a smooth 3 s motion). The hinge damping ``c`` is
 fed forward along the reference velocity only: cancelling it with the measured velocity would
 leave the light hinges undamped. No term depends on the damping being uniform or critical,
 which is what lets one controller drive lightly damped and overdamped robots alike.
+
+**Authority.** Near the tension limit a hinge can be driven further out with ease but hardly
+pulled back (:func:`tenseg_sim.statics.restoring_torque`: 0.07 N m at the working limit for
+a = 0.025, b = 0.05, against 1.45 N m at ``q = 0``), while accelerating a long chain about its
+base takes a torque that grows with ``M L``. When the torque demand exceeds what the springs can
+exert back, the hinge runs away past the tension limit within tens of milliseconds, faster than
+any stop. :func:`acceleration_limit` therefore bounds the acceleration of the body so that the
+torque to accelerate the chain about its base hinge, ``M L A / 3`` (the chain as a uniform rod of
+mass ``M`` and length ``L = 2 b n`` whose far end accelerates at ``A``), stays within half the
+restoring torque at the working limit. The run scales the loop's ``accel`` by ``f`` = limit /
+``accel`` and its ``speed`` by ``sqrt(f)`` where ``f < 1``: the reference's accelerations come from
+both (``A`` along the path, ``v^2`` times its curvature), so each then scales by ``f``. It binds
+from about 28 segments on (``f`` = 0.32 at n = 40 for a = 0.025, b = 0.05: 0.065 m/s^2 and
+0.057 m/s instead of 0.2 and 0.1). Measured on a 45-segment chain starting with hinge 1 at
+0.95 of the working limit: at the default 0.2 m/s^2 and 0.1 m/s hinge 1 ran away at 0.84 s
+(417 obstacle contacts after the stop); at 0.05 m/s^2 alone it still ran away at 1.56 s; at
+0.05 m/s^2 and 0.05 m/s it reached the goal without contact.
 """
 
 from __future__ import annotations
@@ -30,7 +47,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim import statics
+from tenseg_sim import model, statics
 from tenseg_sim.scenario import Robot
 from tenseg_sim.settings import TrackingSettings
 
@@ -88,3 +105,12 @@ class Tracker:
         cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,
                                                  self.settings.min_tension, self.settings.max_tension)
         return cmd.interleaved(), saturated
+
+
+def acceleration_limit(robot: Robot, settings: TrackingSettings) -> float:
+    """The largest body-point acceleration the springs can be trusted to hold back [m/s^2] (module docstring)."""
+    mass = robot.segments * 2.0 * robot.a * robot.b * model.THICKNESS * model.DENSITY  # two triangles a segment
+    length = 2.0 * robot.b * robot.segments
+    back = statics.restoring_torque(robot.working_limit, robot.a, robot.b, robot.stiffness, robot.preload,
+                                    settings.min_tension, settings.max_tension)
+    return 0.5 * 3.0 * back / (mass * length)
