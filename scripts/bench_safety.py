@@ -9,7 +9,8 @@ obstacles 1-10 mm from the start body, inside the disk rows' margin). Every pres
 scenario for at most 10 s simulated (``loop.timeout``). The episodes run through the sweep
 machinery, so the benchmark is seeded and resumable: run it again with the same arguments and
 it continues where it stopped (``OUT/results.csv``). It prints, per preset: the episodes, the
-contacts (required: 0), the smallest clearance MuJoCo measured, the smallest exact clearance of
+contacts (required: 0) and the episodes with any, the self-contacts, the episodes with a
+snap-through, the smallest clearance MuJoCo measured, the smallest exact clearance of
 any commanded (reference) pose, the tracking error, the success rate (not the point of this
 benchmark: short episodes in dense fields) and the stop reasons. ``--set`` fixes a field in every
 episode as ``tenseg-sim sweep --set`` does, e.g. ``--set motion.attempts=1`` (one 2 s joint-space
@@ -37,7 +38,8 @@ def reason_class(reason):
 
 
 def summary(rows, controllers):
-    print(f"\n{'preset':8} {'episodes':>8} {'errors':>6} {'contacts':>8} {'with':>5} {'min clear [mm]':>14} "
+    print(f"\n{'preset':8} {'episodes':>8} {'errors':>6} {'contacts':>8} {'with':>5} {'self':>5} {'snaps':>5} "
+          f"{'min clear [mm]':>14} "
           f"{'min ref clear [mm]':>18} {'max track [mm]':>14}  success")
     table = []
     for c in controllers:
@@ -48,14 +50,18 @@ def summary(rows, controllers):
         track = [r["max_tracking_error"] for r in ran if r.get("max_tracking_error") is not None]
         contacts = sum(int(r["contacts"] or 0) for r in ran)
         touched = sum(1 for r in ran if r["contacts"])
+        itself = sum(int(r.get("self_contacts") or 0) for r in ran)
+        snapped = sum(1 for r in ran if r.get("snap_throughs"))
         ok = sum(1 for r in ran if r["success"])
         row = {"controller": c, "episodes": len(mine), "errors": len(mine) - len(ran), "contacts": contacts,
-               "episodes_with_contacts": touched, "min_clearance": min(clear, default=None),
+               "episodes_with_contacts": touched, "self_contacts": itself,
+               "episodes_with_snap_throughs": snapped, "min_clearance": min(clear, default=None),
                "min_reference_clearance": min(ref, default=None), "max_tracking_error": max(track, default=None),
                "successes": ok, "reasons": dict(collections.Counter(reason_class(r["reason"]) for r in mine
                                                                    if not r["success"]))}
         table.append(row)
-        print(f"{c:8} {len(mine):>8} {row['errors']:>6} {contacts:>8} {touched:>5} {fmt(row['min_clearance']):>14} "
+        print(f"{c:8} {len(mine):>8} {row['errors']:>6} {contacts:>8} {touched:>5} {itself:>5} {snapped:>5} "
+              f"{fmt(row['min_clearance']):>14} "
               f"{fmt(row['min_reference_clearance']):>18} {fmt(row['max_tracking_error']):>14}  {rate(ok, len(ran))}")
     for row in table:
         print(f"  {row['controller']}: stops {row['reasons']}")
