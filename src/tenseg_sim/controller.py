@@ -167,6 +167,33 @@ class Controller:
                                  "tasks.<name>.* or "
                                  "limits.<name>.*")
 
+    def with_margin(self, extra: float) -> Controller:
+        """A copy keeping ``extra`` [m] more clearance: every limit's margin, the planner's and the motion planner's.
+
+        Used for the clearance that sensor noise, bias and delay cost
+        (:func:`tenseg_sim.estimation.uncertainty_margin`).
+        """
+        if extra == 0.0:
+            return self
+        limits = tuple(replace(lim, margin=lim.margin + extra) if hasattr(lim, "margin") else lim
+                       for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits),
+                       planner=replace(self.planner, margin=self.planner.margin + extra),
+                       motion=replace(self.motion, margin=self.motion.margin + extra))
+
+    def slowed(self, factor: float) -> Controller:
+        """A copy whose reference moves ``factor`` (<= 1) times as fast: ``loop.speed`` and the step bound.
+
+        Used with a derated tracking bandwidth (:func:`tenseg_sim.tracking.derated_bandwidth`), so
+        that the tracking lag, which grows as speed over bandwidth, stays what it was.
+        """
+        if factor >= 1.0:
+            return self
+        limits = tuple(replace(lim, dq_max=lim.dq_max * factor, point_step=lim.point_step * factor)
+                       if lim.name == "step_bound" else lim for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits),
+                       loop=replace(self.loop, speed=self.loop.speed * factor))
+
     def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
         """The preset's planner with the fields a scenario set explicitly."""
         default = PlannerSettings()
