@@ -192,8 +192,8 @@ class MotionPlannerSettings:
         planner: An OMPL planner: one of :data:`MOTION_PLANNERS`.
         time: Time budget of the first search [s].
         attempts: Searches before giving up, each from fresh trees with ``growth`` times the
-            previous one's budget (sampling planners' times have heavy tails: a restart often
-            succeeds where a longer search would not).
+            previous one's budget (sampling planners' times have heavy tails: a restart from
+            fresh trees can succeed where the first search got stuck).
         growth: Budget factor from one search to the next.
         simplify: Time budget of the shortcutting [s].
         margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
