@@ -78,7 +78,7 @@ from tenseg_sim.reference import Reference
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.segment import tension_limit
 from tenseg_sim.strategy import STRATEGIES, Strategy
-from tenseg_sim.tracking import Tracker, derated_bandwidth
+from tenseg_sim.tracking import Tracker, acceleration_limit, derated_bandwidth
 
 
 @dataclass
@@ -417,6 +417,27 @@ class _Loop:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.physics(self.substeps)
 
+    def brake(self) -> None:
+        """Bring the reference to rest along its driver at the loop's ``accel``, the rows on, the gate obeyed.
+
+        Held at once, a long chain moving at speed whips its base hinge past the tension limit
+        (:mod:`tenseg_sim.tracking`, *Authority*); braking takes ``speed / accel`` at most.
+        """
+        lp, driver = self.ctl.loop, self.driver
+        while driver is not None and driver.speed > 0.0 and not driver.finished(self.reference):
+            y, v_seen, pose = self.sense(self.d.qpos.copy(), self.d.qvel.copy())
+            scale = min(self.gate(self.deviation(pose)[1]),
+                        max(0.0, driver.speed - lp.accel * self.h) / lp.speed)
+            if scale <= 0.0:
+                break
+            dp, q_target = driver.command(self.reference, scale)
+            try:
+                self.reference.advance(dp, q_target)
+            except SolverError:
+                break
+            self.command(y, v_seen)
+            self.physics(self.substeps)
+
     def fault_report(self, stopped: float) -> dict | None:
         """The faults applied and what they did, for ``metrics.json`` (``None`` without faults).
 
@@ -442,12 +463,14 @@ class _Loop:
                 "contacts_after_failure": after[0], "self_contacts_after_failure": after[1]}
 
     def hold(self) -> None:
-        """Hold the reference for ``hold_time`` with the tracker on, still counting contacts.
+        """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts.
 
         A segment found not following its command (:meth:`fault`) is made limp instead: both its
         rest lengths at the longest (no tension), so that the spring left to it cannot swing its
         hinge to the limit and the distal body with it; the other hinges hold the reference.
         """
+        if self.limp is None:
+            self.brake()
         self.reference.hold()
         slack = self.m.actuator_ctrlrange[:, 1]
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
@@ -459,15 +482,30 @@ class _Loop:
             self.physics(self.substeps)
 
 
+def held_back(ctl: Controller, scenario: Scenario) -> Controller:
+    """The preset at the acceleration a long chain's springs can hold back (:func:`.tracking.acceleration_limit`).
+
+    Where the limit is below ``loop.accel`` by the factor ``f``, ``accel`` is scaled by ``f`` and
+    ``speed`` by ``sqrt(f)``: every acceleration of the reference, along the path and ``v^2`` times
+    its curvature, then scales by ``f``.
+    """
+    scale = acceleration_limit(scenario.robot, ctl.tracking) / ctl.loop.accel
+    if scale >= 1.0:
+        return ctl
+    return replace(ctl, loop=replace(ctl.loop, accel=scale * ctl.loop.accel, speed=np.sqrt(scale) * ctl.loop.speed))
+
+
 def adapted(ctl: Controller, scenario: Scenario) -> tuple[Controller, float]:
     """The preset for the scenario's declared faults, and the clearance ``B`` [m] they cost.
 
-    Without faults: the preset, no integral action (the robot is its model), ``B = 0``. With
-    faults: the bandwidth derated to keep its phase margin with the velocity estimate and the
-    delay (:func:`~tenseg_sim.tracking.derated_bandwidth`), the reference slowed by the same factor
+    First the acceleration limit of long chains (:func:`held_back`). Without faults: the preset,
+    no integral action (the robot is its model), ``B = 0``. With faults: the bandwidth derated to
+    keep its phase margin with the velocity estimate and the delay
+    (:func:`~tenseg_sim.tracking.derated_bandwidth`), the reference slowed by the same factor
     (speed and step bound: the tracking lag, speed over bandwidth, stays as it was), and every
     margin raised by ``B`` (:func:`~tenseg_sim.estimation.uncertainty_margin`, of the slowed step).
     """
+    ctl = held_back(ctl, scenario)
     f, tr = scenario.faults, ctl.tracking
     if not f.active:
         return replace(ctl, tracking=replace(tr, integral_time=0.0)), 0.0
