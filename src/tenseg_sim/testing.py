@@ -27,22 +27,14 @@ def _first(record) -> tuple[float, str, str] | None:
     return None if not record else (float(record[0]), str(record[1]), str(record[2]))
 
 
-def _obstacle_contacts(result) -> str | None:
+def _contacts(result, key: str, first_key: str, what: str, scope: str = "") -> str | None:
+    """The contacts counted under ``metrics[key]`` and the first of them (``metrics[first_key]``), as a message."""
     m = result.metrics
-    if not m.get("contacts"):
+    if not m.get(key):
         return None
-    first = _first(m.get("first_contact"))
+    first = _first(m.get(first_key))
     where = f"; the first at t = {first[0]:.3f} s: {first[1]} touched {first[2]}" if first else ""
-    return f"{m['contacts']} robot-obstacle contacts (summed over physics steps){where}"
-
-
-def _self_contacts(result) -> str | None:
-    m = result.metrics
-    if not m.get("self_contacts"):
-        return None
-    first = _first(m.get("first_self_contact"))
-    where = f"; the first at t = {first[0]:.3f} s: {first[1]} touched {first[2]}" if first else ""
-    return f"{m['self_contacts']} self-contacts (non-adjacent links, summed over physics steps){where}"
+    return f"{m[key]} {what} ({scope}summed over physics steps){where}"
 
 
 def _obstacle_clearance(result, min_clearance: float) -> str | None:
@@ -99,8 +91,11 @@ def assert_contact_free(result, min_clearance: float = 0.0, min_self_clearance: 
     Raises:
         AssertionError: Naming the time, the link and the obstacle (or the two links).
     """
-    problems = [p for p in (_obstacle_contacts(result), _obstacle_clearance(result, min_clearance),
-                            _self_contacts(result), _self_clearance(result, min_self_clearance)) if p]
+    problems = [p for p in (_contacts(result, "contacts", "first_contact", "robot-obstacle contacts"),
+                            _obstacle_clearance(result, min_clearance),
+                            _contacts(result, "self_contacts", "first_self_contact", "self-contacts",
+                                      "non-adjacent links, "),
+                            _self_clearance(result, min_self_clearance)) if p]
     if problems:
         raise AssertionError(f"{_name(result)}: not contact-free: " + "; ".join(problems))
 
