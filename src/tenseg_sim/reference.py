@@ -32,6 +32,11 @@ otherwise not taken. So no reference pose ever has a distance below its floor, i
 arithmetic of the distances: the reference cannot creep into an obstacle, and it never
 touches one (a start pose that touches is refused by :class:`~tenseg_sim.scenario.Scenario`).
 The ``pinv`` baseline, which has no safety rows, gets neither check.
+
+**Accelerations the hinges can follow.** With a :class:`~tenseg_sim.governor.Governor` the
+increment changes from one step to the next by no more than the springs can exert back; the
+governed step passes the same exact check and the step's box, or is brought nearer the
+solver's until it does (a *forced* step). Holding still is then a governed deceleration too.
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from numpy.typing import NDArray
 
 from tenseg_sim import body
 from tenseg_sim.errors import SolverError
+from tenseg_sim.governor import Governor
 from tenseg_sim.redundancy import QP, Solver, Step, StepState
 from tenseg_sim.scenario import Scenario
 
@@ -50,6 +56,10 @@ from tenseg_sim.scenario import Scenario
 CORRECTIONS = 4
 #: Halvings of the step length tried before the step is dropped.
 HALVINGS = 10
+#: Governed shares tried between the governor's and the solver's step (each halving the distance to 1).
+RELEASES = 4
+#: Slack of the box check of a governed step [rad].
+BOX_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -64,6 +74,9 @@ class StepReport:
         scale: Fraction of the solver's step taken (1 unless scaled to ``point_step`` or shortened).
         problem: The QP of the first solve.
         active: Slots of its active rows.
+        governed: Share of the change of the increment taken (1 without a governor or where it
+            does not bind).
+        forced: Whether the governed step failed the checks, so a larger change was taken.
     """
 
     dq: NDArray
@@ -73,6 +86,8 @@ class StepReport:
     scale: float
     problem: QP
     active: NDArray
+    governed: float = 1.0
+    forced: bool = False
 
 
 class Reference:
@@ -82,10 +97,11 @@ class Reference:
         scenario: Robot, start pose (the first reference) and obstacles.
         step: The tasks and limits of the step.
         solver: The redundancy solver.
+        governor: Bounds the change of the increment from step to step (default none).
     """
 
-    def __init__(self, scenario: Scenario, step: Step, solver: Solver) -> None:
-        self.scenario, self.step, self.solver = scenario, step, solver
+    def __init__(self, scenario: Scenario, step: Step, solver: Solver, governor: Governor | None = None) -> None:
+        self.scenario, self.step, self.solver, self.governor = scenario, step, solver, governor
         self.dq = np.zeros(scenario.robot.segments)
         self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
@@ -130,17 +146,42 @@ class Reference:
         first = self.solver.solve(self.step.build(state))
         problem = first.problem
         dq, corrections = self._governed(first.dq), 0
-        if self._checked or (self.solver.safe and self.scenario.obstacles):
-            dq, corrections = self._exact(state, problem, dq)
+        checked = bool(self._checked or (self.solver.safe and self.scenario.obstacles))
+        floors = self._floors() if checked else None
+        if checked:
+            dq, corrections = self._exact(state, problem, dq, floors)
         scale = float(np.linalg.norm(dq) / np.linalg.norm(first.dq)) if first.dq.any() else 1.0
+        governed, forced = 1.0, False
+        if self.governor is not None:
+            dq, governed, forced = self._within_authority(problem, dq, floors)
         self.dq = dq
         self.current = self.state(self.q + dq)
         ee_error = float(np.linalg.norm(problem.A @ dq - problem.b)) if problem.b.size else 0.0
-        return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active)
+        return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active, governed, forced)
 
     def hold(self) -> None:
-        """Take no step (the reference stands still)."""
+        """Stand still: at once, or, with a governor, by a governed step towards rest (no targets)."""
+        if self.governor is not None and self.dq.any():
+            try:
+                self.advance(np.zeros(2), self.q.copy())
+                return
+            except SolverError:
+                pass
         self.dq = np.zeros_like(self.q)
+
+    def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:
+        """``(step, share, forced)``: ``dq`` brought within the governor's bound where the checks allow."""
+        change = dq - self.dq
+        share = self.governor.share(self.q, change)
+        if share >= 1.0:
+            return dq, 1.0, False
+        for _ in range(RELEASES + 1):
+            step = self.dq + share * change
+            in_box = bool(np.all(step >= problem.lb - BOX_TOLERANCE) and np.all(step <= problem.ub + BOX_TOLERANCE))
+            if in_box and (floors is None or self._admissible(*floors, step)):
+                return step, share, False
+            share = 0.5 * (1.0 + share)
+        return dq, 1.0, True
 
     def _governed(self, dq: NDArray) -> NDArray:
         """``dq`` scaled down until no body point moves by more than ``point_step``."""
@@ -157,10 +198,14 @@ class Reference:
         return (all((g >= f).all() for g, f in zip(self.gaps(q), floors, strict=True))
                 and bool((self.clearances(q) >= body_floors).all()))
 
-    def _exact(self, state: StepState, problem: QP, dq: NDArray) -> tuple[NDArray, int]:
+    def _floors(self) -> tuple[list[NDArray], NDArray]:
+        """The floors of the exact check at the reference: of the checked limits' gaps, and of the body's clearances."""
+        return [np.minimum(g, 0.0) for g in self.gaps(self.q)], np.minimum(self.clearances(self.q), self.step.margin)
+
+    def _exact(self, state: StepState, problem: QP, dq: NDArray,
+               floors: tuple[list[NDArray], NDArray]) -> tuple[NDArray, int]:
         """The step corrected until every exact distance is at or above its floor (see the module docstring)."""
-        floors = [np.minimum(g, 0.0) for g in self.gaps(self.q)]
-        body_floors = np.minimum(self.clearances(self.q), self.step.margin)
+        floors, body_floors = floors
         corrections = 0
         while corrections < CORRECTIONS:
             deficits = [f - g for f, g in zip(floors, self.gaps(self.q + dq), strict=True)]

@@ -147,6 +147,8 @@ class TrackingSettings:
         velocity_cutoff: Cutoff of the low-pass filters of the state estimator [Hz], used when the
             scenario has faults (:mod:`tenseg_sim.estimation`; without faults the loop reads the
             exact state).
+        authority: Share of each hinge's restoring torque that a change of the reference's
+            increment may demand (:mod:`tenseg_sim.governor`), in [0, 1]; 0 turns the governor off.
     """
 
     bandwidth: float = 12.0
@@ -154,6 +156,7 @@ class TrackingSettings:
     max_tension: float = 3.0
     integral_time: float = 0.5
     velocity_cutoff: float = 5.0
+    authority: float = 0.5
 
     def __post_init__(self) -> None:
         check_number(self.bandwidth, "tracking.bandwidth", minimum=0.0)
@@ -161,6 +164,9 @@ class TrackingSettings:
         check_number(self.max_tension, "tracking.max_tension", minimum=1.0)
         check_number(self.integral_time, "tracking.integral_time", minimum=0.0, strict=False)
         check_number(self.velocity_cutoff, "tracking.velocity_cutoff", minimum=0.0)
+        if not 0.0 <= check_number(self.authority, "tracking.authority") <= 1.0:
+            raise ScenarioError("tracking.authority", f"must be in [0, 1] (a share of the restoring torque), got "
+                                                      f"{self.authority!r}")
         if self.min_tension >= 1.0:
             raise ScenarioError("tracking.min_tension", f"must be < 1 (a fraction of the preload), got "
                                                         f"{self.min_tension!r}")

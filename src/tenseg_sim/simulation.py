@@ -72,6 +72,7 @@ from tenseg_sim.drivers import Driver
 from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.estimation import K_SIGMA, Estimator, follow_limit, noise_left, uncertainty_margin
 from tenseg_sim.faults import Actuation, Sensor, apply_springs
+from tenseg_sim.governor import make_governor
 from tenseg_sim.monitor import ContactMonitor
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.reference import Reference
@@ -200,8 +201,9 @@ class _Loop:
         self.speed_floor = K_SIGMA * noise_left(faults.sensor_noise, controller.loop.rate,
                                                 controller.tracking.velocity_cutoff)[1]
         self.monitor = ContactMonitor(self.m)
-        self.reference = Reference(scenario, controller.step, make_solver(controller.solver))
         self.h = 1.0 / controller.loop.rate
+        self.reference = Reference(scenario, controller.step, make_solver(controller.solver),
+                                   make_governor(self.m, scenario.robot, controller.tracking, controller.loop.rate))
         self.tracker = Tracker(self.m, scenario.robot, controller.tracking, self.h)
         self.substeps = max(1, round(self.h / self.m.opt.timestep))
         self.traj = Trajectory()
@@ -210,7 +212,7 @@ class _Loop:
         self.saturated = 0
         self.control_s = self.physics_s = 0.0
         self.statuses: dict[str, int] = {}
-        self.corrected = self.shortened = 0
+        self.corrected = self.shortened = self.governed = self.forced = 0
         self.snap_limit = tension_limit(scenario.robot.a, scenario.robot.b)
         self.snaps = 0
         self.first_snap: tuple[float, str] | None = None
@@ -311,6 +313,8 @@ class _Loop:
             self.statuses[status] = self.statuses.get(status, 0) + 1
             self.corrected += report.corrections > 0
             self.shortened += report.scale < 1.0
+            self.governed += report.governed < 1.0
+            self.forced += report.forced
         else:
             self.driver.stop()
             self.reference.hold()
@@ -471,9 +475,9 @@ class _Loop:
         """
         if self.limp is None:
             self.brake()
-        self.reference.hold()
         slack = self.m.actuator_ctrlrange[:, 1]
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
+            self.reference.hold()
             y, v_seen, _ = self.sense(self.d.qpos.copy(), self.d.qvel.copy())
             self.command(y, v_seen)
             if self.limp is not None:
@@ -487,12 +491,15 @@ def held_back(ctl: Controller, scenario: Scenario) -> Controller:
 
     Where the limit is below ``loop.accel`` by the factor ``f``, ``accel`` is scaled by ``f`` and
     ``speed`` by ``sqrt(f)``: every acceleration of the reference, along the path and ``v^2`` times
-    its curvature, then scales by ``f``.
+    its curvature, then scales by ``f``. The velocity dampers of the limits (a ``gain`` below 1)
+    scale by ``sqrt(f)`` too: a damper's deceleration is ``gain v / h``, so it stays matched to the
+    slowed loop.
     """
     scale = acceleration_limit(scenario.robot, ctl.tracking) / ctl.loop.accel
     if scale >= 1.0:
         return ctl
-    return replace(ctl, loop=replace(ctl.loop, accel=scale * ctl.loop.accel, speed=np.sqrt(scale) * ctl.loop.speed))
+    return replace(ctl, loop=replace(ctl.loop, accel=scale * ctl.loop.accel, speed=np.sqrt(scale) * ctl.loop.speed),
+                   step=ctl.step.damped(np.sqrt(scale)))
 
 
 def adapted(ctl: Controller, scenario: Scenario) -> tuple[Controller, float]:
@@ -584,6 +591,8 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         "steps": int(sum(lp.statuses.values())),
         "corrected_steps": lp.corrected,
         "shortened_steps": lp.shortened,
+        "governed_steps": lp.governed,
+        "forced_steps": lp.forced,
         "saturated_steps": lp.saturated,
         "sim_time": float(lp.d.time),
         "wall_time": time.perf_counter() - wall,

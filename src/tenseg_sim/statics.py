@@ -157,18 +157,20 @@ def torque_commands(
     return Commands(ll - t_l / k, lr - t_r / k, t_l, t_r, stiff), saturated
 
 
-def restoring_torque(q: float, a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
-                     max_tension: float = 3.0) -> float:
-    """The largest torque the springs can exert back towards ``q = 0`` at the angle ``|q|`` [N m].
+def restoring_torque(q: ArrayLike, a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
+                     max_tension: float = 3.0) -> NDArray:
+    """The largest torque the springs can exert back towards ``q = 0`` at the angles ``|q|`` [N m].
 
     Towards the tension limit the arm of the spring that pulls back, ``A_r = a c - b s``, shrinks
     to zero: a hinge there can be driven further out with ease but hardly pulled back
-    (:func:`torque_commands` with a large restoring demand).
+    (:func:`torque_commands` with a large restoring demand). The shape of ``q``; a float gives a
+    0-d array.
     """
-    q = abs(float(q))
-    cmd = torque_commands(np.array([q]), np.array([-1e9]), a, b, k, preload, min_tension, max_tension)[0]
-    arm_l, arm_r = b * np.sin(0.5 * q) + a * np.cos(0.5 * q), a * np.cos(0.5 * q) - b * np.sin(0.5 * q)
-    return float(cmd.tension_right[0] * arm_r - cmd.tension_left[0] * arm_l)
+    q = np.abs(np.asarray(q, dtype=float))
+    flat = np.atleast_1d(q)
+    cmd = torque_commands(flat, np.full(flat.shape, -1e9), a, b, k, preload, min_tension, max_tension)[0]
+    arm_l, arm_r = b * np.sin(0.5 * flat) + a * np.cos(0.5 * flat), a * np.cos(0.5 * flat) - b * np.sin(0.5 * flat)
+    return (cmd.tension_right * arm_r - cmd.tension_left * arm_l).reshape(q.shape)
 
 
 def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: ArrayLike,

@@ -23,9 +23,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tenseg_sim import planning
+from tenseg_sim import model, planning
 from tenseg_sim.drivers import Driver, EndEffectorDriver, JointPathDriver, joint_step
 from tenseg_sim.errors import PlanningError, SolverError
+from tenseg_sim.governor import make_governor
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.reference import Reference
 
@@ -140,14 +141,15 @@ STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in (Local, Global)}
 def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray) -> tuple[bool, str]:
     """Predict the local method: step a fresh reference along the path kinematically, no physics.
 
-    The same step QP, exact check and driver as the run, at full speed (no tracker, so no tracking
-    gate). A stall is ``stall_time`` without progress; the budget is the run's.
+    The same step QP, exact check, governor and driver as the run, at full speed (no tracker, so no
+    tracking gate). A stall is ``stall_time`` without progress; the budget is the run's.
 
     Returns:
         ``(reached, outcome)``: whether the reference reached the goal, and how it ended.
     """
     lp = controller.loop
-    reference = Reference(scenario, controller.step, make_solver(controller.solver))
+    governor = make_governor(model.build(scenario).compile(), scenario.robot, controller.tracking, lp.rate)
+    reference = Reference(scenario, controller.step, make_solver(controller.solver), governor)
     driver = EndEffectorDriver(targets, controller.step, lp, lp.rate)
     goal = np.asarray(scenario.goal, dtype=float)
     steps = int(lp.rate * (lp.time_factor * driver.remaining() / lp.speed + lp.time_margin))

@@ -184,6 +184,6 @@ def acceleration_limit(robot: Robot, settings: TrackingSettings) -> float:
     """The largest body-point acceleration the springs can be trusted to hold back [m/s^2] (module docstring)."""
     mass = robot.segments * 2.0 * robot.a * robot.b * model.THICKNESS * model.DENSITY  # two triangles a segment
     length = 2.0 * robot.b * robot.segments
-    back = statics.restoring_torque(robot.working_limit, robot.a, robot.b, robot.stiffness, robot.preload,
-                                    settings.min_tension, settings.max_tension)
+    back = float(statics.restoring_torque(robot.working_limit, robot.a, robot.b, robot.stiffness, robot.preload,
+                                          settings.min_tension, settings.max_tension))
     return 0.5 * 3.0 * back / (mass * length)

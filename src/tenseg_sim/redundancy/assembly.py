@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numba
@@ -170,6 +170,11 @@ class Step:
         return QP.stacked(H, c, np.vstack((A, G[:k])), np.concatenate((lb, b, h[:k])),
                           np.concatenate((ub, b, np.full(k, INF))), w, slots[:k], groups[:k], self._names, offsets)
 
+    def damped(self, factor: float) -> Step:
+        """The step with every velocity damper (a limit's ``gain`` below 1) scaled by ``factor``; hard ones stay."""
+        return replace(self, limits=tuple(replace(lim, gain=factor * lim.gain) if getattr(lim, "gain", 1.0) < 1.0
+                                          else lim for lim in self.limits))
+
     def limit(self, name: str) -> Limit | None:
         """The limit called ``name``, or ``None``."""
         return next((limit for limit in self.limits if limit.name == name), None)
@@ -225,7 +230,7 @@ def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, 
     for i in range(codes.size):
         p = params[starts[i]:starts[i + 1]]
         if codes[i] == WORKING:
-            working_kernel(q, q_max, lb, ub)
+            working_kernel(q, q_max, p[0], lb, ub)
         elif codes[i] == BOX:
             box_kernel(p, lb, ub)
     k = 0

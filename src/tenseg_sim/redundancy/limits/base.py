@@ -8,7 +8,9 @@ from typing import Any, ClassVar
 
 from numpy.typing import NDArray
 
+from tenseg_sim.errors import ScenarioError
 from tenseg_sim.redundancy.state import StepState
+from tenseg_sim.validation import check_number
 
 
 class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overrides what it needs
@@ -54,3 +56,10 @@ class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overri
     def to_dict(self) -> dict[str, Any]:
         """The limit's parameters (recorded with every run)."""
         return asdict(self)  # type: ignore[call-overload]
+
+
+def check_gain(value: float, name: str) -> float:
+    """A damper gain in (0, 1] (the fraction of its gap a row or bound lets one step close)."""
+    if not 0.0 < check_number(value, name) <= 1.0:
+        raise ScenarioError(name, f"must be in (0, 1] (a fraction of the gap per step), got {value!r}")
+    return float(value)

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim import body
-from tenseg_sim.redundancy.limits.base import Limit
+from tenseg_sim.redundancy.limits.base import Limit, check_gain
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.validation import check_number
 
@@ -34,8 +34,8 @@ LINKS = 22
 
 @numba.njit(cache=True, nogil=True)
 def clearance_rows(params, q, joints, a, b, centers, radii, lb, ub, activation, G, h, keys, groups):
-    """Write the link-obstacle rows into the buffers; ``params = [margin, recovery]``; return the count."""
-    margin, recovery = params[0], params[1]
+    """Write the link-obstacle rows into the buffers; ``params = [margin, recovery, gain]``; return the count."""
+    margin, recovery, gain = params[0], params[1], params[2]
     n, m = q.size, centers.shape[0]
     polys = body.polygons(q, a, b)
     circles = body.bounding_circles(polys)
@@ -47,7 +47,7 @@ def clearance_rows(params, q, joints, a, b, centers, radii, lb, ub, activation, 
             reach_k += (np.hypot(circles[k, 0] - joints[s, 0], circles[k, 1] - joints[s, 1]) + circles[k, 2]) * box[s]
         for j in range(m):
             lower = np.hypot(circles[k, 0] - centers[j, 0], circles[k, 1] - centers[j, 1]) - circles[k, 2] - radii[j]
-            if activation and lower - margin > reach_k:
+            if activation and gain * (lower - margin) > reach_k:
                 continue  # the cheap test first: a fortiori inactive
             outside, px, py = body.point_polygon(centers[j, 0], centers[j, 1], polys[k])
             dist = np.hypot(px - centers[j, 0], py - centers[j, 1])
@@ -61,9 +61,9 @@ def clearance_rows(params, q, joints, a, b, centers, radii, lb, ub, activation, 
                 G[count, s] = g
                 reach += abs(g) * box[s]
             gap = dist - radii[j] - margin
-            if activation and gap > reach or reach == 0.0:
+            if activation and gain * gap > reach or reach == 0.0:
                 continue
-            h[count] = min(-gap, recovery)
+            h[count] = min(-gap if gap < 0.0 else -gain * gap, recovery)
             keys[count] = (k - 1) * m + j
             groups[count] = k
             count += 1
@@ -77,13 +77,17 @@ class ObstacleClearance(Limit):
     Attributes:
         margin: Clearance kept between the links and the obstacles [m].
         recovery: Largest push-out asked of a row violated at the current pose, per step [m].
+        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
+            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
     """
 
     margin: float = 0.01
     recovery: float = 0.0002
+    gain: float = 1.0
     name = "obstacle_clearance"
 
     def __post_init__(self) -> None:
+        check_gain(self.gain, "limits.obstacle_clearance.gain")
         check_number(self.margin, "limits.obstacle_clearance.margin", strict=False, minimum=0.0)
         check_number(self.recovery, "limits.obstacle_clearance.recovery", strict=False, minimum=0.0)
 
@@ -105,5 +109,5 @@ class ObstacleClearance(Limit):
         return gaps[1:].reshape(-1) - self.margin
 
     def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
-        """``[margin, recovery]``."""
-        return LINKS, np.array([self.margin, self.recovery])
+        """``[margin, recovery, gain]``."""
+        return LINKS, np.array([self.margin, self.recovery, self.gain])

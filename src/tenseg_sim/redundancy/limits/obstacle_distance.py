@@ -17,8 +17,15 @@ metres of push-out per step, ``e^T J_i dq >= min(d0_j - d_ij, recovery)``; if su
 conflict, the solvers retry with none (:meth:`~tenseg_sim.redundancy.QP.without_recovery`), which
 only forbids further approach and which ``dq = 0`` satisfies.
 
+**Approach as a damper.** With ``gain < 1`` a clear row reads ``e^T J_i dq >= -gain (d_ij - d0_j)``:
+one step closes at most that fraction of the gap, so the approach slows down as the gap closes
+(the velocity damper of mink's collision avoidance) instead of stopping dead at the boundary
+within one step, a deceleration the hinges of a long chain cannot exert
+(:mod:`tenseg_sim.governor`). ``gain = 1`` is the paper's row. The rows of the exact link
+clearance and of self-distance take the same gain.
+
 **Row activation.** Inside the box, ``|e^T J_i dq| <= sum_s |e^T J_i|_s max(|lb_s|, |ub_s|)``; a
-row whose gap ``d_ij - d0_j`` exceeds that cannot be active for any admissible ``dq`` and is left
+row whose gap ``d_ij - d0_j`` times the gain exceeds that cannot be active for any admissible ``dq`` and is left
 out, which never changes the solution.
 
 Rows are keyed ``(i - 1) m + j`` for point ``i = 1 .. n`` (the joint centres ``p_2 .. p_n``,
@@ -34,7 +41,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim.redundancy.limits.base import Limit
+from tenseg_sim.redundancy.limits.base import Limit, check_gain
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.validation import check_number
 
@@ -44,9 +51,9 @@ DISKS = 20
 
 @numba.njit(cache=True, nogil=True)
 def disk_rows(params, joints, ee, jac, ee_jac, centers, radii, body_radius, lb, ub, activation, G, h, keys, groups):
-    """Write the rows (see the module docstring) into the buffers; ``params = [margin, recovery]``; return the count."""
+    """Write the rows (module docstring) into the buffers; ``params = [margin, recovery, gain]``; return the count."""
     n, m = joints.shape[0], centers.shape[0]
-    margin, recovery = params[0] + body_radius, params[1]
+    margin, recovery, gain = params[0] + body_radius, params[1], params[2]
     k = 0
     for i in range(1, n + 1):  # joint centre i + 1 (0-based i), i = n the end effector
         px, py = (ee[0], ee[1]) if i == n else (joints[i, 0], joints[i, 1])
@@ -57,7 +64,7 @@ def disk_rows(params, joints, ee, jac, ee_jac, centers, radii, body_radius, lb, 
             screen += (abs(jx) + abs(jy)) * max(-lb[s], ub[s])
         for j in range(m):
             ex, ey = px - centers[j, 0], py - centers[j, 1]
-            far = radii[j] + margin + screen
+            far = radii[j] + margin + screen / gain
             if activation and ex * ex + ey * ey > far * far:
                 continue  # the cheap test first: a fortiori inactive
             d = np.sqrt(ex * ex + ey * ey)
@@ -71,10 +78,10 @@ def disk_rows(params, joints, ee, jac, ee_jac, centers, radii, body_radius, lb, 
                     g = ex * jac[i, 0, s] + ey * jac[i, 1, s]
                 G[k, s] = g
                 reach += abs(g) * max(-lb[s], ub[s])
-            if activation and gap > reach or reach == 0.0:
+            if activation and gain * gap > reach or reach == 0.0:
                 continue  # cannot become active within the box
             G[k, moved:] = 0.0
-            h[k] = min(-gap, recovery)
+            h[k] = min(-gap if gap < 0.0 else -gain * gap, recovery)
             keys[k] = (i - 1) * m + j
             groups[k] = i
             k += 1
@@ -100,13 +107,17 @@ class ObstacleDistance(Limit):
         margin: Clearance added to ``d0_j = r_j + sqrt(a^2 + b^2)`` [m].
         recovery: Largest push-out asked of a row violated at the current pose, per step [m];
             0 asks only for no further approach.
+        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
+            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
     """
 
     margin: float = 0.01
     recovery: float = 0.0002
+    gain: float = 1.0
     name = "obstacle_distance"
 
     def __post_init__(self) -> None:
+        check_gain(self.gain, "limits.obstacle_distance.gain")
         check_number(self.margin, "limits.obstacle_distance.margin", strict=False, minimum=0.0)
         check_number(self.recovery, "limits.obstacle_distance.recovery", strict=False, minimum=0.0)
 
@@ -125,8 +136,8 @@ class ObstacleDistance(Limit):
                          G, h, keys, groups)
 
     def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
-        """``[margin, recovery]``."""
-        return DISKS, np.array([self.margin, self.recovery])
+        """``[margin, recovery, gain]``."""
+        return DISKS, np.array([self.margin, self.recovery, self.gain])
 
     def gaps(self, state: StepState) -> NDArray:
         """Exact ``d_ij - d0_j`` of every row, by key [m]."""

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim import body
-from tenseg_sim.redundancy.limits.base import Limit
+from tenseg_sim.redundancy.limits.base import Limit, check_gain
 from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.validation import check_number
 
@@ -44,8 +44,8 @@ SELF = 21
 
 @numba.njit(cache=True, nogil=True)
 def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
-    """Write the self rows into the buffers; ``params = [margin, recovery]``; return the count."""
-    margin, recovery = params[0], params[1]
+    """Write the self rows into the buffers; ``params = [margin, recovery, gain]``; return the count."""
+    margin, recovery, gain = params[0], params[1], params[2]
     n = q.size
     polys = body.polygons(q, a, b)
     circles = body.bounding_circles(polys)
@@ -60,7 +60,7 @@ def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
         for ll in range(k + 2, n + 1):
             lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
                 - circles[ll, 2]
-            if activation and lower - margin > reach_of[ll]:
+            if activation and gain * (lower - margin) > reach_of[ll]:
                 continue  # the cheap test first: a fortiori inactive
             d, px, py, qx, qy = body.polygon_polygon(polys[k], polys[ll])
             if d <= 0.0:
@@ -73,9 +73,9 @@ def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
                 G[k_out, s] = g
                 reach += abs(g) * box[s]
             gap = d - margin
-            if activation and gap > reach or reach == 0.0:
+            if activation and gain * gap > reach or reach == 0.0:
                 continue
-            h[k_out] = min(-gap, recovery)
+            h[k_out] = min(-gap if gap < 0.0 else -gain * gap, recovery)
             keys[k_out] = k * (n + 1) + ll
             groups[k_out] = ll
             k_out += 1
@@ -100,13 +100,17 @@ class SelfDistance(Limit):
     Attributes:
         margin: Smallest distance between non-adjacent links [m].
         recovery: Largest push-out asked of a row violated at the current pose, per step [m].
+        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
+            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
     """
 
     margin: float = 0.01
     recovery: float = 0.0002
+    gain: float = 1.0
     name = "self_distance"
 
     def __post_init__(self) -> None:
+        check_gain(self.gain, "limits.self_distance.gain")
         check_number(self.margin, "limits.self_distance.margin", strict=False, minimum=0.0)
         check_number(self.recovery, "limits.self_distance.recovery", strict=False, minimum=0.0)
 
@@ -131,5 +135,5 @@ class SelfDistance(Limit):
         return _slot_gaps(body.self_gaps(state.q, r.a, r.b, 2.0 * self.margin), self.margin)
 
     def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
-        """``[margin, recovery]``."""
-        return SELF, np.array([self.margin, self.recovery])
+        """``[margin, recovery, gain]``."""
+        return SELF, np.array([self.margin, self.recovery, self.gain])
