@@ -23,10 +23,11 @@ step taken is ``dq_prev + s D`` with the largest ``s`` in [0, 1] that satisfies 
 smaller of the two directions' capacities, so the bound holds whichever way the hinge is pushed.
 The share left over covers the tracker's feedback and the velocity-dependent forces.
 
-Safety beats dynamics: the governed step must pass the same exact check as the solver's own (no
-distance below its floor, :mod:`tenseg_sim.reference`) and the step's box (the working limit, the
-step bound). Where it does not, ``s`` is raised towards 1, the solver's checked step, and a step
-that needs more than the bound allows counts as *forced* (``metrics.json``: ``forced_steps``).
+Safety beats dynamics: the governed step is clipped to the step's box (the working limit, the
+step bound) and must pass the same exact check as the solver's own (no distance below its floor,
+:mod:`tenseg_sim.reference`). Where it does not, ``s`` is raised towards 1 (four times halving
+the distance); if none passes, the solver's checked step is taken and counts as *forced*
+(``metrics.json``: ``forced_steps``).
 """
 
 from __future__ import annotations

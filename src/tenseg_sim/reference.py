@@ -35,8 +35,9 @@ The ``pinv`` baseline, which has no safety rows, gets neither check.
 
 **Accelerations the hinges can follow.** With a :class:`~tenseg_sim.governor.Governor` the
 increment changes from one step to the next by no more than the springs can exert back; the
-governed step passes the same exact check and the step's box, or is brought nearer the
-solver's until it does (a *forced* step). Holding still is then a governed deceleration too.
+governed step is clipped to the step's box and passes the same exact check, or is brought
+nearer the solver's until it does (a *forced* step). Holding still is then a governed
+deceleration too.
 """
 
 from __future__ import annotations
@@ -58,8 +59,6 @@ CORRECTIONS = 4
 HALVINGS = 10
 #: Governed shares tried between the governor's and the solver's step (each halving the distance to 1).
 RELEASES = 4
-#: Slack of the box check of a governed step [rad].
-BOX_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -74,8 +73,8 @@ class StepReport:
         scale: Fraction of the solver's step taken (1 unless scaled to ``point_step`` or shortened).
         problem: The QP of the first solve.
         active: Slots of its active rows.
-        governed: Share of the change of the increment taken (1 without a governor or where it
-            does not bind).
+        governed: The governor's share of the change of the increment (1 without a governor or
+            where it does not bind).
         forced: Whether the governed step failed the checks, so a larger change was taken.
     """
 
@@ -170,18 +169,21 @@ class Reference:
         self.dq = np.zeros_like(self.q)
 
     def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:
-        """``(step, share, forced)``: ``dq`` brought within the governor's bound where the checks allow."""
+        """``(step, share, forced)``: ``dq`` brought within the governor's bound where the checks allow.
+
+        ``share`` is the governor's; ``forced`` says that the step taken needed a larger one.
+        """
         change = dq - self.dq
-        share = self.governor.share(self.q, change)
-        if share >= 1.0:
+        bound = self.governor.share(self.q, change)
+        if bound >= 1.0:
             return dq, 1.0, False
+        share = bound
         for _ in range(RELEASES + 1):
-            step = self.dq + share * change
-            in_box = bool(np.all(step >= problem.lb - BOX_TOLERANCE) and np.all(step <= problem.ub + BOX_TOLERANCE))
-            if in_box and (floors is None or self._admissible(*floors, step)):
-                return step, share, False
+            step = np.clip(self.dq + share * change, problem.lb, problem.ub)
+            if floors is None or self._admissible(*floors, step):
+                return step, bound, share > bound
             share = 0.5 * (1.0 + share)
-        return dq, 1.0, True
+        return dq, bound, True
 
     def _governed(self, dq: NDArray) -> NDArray:
         """``dq`` scaled down until no body point moves by more than ``point_step``."""

@@ -1,0 +1,130 @@
+"""The acceleration governor and the velocity dampers: reference accelerations the hinges can follow."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tenseg_sim import drivers, model, simulation, statics
+from tenseg_sim.controller import Controller
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.governor import Governor
+from tenseg_sim.redundancy import Step, make_solver
+from tenseg_sim.redundancy.limits import JointWorkingLimit, ObstacleDistance
+from tenseg_sim.reference import Reference
+from tenseg_sim.scenario import Scenario
+from tenseg_sim.settings import TrackingSettings
+
+WHIP = Path(__file__).parent / "data" / "whip-45.toml"
+
+
+def governor(sc: Scenario, authority: float = 0.5) -> Governor:
+    return Governor(model.build(sc).compile(), sc.robot, TrackingSettings(authority=authority), 0.01)
+
+
+def test_the_share_is_the_largest_that_keeps_every_hinge_within_its_capacity():
+    sc = Scenario.load(WHIP)
+    gov = governor(sc)
+    rng = np.random.default_rng(0)
+    q = np.asarray(sc.start)
+    mass = gov.mass(q)
+    allowed = gov.capacity(q) * 0.01 ** 2
+    # capacity: half the restoring torque of statics, weakest at the hinge nearest its limit
+    back = statics.restoring_torque(q, sc.robot.a, sc.robot.b, sc.robot.stiffness, sc.robot.preload)
+    assert np.allclose(gov.capacity(q), 0.5 * back) and np.argmin(gov.capacity(q)) == np.argmax(np.abs(q))
+    for _ in range(20):
+        change = rng.normal(scale=1e-4, size=q.size)
+        s = gov.share(q, change)
+        demand = np.abs(mass @ (s * change))
+        assert 0.0 < s < 1.0 and np.all(demand <= allowed * (1 + 1e-9))
+        assert np.isclose(np.max(demand / allowed), 1.0)  # the largest: one hinge at its capacity
+    assert gov.share(q, 1e-3 * allowed / np.abs(mass).sum(axis=1).max()) == 1.0
+
+
+def test_a_governed_reference_changes_its_increment_within_the_bound_where_an_ungoverned_one_jumps():
+    """Hard limits and rows stop a motion within one step: the governor spreads that out where it is safe."""
+    sc = Scenario.load(WHIP)
+    step = Step(limits=(JointWorkingLimit(), ObstacleDistance()))
+    gov = governor(sc)
+    worst = {}
+    for name, g in (("governed", gov), ("free", None)):
+        ref = Reference(sc, step, make_solver("daqp"), g)
+        ratios, forced = [], []
+        for _ in range(150):
+            q, prev = ref.q.copy(), ref.dq.copy()
+            report = ref.advance(np.array([0.0, 2e-3]))  # 0.2 m/s sideways at once
+            demand = np.abs(gov.mass(q) @ (ref.dq - prev))
+            ratios.append(float(np.max(demand / (gov.capacity(q) * 0.01 ** 2))))
+            forced.append(report.forced)
+        ratios, forced = np.array(ratios), np.array(forced)
+        worst[name] = ratios[~forced].max()
+        if g is not None:
+            assert 0 < forced.sum() <= 5  # a row reached at speed: safety first, and counted
+    assert worst["governed"] <= 1.0 + 1e-6
+    assert worst["free"] > 100.0
+
+
+def test_a_jump_of_the_reference_snaps_a_long_chain_through_without_the_governor(monkeypatch):
+    """The check fires: from step 50 on every step asks for three times the displacement.
+
+    45 segments, hinge 1 at 0.95 of the working limit (only 0.14 N m to pull it back): ungoverned,
+    the reference's velocity jumps and hinge 1 runs away past the tension limit; governed, the
+    reference accelerates as fast as hinge 1 can follow and nothing snaps or touches.
+    """
+    sc = Scenario.load(WHIP)
+    ctl = Controller.load("paper")
+    ctl = replace(ctl, loop=replace(ctl.loop, timeout=2.0))
+    command = drivers.EndEffectorDriver.command
+
+    def jumpy(self, reference, scale):
+        self.calls = getattr(self, "calls", 0) + 1
+        dp, target = command(self, reference, scale)
+        return (3.0 * dp if self.calls > 50 else dp), target
+
+    monkeypatch.setattr(drivers.EndEffectorDriver, "command", jumpy)
+    governed = simulation.run(sc, ctl).metrics
+    assert governed["snap_throughs"] == 0 and governed["contacts"] == 0, governed["reason"]
+    assert governed["governed_steps"] > 0
+    free = simulation.run(sc, replace(ctl, tracking=replace(ctl.tracking, authority=0.0))).metrics
+    assert free["first_snap_through"] is not None and free["first_snap_through"][1] == "hinge_1"
+    assert free["governed_steps"] == 0
+
+
+def test_a_damped_limit_lets_one_step_close_the_gain_times_its_gap():
+    sc = Scenario.load(Path(__file__).parent / "data" / "creep-20.toml")
+    ref = Reference(sc, Step(), make_solver("daqp"))
+    state = ref.current._replace(dp=np.zeros(2))
+    lim, q = sc.robot.working_limit, state.q
+    for gain in (1.0, 0.05):
+        lb, ub = np.full(q.size, -1.0), np.full(q.size, 1.0)
+        JointWorkingLimit(gain=gain).bounds(state, lb, ub)
+        assert np.allclose(ub, np.minimum(1.0, gain * (lim - q)))
+        assert np.allclose(lb, np.maximum(-1.0, -gain * (lim + q)))
+        rows = ObstacleDistance(gain=gain)
+        qp = Step(limits=(rows,)).build(state, activation=False)
+        gaps = rows.gaps(state)[qp.slots]
+        clear = gaps >= 0
+        assert clear.any() and (~clear).any()  # the fixture starts inside some rows' margin
+        assert np.allclose(qp.h[clear], -gain * gaps[clear])
+        assert np.allclose(qp.h[~clear], np.minimum(-gaps[~clear], rows.recovery))
+
+
+@pytest.mark.parametrize("value", [0.0, -0.1, 1.5, float("nan")])
+def test_a_gain_outside_zero_one_is_refused_with_its_field(value):
+    with pytest.raises(ScenarioError, match="limits.obstacle_distance.gain"):
+        ObstacleDistance(gain=value)
+    with pytest.raises(ScenarioError, match="limits.joint_working.gain"):
+        JointWorkingLimit(gain=value)
+
+
+def test_the_dampers_of_a_slowed_long_chain_scale_with_its_speed():
+    sc = Scenario.load(WHIP)
+    ctl = Controller.load("global")
+    slow = simulation.held_back(ctl, sc)
+    f = slow.loop.accel / ctl.loop.accel
+    assert f < 1.0
+    for before, after in zip(ctl.step.limits, slow.step.limits, strict=True):
+        gain = getattr(before, "gain", None)
+        if gain is not None:
+            assert after.gain == pytest.approx(gain * np.sqrt(f) if gain < 1 else gain)
