@@ -128,3 +128,18 @@ def test_the_dampers_of_a_slowed_long_chain_scale_with_its_speed():
         gain = getattr(before, "gain", None)
         if gain is not None:
             assert after.gain == pytest.approx(gain * np.sqrt(f) if gain < 1 else gain)
+
+
+def test_the_driver_slows_down_while_steps_are_forced_and_speeds_up_after():
+    class Report:
+        def __init__(self, forced):
+            self.forced = forced
+
+    pace = 1.0
+    for _ in range(100):
+        pace = simulation.pace(pace, Report(True))
+    assert pace == simulation.MIN_PACE
+    assert simulation.pace(0.5, Report(True)) == pytest.approx(0.5 * simulation.SLOW_DOWN)
+    for _ in range(int(1 / simulation.SPEED_UP) + 1):
+        pace = simulation.pace(pace, Report(False))
+    assert pace == 1.0

@@ -152,3 +152,25 @@ def test_a_joint_path_is_timed_by_the_exact_travel_of_its_fastest_point_not_by_t
     steps = np.array([body.displacements(p, q, robot.a, robot.b).max()
                       for p, q in zip(driver.targets[:-1], driver.targets[1:], strict=True)])
     assert steps.max() <= ctl.loop.ee_step * (1 + 1e-6)
+
+
+def test_the_joint_path_target_moves_at_the_loop_speed_not_a_sample_per_step():
+    """The target travels ``speed h`` per step (ramped), interpolated between samples, never a whole sample."""
+    ctl = Controller.load("global")
+    robot = Scenario.load(CREEP).robot
+    waypoints = np.random.default_rng(4).uniform(-0.3, 0.3, (3, robot.segments))
+    driver = JointPathDriver(waypoints, robot, joint_step(ctl.step), ctl.loop, ctl.loop.rate)
+
+    class Following:  # a reference that is always on the target
+        q = waypoints[0]
+
+    moved, h = [], 1.0 / ctl.loop.rate
+    for _ in range(400):
+        _, target = driver.command(Following, 1.0)
+        moved.append(body.displacements(Following.q, target, robot.a, robot.b).max())
+        Following.q = target
+    moved = np.array(moved)
+    assert moved.max() <= ctl.loop.speed * h * (1 + 1e-6) < ctl.loop.ee_step
+    assert moved[-50:].mean() == pytest.approx(ctl.loop.speed * h, rel=0.05)  # at full speed after the ramp
+    assert driver.progress() == pytest.approx(400 * ctl.loop.speed * h - ctl.loop.speed ** 2 / (2 * ctl.loop.accel),
+                                              rel=0.05)

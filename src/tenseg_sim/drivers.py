@@ -123,9 +123,11 @@ class JointPathDriver(Driver):
     travel is the sum of the exact largest body-point displacements between samples
     (:func:`~tenseg_sim.body.displacements`), and the path is resampled every ``ee_step`` of it.
     (The bound alone overstates the travel of a long chain many times over, and so made its
-    motion that much slower than ``speed``.) The target moves ahead of the reference at a ramped,
-    braked speed ``speed`` [m/s] of the fastest body point, but no farther than ``lookahead``
-    ahead of it, so the reference, whose rows may hold it back, is never left behind.
+    motion that much slower than ``speed``.) The target moves along the path, interpolated
+    between the samples, at a ramped, braked speed ``speed`` [m/s] of the fastest body point, but
+    not while the reference is ``lookahead`` or more behind it, so the reference, whose rows may
+    hold it back, is never left behind. (A target jumping from sample to sample made the
+    reference's increment pulse every few steps, which the hinges of a long chain cannot follow.)
 
     Args:
         waypoints: Configurations, shape (k, n) [rad], straight motions in between.
@@ -145,29 +147,36 @@ class JointPathDriver(Driver):
         s = np.append(np.arange(0.0, at[-1], loop.ee_step), at[-1])
         self.targets = np.column_stack([np.interp(s, at, fine[:, j]) for j in range(fine.shape[1])])
         self.s = s
-        self.idx = 0
+        self.at = 0.0  # travel of the target along the path [m]
         self.speed = 0.0
+
+    def target(self) -> NDArray:
+        """The configuration at the target's travel, interpolated between the samples [rad]."""
+        k = int(min(np.searchsorted(self.s, self.at, side="right"), len(self.s) - 1))
+        if k == 0 or self.at >= self.s[-1]:
+            return self.targets[k]
+        t = (self.at - self.s[k - 1]) / (self.s[k] - self.s[k - 1])
+        return self.targets[k - 1] + t * (self.targets[k] - self.targets[k - 1])
 
     def command(self, reference: Reference, scale: float) -> tuple[NDArray, NDArray]:
         """A joint target ahead on the path [rad] (no end-effector displacement)."""
         lp, r = self.loop, self.robot
-        behind = body.displacements(reference.q, self.targets[self.idx], r.a, r.b).max()
-        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * (self.s[-1] - self.s[self.idx])))
+        behind = body.displacements(reference.q, self.target(), r.a, r.b).max()
+        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * (self.s[-1] - self.at)))
         self.speed = min(wanted, self.speed + lp.accel * self.h)
         if behind < lp.lookahead:
-            goal = self.s[self.idx] + self.speed * self.h
-            self.idx = int(min(np.searchsorted(self.s, goal), len(self.s) - 1))
-        return np.zeros(2), self.targets[self.idx]
+            self.at = min(self.at + self.speed * self.h, float(self.s[-1]))
+        return np.zeros(2), self.target()
 
     def progress(self) -> float:
         """Travel passed [m]."""
-        return float(self.s[self.idx])
+        return self.at
 
     def finished(self, reference: Reference) -> bool:
         """The last configuration reached within 0.5 mm (largest body-point distance)."""
         r = self.robot
-        return self.idx == len(self.s) - 1 and body.displacements(reference.q, self.targets[-1], r.a, r.b).max() < 5e-4
+        return self.at >= self.s[-1] and body.displacements(reference.q, self.targets[-1], r.a, r.b).max() < 5e-4
 
     def remaining(self) -> float:
         """Travel left [m]."""
-        return float(self.s[-1] - self.s[self.idx])
+        return float(self.s[-1] - self.at)

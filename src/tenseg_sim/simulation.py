@@ -213,6 +213,7 @@ class _Loop:
         self.control_s = self.physics_s = 0.0
         self.statuses: dict[str, int] = {}
         self.corrected = self.shortened = self.governed = self.forced = 0
+        self.pace = 1.0  # speed factor of the driver from the governor (:func:`pace`)
         self.snap_limit = tension_limit(scenario.robot.a, scenario.robot.b)
         self.snaps = 0
         self.first_snap: tuple[float, str] | None = None
@@ -303,7 +304,7 @@ class _Loop:
     def step(self, share: float, q: NDArray, v: NDArray) -> tuple[str, float]:
         """One control step: advance the reference (unless the gate holds it) and command the tracker at ``(q, v)``."""
         t0 = time.perf_counter()
-        scale = self.gate(share)
+        scale = self.gate(share) * self.pace
         status, ee_error = "", 0.0
         if scale > 0.0:
             dp, q_target = self.driver.command(self.reference, scale)
@@ -315,6 +316,7 @@ class _Loop:
             self.shortened += report.scale < 1.0
             self.governed += report.governed < 1.0
             self.forced += report.forced
+            self.pace = pace(self.pace, report)
         else:
             self.driver.stop()
             self.reference.hold()
@@ -484,6 +486,29 @@ class _Loop:
                 pair = slice(2 * self.limp, 2 * self.limp + 2)
                 self.command_u[pair] = slack[pair]
             self.physics(self.substeps)
+
+
+#: Pace kept after a forced step (:func:`pace`).
+SLOW_DOWN = 0.8
+#: Pace regained per step otherwise (back to full speed in a second at 100 Hz).
+SPEED_UP = 0.01
+#: Smallest pace.
+MIN_PACE = 0.02
+
+
+def pace(current: float, report) -> float:
+    """The driver's next speed factor: slower while the reference needs steps the hinges cannot follow.
+
+    A forced step (:mod:`tenseg_sim.governor`) changed the reference's increment by more than the
+    springs can exert back, because a gentler step failed the exact check: the reference is
+    pressing against a limit, and the solver's steps jump (an active set or the exact check's
+    halving switching from step to step). Those jumps scale with the step length, so the driver
+    slows down, by :data:`SLOW_DOWN` per forced step, and speeds up again by :data:`SPEED_UP` per
+    step after.
+    """
+    if report.forced:
+        return max(MIN_PACE, SLOW_DOWN * current)
+    return min(1.0, current + SPEED_UP)
 
 
 def held_back(ctl: Controller, scenario: Scenario) -> Controller:
