@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import abc
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from typing import Any, ClassVar
 
 from numpy.typing import NDArray
@@ -63,3 +63,25 @@ def check_gain(value: float, name: str) -> float:
     if not 0.0 < check_number(value, name) <= 1.0:
         raise ScenarioError(name, f"must be in (0, 1] (a fraction of the gap per step), got {value!r}")
     return float(value)
+
+
+@dataclass(frozen=True)
+class DistanceLimit(Limit):
+    """Rows that keep a distance at or above a margin: the common parameters of the distance limits.
+
+    Attributes:
+        margin: The distance kept (its meaning is the subclass's) [m].
+        recovery: Largest push-out asked of a row violated at the current pose, per step [m];
+            0 asks only for no further approach.
+        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
+            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
+    """
+
+    margin: float = 0.01
+    recovery: float = 0.0002
+    gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        for key in ("margin", "recovery"):
+            check_number(getattr(self, key), f"limits.{self.name}.{key}", strict=False, minimum=0.0)
+        check_gain(self.gain, f"limits.{self.name}.gain")

@@ -24,9 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim import body
-from tenseg_sim.redundancy.limits.base import Limit, check_gain
+from tenseg_sim.redundancy.limits.base import DistanceLimit
 from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.validation import check_number
 
 #: Code of these rows in the compiled assembly.
 LINKS = 22
@@ -71,25 +70,14 @@ def clearance_rows(params, q, joints, a, b, centers, radii, lb, ub, activation, 
 
 
 @dataclass(frozen=True)
-class ObstacleClearance(Limit):
+class ObstacleClearance(DistanceLimit):
     """Keep every link ``margin`` clear of every obstacle, with the exact link shapes (module docstring).
 
-    Attributes:
-        margin: Clearance kept between the links and the obstacles [m].
-        recovery: Largest push-out asked of a row violated at the current pose, per step [m].
-        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
-            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
+    ``margin``: Clearance kept between the links and the obstacles [m]. ``recovery`` and ``gain``: see
+    :class:`~tenseg_sim.redundancy.limits.base.DistanceLimit`.
     """
 
-    margin: float = 0.01
-    recovery: float = 0.0002
-    gain: float = 1.0
     name = "obstacle_clearance"
-
-    def __post_init__(self) -> None:
-        check_gain(self.gain, "limits.obstacle_clearance.gain")
-        check_number(self.margin, "limits.obstacle_clearance.margin", strict=False, minimum=0.0)
-        check_number(self.recovery, "limits.obstacle_clearance.recovery", strict=False, minimum=0.0)
 
     def size(self, n: int, m: int) -> int:
         """``n m``: one row per moving link and obstacle."""

@@ -41,9 +41,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim.redundancy.limits.base import Limit, check_gain
+from tenseg_sim.redundancy.limits.base import DistanceLimit
 from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.validation import check_number
 
 #: Code of the disk rows in the compiled assembly.
 DISKS = 20
@@ -100,29 +99,14 @@ def _gaps(joints, ee, centers, d0):
 
 
 @dataclass(frozen=True)
-class ObstacleDistance(Limit):
+class ObstacleDistance(DistanceLimit):
     """The paper's disk rows (see the module docstring).
 
-    Attributes:
-        margin: Clearance added to ``d0_j = r_j + sqrt(a^2 + b^2)`` [m].
-        recovery: Largest push-out asked of a row violated at the current pose, per step [m];
-            0 asks only for no further approach.
-        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
-            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
+    ``margin``: Clearance added to ``d0_j = r_j + sqrt(a^2 + b^2)`` [m]. ``recovery`` and ``gain``: see
+    :class:`~tenseg_sim.redundancy.limits.base.DistanceLimit`.
     """
 
-    margin: float = 0.01
-    recovery: float = 0.0002
-    gain: float = 1.0
     name = "obstacle_distance"
-
-    def __post_init__(self) -> None:
-        check_gain(self.gain, "limits.obstacle_distance.gain")
-        check_number(self.margin, "limits.obstacle_distance.margin", strict=False, minimum=0.0)
-        check_number(self.recovery, "limits.obstacle_distance.recovery", strict=False, minimum=0.0)
-
-    def _d0(self, state: StepState) -> NDArray:
-        return state.radii + (state.robot.body_radius + self.margin)
 
     def size(self, n: int, m: int) -> int:
         """``n m``: one row per moving joint centre (and the end effector) and obstacle."""

@@ -34,9 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim import body
-from tenseg_sim.redundancy.limits.base import Limit, check_gain
+from tenseg_sim.redundancy.limits.base import DistanceLimit
 from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.validation import check_number
 
 #: Code of the self rows in the compiled assembly.
 SELF = 21
@@ -94,25 +93,14 @@ def _slot_gaps(gaps, margin):
 
 
 @dataclass(frozen=True)
-class SelfDistance(Limit):
+class SelfDistance(DistanceLimit):
     """Keep non-adjacent links ``margin`` apart (see the module docstring).
 
-    Attributes:
-        margin: Smallest distance between non-adjacent links [m].
-        recovery: Largest push-out asked of a row violated at the current pose, per step [m].
-        gain: Fraction of its gap a clear row lets one step close, in (0, 1]; 1 is the paper's row
-            (the whole gap), less a velocity damper (:mod:`~tenseg_sim.redundancy.limits.obstacle_distance`).
+    ``margin``: Smallest distance between non-adjacent links [m]. ``recovery`` and ``gain``: see
+    :class:`~tenseg_sim.redundancy.limits.base.DistanceLimit`.
     """
 
-    margin: float = 0.01
-    recovery: float = 0.0002
-    gain: float = 1.0
     name = "self_distance"
-
-    def __post_init__(self) -> None:
-        check_gain(self.gain, "limits.self_distance.gain")
-        check_number(self.margin, "limits.self_distance.margin", strict=False, minimum=0.0)
-        check_number(self.recovery, "limits.self_distance.recovery", strict=False, minimum=0.0)
 
     def size(self, n: int, m: int) -> int:
         """``(n + 1)^2``: one slot per ordered pair of links (only ``l >= k + 2`` are used)."""
