@@ -108,6 +108,9 @@ class ObstacleDistance(DistanceLimit):
 
     name = "obstacle_distance"
 
+    def _d0(self, state: StepState) -> NDArray:
+        return state.radii + (state.robot.body_radius + self.margin)
+
     def size(self, n: int, m: int) -> int:
         """``n m``: one row per moving joint centre (and the end effector) and obstacle."""
         return n * m
