@@ -79,6 +79,8 @@ class Governor:
             q: The reference before the step [rad].
             change: ``dq - dq_prev`` [rad].
         """
+        if not change.any():
+            return 1.0
         demand = np.abs(self.mass(q) @ change)
         allowed = self.capacity(q) * self.period ** 2
         over = demand > allowed

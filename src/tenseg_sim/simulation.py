@@ -75,7 +75,7 @@ from tenseg_sim.faults import Actuation, Sensor, apply_springs
 from tenseg_sim.governor import make_governor
 from tenseg_sim.monitor import ContactMonitor
 from tenseg_sim.redundancy import make_solver
-from tenseg_sim.reference import Reference
+from tenseg_sim.reference import Reference, StepReport
 from tenseg_sim.scenario import Scenario
 from tenseg_sim.segment import tension_limit
 from tenseg_sim.strategy import STRATEGIES, Strategy
@@ -496,7 +496,7 @@ SPEED_UP = 0.01
 MIN_PACE = 0.02
 
 
-def pace(current: float, report) -> float:
+def pace(current: float, report: StepReport) -> float:
     """The driver's next speed factor: slower while the reference needs steps the hinges cannot follow.
 
     A forced step (:mod:`tenseg_sim.governor`) changed the reference's increment by more than the

@@ -169,8 +169,8 @@ def restoring_torque(q: ArrayLike, a: float, b: float, k: float, preload: float,
     q = np.abs(np.asarray(q, dtype=float))
     flat = np.atleast_1d(q)
     cmd = torque_commands(flat, np.full(flat.shape, -1e9), a, b, k, preload, min_tension, max_tension)[0]
-    arm_l, arm_r = b * np.sin(0.5 * flat) + a * np.cos(0.5 * flat), a * np.cos(0.5 * flat) - b * np.sin(0.5 * flat)
-    return (cmd.tension_right * arm_r - cmd.tension_left * arm_l).reshape(q.shape)
+    dl, dr = moment_arms(flat, a, b)
+    return (cmd.tension_left * dl + cmd.tension_right * dr).reshape(q.shape)  # minus the springs' torque
 
 
 def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: ArrayLike,

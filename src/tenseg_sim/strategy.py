@@ -23,10 +23,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tenseg_sim import model, planning
+from tenseg_sim import planning
 from tenseg_sim.drivers import Driver, EndEffectorDriver, JointPathDriver, joint_step
 from tenseg_sim.errors import PlanningError, SolverError
-from tenseg_sim.governor import make_governor
+from tenseg_sim.governor import Governor
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.reference import Reference
 
@@ -94,7 +94,7 @@ class Global(Strategy):
         """The local method if its rollout reaches the goal, else a plan."""
         if self.targets is not None:
             t = time.perf_counter()
-            reached, why = rollout(self.scenario, self.controller, self.targets)
+            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor)
             self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": time.perf_counter() - t}
             if reached:
                 return self.end_effector(self.targets)
@@ -138,17 +138,23 @@ class Global(Strategy):
 STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in (Local, Global)}
 
 
-def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray) -> tuple[bool, str]:
+def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
+            governor: Governor | None = None) -> tuple[bool, str]:
     """Predict the local method: step a fresh reference along the path kinematically, no physics.
 
     The same step QP, exact check, governor and driver as the run, at full speed (no tracker, so no
     tracking gate). A stall is ``stall_time`` without progress; the budget is the run's.
 
+    Args:
+        scenario: The task.
+        controller: The preset.
+        targets: The resampled end-effector path [m].
+        governor: The run's governor (its reference's), or ``None`` for none.
+
     Returns:
         ``(reached, outcome)``: whether the reference reached the goal, and how it ended.
     """
     lp = controller.loop
-    governor = make_governor(model.build(scenario).compile(), scenario.robot, controller.tracking, lp.rate)
     reference = Reference(scenario, controller.step, make_solver(controller.solver), governor)
     driver = EndEffectorDriver(targets, controller.step, lp, lp.rate)
     goal = np.asarray(scenario.goal, dtype=float)
