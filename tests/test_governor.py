@@ -118,6 +118,12 @@ def test_a_gain_outside_zero_one_is_refused_with_its_field(value):
         JointWorkingLimit(gain=value)
 
 
+@pytest.mark.parametrize("value", [-0.1, 1.5, float("nan"), "half"])
+def test_an_authority_outside_zero_one_is_refused_with_its_field(value):
+    with pytest.raises(ScenarioError, match="tracking.authority"):
+        TrackingSettings(authority=value)
+
+
 def test_the_dampers_of_a_slowed_long_chain_scale_with_its_speed():
     sc = Scenario.load(WHIP)
     ctl = Controller.load("global")

@@ -191,6 +191,8 @@ def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hol
     m = simulation.run(sc, ctl).metrics
     assert m["snap_throughs"] == 0 and m["contacts"] == 0 and m["self_contacts"] == 0, m["reason"]
     monkeypatch.setattr(simulation, "acceleration_limit", lambda robot, settings: float("inf"))
+    governed = simulation.run(sc, ctl).metrics  # the governor alone holds the chain too
+    assert governed["snap_throughs"] == 0 and governed["contacts"] == 0 and governed["governed_steps"] > 0
     whipped = simulation.run(sc, replace(ctl, tracking=replace(ctl.tracking, authority=0.0))).metrics
     assert whipped["first_snap_through"][1] == "hinge_1" and whipped["first_snap_through"][0] < 1.0
     assert whipped["contacts"] > 0
