@@ -36,8 +36,10 @@ The ``pinv`` baseline, which has no safety rows, gets neither check.
 **Accelerations the hinges can follow.** With a :class:`~tenseg_sim.governor.Governor` the
 increment changes from one step to the next by no more than the springs can exert back; the
 governed step is clipped to the step's box and passes the same exact check, or is brought
-nearer the solver's until it does (a *forced* step). Holding still is then a governed
-deceleration too.
+nearer the solver's until it does (a *forced* step). Holding still stays a stop at once: the
+tracking gate's argument needs a reference that stands (a governed deceleration let the body of
+a 20-segment chain, lagging a push-out at the start, drift 2.7 mm further into an obstacle's
+margin and touch it: dense seed 721).
 """
 
 from __future__ import annotations
@@ -159,13 +161,7 @@ class Reference:
         return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active, governed, forced)
 
     def hold(self) -> None:
-        """Stand still: at once, or, with a governor, by a governed step towards rest (no targets)."""
-        if self.governor is not None and self.dq.any():
-            try:
-                self.advance(np.zeros(2), self.q.copy())
-                return
-            except SolverError:
-                pass
+        """Take no step (the reference stands still, at once: the tracking gate's stop needs it)."""
         self.dq = np.zeros_like(self.q)
 
     def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:

@@ -477,9 +477,9 @@ class _Loop:
         """
         if self.limp is None:
             self.brake()
+        self.reference.hold()
         slack = self.m.actuator_ctrlrange[:, 1]
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
-            self.reference.hold()
             y, v_seen, _ = self.sense(self.d.qpos.copy(), self.d.qvel.copy())
             self.command(y, v_seen)
             if self.limp is not None:
