@@ -1,5 +1,6 @@
 """Whole-body motion planning: validity, the motion bound, plans, and the global strategy."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -63,9 +64,9 @@ def test_the_motion_check_fires_on_a_motion_through_an_obstacle_between_valid_st
     assert not space.motion(q1, q2)
 
 
-def test_a_plan_is_valid_and_ends_on_the_goal():
+def test_an_ompl_plan_is_valid_and_ends_on_the_goal():
     sc = Scenario.load(CREEP)
-    settings = Controller.load("global").motion
+    settings = replace(Controller.load("global").motion, tip_following=False)
     path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
     assert np.allclose(path.waypoints[0], sc.start)
     _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)

@@ -36,9 +36,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from tenseg_sim import body, inverse_kinematics, kinematics
+from tenseg_sim import body, inverse_kinematics, kinematics, tip_following
 from tenseg_sim.errors import PlanningError
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.scenario import Robot, Scenario
 from tenseg_sim.settings import MotionPlannerSettings
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -143,14 +143,6 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     """
     t0 = time.perf_counter()
     r = scenario.robot
-    n = r.segments
-    goals, tried = goal_configurations(scenario, settings, seed, near=q_from)
-    stats = {"planner": settings.planner, "goal_configurations": len(goals), "goal_search_s": time.perf_counter() - t0}
-    if not goals:
-        raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
-                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
-                            f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
-                            f"(searched {stats['goal_search_s']:.2f} s)")
     space = _Space(scenario, settings.margin)
     excess = float(np.abs(q_from).max()) - space.q_max
     if excess > LIMIT_TOLERANCE:
@@ -160,11 +152,35 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
     obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
     space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
+    stats: dict = {"margin": space.margin}
+    if settings.tip_following:
+        try:
+            return _path(tip_following.follow_tip(scenario, q_from, space.margin), r,
+                         {**stats, "planner": "tip-following"}, t0)
+        except PlanningError as exc:
+            stats["tip_following"] = str(exc)
+    goals, tried = goal_configurations(scenario, settings, seed, near=q_from)
+    stats.update(planner=settings.planner, goal_configurations=len(goals), goal_search_s=time.perf_counter() - t0)
+    if not goals:
+        raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
+                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
+                            f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
+                            f"(searched {stats['goal_search_s']:.2f} s){_tried(stats)}")
     path = _search(space, q_from, goals, settings, stats)
-    waypoints = np.array(path)
-    length = float(sum(np.abs(np.diff(waypoints, axis=0)) @ body.levers(n, r.a, r.b)))
-    stats.update(states_checked=space.states, motions_checked=space.motions, margin=space.margin)
-    return JointPath(waypoints, length, time.perf_counter() - t0, stats)
+    stats.update(states_checked=space.states, motions_checked=space.motions)
+    return _path(path, r, stats, t0)
+
+
+def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> JointPath:
+    """The :class:`JointPath` through ``waypoints``, planned since ``t0``."""
+    array = np.array(waypoints)
+    length = float(sum(np.abs(np.diff(array, axis=0)) @ body.levers(robot.segments, robot.a, robot.b)))
+    return JointPath(array, length, time.perf_counter() - t0, stats)
+
+
+def _tried(stats: dict) -> str:
+    """What tip-following said, for a failure message."""
+    return f"; tip-following first: {stats['tip_following']}" if "tip_following" in stats else ""
 
 
 def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: MotionPlannerSettings,
@@ -213,7 +229,7 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
         raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {sum(budgets):g} s "
                             f"({len(budgets)} searches of {tries} s; {space.states} states and {space.motions} "
                             f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
-                            f"{nearest}")
+                            f"{nearest}{_tried(stats)}")
     t = time.perf_counter()
     setup.simplifySolution(settings.simplify)
     stats["simplify_s"] = time.perf_counter() - t

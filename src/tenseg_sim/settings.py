@@ -205,6 +205,8 @@ class MotionPlannerSettings:
         margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
             checked states [m] (at least half of it in between).
         goals: Goal configurations to search for.
+        tip_following: Try :func:`tenseg_sim.tip_following.follow_tip` first (no sampling: the
+            distal body slides along the tip's own path), and OMPL only where it fails.
     """
 
     planner: str = "rrtconnect"
@@ -214,8 +216,11 @@ class MotionPlannerSettings:
     simplify: float = 0.3
     margin: float = 0.015
     goals: int = 4
+    tip_following: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.tip_following, bool):
+            raise ScenarioError("motion.tip_following", f"must be true or false, got {self.tip_following!r}")
         if self.planner not in MOTION_PLANNERS:
             raise ScenarioError("motion.planner", f"unknown {self.planner!r}; allowed: {', '.join(MOTION_PLANNERS)}")
         for key in ("time", "simplify", "margin"):
