@@ -16,7 +16,10 @@ several goal configurations:
   (within 0.1 mm) and are valid, found by bounded least squares on the end-effector error plus a
   clearance penalty, from several starts (:func:`goal_configurations`,
   :mod:`tenseg_sim.inverse_kinematics`).
-* **Method**: OMPL's bidirectional RRT-Connect by default (it grows trees from the start and from
+* **Method**: first tip-following (:mod:`tenseg_sim.tip_following`, unless
+  ``settings.tip_following`` is false): no sampling, the distal body slides along the tip's own
+  path, checked by the same motion check; it ends within 5 mm of the goal. Where it fails, OMPL's
+  bidirectional RRT-Connect by default (it grows trees from the start and from
   every goal configuration, which is what gets a long body through a narrow passage where
   uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
   shortcutting, checked by the same motion validator.
@@ -128,7 +131,10 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
 
 
 def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0) -> JointPath:
-    """A valid joint-space path from ``q_from`` to a configuration on the goal (see the module docstring).
+    """A valid joint-space path from ``q_from`` to the goal (see the module docstring).
+
+    The path ends on the goal (within 0.1 mm) when OMPL planned it, within
+    :data:`tenseg_sim.tip_following.ARRIVAL` when tip-following did (``stats["planner"]``).
 
     Args:
         scenario: Robot, obstacles, goal.
@@ -138,8 +144,8 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
         seed: Seed of OMPL's sampler and of the goal search.
 
     Raises:
-        PlanningError: No goal configuration, or no path within the time budget; the message
-            says what was tried and for how long.
+        PlanningError: Tip-following failed and OMPL found no goal configuration, or no path
+            within the time budget; the message says what was tried and for how long.
     """
     t0 = time.perf_counter()
     r = scenario.robot
