@@ -68,6 +68,13 @@ def test_the_global_preset_reaches_the_goal_through_the_narrow_corridor_without_
     assert m["success"] and m["contacts"] == 0 and m["self_contacts"] == 0 and m["snap_throughs"] == 0
 
 
-def test_tip_following_is_a_boolean_setting():
+def test_tip_following_stops_when_its_budget_is_spent(narrow):
+    with pytest.raises(PlanningError, match=r"tip-following spent its 0 s 0\.000 m along the"):
+        tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN, budget=0.0)
+
+
+def test_tip_following_settings_are_validated():
     with pytest.raises(ScenarioError, match="motion.tip_following"):
         MotionPlannerSettings(tip_following="yes")
+    with pytest.raises(ScenarioError, match="motion.tip_time"):
+        MotionPlannerSettings(tip_time=-1.0)

@@ -161,7 +161,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     stats: dict = {"margin": space.margin}
     if settings.tip_following:
         try:
-            return _path(tip_following.follow_tip(scenario, q_from, space.margin), r,
+            return _path(tip_following.follow_tip(scenario, q_from, space.margin, settings.tip_time), r,
                          {**stats, "planner": "tip-following"}, t0)
         except PlanningError as exc:
             stats["tip_following"] = str(exc)

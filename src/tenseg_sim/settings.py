@@ -207,6 +207,7 @@ class MotionPlannerSettings:
         goals: Goal configurations to search for.
         tip_following: Try :func:`tenseg_sim.tip_following.follow_tip` first (no sampling: the
             distal body slides along the tip's own path), and OMPL only where it fails.
+        tip_time: Wall-time budget of tip-following [s].
     """
 
     planner: str = "rrtconnect"
@@ -217,13 +218,14 @@ class MotionPlannerSettings:
     margin: float = 0.015
     goals: int = 4
     tip_following: bool = True
+    tip_time: float = 10.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.tip_following, bool):
             raise ScenarioError("motion.tip_following", f"must be true or false, got {self.tip_following!r}")
         if self.planner not in MOTION_PLANNERS:
             raise ScenarioError("motion.planner", f"unknown {self.planner!r}; allowed: {', '.join(MOTION_PLANNERS)}")
-        for key in ("time", "simplify", "margin"):
+        for key in ("time", "simplify", "margin", "tip_time"):
             check_number(getattr(self, key), f"motion.{key}", minimum=0.0)
         check_number(self.goals, "motion.goals", integer=True, minimum=0)
         check_number(self.attempts, "motion.attempts", integer=True, minimum=1, strict=False)

@@ -29,6 +29,8 @@ it follows the path it plans itself.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
@@ -55,6 +57,8 @@ REGULARISATION = 1.0
 PUSH = 3.0
 #: Clearance the least squares keeps beyond the margin [m].
 CUSHION = 0.003
+#: Links farther than this beyond the wanted clearance have no clearance row to differentiate [m].
+NEAR = 0.002
 
 
 def tip_circles(scenario: Scenario, inflation: float, ends: tuple[NDArray, ...] = ()) -> Circles:
@@ -164,10 +168,12 @@ def _solve(q: NDArray, index: NDArray, goal: NDArray, weight: NDArray, scenario:
     eye = REGULARISATION * np.eye(n)
     cap = 2.0 * want
 
-    def push(x: NDArray) -> NDArray:
+    def gaps(x: NDArray) -> NDArray:
         obstacle = body.obstacle_gaps(x, a, b, centers, radii, cap).min(axis=1, initial=np.inf)
-        gaps = np.concatenate((obstacle, body.self_gaps(x, a, b, cap).min(axis=1)))  # per link: few rows
-        return PUSH * 1e3 * np.maximum(0.0, want - gaps)
+        return np.concatenate((obstacle, body.self_gaps(x, a, b, cap).min(axis=1)))  # per link: few rows
+
+    def push(x: NDArray) -> NDArray:
+        return PUSH * 1e3 * np.maximum(0.0, want - gaps(x))
 
     def residual(x: NDArray) -> NDArray:
         joints, ee, _, _ = kinematics.kernel(x, b)
@@ -176,28 +182,33 @@ def _solve(q: NDArray, index: NDArray, goal: NDArray, weight: NDArray, scenario:
 
     def jacobian(x: NDArray) -> NDArray:
         _, _, jj, je = kinematics.kernel(x, b)
-        p0, h = push(x), 1e-7
-        rows = np.column_stack([(push(x + h * e) - p0) / h for e in np.eye(n)])
+        rows = np.zeros((2 * (n + 1), n))
+        if (gaps(x) < want + NEAR).any():  # finite differences only where a row is about to act
+            p0, h = push(x), 1e-7
+            rows = np.column_stack([(push(x + h * e) - p0) / h for e in np.eye(n)])
         return np.vstack(((weight[:, :, None] * np.concatenate((jj, je[None]))[index]).reshape(-1, n), eye, rows))
 
-    return least_squares(residual, q, jac=jacobian, bounds=(-r.working_limit, r.working_limit), xtol=1e-10,
-                         ftol=1e-10, gtol=1e-10, max_nfev=60).x
+    return least_squares(residual, q, jac=jacobian, bounds=(-r.working_limit, r.working_limit), xtol=1e-8,
+                         ftol=1e-8, gtol=1e-8, max_nfev=40).x
 
 
-def follow_tip(scenario: Scenario, q_from: NDArray, margin: float) -> list[NDArray]:
+def follow_tip(scenario: Scenario, q_from: NDArray, margin: float, budget: float = np.inf) -> list[NDArray]:
     """Configurations from ``q_from`` sliding the distal body along the tip's path to the goal.
 
     Args:
         scenario: Robot, obstacles, goal.
         q_from: The configuration to start from [rad], within the working limit.
         margin: Clearance every motion keeps at its checked states, half of it in between [m].
+        budget: Wall time after which the attempt ends [s].
 
     Returns:
         The thinned waypoints, the first ``q_from`` and the last with the end effector on the goal.
 
     Raises:
-        PlanningError: No tip path, or a motion along it that is not clear (with the arc length).
+        PlanningError: No tip path, a motion along it that is not clear, or the budget spent
+            (with the arc length reached).
     """
+    t0 = time.perf_counter()
     r = scenario.robot
     n, a, b = r.segments, r.a, r.b
     path = tip_path(scenario, kinematics.forward(q_from, b)[1], margin)
@@ -205,6 +216,8 @@ def follow_tip(scenario: Scenario, q_from: NDArray, margin: float) -> list[NDArr
     tight = _tightness(path, scenario)
     states, sigma, step = [np.asarray(q_from, dtype=float)], 0.0, STEP
     while sigma < s[-1]:
+        if time.perf_counter() - t0 > budget:
+            raise PlanningError(f"tip-following spent its {budget:g} s {sigma:.3f} m along the {s[-1]:.3f} m tip path")
         ahead = min(sigma + step, s[-1])
         q = _solve(states[-1], *_targets(path, s, tight, ahead, n, b), scenario, margin + CUSHION)
         if body.motion_clear(states[-1], q, a, b, scenario.centers, scenario.radii, margin, margin):
