@@ -15,10 +15,15 @@ import pytest
 
 from tenseg_sim.redundancy import Step, StepState, make_solver
 from tenseg_sim.redundancy.assembly import DEFAULT_TASKS, PAPER_LIMITS
+from tenseg_sim.redundancy.osqp_solver import SETTINGS
 from tenseg_sim.scenario import Robot
 
 DATA = np.load(Path(__file__).parent / "data" / "step_reference.npz")
 TOLERANCE = {"daqp": 1e-9, "paper": 1e-9, "pinv": 1e-9, "osqp": 1e-7}
+#: OSQP's answer where ADMM stops at its iteration limit is an iterate, not an optimum: it depends on
+#: floating-point rounding (problem 898 moved by 5e-5 rad between two installs of the same versions),
+#: so those few steps are held to this [rad] instead of TOLERANCE.
+UNCONVERGED = 1e-3
 
 
 def problems():
@@ -35,11 +40,17 @@ def problems():
 @pytest.mark.parametrize("solver", ["daqp", "paper", "pinv", "osqp"])
 def test_every_solver_reproduces_the_frozen_steps_with_the_same_status_and_active_set(solver):
     active_at = np.concatenate(([0], np.cumsum(DATA[f"{solver}_active_n"])))
-    worst = 0.0
+    worst, unconverged = 0.0, 0
     for k, at, m, qp in problems():
         r = make_solver(solver).solve(qp)
         assert r.status == DATA[f"{solver}_status"][k], k
-        worst = max(worst, float(np.abs(r.dq - DATA[f"{solver}_dq"][at]).max()))
+        deviation = float(np.abs(r.dq - DATA[f"{solver}_dq"][at]).max())
+        if solver == "osqp" and r.iterations >= SETTINGS["max_iter"]:
+            unconverged += 1
+            assert deviation <= UNCONVERGED, k
+        else:
+            worst = max(worst, deviation)
         frozen = DATA[f"{solver}_active"][active_at[k]: active_at[k + 1]] - m
         assert sorted(r.active) == sorted(frozen), k
     assert worst <= TOLERANCE[solver], worst
+    assert unconverged <= 60  # 52 of the 1,000 (relaxed steps' first, infeasible attempts among them)
