@@ -1,8 +1,8 @@
 """Tip-following: a joint-space path on which the distal body slides along its end effector's own path.
 
 A fixed-base snake gets through a narrow, curved passage the way its links follow its tip, which
-uniform sampling in joint space almost never finds (OMPL's RRT-Connect finds no path through the
-success benchmark's narrow corridors in 10 s, although one exists). :func:`follow_tip`:
+uniform sampling in joint space almost never finds (OMPL's RRT-Connect found no path through 7 of
+the success benchmark's 8 narrow corridors in 26 s, although one exists). :func:`follow_tip`:
 
 1. **Tip path**: the shortest path (:func:`tenseg_sim.visibility.shortest_path`) from the end
    effector to the goal among the obstacles inflated by ``a + margin`` (the half base width of
@@ -12,12 +12,15 @@ success benchmark's narrow corridors in 10 s, although one exists). :func:`follo
 2. **Following**: the tip advances along that path ``STEP`` at a time; at each, bounded least squares
    (within the working limit) puts the end effector on the path and every joint centre whose chord
    distance behind the tip (``b`` for the last joint, ``2b`` between joints) falls on the part of the
-   path already passed on it, the weights ramping in over ``2b`` of arc, regularised towards the
-   previous configuration, so the joints not yet on the path (the three proximal ones never are)
-   move least.
+   path already passed on it, the weights ramping in over ``2b`` of arc and only where the path runs
+   within ``TIGHT b`` of an obstacle (:func:`_tightness`), regularised towards the previous
+   configuration, so the joints not yet on the path (the ``FREE`` proximal ones never are) move
+   least; clearance rows outweigh the path (:func:`_solve`).
 3. **Check**: every motion between consecutive configurations must pass
-   :func:`tenseg_sim.body.motion_clear` with the planner's margins, as OMPL's edges do; the first
-   that does not ends the attempt with a :class:`~tenseg_sim.errors.PlanningError` saying where.
+   :func:`tenseg_sim.body.motion_clear` with the planner's margins, as OMPL's edges do; where one
+   does not, the advance is halved (a joint entering the path can swing the chain), up to
+   ``HALVINGS`` times, and then the attempt ends with a :class:`~tenseg_sim.errors.PlanningError`
+   saying where; likewise when the wall-time budget is spent.
 4. **Thinning**: consecutive configurations are merged while the straight motion from the last
    one kept stays valid by the same check.
 
