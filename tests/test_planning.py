@@ -3,7 +3,7 @@ import re
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
@@ -55,6 +55,7 @@ obstacle = st.tuples(st.floats(0.1, 0.6), st.floats(-0.3, 0.3), st.floats(0.01, 
     obstacles=st.lists(obstacle, max_size=4),
     goal=st.tuples(st.floats(0.2, 0.55), st.floats(-0.3, 0.3)),
 )
+@example(rows=3, cols=2, obstacles=[], goal=(0.5430296538160553, 0.2265625))  # goal node 1 ulp past the edge
 def test_exact_equals_naive_equals_dijkstra(rows, cols, obstacles, goal):
     try:
         sc = Scenario("h", Robot(6, 0.03, 0.05), goal, (0.15,) * 6,

@@ -170,11 +170,12 @@ def workspace_radius(scenario: Scenario) -> float:
 
     ``(1 - REACH_MARGIN) 2bn``, or the distance of the start end effector or of the goal if that
     is larger (a straight start pose is at the full reach; a goal may be anywhere some clear
-    configuration reaches).
+    configuration reaches), plus 1 nm: a grid node built at that end point can land a rounding
+    error beyond its distance, and must not be blocked for it.
     """
     _, p0 = kinematics.forward(scenario.start, scenario.robot.b)
     return max((1.0 - REACH_MARGIN) * scenario.robot.reach, float(np.linalg.norm(p0)),
-               float(np.linalg.norm(scenario.goal)))
+               float(np.linalg.norm(scenario.goal))) + 1e-9
 
 
 def blocked_by_obstacle(point: NDArray, circles: Circles) -> bool:
