@@ -67,9 +67,10 @@ NEAR = 0.002
 def tip_circles(scenario: Scenario, inflation: float, ends: tuple[NDArray, ...] = ()) -> Circles:
     """The tip's obstacles: each inflated by ``a + inflation``, and the base disk.
 
-    The base disk (radius ``sqrt(a^2 + b^2)`` about joint 1) is inflated by ``sqrt(a^2 + b^2) +
-    inflation``, as :func:`tenseg_sim.grid.inflated_circles` does. A circle is shrunk to 99.9 % of its distance from each point of ``ends`` (start and goal), so
-    that the path can leave the one and reach the other (:func:`tenseg_sim.grid.inflated_circles`).
+    The base disk (radius ``sqrt(a^2 + b^2)`` about joint 1) is inflated by
+    ``sqrt(a^2 + b^2) + inflation``, as :func:`tenseg_sim.grid.inflated_circles` does. A circle is
+    shrunk to 99.9 % of its distance from each point of ``ends`` (start and goal), so that the path
+    can leave the one and reach the other.
     """
     r = scenario.robot
     centers = np.vstack((scenario.centers, [[r.b, 0.0]]))
