@@ -8,8 +8,10 @@ every solver then runs the same sequence, warm-starting from its own previous st
 median and p95 time per step and the ratio of medians to OSQP set up from scratch every step
 ("osqp-cold"), measured in the same run; then where the time of the DAQP step at n = 20,
 m = 10 goes; then the self-collision case: the reference steps of a closed-loop run of the
-shipped ``curl`` scenario at n = 20 among 10 obstacles (the self rows become active), timed
-with the default step (self rows) and with the paper's step (no self rows).
+shipped ``curl`` scenario at n = 20 among 10 obstacles, timed with the paper's step plus self rows
+whose margin, ``SELF_MARGIN``, exceeds the closest approach of non-adjacent links in that run (so
+they bind: since the velocity dampers the run keeps its links 14 mm apart, and rows of the
+preset's 10 mm margin were never active), and with the paper's step alone (no self rows).
 """
 
 import argparse
@@ -23,11 +25,14 @@ from tenseg_sim.errors import SolverError
 from tenseg_sim.redundancy import OsqpSolver, Step, StepState, make_solver
 from tenseg_sim.redundancy.assembly import DEFAULT_TASKS, PAPER_LIMITS
 from tenseg_sim.redundancy.daqp_solver import _sense
+from tenseg_sim.redundancy.limits import SelfDistance
 from tenseg_sim.scenario import Obstacle, Robot, Scenario
 
 A, B = 0.03, 0.05
 RB = np.hypot(A, B)
 STEP = Step(DEFAULT_TASKS, PAPER_LIMITS)
+#: Margin of the self rows in the self-collision case [m]: above the run's closest approach, so they bind.
+SELF_MARGIN = 0.03
 
 
 def scene(n, m, rng):
@@ -174,10 +179,11 @@ def main():
     for name, us in parts.items():
         print(f"  {name:48s} {us:7.1f} us")
     steps, sc, metrics = curl_case(np.random.default_rng(1))
-    with_self, active = time_curl(steps, sc, Step())
+    with_self, active = time_curl(steps, sc, Step(DEFAULT_TASKS, (*PAPER_LIMITS, SelfDistance(margin=SELF_MARGIN))))
     without, _ = time_curl(steps, sc, STEP)
     print(f"\nself-collision case: {len(steps)} reference steps of curl, n = 20, m = 10 ({metrics['reason']}, "
-          f"min self clearance {1e3 * metrics['min_self_clearance']:.1f} mm); self rows active in {active} steps")
+          f"min self clearance {1e3 * metrics['min_self_clearance']:.1f} mm); self rows with a "
+          f"{1e3 * SELF_MARGIN:g} mm margin active in {active} steps")
     curl = {"with_self_median_us": float(np.median(with_self)), "with_self_p95_us": float(np.percentile(with_self, 95)),
             "without_self_median_us": float(np.median(without)), "steps": len(steps), "self_active_steps": active}
     print(f"  daqp step with self rows    {curl['with_self_median_us']:7.1f} us median, "
