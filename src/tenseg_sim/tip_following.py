@@ -1,8 +1,8 @@
 """Tip-following: a joint-space path on which the distal body slides along its end effector's own path.
 
 A fixed-base snake gets through a narrow, curved passage the way its links follow its tip, which
-uniform sampling in joint space almost never finds (OMPL's RRT-Connect found no path through 7 of
-the success benchmark's 8 narrow corridors in 26 s, although one exists). :func:`follow_tip`:
+uniform sampling in joint space almost never finds (OMPL's RRT-Connect found no path in 26 s
+through 5 to 7 of the success benchmark's 8 narrow corridors, although one exists). :func:`follow_tip`:
 
 1. **Tip path**: the shortest path (:func:`tenseg_sim.visibility.shortest_path`) from the end
    effector to the goal among the obstacles inflated by ``a + margin`` (the half base width of
