@@ -1,6 +1,6 @@
 """Redundancy-step benchmark: the whole step (state, assembly, solve, check) per solver.
 
-    python scripts/bench_qp.py [--steps 300] [--json FILE]
+    python scripts/bench_qp.py [--steps 300] [--self-only] [--json FILE]
 
 For each n in {5, 10, 20, 50} and m in {1, 5, 10, 20}, a sequence of steps is generated once
 (a chain curling towards obstacles placed along its body, followed with the daqp solver) and
@@ -136,26 +136,30 @@ def curl_case(rng):
     return steps, sc, metrics
 
 
-def time_curl(steps, sc, step, repeats=3):
-    solver = make_solver("daqp")
-    best = None
+def time_curl(steps, sc, cases, repeats=5):
+    """Per case, the step times [us] of the pass with the smallest median, and the steps with a self row active.
+
+    The cases are timed interleaved, step by step, each with its own warm-started solver, so that a
+    machine whose speed drifts during the run slows them alike and their ratio stays fair.
+    """
+    best = dict.fromkeys(cases)
     for _ in range(repeats):
-        times, active = [], 0
+        solvers = {name: make_solver("daqp") for name in cases}
+        times, active = {name: [] for name in cases}, 0
         for q, dp in steps:
-            t = time.perf_counter()
-            r = solver.solve(step.build(StepState.evaluate(q, sc.robot, sc.centers, sc.radii, dp)))
-            times.append(time.perf_counter() - t)
-            active += any(r.problem.row(s)[0] == "self_distance" for s in r.active)
-        times = np.array(times) * 1e6
-        best = times if best is None or np.median(times) < np.median(best) else best
+            for name, step in cases.items():
+                t = time.perf_counter()
+                r = solvers[name].solve(step.build(StepState.evaluate(q, sc.robot, sc.centers, sc.radii, dp)))
+                times[name].append(time.perf_counter() - t)
+                active += any(r.problem.row(s)[0] == "self_distance" for s in r.active)
+        for name, t in times.items():
+            t = np.array(t) * 1e6
+            best[name] = t if best[name] is None or np.median(t) < np.median(best[name]) else best[name]
     return best, active
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--json")
-    args = ap.parse_args()
+def solver_table(steps):
+    """The per-solver table, printed; its rows and the breakdown of the daqp step at n = 20, m = 10."""
     rng = np.random.default_rng(0)
     rows = []
     seq, robot, c, r, _ = sequence(5, 1, 5, rng)
@@ -164,7 +168,7 @@ def main():
     print(f"{'n':>3} {'m':>3} {'solver':>10} {'median [us]':>12} {'p95 [us]':>10} {'vs osqp-cold':>13}  steps")
     for n in (5, 10, 20, 50):
         for m in (1, 5, 10, 20):
-            seq, robot, c, r, statuses = sequence(n, m, args.steps, rng)
+            seq, robot, c, r, statuses = sequence(n, m, steps, rng)
             mix = f"{statuses.count('optimal')}/{len(statuses)} exact"
             res = {name: time_solver(s, seq, robot, c, r) for name, s in solvers().items()}
             base = np.median(res["osqp-cold"])
@@ -178,18 +182,35 @@ def main():
     print("\nwhere the time of the daqp step goes, n = 20, m = 10 (best of 5 passes, mean per step):")
     for name, us in parts.items():
         print(f"  {name:48s} {us:7.1f} us")
+    return rows, parts
+
+
+def self_case():
+    """The self-collision case, printed; its figures."""
     steps, sc, metrics = curl_case(np.random.default_rng(1))
-    with_self, active = time_curl(steps, sc, Step(DEFAULT_TASKS, (*PAPER_LIMITS, SelfDistance(margin=SELF_MARGIN))))
-    without, _ = time_curl(steps, sc, STEP)
+    with_rows = Step(DEFAULT_TASKS, (*PAPER_LIMITS, SelfDistance(margin=SELF_MARGIN)))
+    times, active = time_curl(steps, sc, {"with": with_rows, "without": STEP})
+    with_self, without = times["with"], times["without"]
     print(f"\nself-collision case: {len(steps)} reference steps of curl, n = 20, m = 10 ({metrics['reason']}, "
           f"min self clearance {1e3 * metrics['min_self_clearance']:.1f} mm); self rows with a "
-          f"{1e3 * SELF_MARGIN:g} mm margin active in {active} steps")
+          f"{1e3 * SELF_MARGIN:g} mm margin active in {active} steps; timed interleaved, best of 5 passes")
     curl = {"with_self_median_us": float(np.median(with_self)), "with_self_p95_us": float(np.percentile(with_self, 95)),
             "without_self_median_us": float(np.median(without)), "steps": len(steps), "self_active_steps": active}
     print(f"  daqp step with self rows    {curl['with_self_median_us']:7.1f} us median, "
           f"{curl['with_self_p95_us']:7.1f} us p95")
     print(f"  daqp step without self rows {curl['without_self_median_us']:7.1f} us median; "
           f"ratio {curl['with_self_median_us'] / curl['without_self_median_us']:.2f}")
+    return curl
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--self-only", action="store_true", help="only the self-collision case")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    rows, parts = ([], {}) if args.self_only else solver_table(args.steps)
+    curl = self_case()
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"steps": rows, "daqp_breakdown_us": parts, "curl": curl}, f, indent=1)

@@ -109,29 +109,67 @@ def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
 
 
 @numba.njit(**_JIT)
+def _point_segment_sq(px, py, ax, ay, bx, by):
+    """Squared distance from a point to a segment and the closest point of the segment."""
+    ex, ey = bx - ax, by - ay
+    ee = ex * ex + ey * ey
+    t = ((px - ax) * ex + (py - ay) * ey) / ee if ee > 0.0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    cx, cy = ax + t * ex, ay + t * ey
+    return (px - cx) ** 2 + (py - cy) ** 2, cx, cy
+
+
+@numba.njit(**_JIT)
+def _boxes_apart(P: NDArray, Q: NDArray) -> bool:
+    """Whether the axis-aligned bounding boxes of two polygons are disjoint."""
+    for axis in range(2):
+        p_lo = p_hi = P[0, axis]
+        q_lo = q_hi = Q[0, axis]
+        for v in range(1, 4):
+            p_lo, p_hi = min(p_lo, P[v, axis]), max(p_hi, P[v, axis])
+            q_lo, q_hi = min(q_lo, Q[v, axis]), max(q_hi, Q[v, axis])
+        if p_hi < q_lo or q_hi < p_lo:
+            return True
+    return False
+
+
+@numba.njit(**_JIT)
 def polygon_polygon(P: NDArray, Q: NDArray) -> tuple[float, float, float, float, float]:
     """Distance between two convex polygons (0 when they overlap) and a closest pair of points.
+
+    Disjoint convex polygons are closest at a vertex of one of them, so the distance is the
+    smallest vertex-to-polygon distance (compared squared, one square root at the end); they
+    overlap only if a vertex is inside or two edges cross, which is tested only when their
+    bounding boxes meet.
 
     Returns:
         ``(distance, px, py, qx, qy)`` [m]: ``(px, py)`` on ``P``, ``(qx, qy)`` on ``Q``.
     """
+    apart = _boxes_apart(P, Q)
     best, wx, wy, vx, vy = np.inf, 0.0, 0.0, 0.0, 0.0
     for first in range(2):
         A, Bp = (P, Q) if first == 0 else (Q, P)
         for i in range(4):
-            d, cx, cy = point_polygon(A[i, 0], A[i, 1], Bp)
-            if d < best:
-                if first == 0:
-                    best, wx, wy, vx, vy = d, A[i, 0], A[i, 1], cx, cy
-                else:
-                    best, wx, wy, vx, vy = d, cx, cy, A[i, 0], A[i, 1]
-    if best > 0.0:  # convex polygons overlap only if a vertex is inside or two edges cross
+            px, py = A[i, 0], A[i, 1]
+            if not apart and point_polygon(px, py, Bp)[0] == 0.0:
+                return 0.0, px, py, px, py
+            for e in range(4):
+                ax, ay, bx, by = Bp[e, 0], Bp[e, 1], Bp[(e + 1) % 4, 0], Bp[(e + 1) % 4, 1]
+                if ax == bx and ay == by:
+                    continue
+                d, cx, cy = _point_segment_sq(px, py, ax, ay, bx, by)
+                if d < best:
+                    if first == 0:
+                        best, wx, wy, vx, vy = d, px, py, cx, cy
+                    else:
+                        best, wx, wy, vx, vy = d, cx, cy, px, py
+    if not apart:
         for i in range(4):
             for j in range(4):
                 if _segments_cross(P[i, 0], P[i, 1], P[(i + 1) % 4, 0], P[(i + 1) % 4, 1],
                                    Q[j, 0], Q[j, 1], Q[(j + 1) % 4, 0], Q[(j + 1) % 4, 1]):
                     return 0.0, P[i, 0], P[i, 1], P[i, 0], P[i, 1]
-    return best, wx, wy, vx, vy
+    return np.sqrt(best), wx, wy, vx, vy
 
 
 @numba.njit(**_JIT)
@@ -218,10 +256,10 @@ def bounding_circles(polys: NDArray) -> NDArray:
     out = np.empty((polys.shape[0], 3))
     for k in range(polys.shape[0]):
         cx, cy = 0.5 * (polys[k, 0, 0] + polys[k, 2, 0]), 0.5 * (polys[k, 0, 1] + polys[k, 2, 1])
-        r = 0.0
+        r2 = 0.0
         for v in range(4):
-            r = max(r, np.hypot(polys[k, v, 0] - cx, polys[k, v, 1] - cy))
-        out[k, 0], out[k, 1], out[k, 2] = cx, cy, r
+            r2 = max(r2, (polys[k, v, 0] - cx) ** 2 + (polys[k, v, 1] - cy) ** 2)
+        out[k, 0], out[k, 1], out[k, 2] = cx, cy, np.sqrt(r2)
     return out
 
 

@@ -52,15 +52,17 @@ def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
     reach_of = np.zeros(n + 1)  # per link l: a bound of the linear term of any row with link l
     for ll in range(1, n + 1):
         for s in range(ll):
-            reach_of[ll] += (np.hypot(circles[ll, 0] - joints[s, 0], circles[ll, 1] - joints[s, 1])
-                             + circles[ll, 2]) * box[s]
+            dx, dy = circles[ll, 0] - joints[s, 0], circles[ll, 1] - joints[s, 1]
+            reach_of[ll] += (np.sqrt(dx * dx + dy * dy) + circles[ll, 2]) * box[s]
     k_out = 0
     for k in range(n + 1):
         for ll in range(k + 2, n + 1):
-            lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
-                - circles[ll, 2]
-            if activation and gain * (lower - margin) > reach_of[ll]:
-                continue  # the cheap test first: a fortiori inactive
+            # the cheap test first, squared: bounding circles farther apart than the radii, the
+            # margin and what the box can close (reach / gain) leave the row a fortiori inactive
+            dx, dy = circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]
+            far = circles[k, 2] + circles[ll, 2] + margin + reach_of[ll] / gain
+            if activation and dx * dx + dy * dy > far * far:
+                continue
             d, px, py, qx, qy = body.polygon_polygon(polys[k], polys[ll])
             if d <= 0.0:
                 continue  # overlapping: no direction (the reference's exact check never lets it happen)

@@ -1,0 +1,42 @@
+"""The exact link geometry against independent references."""
+
+import numpy as np
+
+from tenseg_sim import body
+
+
+def _edge_points(poly, per_edge=400):
+    t = np.linspace(0.0, 1.0, per_edge)[:, None]
+    return np.vstack([poly[e] + t * (poly[(e + 1) % 4] - poly[e]) for e in range(4)])
+
+
+def test_polygon_distance_matches_dense_edge_sampling():
+    """Between links of random poses, the distance and its closest pair match a brute-force edge sampling."""
+    rng = np.random.default_rng(3)
+    a, b = 0.03, 0.05
+    checked = 0
+    for _ in range(60):
+        polys = body.polygons(rng.uniform(-0.5, 0.5, 10), a, b)
+        for k, ll in rng.integers(0, 11, size=(6, 2)):
+            if abs(k - ll) < 2:
+                continue
+            P, Q = polys[k], polys[ll]
+            d, px, py, qx, qy = body.polygon_polygon(P, Q)
+            if d == 0.0:
+                continue  # overlaps: checked against MuJoCo in test_model
+            sp, sq = _edge_points(P), _edge_points(Q)
+            brute = np.sqrt(((sp[:, None, :] - sq[None, :, :]) ** 2).sum(axis=2)).min()
+            step = 2 * b / 400  # sample spacing bounds the sampling error
+            assert brute - step <= d <= brute + 1e-12
+            assert abs(np.hypot(px - qx, py - qy) - d) < 1e-12
+            assert body.point_polygon(px, py, P)[0] < 1e-12 and body.point_polygon(qx, qy, Q)[0] < 1e-12
+            checked += 1
+    assert checked > 100
+
+
+def test_polygon_distance_is_zero_for_crossing_links_without_a_vertex_inside():
+    """Two thin links crossing like a plus sign (no vertex inside the other) overlap: distance 0."""
+    P = np.array([[-1.0, -0.1], [1.0, -0.1], [1.0, 0.1], [-1.0, 0.1]])
+    Q = P[:, ::-1].copy()
+    assert body.polygon_polygon(P, Q)[0] == 0.0
+    assert abs(body.polygon_polygon(P, Q + [0.0, 5.0])[0] - 3.9) < 1e-12
