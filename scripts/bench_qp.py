@@ -124,9 +124,9 @@ def curl_case(rng):
     sc = Scenario("curl-20-10", free.robot, free.goal, free.start, tuple(placed))
     steps, advance = [], reference.Reference.advance
 
-    def recording(self, dp, q_target=None):
+    def recording(self, dp, q_target=None, pace=1.0):
         steps.append((self.q.copy(), np.asarray(dp, dtype=float).copy()))
-        return advance(self, dp, q_target)
+        return advance(self, dp, q_target, pace)
 
     reference.Reference.advance = recording
     try:

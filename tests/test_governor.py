@@ -60,7 +60,7 @@ def test_a_governed_reference_changes_its_increment_within_the_bound_where_an_un
         ratios, forced = np.array(ratios), np.array(forced)
         worst[name] = ratios[~forced].max()
         if g is not None:
-            assert 0 < forced.sum() <= 5  # a row reached at speed: safety first, and counted
+            assert 0 < forced.sum() <= 10  # a row reached at speed: safety first, and counted
     assert worst["governed"] <= 1.0 + 1e-6
     assert worst["free"] > 100.0
 
@@ -124,16 +124,50 @@ def test_an_authority_outside_zero_one_is_refused_with_its_field(value):
         TrackingSettings(authority=value)
 
 
-def test_the_dampers_of_a_slowed_long_chain_scale_with_its_speed():
+def test_the_dampers_push_outs_and_step_bound_of_a_slowed_long_chain_scale_with_its_speed():
     sc = Scenario.load(WHIP)
     ctl = Controller.load("global")
     slow = simulation.held_back(ctl, sc)
     f = slow.loop.accel / ctl.loop.accel
-    assert f < 1.0
+    assert f < 1.0 and slow.loop.speed == pytest.approx(np.sqrt(f) * ctl.loop.speed)
     for before, after in zip(ctl.step.limits, slow.step.limits, strict=True):
         gain = getattr(before, "gain", None)
         if gain is not None:
             assert after.gain == pytest.approx(gain * np.sqrt(f) if gain < 1 else gain)
+        if hasattr(before, "recovery"):
+            assert after.recovery == pytest.approx(np.sqrt(f) * before.recovery) and after.recovery > 0
+    assert slow.step.point_step == pytest.approx(np.sqrt(f) * ctl.step.point_step)
+
+
+def test_the_pace_scales_the_whole_step():
+    """At pace p the reference takes p times the solver's step, push-outs and self-motion included."""
+    sc = Scenario.load(Path(__file__).parent / "data" / "creep-20.toml")  # starts inside rows' margins
+    step = Step(limits=(JointWorkingLimit(), ObstacleDistance()))
+    full, slow = (Reference(sc, step, make_solver("daqp")) for _ in range(2))
+    dp = np.array([1e-3, 0.0])
+    a, b = full.advance(dp), slow.advance(dp, pace=0.25)
+    assert (a.problem.h > 0).any()  # rows asking for push-outs
+    assert np.allclose(slow.dq, 0.25 * full.dq, atol=1e-12) and np.abs(full.dq).max() > 1e-5
+    assert b.scale == pytest.approx(a.scale)  # a paced step is not counted as shortened
+
+
+def test_a_forced_step_demands_no_more_than_standing_still(monkeypatch):
+    """When the checks admit only a sharp slow-down, the step taken is the admissible one of least torque demand."""
+    sc = Scenario.load(WHIP)
+    gov = governor(sc)
+    ref = Reference(sc, Step(limits=(JointWorkingLimit(), ObstacleDistance())), make_solver("daqp"), gov)
+    for _ in range(30):
+        ref.advance(np.array([0.0, 1e-3]))
+    prev, q = ref.dq.copy(), ref.q.copy()
+    small = 0.3 * float(np.abs(prev).max())
+    admissible = Reference._admissible
+    monkeypatch.setattr(Reference, "_admissible",
+                        lambda self, floors, body_floors, dq: float(np.abs(dq).max()) <= small
+                        and admissible(self, floors, body_floors, dq))
+    report = ref.advance(np.array([0.0, -1e-3]))  # reverse at once
+    assert report.forced and float(np.abs(ref.dq).max()) <= small
+    assert gov.excess(q, ref.dq - prev) <= gov.excess(q, -prev) + 1e-12
+    assert gov.share(q, ref.dq - prev) == pytest.approx(min(1.0, 1.0 / gov.excess(q, ref.dq - prev)))
 
 
 def test_the_driver_slows_down_while_steps_are_forced_and_speeds_up_after():

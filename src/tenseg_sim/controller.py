@@ -36,6 +36,7 @@ from typing import Any
 
 from tenseg_sim.errors import ScenarioError, UnknownNameError
 from tenseg_sim.redundancy import SOLVERS, Step
+from tenseg_sim.redundancy.limits.base import DistanceLimit, Limit
 from tenseg_sim.settings import (
     LoopSettings,
     MotionPlannerSettings,
@@ -182,15 +183,16 @@ class Controller:
                        motion=replace(self.motion, margin=self.motion.margin + extra))
 
     def slowed(self, factor: float) -> Controller:
-        """A copy whose reference moves ``factor`` (<= 1) times as fast: ``loop.speed`` and the step bound.
+        """A copy whose reference moves ``factor`` (<= 1) times as fast: ``loop.speed``, the step bound, the push-outs.
 
-        Used with a derated tracking bandwidth (:func:`tenseg_sim.tracking.derated_bandwidth`), so
-        that the tracking lag, which grows as speed over bandwidth, stays what it was.
+        The push-outs are the distance limits' ``recovery`` (per step, a speed too). Used with a
+        derated tracking bandwidth (:func:`tenseg_sim.tracking.derated_bandwidth`), so that the
+        tracking lag, which grows as speed over bandwidth, stays what it was; and for long chains
+        (:func:`tenseg_sim.simulation.held_back`).
         """
         if factor >= 1.0:
             return self
-        limits = tuple(replace(lim, dq_max=lim.dq_max * factor, point_step=lim.point_step * factor)
-                       if lim.name == "step_bound" else lim for lim in self.step.limits)
+        limits = tuple(_slowed(lim, factor) for lim in self.step.limits)
         return replace(self, step=replace(self.step, limits=limits),
                        loop=replace(self.loop, speed=self.loop.speed * factor))
 
@@ -205,3 +207,12 @@ class Controller:
         """The preset as plain data (recorded in ``metrics.json``)."""
         return {"name": self.name, "solver": self.solver, "description": self.description,
                 **{k: asdict(getattr(self, k)) for k in TABLES}, **self.step.to_dict()}
+
+
+def _slowed(limit: Limit, factor: float) -> Limit:
+    """``limit`` with its per-step speeds (the step bound, a push-out ``recovery``) scaled by ``factor``."""
+    if limit.name == "step_bound":
+        return replace(limit, dq_max=limit.dq_max * factor, point_step=limit.point_step * factor)
+    if isinstance(limit, DistanceLimit):
+        return replace(limit, recovery=limit.recovery * factor)
+    return limit

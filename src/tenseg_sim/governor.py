@@ -26,8 +26,13 @@ The share left over covers the tracker's feedback and the velocity-dependent for
 Safety beats dynamics: the governed step is clipped to the step's box (the working limit, the
 step bound) and must pass the same exact check as the solver's own (no distance below its floor,
 :mod:`tenseg_sim.reference`). Where it does not, ``s`` is raised towards 1 (four times halving
-the distance); if none passes, the solver's checked step is taken and counts as *forced*
-(``metrics.json``: ``forced_steps``).
+the distance). If none passes, the step is *forced* (``metrics.json``: ``forced_steps``): of the
+solver's checked step and the governed step shortened (by half, a quarter, or to no step, which
+every check admits), the admissible one with the smallest torque demand is taken. The solver's
+step alone, which an earlier version took, can demand far more: on the benchmark's ``long-001``
+(44 segments, ``paper``, hinge 22 held 0.01 rad from its working limit and the body pressing on
+three obstacles' disks), the exact check corrected almost every step at the slowest pace, the
+solver's steps demanded up to 90 times what hinge 22 could exert back, and it snapped through.
 """
 
 from __future__ import annotations
@@ -72,6 +77,21 @@ class Governor:
         back = statics.restoring_torque(q, r.a, r.b, r.stiffness, r.preload, s.min_tension, s.max_tension)
         return s.authority * np.maximum(back, 0.0)
 
+    def excess(self, q: NDArray, change: NDArray) -> float:
+        """The largest ratio ``|(M(q) change)_i| / (capacity_i(q) h^2)`` over the hinges (0 for no change).
+
+        Args:
+            q: The reference before the step [rad].
+            change: ``dq - dq_prev`` [rad].
+        """
+        if not change.any():
+            return 0.0
+        demand = np.abs(self.mass(q) @ change)
+        allowed = self.capacity(q) * self.period ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(demand > 0.0, demand / allowed, 0.0)
+        return float(ratio.max())
+
     def share(self, q: NDArray, change: NDArray) -> float:
         """The largest ``s`` in [0, 1] with ``|M(q) s change| <= capacity(q) h^2`` at every hinge.
 
@@ -79,14 +99,8 @@ class Governor:
             q: The reference before the step [rad].
             change: ``dq - dq_prev`` [rad].
         """
-        if not change.any():
-            return 1.0
-        demand = np.abs(self.mass(q) @ change)
-        allowed = self.capacity(q) * self.period ** 2
-        over = demand > allowed
-        if not over.any():
-            return 1.0
-        return float(np.min(allowed[over] / demand[over]))
+        excess = self.excess(q, change)
+        return 1.0 if excess <= 1.0 else 1.0 / excess
 
 
 def make_governor(model: mujoco.MjModel, robot: Robot, settings: TrackingSettings, rate: float) -> Governor | None:

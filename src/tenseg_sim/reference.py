@@ -33,12 +33,13 @@ arithmetic of the distances: the reference cannot creep into an obstacle, and it
 touches one (a start pose that touches is refused by :class:`~tenseg_sim.scenario.Scenario`).
 The ``pinv`` baseline, which has no safety rows, gets neither check.
 
-**Accelerations the hinges can follow.** With a :class:`~tenseg_sim.governor.Governor` the
-increment changes from one step to the next by no more than the springs can exert back; the
-governed step is clipped to the step's box and passes the same exact check, or is brought
-nearer the solver's until it does (a *forced* step). Holding still stays a stop at once: the
-tracking gate's argument needs a reference that stands (a governed deceleration let the body of
-a 20-segment chain, lagging a push-out at the start, drift 2.7 mm further into an obstacle's
+**Accelerations the hinges can follow.** With a :class:`~tenseg_sim.governor.Governor` the increment
+changes from one step to the next by no more than the springs can exert back; the governed step is
+clipped to the step's box and passes the same exact check, or is brought nearer the solver's until
+it does; failing that, the step is *forced*: the solver's step or the governed one shortened (down
+to no step), whichever passes the check with the least torque demand. Holding still stays a stop at
+once: the tracking gate's argument needs a reference that stands (a governed deceleration let the
+body of a 20-segment chain, lagging a push-out at the start, drift 2.7 mm further into an obstacle's
 margin and touch it: dense seed 721).
 """
 
@@ -61,6 +62,8 @@ CORRECTIONS = 4
 HALVINGS = 10
 #: Governed shares tried between the governor's and the solver's step (each halving the distance to 1).
 RELEASES = 4
+#: Fractions of the governed step tried when no share passes the checks (0: no step, always admissible).
+SHORTENINGS = (0.5, 0.25, 0.0)
 
 
 @dataclass(frozen=True)
@@ -72,12 +75,13 @@ class StepReport:
         status: The solver's status of the first solve (see :class:`~tenseg_sim.redundancy.StepResult`).
         ee_error: ``|J_e dq - dp|`` of the increment taken [m].
         corrections: Re-solves with tightened rows the exact check needed.
-        scale: Fraction of the solver's step taken (1 unless scaled to ``point_step`` or shortened).
+        scale: Fraction of the paced solver's step taken (1 unless scaled to ``point_step`` or shortened).
         problem: The QP of the first solve.
         active: Slots of its active rows.
         governed: The governor's share of the change of the increment (1 without a governor or
             where it does not bind).
-        forced: Whether the governed step failed the checks, so a larger change was taken.
+        forced: Whether the step taken changed the increment by more than the governor's bound
+            (no gentler step passed the checks).
     """
 
     dq: NDArray
@@ -133,12 +137,14 @@ class Reference:
         return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii,
                                   2.0 * self.step.margin)
 
-    def advance(self, dp: NDArray, q_target: NDArray | None = None) -> StepReport:
+    def advance(self, dp: NDArray, q_target: NDArray | None = None, pace: float = 1.0) -> StepReport:
         """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
 
         Args:
             dp: Desired end-effector displacement [m].
             q_target: Joint target of a joint-space task [rad], if the step has one.
+            pace: Fraction of the solver's step taken, in (0, 1]: the whole step slowed, push-outs
+                and self-motion included, not only ``dp`` (given at full speed).
 
         Raises:
             SolverError: The solver found no admissible step.
@@ -146,12 +152,12 @@ class Reference:
         state = self.current._replace(dp=np.asarray(dp, dtype=float), q_target=q_target)
         first = self.solver.solve(self.step.build(state))
         problem = first.problem
-        dq, corrections = self._governed(first.dq), 0
+        dq, corrections = self._governed(pace * first.dq), 0
         checked = bool(self._checked or (self.solver.safe and self.scenario.obstacles))
         floors = self._floors() if checked else None
         if checked:
-            dq, corrections = self._exact(state, problem, dq, floors)
-        scale = float(np.linalg.norm(dq) / np.linalg.norm(first.dq)) if first.dq.any() else 1.0
+            dq, corrections = self._exact(state, problem, dq, floors, pace)
+        scale = float(np.linalg.norm(dq) / (pace * np.linalg.norm(first.dq))) if first.dq.any() else 1.0
         governed, forced = 1.0, False
         if self.governor is not None:
             dq, governed, forced = self._within_authority(problem, dq, floors)
@@ -167,7 +173,7 @@ class Reference:
     def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:
         """``(step, share, forced)``: ``dq`` brought within the governor's bound where the checks allow.
 
-        ``share`` is the governor's; ``forced`` says that the step taken needed a larger one.
+        ``share`` is the governor's; ``forced`` says that the step taken exceeds it.
         """
         change = dq - self.dq
         bound = self.governor.share(self.q, change)
@@ -179,7 +185,12 @@ class Reference:
             if floors is None or self._admissible(*floors, step):
                 return step, bound, share > bound
             share = 0.5 * (1.0 + share)
-        return dq, bound, True
+        governed = np.clip(self.dq + bound * change, problem.lb, problem.ub)
+        shortened = (np.clip(f * governed, problem.lb, problem.ub) for f in SHORTENINGS)
+        candidates = [dq, *(step for step in shortened if self._admissible(*floors, step))]
+        excess = [self.governor.excess(self.q, step - self.dq) for step in candidates]
+        best = int(np.argmin(excess))
+        return candidates[best], bound, excess[best] > 1.0
 
     def _governed(self, dq: NDArray) -> NDArray:
         """``dq`` scaled down until no body point moves by more than ``point_step``."""
@@ -200,8 +211,8 @@ class Reference:
         """The floors of the exact check at the reference: of the checked limits' gaps, and of the body's clearances."""
         return [np.minimum(g, 0.0) for g in self.gaps(self.q)], np.minimum(self.clearances(self.q), self.step.margin)
 
-    def _exact(self, state: StepState, problem: QP, dq: NDArray,
-               floors: tuple[list[NDArray], NDArray]) -> tuple[NDArray, int]:
+    def _exact(self, state: StepState, problem: QP, dq: NDArray, floors: tuple[list[NDArray], NDArray],
+               pace: float) -> tuple[NDArray, int]:
         """The step corrected until every exact distance is at or above its floor (see the module docstring)."""
         floors, body_floors = floors
         corrections = 0
@@ -220,7 +231,7 @@ class Reference:
             problem = problem.with_h(h)
             corrections += 1
             try:
-                dq = self._governed(self.solver.solve(problem).dq)
+                dq = self._governed(pace * self.solver.solve(problem).dq)
             except SolverError:
                 break
         for halving in range(HALVINGS + 1):

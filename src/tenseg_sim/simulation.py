@@ -213,7 +213,7 @@ class _Loop:
         self.control_s = self.physics_s = 0.0
         self.statuses: dict[str, int] = {}
         self.corrected = self.shortened = self.governed = self.forced = 0
-        self.pace = 1.0  # speed factor of the driver from the governor (:func:`pace`)
+        self.pace = 1.0  # speed factor of the reference from the governor (:func:`pace`)
         self.snap_limit = tension_limit(scenario.robot.a, scenario.robot.b)
         self.snaps = 0
         self.first_snap: tuple[float, str] | None = None
@@ -304,11 +304,11 @@ class _Loop:
     def step(self, share: float, q: NDArray, v: NDArray) -> tuple[str, float]:
         """One control step: advance the reference (unless the gate holds it) and command the tracker at ``(q, v)``."""
         t0 = time.perf_counter()
-        scale = self.gate(share) * self.pace
+        scale = self.gate(share)
         status, ee_error = "", 0.0
         if scale > 0.0:
             dp, q_target = self.driver.command(self.reference, scale)
-            report = self.reference.advance(dp, q_target)
+            report = self.reference.advance(dp, q_target, self.pace)  # the whole step at the pace
             self.last_report = report
             status, ee_error = report.status, report.ee_error
             self.statuses[status] = self.statuses.get(status, 0) + 1
@@ -497,14 +497,18 @@ MIN_PACE = 0.02
 
 
 def pace(current: float, report: StepReport) -> float:
-    """The driver's next speed factor: slower while the reference needs steps the hinges cannot follow.
+    """The reference's next speed factor: slower while it needs steps the hinges cannot follow.
 
     A forced step (:mod:`tenseg_sim.governor`) changed the reference's increment by more than the
     springs can exert back, because a gentler step failed the exact check: the reference is
     pressing against a limit, and the solver's steps jump (an active set or the exact check's
-    halving switching from step to step). Those jumps scale with the step length, so the driver
+    halving switching from step to step). Those jumps scale with the step length, so the reference
     slows down, by :data:`SLOW_DOWN` per forced step, and speeds up again by :data:`SPEED_UP` per
-    step after.
+    step after. The pace scales the whole step (:meth:`~tenseg_sim.reference.Reference.advance`),
+    not the driver's displacement alone: pressed between obstacles, a long chain's steps are
+    push-outs and self-motion more than end-effector motion (``long-001``, 44 segments, ``paper``:
+    at the slowest pace of the driver alone its body still moved at the step bound, and hinge 22,
+    0.01 rad from its working limit, snapped through).
     """
     if report.forced:
         return max(MIN_PACE, SLOW_DOWN * current)
@@ -515,16 +519,21 @@ def held_back(ctl: Controller, scenario: Scenario) -> Controller:
     """The preset at the acceleration a long chain's springs can hold back (:func:`.tracking.acceleration_limit`).
 
     Where the limit is below ``loop.accel`` by the factor ``f``, ``accel`` is scaled by ``f`` and
-    ``speed`` by ``sqrt(f)``: every acceleration of the reference, along the path and ``v^2`` times
-    its curvature, then scales by ``f``. The velocity dampers of the limits (a ``gain`` below 1)
-    scale by ``sqrt(f)`` too: a damper's deceleration is ``gain v / h``, so it stays matched to the
-    slowed loop.
+    the reference's speeds by ``sqrt(f)`` (:meth:`~tenseg_sim.controller.Controller.slowed`:
+    ``speed``, the step bound, the rows' push-outs): every acceleration of the reference, along the
+    path and ``v^2`` times its curvature, then scales by ``f``. The velocity dampers of the limits (a
+    ``gain`` below 1) scale by ``sqrt(f)`` too: a damper's deceleration is ``gain v / h``, so it
+    stays matched to the slowed loop. Without the step bound and the push-outs, a long chain
+    pressed between obstacles moved its body at the full step bound (2 mm per step) at the
+    slowest pace, in push-outs alone (``long-001``, 44 segments, ``paper``), and no step the exact
+    check admitted could stop it within what its weakest hinge could exert.
     """
     scale = acceleration_limit(scenario.robot, ctl.tracking) / ctl.loop.accel
     if scale >= 1.0:
         return ctl
-    return replace(ctl, loop=replace(ctl.loop, accel=scale * ctl.loop.accel, speed=np.sqrt(scale) * ctl.loop.speed),
-                   step=ctl.step.damped(np.sqrt(scale)))
+    slowed = ctl.slowed(np.sqrt(scale))
+    return replace(slowed, loop=replace(slowed.loop, accel=scale * ctl.loop.accel),
+                   step=slowed.step.damped(np.sqrt(scale)))
 
 
 def adapted(ctl: Controller, scenario: Scenario) -> tuple[Controller, float]:
