@@ -65,13 +65,21 @@ def polygons(q: NDArray, a: float, b: float) -> NDArray:
 
 
 @numba.njit(**_JIT)
-def _point_segment(px, py, ax, ay, bx, by):
+def _point_segment_sq(px, py, ax, ay, bx, by):
+    """Squared distance from a point to a segment and the closest point of the segment."""
     ex, ey = bx - ax, by - ay
     ee = ex * ex + ey * ey
     t = ((px - ax) * ex + (py - ay) * ey) / ee if ee > 0.0 else 0.0
     t = min(max(t, 0.0), 1.0)
     cx, cy = ax + t * ex, ay + t * ey
-    return np.hypot(px - cx, py - cy), cx, cy
+    return (px - cx) ** 2 + (py - cy) ** 2, cx, cy
+
+
+@numba.njit(**_JIT)
+def _point_segment(px, py, ax, ay, bx, by):
+    """Distance from a point to a segment and the closest point of the segment."""
+    d2, cx, cy = _point_segment_sq(px, py, ax, ay, bx, by)
+    return np.sqrt(d2), cx, cy
 
 
 @numba.njit(**_JIT)
@@ -106,17 +114,6 @@ def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
     d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
     d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
     return d1 * d2 < 0.0 and d3 * d4 < 0.0
-
-
-@numba.njit(**_JIT)
-def _point_segment_sq(px, py, ax, ay, bx, by):
-    """Squared distance from a point to a segment and the closest point of the segment."""
-    ex, ey = bx - ax, by - ay
-    ee = ex * ex + ey * ey
-    t = ((px - ax) * ex + (py - ay) * ey) / ee if ee > 0.0 else 0.0
-    t = min(max(t, 0.0), 1.0)
-    cx, cy = ax + t * ex, ay + t * ey
-    return (px - cx) ** 2 + (py - cy) ** 2, cx, cy
 
 
 @numba.njit(**_JIT)
