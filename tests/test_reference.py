@@ -3,7 +3,7 @@
 from pathlib import Path
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tenseg_sim import body, kinematics
@@ -34,6 +34,7 @@ def _drive(sc, solver, steps, rng):
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), solver=st.sampled_from(["daqp", "paper", "osqp"]))
+@example(seed=4061, solver="daqp")  # DAQP called a relaxed step infeasible at 1e-11 (see daqp_solver)
 def test_reference_steps_keep_every_exact_distance_at_or_above_its_floor(seed, solver):
     sc = generate("dense", seed)
     rng = np.random.default_rng(seed)

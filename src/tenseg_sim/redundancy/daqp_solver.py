@@ -17,6 +17,11 @@ from tenseg_sim.redundancy.qp import QP
 
 _EQUALITY, _ACTIVE = 5, 1
 _TOL = {"primal_tol": 1e-11, "dual_tol": 1e-11}
+#: Tolerances of the one retry of a relaxed problem DAQP called infeasible: its Hessian carries the
+#: equality weights (``W = 1e6``, condition numbers near 1e7), and at 1e-11 DAQP reported a problem
+#: infeasible that ``dq = 0`` satisfies (dense seed 4061, found by hypothesis). The step returned
+#: is checked to 1e-9 all the same (:data:`~tenseg_sim.redundancy.base.SAFETY_TOL`).
+_RETRY_TOL = {"primal_tol": 1e-9, "dual_tol": 1e-9}
 
 
 @numba.njit(cache=True, nogil=True)
@@ -51,6 +56,8 @@ class DaqpSolver(Solver):
         warm = self._warm if self._warm.size == p.total_slots else self._warm[:0]
         sense = _sense(p.c.size, p.b.size, p.slots, warm)
         x, _, flag, info = daqp.solve(p.H, p.c, p.rows, p.upper, p.lower, sense, **_TOL)
+        if flag != 1 and not p.b.size:
+            x, _, flag, info = daqp.solve(p.H, p.c, p.rows, p.upper, p.lower, sense, **_RETRY_TOL)
         if flag == 1:
             return np.asarray(x), "optimal", int(info["iterations"]), ""
         if p.b.size:
