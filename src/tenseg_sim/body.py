@@ -76,15 +76,8 @@ def _point_segment_sq(px, py, ax, ay, bx, by):
 
 
 @numba.njit(**_JIT)
-def _point_segment(px, py, ax, ay, bx, by):
-    """Distance from a point to a segment and the closest point of the segment."""
-    d2, cx, cy = _point_segment_sq(px, py, ax, ay, bx, by)
-    return np.sqrt(d2), cx, cy
-
-
-@numba.njit(**_JIT)
-def point_polygon(px: float, py: float, poly: NDArray) -> tuple[float, float, float]:
-    """Distance from a point to a convex polygon (0 inside) and the closest point on it [m]."""
+def _point_polygon_sq(px: float, py: float, poly: NDArray) -> tuple[float, float, float, bool]:
+    """Squared distance from a point to a convex polygon's boundary, its closest point, and whether it is inside."""
     best, bx, by = np.inf, px, py
     inside = True
     sign = 0.0
@@ -99,12 +92,19 @@ def point_polygon(px: float, py: float, poly: NDArray) -> tuple[float, float, fl
                 sign = np.sign(cross)
             elif np.sign(cross) != sign:
                 inside = False
-        d, qx, qy = _point_segment(px, py, ax, ay, cx, cy)
+        d, qx, qy = _point_segment_sq(px, py, ax, ay, cx, cy)
         if d < best:
             best, bx, by = d, qx, qy
+    return best, bx, by, inside
+
+
+@numba.njit(**_JIT)
+def point_polygon(px: float, py: float, poly: NDArray) -> tuple[float, float, float]:
+    """Distance from a point to a convex polygon (0 inside) and the closest point on it [m]."""
+    d2, bx, by, inside = _point_polygon_sq(px, py, poly)
     if inside:
         return 0.0, px, py
-    return best, bx, by
+    return np.sqrt(d2), bx, by
 
 
 @numba.njit(**_JIT)
@@ -148,18 +148,14 @@ def polygon_polygon(P: NDArray, Q: NDArray) -> tuple[float, float, float, float,
         A, Bp = (P, Q) if first == 0 else (Q, P)
         for i in range(4):
             px, py = A[i, 0], A[i, 1]
-            if not apart and point_polygon(px, py, Bp)[0] == 0.0:
+            d, cx, cy, inside = _point_polygon_sq(px, py, Bp)
+            if inside and not apart:
                 return 0.0, px, py, px, py
-            for e in range(4):
-                ax, ay, bx, by = Bp[e, 0], Bp[e, 1], Bp[(e + 1) % 4, 0], Bp[(e + 1) % 4, 1]
-                if ax == bx and ay == by:
-                    continue
-                d, cx, cy = _point_segment_sq(px, py, ax, ay, bx, by)
-                if d < best:
-                    if first == 0:
-                        best, wx, wy, vx, vy = d, px, py, cx, cy
-                    else:
-                        best, wx, wy, vx, vy = d, cx, cy, px, py
+            if d < best:
+                if first == 0:
+                    best, wx, wy, vx, vy = d, px, py, cx, cy
+                else:
+                    best, wx, wy, vx, vy = d, cx, cy, px, py
     if not apart:
         for i in range(4):
             for j in range(4):

@@ -77,20 +77,21 @@ class Governor:
         back = statics.restoring_torque(q, r.a, r.b, r.stiffness, r.preload, s.min_tension, s.max_tension)
         return s.authority * np.maximum(back, 0.0)
 
-    def excess(self, q: NDArray, change: NDArray) -> float:
+    def excess(self, q: NDArray, change: NDArray) -> float | NDArray:
         """The largest ratio ``|(M(q) change)_i| / (capacity_i(q) h^2)`` over the hinges (0 for no change).
 
         Args:
             q: The reference before the step [rad].
-            change: ``dq - dq_prev`` [rad].
+            change: ``dq - dq_prev`` [rad], shape (n,); or several, shape (k, n), one ratio each
+                (the mass matrix is computed once).
         """
         if not change.any():
-            return 0.0
-        demand = np.abs(self.mass(q) @ change)
+            return 0.0 if change.ndim == 1 else np.zeros(change.shape[0])
+        demand = np.abs(change @ self.mass(q).T)
         allowed = self.capacity(q) * self.period ** 2
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(demand > 0.0, demand / allowed, 0.0)
-        return float(ratio.max())
+        return float(ratio.max()) if change.ndim == 1 else ratio.max(axis=-1)
 
     def share(self, q: NDArray, change: NDArray) -> float:
         """The largest ``s`` in [0, 1] with ``|M(q) s change| <= capacity(q) h^2`` at every hinge.

@@ -188,7 +188,7 @@ class Reference:
         governed = np.clip(self.dq + bound * change, problem.lb, problem.ub)
         shortened = (np.clip(f * governed, problem.lb, problem.ub) for f in SHORTENINGS)
         candidates = [dq, *(step for step in shortened if self._admissible(*floors, step))]
-        excess = [self.governor.excess(self.q, step - self.dq) for step in candidates]
+        excess = self.governor.excess(self.q, np.array(candidates) - self.dq)
         best = int(np.argmin(excess))
         return candidates[best], bound, excess[best] > 1.0
 
