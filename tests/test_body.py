@@ -40,3 +40,30 @@ def test_polygon_distance_is_zero_for_crossing_links_without_a_vertex_inside():
     Q = P[:, ::-1].copy()
     assert body.polygon_polygon(P, Q)[0] == 0.0
     assert abs(body.polygon_polygon(P, Q + [0.0, 5.0])[0] - 3.9) < 1e-12
+
+
+def _link_minima(q, a, b, centers, radii, cap=np.inf):
+    return np.concatenate((body.obstacle_gaps(q, a, b, centers, radii, cap).min(axis=1),
+                           body.self_gaps(q, a, b, cap).min(axis=1)))
+
+
+def test_link_gaps_are_the_per_link_minima_and_their_gradients_match_finite_differences():
+    """``link_gaps``: the minima of obstacle_gaps and self_gaps per link, capped alike; central differences."""
+    rng = np.random.default_rng(5)
+    a, b = 0.025, 0.05
+    checked = 0
+    for _ in range(40):
+        n = int(rng.integers(3, 25))
+        q = rng.uniform(-0.9, 0.9, n) * rng.uniform(0.3, 1.0)
+        centers = rng.uniform([0.0, -1.0], [2 * b * n, 1.0], size=(8, 2))
+        radii = rng.uniform(0.02, 0.1, 8)
+        for cap in (0.05, np.inf):  # the gradients of the last, exact one are checked
+            gaps, grads = body.link_gaps(q, a, b, centers, radii, cap)
+            assert np.array_equal(gaps, _link_minima(q, a, b, centers, radii, cap))
+        h = 1e-6
+        fd = np.column_stack([(_link_minima(q + h * e, a, b, centers, radii)
+                               - _link_minima(q - h * e, a, b, centers, radii)) / (2 * h) for e in np.eye(n)])
+        smooth = np.isfinite(gaps) & (np.abs(gaps) > 1e-3)  # a centre inside a link or overlap: no gradient
+        np.testing.assert_allclose(grads[smooth], fd[smooth], atol=1e-6)
+        checked += int(smooth.sum())
+    assert checked > 500

@@ -207,6 +207,68 @@ def self_gaps(q: NDArray, a: float, b: float, cap: float = np.inf) -> NDArray:
 
 
 @numba.njit(**_JIT)
+def link_gaps(q: NDArray, a: float, b: float, centers: NDArray, radii: NDArray, cap: float = np.inf
+              ) -> tuple[NDArray, NDArray]:
+    """Each link's smallest obstacle clearance and smallest self distance, with their gradients.
+
+    Row ``k`` (``k = 0 .. n``) is link ``k``'s smallest clearance to any obstacle, row ``n + 1 + k``
+    its smallest distance to a non-adjacent link, as the minima of :func:`obstacle_gaps` and
+    :func:`self_gaps` (rows without such a pair: ``inf``). The gradient of a row is that of its
+    nearest pair: ``e . perp(p - p_s)`` for the witness point ``p`` on the link and the unit
+    direction ``e`` from the obstacle's nearest point (the module docstring's Jacobian); for two
+    links, only the joints between them change the distance. Pairs at least ``cap`` apart by
+    their bounding circles keep that lower bound and a zero gradient, as do centres inside a link
+    and overlapping links (no direction).
+
+    Returns:
+        ``(gaps, gradients)``: shapes (2(n + 1),) [m] and (2(n + 1), n) [m/rad].
+    """
+    n = q.size
+    polys = polygons(q, a, b)
+    joints = joint_positions(q, b)
+    circles = bounding_circles(polys)
+    gaps = np.full(2 * (n + 1), np.inf)
+    grads = np.zeros((2 * (n + 1), n))
+    for k in range(n + 1):
+        for j in range(centers.shape[0]):
+            lower = np.hypot(circles[k, 0] - centers[j, 0], circles[k, 1] - centers[j, 1]) - circles[k, 2] - radii[j]
+            if lower >= gaps[k]:
+                continue
+            if lower >= cap:
+                gaps[k] = lower
+                grads[k, :] = 0.0
+                continue
+            outside, px, py = point_polygon(centers[j, 0], centers[j, 1], polys[k])
+            if outside - radii[j] >= gaps[k]:
+                continue
+            gaps[k] = outside - radii[j]
+            grads[k, :] = 0.0
+            if outside > 0.0:
+                ex, ey = (px - centers[j, 0]) / outside, (py - centers[j, 1]) / outside
+                for s in range(k):
+                    grads[k, s] = lever(px, py, joints, s, ex, ey)
+    for k in range(n + 1):
+        for ll in range(k + 2, n + 1):
+            lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
+                - circles[ll, 2]
+            if lower >= gaps[n + 1 + k] and lower >= gaps[n + 1 + ll]:
+                continue
+            row = np.zeros(n)
+            d = lower
+            if lower < cap:
+                d, px, py, qx, qy = polygon_polygon(polys[k], polys[ll])
+                if d > 0.0:
+                    ex, ey = (px - qx) / d, (py - qy) / d
+                    for s in range(k, ll):  # joints k + 1 .. l move link l, not link k
+                        row[s] = -lever(qx, qy, joints, s, ex, ey)
+            for r in (n + 1 + k, n + 1 + ll):
+                if d < gaps[r]:
+                    gaps[r] = d
+                    grads[r, :] = row
+    return gaps, grads
+
+
+@numba.njit(**_JIT)
 def displacements(q1: NDArray, q2: NDArray, a: float, b: float) -> NDArray:
     """Largest distance a point of each link has between two poses, shape (n + 1,) [m].
 

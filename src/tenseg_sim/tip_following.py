@@ -60,8 +60,6 @@ REGULARISATION = 1.0
 PUSH = 3.0
 #: Clearance the least squares keeps beyond the margin [m].
 CUSHION = 0.003
-#: Links farther than this beyond the wanted clearance have no clearance row to differentiate [m].
-NEAR = 0.002
 
 
 def tip_circles(scenario: Scenario, inflation: float, ends: tuple[NDArray, ...] = ()) -> Circles:
@@ -173,25 +171,19 @@ def _solve(q: NDArray, index: NDArray, goal: NDArray, weight: NDArray, scenario:
     eye = REGULARISATION * np.eye(n)
     cap = 2.0 * want
 
-    def gaps(x: NDArray) -> NDArray:
-        obstacle = body.obstacle_gaps(x, a, b, centers, radii, cap).min(axis=1, initial=np.inf)
-        return np.concatenate((obstacle, body.self_gaps(x, a, b, cap).min(axis=1)))  # per link: few rows
-
-    def push(x: NDArray) -> NDArray:
-        return PUSH * 1e3 * np.maximum(0.0, want - gaps(x))
+    def push(x: NDArray) -> tuple[NDArray, NDArray]:
+        gaps, grads = body.link_gaps(x, a, b, centers, radii, cap)  # per link and kind: few rows
+        near = gaps < want
+        return PUSH * 1e3 * np.where(near, want - gaps, 0.0), np.where(near[:, None], -PUSH * 1e3 * grads, 0.0)
 
     def residual(x: NDArray) -> NDArray:
         joints, ee, _, _ = kinematics.kernel(x, b)
         points = np.vstack((joints, ee[None]))[index]
-        return np.concatenate(((weight * (points - goal)).ravel(), REGULARISATION * (x - q), push(x)))
+        return np.concatenate(((weight * (points - goal)).ravel(), REGULARISATION * (x - q), push(x)[0]))
 
     def jacobian(x: NDArray) -> NDArray:
         _, _, jj, je = kinematics.kernel(x, b)
-        rows = np.zeros((2 * (n + 1), n))
-        if (gaps(x) < want + NEAR).any():  # finite differences only where a row is about to act
-            p0, h = push(x), 1e-7
-            rows = np.column_stack([(push(x + h * e) - p0) / h for e in np.eye(n)])
-        return np.vstack(((weight[:, :, None] * np.concatenate((jj, je[None]))[index]).reshape(-1, n), eye, rows))
+        return np.vstack(((weight[:, :, None] * np.concatenate((jj, je[None]))[index]).reshape(-1, n), eye, push(x)[1]))
 
     return least_squares(residual, q, jac=jacobian, bounds=(-r.working_limit, r.working_limit), xtol=1e-8,
                          ftol=1e-8, gtol=1e-8, max_nfev=40).x
