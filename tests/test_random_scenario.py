@@ -25,3 +25,9 @@ def test_random_scenario_is_deterministic_per_seed():
 def test_negative_obstacle_count_is_rejected():
     with pytest.raises(ScenarioError, match="obstacles: must be >= 0"):
         random_scenario(5, -1, 0)
+
+
+def test_a_layout_that_blocks_the_goal_is_drawn_again():
+    """Seed 179 (5 segments, 10 obstacles) first draws a layout after which no clear pose reaches the goal."""
+    sc = random_scenario(5, 10, 179)  # raised "goal.position: cannot be reached clear" before the redraw
+    assert len(sc.obstacles) == 10
