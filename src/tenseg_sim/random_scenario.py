@@ -44,7 +44,8 @@ def random_scenario(
         A valid :class:`Scenario` named ``random-n<segments>-m<obstacles>-s<seed>``.
 
     Raises:
-        ScenarioError: Bad arguments, or no room for the obstacles.
+        ScenarioError: Bad arguments, no room for the obstacles, or no layout of them in
+            :data:`LAYOUTS` that leaves the goal reachable clear.
     """
     if obstacles < 0:
         raise ScenarioError("obstacles", f"must be >= 0, got {obstacles}")
