@@ -24,6 +24,11 @@ TOLERANCE = {"daqp": 1e-9, "paper": 1e-9, "pinv": 1e-9, "osqp": 1e-7}
 #: floating-point rounding (problem 898 moved by 5e-5 rad between two installs of the same versions),
 #: so those few steps are held to this [rad] instead of TOLERANCE.
 UNCONVERGED = 1e-3
+#: Frozen OSQP steps that held the pose (ADMM stopped at its limit on every attempt) and that OSQP
+#: now solves: since OSQP gets the rows present rather than one per slot, its iterates differ. Such
+#: a step is held to DAQP's frozen answer (the exact optimum) to UNCONVERGED instead. Problem 506
+#: is the one.
+NOW_SOLVED = 1
 
 
 def problems():
@@ -40,9 +45,14 @@ def problems():
 @pytest.mark.parametrize("solver", ["daqp", "paper", "pinv", "osqp"])
 def test_every_solver_reproduces_the_frozen_steps_with_the_same_status_and_active_set(solver):
     active_at = np.concatenate(([0], np.cumsum(DATA[f"{solver}_active_n"])))
-    worst, unconverged = 0.0, 0
+    worst, unconverged, now_solved = 0.0, 0, 0
     for k, at, m, qp in problems():
         r = make_solver(solver).solve(qp)
+        if solver == "osqp" and DATA["osqp_status"][k] == "held" and r.status != "held":
+            now_solved += 1
+            assert r.status == DATA["daqp_status"][k], k
+            assert np.abs(r.dq - DATA["daqp_dq"][at]).max() <= UNCONVERGED, k
+            continue
         assert r.status == DATA[f"{solver}_status"][k], k
         deviation = float(np.abs(r.dq - DATA[f"{solver}_dq"][at]).max())
         if solver == "osqp" and r.iterations >= SETTINGS["max_iter"]:
@@ -53,4 +63,5 @@ def test_every_solver_reproduces_the_frozen_steps_with_the_same_status_and_activ
         frozen = DATA[f"{solver}_active"][active_at[k]: active_at[k + 1]] - m
         assert sorted(r.active) == sorted(frozen), k
     assert worst <= TOLERANCE[solver], worst
-    assert unconverged <= 60  # 52 of the 1,000 (relaxed steps' first, infeasible attempts among them)
+    assert unconverged <= 60  # 51 of the 1,000 (relaxed steps' first, infeasible attempts among them)
+    assert now_solved <= NOW_SOLVED

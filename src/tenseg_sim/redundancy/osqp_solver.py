@@ -1,10 +1,12 @@
-"""OSQP, with the problem structure set up once and updated every step.
+"""OSQP, with a workspace per problem shape, updated and warm-started every step.
 
 When the minimum of the objective under the equalities alone (for the paper's objective,
 eq. 11) already satisfies every row and bound, it is the optimum and OSQP is not called.
-Otherwise the constraint matrix keeps a fixed, dense pattern ``[A; one row per slot; I]``; slots
-without a row this step get ``l = -inf``. Each step updates the values and bounds and
-warm-starts from the previous solution; polishing makes the active rows hold to round-off.
+Otherwise OSQP gets ``[A; G; I]``: the rows of this step only, not one per slot (slots without a
+row cost ADMM a dense row each iteration: at n = 25 the 1,028 slots made an iteration 20 times
+dearer than the 50 rows present). A workspace is kept per shape ``(variables, equalities, rows)``
+and updated with the step's values; it is warm-started from the last solution, its row
+multipliers carried over by slot. Polishing makes the active rows hold to round-off.
 """
 
 from __future__ import annotations
@@ -28,8 +30,8 @@ class OsqpSolver(Solver):
     """Any QP by OSQP; the relaxed problem when the equalities are infeasible.
 
     Args:
-        reuse: Keep the OSQP workspaces between steps (default). ``False`` sets OSQP up from
-            scratch every step.
+        reuse: Keep the OSQP workspaces and warm-start between steps (default). ``False`` sets
+            OSQP up from scratch every step.
         shortcut: Return the minimum under the equalities without calling OSQP when it is
             feasible (default). ``reuse=False, shortcut=False`` is the benchmark baseline:
             plain OSQP from scratch every step.
@@ -40,27 +42,61 @@ class OsqpSolver(Solver):
     def __init__(self, reuse: bool = True, shortcut: bool = True) -> None:
         self.reuse = reuse
         self.shortcut = shortcut
-        self._workspaces: dict[tuple[int, int], osqp.OSQP] = {}  # by (variables, rows)
+        self.reset()
 
     def reset(self) -> None:
-        """Drop the workspaces."""
-        self._workspaces = {}
+        """Drop the workspaces and the warm start."""
+        self._workspaces: dict[tuple[int, int, int], osqp.OSQP] = {}
+        self._warm: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None  # x, y: eq, slots, box
 
-    def _run(self, P: np.ndarray, q: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-        """Solve with the workspace of this problem shape, setting it up if needed."""
-        key = P.shape[0], A.shape[0]
+    def _workspace(self, P: np.ndarray, q: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   k_eq: int) -> osqp.OSQP:
+        """The workspace of this problem shape, holding this step's values.
+
+        A new one is set up on an all-ones pattern, then updated: values that are zero this step
+        stay structural, so the pattern holds for every later step of the shape.
+        """
+        key = P.shape[0], k_eq, A.shape[0]
         solver = self._workspaces.get(key) if self.reuse else None
-        rows, cols = _upper_csc(P.shape[0])
         if solver is None:
             solver = osqp.OSQP()
             solver.setup(_dense_csc(P.shape, upper=True), q, _dense_csc(A.shape), lo, hi, **SETTINGS)
-            self._workspaces[key] = solver
+            if self.reuse:
+                self._workspaces[key] = solver
+        rows, cols = _upper_csc(P.shape[0])
         solver.update(q=q, l=lo, u=hi, Px=P[rows, cols], Ax=A.flatten(order="F"))
+        return solver
+
+    def _warm_start(self, solver: osqp.OSQP, p: QP) -> None:
+        """Start from the last solution, the row multipliers matched by slot."""
+        if not self.reuse or self._warm is None:
+            return
+        x, y_eq, y_slots, y_box = self._warm
+        if x.size != p.n or y_slots.size != p.total_slots:
+            return
+        y_eq = y_eq if y_eq.size == p.b.size else np.zeros(p.b.size)
+        solver.warm_start(x=x, y=np.concatenate((y_eq, y_slots[p.slots], y_box)))
+
+    def _keep(self, p: QP, x: np.ndarray, y: np.ndarray) -> None:
+        k_eq, k = p.b.size, p.h.size
+        y_slots = np.zeros(p.total_slots)
+        y_slots[p.slots] = y[k_eq:k_eq + k]
+        self._warm = x, y[:k_eq], y_slots, y[k_eq + k:]
+
+    def _run(self, p: QP, P: np.ndarray, q: np.ndarray):
+        """Solve ``p`` (objective ``1/2 x^T P x + q^T x``) with the workspace of its shape."""
+        A = np.vstack((p.rows, np.eye(p.n)))
+        lo = np.concatenate((p.b, p.h, p.lb))
+        hi = np.concatenate((p.b, np.full(p.h.size, np.inf), p.ub))
+        solver = self._workspace(P, q, A, lo, hi, p.b.size)
+        self._warm_start(solver, p)
         res = solver.solve(raise_error=False)
         if res.info.status in _SOLVED and res.info.status_polish != 1:  # polish failed: tighten, warm restart
             solver.update_settings(**TIGHT)
             res = solver.solve(raise_error=False)
             solver.update_settings(eps_abs=SETTINGS["eps_abs"], eps_rel=SETTINGS["eps_rel"])
+        if res.info.status in _SOLVED:
+            self._keep(p, np.asarray(res.x), np.asarray(res.y))
         return res
 
     def _solve(self, p: QP) -> tuple[np.ndarray, str, int, str]:
@@ -68,12 +104,7 @@ class OsqpSolver(Solver):
             dq = _equality_minimum(p)
             if np.all(dq >= p.lb) and np.all(dq <= p.ub) and np.all(p.G @ dq >= p.h):
                 return dq, "optimal", 0, "unconstrained minimum is feasible"
-        G, h = np.zeros((p.total_slots, p.n)), np.full(p.total_slots, -np.inf)
-        G[p.slots], h[p.slots] = p.G, p.h
-        A = np.vstack((p.A, G, np.eye(p.n)))
-        lo = np.concatenate((p.b, h, p.lb))
-        hi = np.concatenate((p.b, np.full(h.size, np.inf), p.ub))
-        res = self._run(0.5 * p.H, 0.5 * p.c, A, lo, hi)  # the scale its settings were tuned at: 1/2 |dq|^2
+        res = self._run(p, 0.5 * p.H, 0.5 * p.c)  # the scale its settings were tuned at: 1/2 |dq|^2
         if res.info.status in _SOLVED:
             return np.asarray(res.x), "optimal", int(res.info.iter), ""
         if p.b.size:

@@ -9,8 +9,8 @@
 
 Every inequality row has a stable identity, its *slot*: the slot offset of the limit that wrote
 it plus the limit's own key (for obstacle rows ``(i - 1) m + j``). Slots are the same from one
-step to the next for a given problem shape, so solvers warm-start by slot (DAQP) or keep one
-fixed sparsity pattern over all slots (OSQP), and :meth:`QP.row` names the limit and key of a row.
+step to the next for a given problem shape, so solvers warm-start by slot (DAQP's active rows,
+OSQP's multipliers), and :meth:`QP.row` names the limit and key of a row.
 """
 
 from __future__ import annotations
