@@ -23,6 +23,10 @@ several goal configurations:
   every goal configuration, which is what gets a long body through a narrow passage where
   uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
   shortcutting, checked by the same motion validator.
+* **Infeasible tasks**: where OMPL finds no path for a chain of at most
+  :data:`tenseg_sim.feasibility.MAX_SEGMENTS` segments, a cover of the joint box
+  (:func:`tenseg_sim.feasibility.certify`) may prove that no motion keeping the margin reaches
+  the goal; the error then says so, instead of only that the search failed.
 
 The plan is never executed open-loop: the closed loop tracks it with the joint-target task, and
 the safety rows, not the plan, guarantee that nothing is touched (:mod:`tenseg_sim.strategy`).
@@ -39,7 +43,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from tenseg_sim import body, inverse_kinematics, kinematics, tip_following
+from tenseg_sim import body, feasibility, inverse_kinematics, kinematics, tip_following
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.scenario import Robot, Scenario
 from tenseg_sim.settings import MotionPlannerSettings
@@ -145,7 +149,8 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
 
     Raises:
         PlanningError: Tip-following failed and OMPL found no goal configuration, or no path
-            within the time budget; the message says what was tried and for how long.
+            within the time budget; the message says what was tried and for how long, and
+            whether the task is proven infeasible (:mod:`tenseg_sim.feasibility`).
     """
     t0 = time.perf_counter()
     r = scenario.robot
@@ -172,7 +177,13 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
                             f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
                             f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                             f"(searched {stats['goal_search_s']:.2f} s){_tried(stats)}")
-    path = _search(space, q_from, goals, settings, stats)
+    try:
+        path = _search(space, q_from, goals, settings, stats)
+    except PlanningError as exc:
+        proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
+        if proof is None or not proof.infeasible:
+            raise
+        raise PlanningError(f"{proof}: the task is infeasible at this margin; {exc}") from None
     stats.update(states_checked=space.states, motions_checked=space.motions)
     return _path(path, r, stats, t0)
 

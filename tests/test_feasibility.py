@@ -1,0 +1,81 @@
+"""The infeasibility proof of short chains: it fires where no motion exists, never where one does."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from tenseg_sim import body, feasibility, kinematics, motion_planning
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.random_scenario import random_scenario
+from tenseg_sim.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.settings import MotionPlannerSettings
+
+MARGIN = 0.005
+TOLERANCE = 0.005
+
+
+def test_an_obstacle_across_the_distal_links_sweep_makes_the_task_infeasible():
+    robot = Robot(2, 0.03, 0.05)
+    _, goal = kinematics.forward([0.0, 0.9], robot.b)
+    barred = Scenario("barred", robot, tuple(goal), (0.0, -0.9), (Obstacle((0.2, 0.0), 0.01),))
+    start = np.array([0.0, -0.9])
+    proof = feasibility.certify(barred, start, MARGIN, TOLERANCE)
+    assert proof.infeasible
+    assert "no motion keeping 5.0 mm of clearance comes within 5 mm of the goal" in str(proof)
+    # brute force: the configurations of a fine grid that keep the margin, 8-connected; none near the goal is
+    # connected to the start (not a proof, only an independent look at the same question)
+    grid = np.linspace(-robot.working_limit, robot.working_limit, 151)
+    keeps = np.array([[body.clearance([x, y], robot.a, robot.b, barred.centers, barred.radii) >= MARGIN
+                       for y in grid] for x in grid])
+    near = np.array([[np.linalg.norm(kinematics.forward([x, y], robot.b)[1] - goal) < TOLERANCE for y in grid]
+                     for x in grid])
+    labels, _ = ndimage.label(keeps, structure=np.ones((3, 3)))
+    assert (keeps & near).any() and not (labels[keeps & near] == labels[75, np.argmin(np.abs(grid + 0.9))]).any()
+    free = Scenario("free", robot, tuple(goal), (0.0, -0.9), ())
+    assert not feasibility.certify(free, start, MARGIN, TOLERANCE).infeasible
+
+
+def _witnessed(n: int, seed: int) -> tuple[Scenario, np.ndarray]:
+    """A cluttered task whose goal ends a known valid motion: a random walk checked by ``motion_clear``."""
+    rng = np.random.default_rng(seed)
+    robot = Robot(n, 0.03, 0.05)
+    lim = robot.working_limit
+    centers = rng.uniform(-robot.reach, robot.reach, (40, 2))
+    centers = centers[np.linalg.norm(centers, axis=1) > 3 * robot.body_radius + 0.02][:8]
+    q = np.zeros(n)
+    centers = np.array([c for c in centers if body.clearance(q, robot.a, robot.b, c[None], [0.02]) > 2 * MARGIN]
+                       ).reshape(-1, 2)
+    radii = np.full(len(centers), 0.02)
+    start = q.copy()
+    for _ in range(60):
+        step = np.clip(q + rng.normal(0, 0.15, n), -lim, lim)
+        if body.motion_clear(q, step, robot.a, robot.b, centers, radii, MARGIN, MARGIN):
+            q = step
+    _, goal = kinematics.forward(q, robot.b)
+    obstacles = tuple(Obstacle(tuple(c), float(r)) for c, r in zip(centers, radii, strict=True))
+    return Scenario(f"witnessed-{n}-{seed}", robot, tuple(goal), tuple(start), obstacles), start
+
+
+@pytest.mark.parametrize(("n", "seed"), [(2, 1), (2, 2), (3, 3), (3, 4), (3, 5)])
+def test_a_task_with_a_known_motion_is_never_called_infeasible(n, seed):
+    scenario, start = _witnessed(n, seed)
+    _, ee = kinematics.forward(start, scenario.robot.b)
+    assert len(scenario.obstacles) >= 3 and np.linalg.norm(ee - scenario.goal) > 0.02  # a real task
+    proof = feasibility.certify(scenario, start, MARGIN, TOLERANCE)
+    assert not proof.infeasible
+    assert proof.goal_cells > 0 and proof.start_component > 0
+
+
+def test_a_short_chain_that_cannot_reach_its_goal_is_proven_infeasible_by_the_planner():
+    scenario = random_scenario(3, 12, 3)  # of the 3-50 sweep: OMPL failed in 26 s with 262,369 states
+    start = np.asarray(scenario.start, dtype=float)
+    assert feasibility.certify(scenario, start, 0.0, TOLERANCE).infeasible  # not even touching allowed
+    settings = MotionPlannerSettings(tip_following=False, time=0.2, attempts=1)
+    with pytest.raises(PlanningError, match=r"^no motion keeping 15\.0 mm of clearance .* the task is infeasible "
+                                            r"at this margin; OMPL rrtconnect found no joint-space path"):
+        motion_planning.plan_motion(scenario, start, settings)
+
+
+def test_longer_chains_are_not_certified():
+    scenario = random_scenario(5, 4, 0)
+    assert feasibility.certify(scenario, np.asarray(scenario.start, dtype=float), MARGIN, TOLERANCE) is None
