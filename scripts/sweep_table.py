@@ -6,7 +6,9 @@
 Rows are grouped by the ``--by`` columns (any column of ``results.csv``) and, with ``--bins``, by
 bins of the number of segments. Per group: episodes, success ``k/N (p %, CI)``, obstacle
 contacts and self-contacts summed, episodes with a snap-through, timeouts (reason starting
-``timeout``), episodes that raised, and the mean speed to the goal [m/s] of those that arrived.
+``timeout``), episodes proven infeasible (the planner's proof, :mod:`tenseg_sim.feasibility`:
+no motion keeping its margin reaches the goal), episodes that raised, and the mean speed to the
+goal [m/s] of those that arrived.
 Several files are read as one (e.g. sweeps of one scenario set run per controller); ``--plots``
 draws the sweep's summary figures of all of them into OUT (:func:`tenseg_sim.plots.plot_sweep`).
 """
@@ -16,6 +18,7 @@ import collections
 import math
 from pathlib import Path
 
+from tenseg_sim.feasibility import INFEASIBLE
 from tenseg_sim.plots import plot_sweep
 from tenseg_sim.stats import rate
 from tenseg_sim.sweep import parse_range, read_results
@@ -53,7 +56,7 @@ def table(rows, by, bins):
         groups[key].append(r)
     head = [*by, *(["n"] if bins else [])]
     print(" ".join(f"{h:>12}" for h in head) + f" {'N':>5} {'success (95 % Wilson CI)':>34} {'contacts':>8} "
-          f"{'self':>6} {'snaps':>5} {'timeouts':>8} {'errors':>6} {'speed [m/s]':>11}")
+          f"{'self':>6} {'snaps':>5} {'timeouts':>8} {'infeasible':>10} {'errors':>6} {'speed [m/s]':>11}")
     for key in sorted(groups, key=lambda k: [_order(v) for v in k]):
         g = groups[key]
         ok = sum(str(r["success"]) == "True" for r in g)
@@ -63,6 +66,7 @@ def table(rows, by, bins):
               f"{sum(int(_number(r.get('self_contacts')) or 0) for r in g):>6} "
               f"{sum((_number(r.get('snap_throughs')) or 0) > 0 for r in g):>5} "
               f"{sum(str(r.get('reason', '')).startswith('timeout') for r in g):>8} "
+              f"{sum(INFEASIBLE in str(r.get('reason', '')) for r in g):>10} "
               f"{sum(bool(r.get('error')) for r in g):>6} "
               f"{(sum(speeds) / len(speeds) if speeds else float('nan')):>11.4f}")
 

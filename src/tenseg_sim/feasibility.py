@@ -33,6 +33,8 @@ from scipy import ndimage
 from tenseg_sim import body, kinematics
 from tenseg_sim.scenario import Scenario
 
+#: What a planner's error says when the task is proven infeasible (``tenseg_sim.motion_planning``).
+INFEASIBLE = "the task is infeasible"
 #: Longest chain certified: the cells grow as ``N^n``.
 MAX_SEGMENTS = 4
 #: Cells per joint axis by number of segments (at most 14 million cells: about 70 s at n = 4 here).

@@ -183,7 +183,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
         proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
         if proof is None or not proof.infeasible:
             raise
-        raise PlanningError(f"{proof}: the task is infeasible at this margin; {exc}") from None
+        raise PlanningError(f"{proof}: {feasibility.INFEASIBLE} at this margin; {exc}") from None
     stats.update(states_checked=space.states, motions_checked=space.motions)
     return _path(path, r, stats, t0)
 
