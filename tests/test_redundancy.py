@@ -198,3 +198,39 @@ def test_paper_fallback_on_conflicting_push_outs_keeps_the_rows_it_reports():
         r = make_solver(name).solve(p)
         assert max_violation(r.problem, r.dq) <= 1e-9
         assert np.all(r.problem.h <= 0) and "no approach" in r.detail
+
+
+def test_a_reused_osqp_solver_gives_the_exact_steps_along_a_motion():
+    # one OSQP solver over a motion: workspaces per shape (the rows present change from step to
+    # step) and warm starts by slot must not change the answer; DAQP, cold, is the reference
+    rng = np.random.default_rng(7)
+    n = 12
+    q = rng.uniform(-0.6 * QMAX, 0.6 * QMAX, n)
+    centers, radii = _obstacles_near(q, rng, 8)
+    reused, shapes, compared = make_solver("osqp"), set(), 0
+    for k in range(60):
+        angle = 2 * np.pi * k / 60
+        p = build(q, 0.004 * np.array([np.cos(angle), np.sin(angle)]), centers, radii)
+        shapes.add(p.h.size)
+        exact = make_solver("daqp").solve(p)
+        r = reused.solve(p)
+        assert r.status in (exact.status, "held"), k
+        if r.status == exact.status and r.iterations < 4000:
+            np.testing.assert_allclose(r.dq, exact.dq, atol=1e-6)
+            compared += 1
+        q = q + exact.dq
+    assert len(shapes) >= 3 and compared >= 45  # 49 of the 60: the rest stopped at OSQP's iteration limit
+
+
+def _obstacles_near(q, rng, m, margin=0.01):
+    """``m`` obstacles 0-20 mm outside the disk rows of ``q``."""
+    joints, ee = kinematics.forward(q, B)
+    pts = np.vstack((joints[1:], ee))
+    centers, radii = [], []
+    while len(centers) < m:
+        p, r, ang = pts[rng.integers(len(pts))], rng.uniform(0.01, 0.05), rng.uniform(0, 2 * np.pi)
+        c = p + (r + RB + margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
+        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + margin):
+            centers.append(c)
+            radii.append(r)
+    return np.array(centers), np.array(radii)
