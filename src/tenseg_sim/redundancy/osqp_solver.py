@@ -3,10 +3,10 @@
 When the minimum of the objective under the equalities alone (for the paper's objective,
 eq. 11) already satisfies every row and bound, it is the optimum and OSQP is not called.
 Otherwise OSQP gets ``[A; G; I]``: the rows of this step only, not one per slot (slots without a
-row cost ADMM a dense row each iteration: at n = 25 the 1,028 slots made an iteration 20 times
-dearer than the 50 rows present). A workspace is kept per shape ``(variables, equalities, rows)``
-and updated with the step's values; it is warm-started from the last solution, its row
-multipliers carried over by slot. Polishing makes the active rows hold to round-off.
+row cost ADMM a dense row each iteration: in a dense field at n = 25, the 1,028 slots made an
+iteration cost 131 us against 10 us for the 49 rows present). A workspace is kept per shape
+``(variables, equalities, rows)`` and updated with the step's values; it is warm-started from the
+last solution, its row multipliers carried over by slot. Polishing makes the active rows hold to round-off.
 """
 
 from __future__ import annotations
@@ -78,6 +78,7 @@ class OsqpSolver(Solver):
         solver.warm_start(x=x, y=np.concatenate((y_eq, y_slots[p.slots], y_box)))
 
     def _keep(self, p: QP, x: np.ndarray, y: np.ndarray) -> None:
+        """Remember a solution for the next warm start, the row multipliers by slot."""
         k_eq, k = p.b.size, p.h.size
         y_slots = np.zeros(p.total_slots)
         y_slots[p.slots] = y[k_eq:k_eq + k]
