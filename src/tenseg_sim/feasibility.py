@@ -78,7 +78,8 @@ def certify(scenario: Scenario, q_from: NDArray, margin: float, tolerance: float
 
     Args:
         scenario: Robot, obstacles, goal.
-        q_from: The start configuration [rad], within the working limit.
+        q_from: The start configuration [rad], within the working limit. If it does not keep
+            the margin itself, no motion from it does, and the task is called infeasible.
         margin: Clearance from obstacles and between non-adjacent links [m].
         tolerance: Radius of the goal region about the goal [m].
 
