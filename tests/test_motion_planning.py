@@ -106,8 +106,8 @@ def test_the_global_strategy_runs_the_local_method_where_its_rollout_reaches_the
 
 
 def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tried():
-    # n = 3, seed 2: no collision-free motion reaches the goal (tenseg_sim.feasibility proves it,
-    # tests/test_feasibility.py), so every search must fail
+    # n = 3, seed 2: no collision-free motion reaches the goal (tenseg_sim.feasibility proves it
+    # with no margin at all), so every search must fail
     sc = random_scenario(3, 12, 2)
     settings = MotionPlannerSettings(time=0.05, attempts=3, growth=2.0)
     with pytest.raises(PlanningError, match=r"no joint-space path in 0\.35 s \(3 searches of 0\.05, 0\.1, 0\.2 s;"):
