@@ -234,3 +234,32 @@ def _obstacles_near(q, rng, m, margin=0.01):
             centers.append(c)
             radii.append(r)
     return np.array(centers), np.array(radii)
+
+
+def test_osqp_solves_again_a_step_that_misses_a_row_by_more_than_half_the_safety_tolerance():
+    # where polishing fails, ADMM's rows hold only to its tolerance (dense seeds 807 and 943 missed by
+    # 1.1e-9 and 6.8e-9, and their runs stopped); an answer moved 5e-9 into its active rows is re-solved
+    from types import SimpleNamespace
+
+    from tenseg_sim.redundancy import OsqpSolver
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):  # a feasible step with an active row, which OSQP solves
+        p = random_problem(rng, 10, 6)
+        exact = make_solver("daqp").solve(p)
+        if exact.status != "optimal" or not p.h.size or np.min(p.G @ exact.dq - p.h) > 1e-10:
+            continue
+        solver = OsqpSolver(shortcut=False)
+        res = solver._run(p, 0.5 * p.H, 0.5 * p.c)
+        if res.info.status == "solved":
+            break
+    assert max_violation(p, res.x) <= 0.5 * SAFETY_TOL
+    row = p.G[np.argmin(p.G @ res.x - p.h)]
+    missed = SimpleNamespace(x=res.x - 5e-9 * row / (row @ row), y=res.y, info=res.info)
+    assert max_violation(p, missed.x) > 2 * SAFETY_TOL
+    workspace = solver._workspaces[p.n, p.b.size, p.rows.shape[0] + p.n]
+    lo = np.concatenate((p.b, p.h, p.lb))
+    hi = np.concatenate((p.b, np.full(p.h.size, np.inf), p.ub))
+    again = solver._within_tolerance(workspace, p, missed, lo, hi)
+    assert max_violation(p, again.x) <= SAFETY_TOL
+    np.testing.assert_allclose(again.x, exact.dq, atol=1e-6)

@@ -16,8 +16,8 @@ import osqp
 import scipy.sparse as sp
 
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy.base import Infeasible, Solver
-from tenseg_sim.redundancy.qp import QP
+from tenseg_sim.redundancy.base import SAFETY_TOL, Infeasible, Solver
+from tenseg_sim.redundancy.qp import QP, max_violation
 
 SETTINGS = {"eps_abs": 1e-8, "eps_rel": 1e-8, "polishing": True, "polish_refine_iter": 10,
             "max_iter": 4000, "verbose": False, "warm_starting": True}
@@ -97,7 +97,29 @@ class OsqpSolver(Solver):
             res = solver.solve(raise_error=False)
             solver.update_settings(eps_abs=SETTINGS["eps_abs"], eps_rel=SETTINGS["eps_rel"])
         if res.info.status in _SOLVED:
+            res = self._within_tolerance(solver, p, res, lo, hi)
             self._keep(p, np.asarray(res.x), np.asarray(res.y))
+        return res
+
+    def _within_tolerance(self, solver: osqp.OSQP, p: QP, res, lo: np.ndarray, hi: np.ndarray):
+        """``res``, or where it misses a row or bound by over half the safety tolerance, one re-solve asking for more.
+
+        ADMM holds the rows only to its tolerance where polishing fails, and now and then that
+        misses :data:`~tenseg_sim.redundancy.base.SAFETY_TOL` (dense seeds 807 and 943 of
+        ``bench_safety.py``: 1.1e-9 and 6.8e-9, and the run stopped). The re-solve tightens every row
+        and bound by twice the miss; its answer is kept where it misses by less.
+        """
+        miss = max_violation(p, np.asarray(res.x))
+        if miss <= 0.5 * SAFETY_TOL:
+            return res
+        k = p.b.size
+        tight_lo, tight_hi = lo.copy(), hi.copy()
+        tight_lo[k:] += 2.0 * miss
+        tight_hi[k + p.h.size:] -= 2.0 * miss
+        solver.update(l=tight_lo, u=tight_hi)
+        retry = solver.solve(raise_error=False)
+        if retry.info.status in _SOLVED and max_violation(p, np.asarray(retry.x)) < miss:
+            return retry
         return res
 
     def _solve(self, p: QP) -> tuple[np.ndarray, str, int, str]:
