@@ -28,6 +28,20 @@ def build(q, dp, centers, radii, step=None, activation=True):
     return (step or step_of()).build(state, activation)
 
 
+def _obstacles_near(q, rng, m, margin=0.01):
+    """``m`` obstacles 0-20 mm outside the disk rows of ``q`` (no row violated at ``q``)."""
+    joints, ee = kinematics.forward(q, B)
+    pts = np.vstack((joints[1:], ee)) if len(q) > 1 else ee[None]
+    centers, radii = [], []
+    while len(centers) < m:
+        p, r, ang = pts[rng.integers(len(pts))], rng.uniform(0.01, 0.05), rng.uniform(0, 2 * np.pi)
+        c = p + (r + RB + margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
+        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + margin):
+            centers.append(c)
+            radii.append(r)
+    return np.array(centers).reshape(-1, 2), np.array(radii)
+
+
 def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
     """Random pose with obstacles placed just outside the body disks.
 
@@ -36,21 +50,8 @@ def random_problem(rng, n, m, dp_scale=None, activation=True, step=None):
     (maybe infeasible).
     """
     step = step or step_of()
-    margin = step.margin
     q = rng.uniform(-0.6 * QMAX, 0.6 * QMAX, n)
-    joints, ee = kinematics.forward(q, B)
-    pts = np.vstack((joints[1:], ee)) if n > 1 else ee[None]
-    centers, radii = [], []
-    while len(centers) < m:
-        p = pts[rng.integers(len(pts))]
-        r = rng.uniform(0.01, 0.05)
-        ang = rng.uniform(0, 2 * np.pi)
-        c = p + (r + RB + margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
-        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + margin):  # no row violated at q
-            centers.append(c)
-            radii.append(r)
-    centers = np.array(centers).reshape(-1, 2)
-    args = (centers, np.array(radii), step, activation)
+    args = (*_obstacles_near(q, rng, m, step.margin), step, activation)
     if dp_scale is not None:
         return build(q, rng.normal(size=2) * dp_scale, *args)
     probe = build(q, np.zeros(2), *args)
@@ -220,20 +221,6 @@ def test_a_reused_osqp_solver_gives_the_exact_steps_along_a_motion():
             compared += 1
         q = q + exact.dq
     assert len(shapes) >= 3 and compared >= 45  # 49 of the 60: the rest stopped at OSQP's iteration limit
-
-
-def _obstacles_near(q, rng, m, margin=0.01):
-    """``m`` obstacles 0-20 mm outside the disk rows of ``q``."""
-    joints, ee = kinematics.forward(q, B)
-    pts = np.vstack((joints[1:], ee))
-    centers, radii = [], []
-    while len(centers) < m:
-        p, r, ang = pts[rng.integers(len(pts))], rng.uniform(0.01, 0.05), rng.uniform(0, 2 * np.pi)
-        c = p + (r + RB + margin + rng.uniform(0.0, 0.02)) * np.array([np.cos(ang), np.sin(ang)])
-        if np.all(np.linalg.norm(pts - c, axis=1) >= r + RB + margin):
-            centers.append(c)
-            radii.append(r)
-    return np.array(centers), np.array(radii)
 
 
 def test_osqp_solves_again_a_step_that_misses_a_row_by_more_than_half_the_safety_tolerance():
