@@ -229,6 +229,7 @@ def test_osqp_solves_again_a_step_that_misses_a_row_by_more_than_half_the_safety
     from types import SimpleNamespace
 
     from tenseg_sim.redundancy import OsqpSolver
+    from tenseg_sim.redundancy.osqp_solver import stacked
 
     rng = np.random.default_rng(11)
     for _ in range(200):  # a feasible step with an active row, which OSQP solves
@@ -245,8 +246,7 @@ def test_osqp_solves_again_a_step_that_misses_a_row_by_more_than_half_the_safety
     missed = SimpleNamespace(x=res.x - 5e-9 * row / (row @ row), y=res.y, info=res.info)
     assert max_violation(p, missed.x) > 2 * SAFETY_TOL
     workspace = solver._workspaces[p.n, p.b.size, p.rows.shape[0] + p.n]
-    lo = np.concatenate((p.b, p.h, p.lb))
-    hi = np.concatenate((p.b, np.full(p.h.size, np.inf), p.ub))
+    _, lo, hi = stacked(p)
     again = solver._within_tolerance(workspace, p, missed, lo, hi)
     assert max_violation(p, again.x) <= SAFETY_TOL
     np.testing.assert_allclose(again.x, exact.dq, atol=1e-6)

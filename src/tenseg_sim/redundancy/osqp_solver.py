@@ -11,6 +11,8 @@ last solution, its row multipliers carried over by slot. Polishing makes the act
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -86,9 +88,7 @@ class OsqpSolver(Solver):
 
     def _run(self, p: QP, P: np.ndarray, q: np.ndarray):
         """Solve ``p`` (objective ``1/2 x^T P x + q^T x``) with the workspace of its shape."""
-        A = np.vstack((p.rows, np.eye(p.n)))
-        lo = np.concatenate((p.b, p.h, p.lb))
-        hi = np.concatenate((p.b, np.full(p.h.size, np.inf), p.ub))
+        A, lo, hi = stacked(p)
         solver = self._workspace(P, q, A, lo, hi, p.b.size)
         self._warm_start(solver, p)
         res = solver.solve(raise_error=False)
@@ -147,14 +147,25 @@ def _equality_minimum(p: QP) -> np.ndarray:
     return np.linalg.lstsq(kkt, np.concatenate((-p.c, p.b)), rcond=None)[0][: p.n]
 
 
+def stacked(p: QP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """OSQP's form of ``p``: ``lo <= A dq <= hi`` with ``A = [A_eq; G; I]``."""
+    A = np.vstack((p.rows, np.eye(p.n)))
+    lo = np.concatenate((p.b, p.h, p.lb))
+    hi = np.concatenate((p.b, np.full(p.h.size, np.inf), p.ub))
+    return A, lo, hi
+
+
 def _dense_csc(shape: tuple[int, int], upper: bool = False) -> sp.csc_matrix:
     """CSC matrix with every entry (or the upper triangle) structural; values come from ``update``."""
     pattern = np.ones(shape)
     return sp.csc_matrix(np.triu(pattern) if upper else pattern)
 
 
+@functools.cache
 def _upper_csc(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of an upper triangle in CSC order (by column, then row)."""
+    """Row and column indices of an upper triangle in CSC order (by column, then row); read-only, cached."""
     rows, cols = np.triu_indices(n)
     order = np.lexsort((rows, cols))
-    return rows[order], cols[order]
+    rows, cols = rows[order], cols[order]
+    rows.flags.writeable = cols.flags.writeable = False
+    return rows, cols
