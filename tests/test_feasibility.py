@@ -5,7 +5,7 @@ import pytest
 from scipy import ndimage
 
 from tenseg_sim import body, feasibility, kinematics, motion_planning
-from tenseg_sim.errors import PlanningError
+from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.random_scenario import random_scenario
 from tenseg_sim.scenario import Obstacle, Robot, Scenario
 from tenseg_sim.settings import MotionPlannerSettings
@@ -79,3 +79,12 @@ def test_a_short_chain_that_cannot_reach_its_goal_is_proven_infeasible_by_the_pl
 def test_longer_chains_are_not_certified():
     scenario = random_scenario(5, 4, 0)
     assert feasibility.certify(scenario, np.asarray(scenario.start, dtype=float), MARGIN, TOLERANCE) is None
+
+
+@pytest.mark.parametrize(("q", "margin", "field"), [
+    ([0.0, 0.0], MARGIN, "q_from"), ([np.nan, 0.0, 0.0], MARGIN, "q_from"), ([2.0, 0.0, 0.0], MARGIN, "q_from"),
+    ([0.0] * 3, -0.01, "margin")])
+def test_bad_input_names_the_field(q, margin, field):
+    scenario = random_scenario(3, 12, 3)
+    with pytest.raises(ScenarioError, match=rf"^{field}"):
+        feasibility.certify(scenario, np.array(q), margin, TOLERANCE)

@@ -31,7 +31,9 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from tenseg_sim import body, kinematics
+from tenseg_sim.errors import ScenarioError
 from tenseg_sim.scenario import Scenario
+from tenseg_sim.validation import check_number
 
 #: What a planner's error says when the task is proven infeasible (``tenseg_sim.motion_planning``).
 INFEASIBLE = "the task is infeasible"
@@ -85,21 +87,32 @@ def certify(scenario: Scenario, q_from: NDArray, margin: float, tolerance: float
 
     Returns:
         The certificate, or ``None`` for chains longer than :data:`MAX_SEGMENTS`.
+
+    Raises:
+        ScenarioError: ``q_from`` is not ``n`` finite angles within the working limit, or
+            ``margin`` or ``tolerance`` is negative or not finite.
     """
     r = scenario.robot
     n = r.segments
+    q_from = np.asarray(q_from, dtype=float)
+    if q_from.shape != (n,) or not np.all(np.isfinite(q_from)) or np.abs(q_from).max() > r.working_limit + 1e-9:
+        raise ScenarioError("q_from", f"must be {n} finite joint angles within the working limit "
+                                      f"+-{r.working_limit:.4f} rad, got {q_from.tolist()}")
+    check_number(margin, "margin", minimum=0.0, strict=False)
+    check_number(tolerance, "tolerance", minimum=0.0, strict=False)
     if n > MAX_SEGMENTS:
         return None
     cells = CELLS[n]
     h = 2.0 * r.working_limit / cells
-    reach = 0.5 * h * float(body.levers(n, r.a, r.b).sum())
-    ee_reach = 0.5 * h * float((body.levers(n, r.a, r.b) - r.a).sum())
+    levers = body.levers(n, r.a, r.b)
+    reach = 0.5 * h * float(levers.sum())
+    ee_reach = 0.5 * h * float((levers - r.a).sum())  # joint s to the end effector: 2b (n - 1 - s) + b
     opened, goal = _classify(n, cells, r.working_limit, h, r.a, r.b, scenario.centers, scenario.radii,
                              np.asarray(scenario.goal, dtype=float), margin - reach, margin - 2.0 * reach,
                              tolerance + ee_reach)
     opened, goal = opened.reshape((cells,) * n), goal.reshape((cells,) * n)
     labels, _ = ndimage.label(opened, structure=ndimage.generate_binary_structure(n, n))
-    index = tuple(np.clip(((np.asarray(q_from, dtype=float) + r.working_limit) / h).astype(int), 0, cells - 1))
+    index = tuple(np.clip(((q_from + r.working_limit) / h).astype(int), 0, cells - 1))
     start = labels[index]
     component = int((labels == start).sum()) if start else 0
     reached = bool(start and (labels[goal] == start).any())
