@@ -110,8 +110,41 @@ def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tri
     # with no margin at all), so every search must fail
     sc = random_scenario(3, 12, 2)
     settings = MotionPlannerSettings(time=0.05, attempts=3, growth=2.0)
-    with pytest.raises(PlanningError, match=r"no joint-space path in 0\.35 s \(3 searches of 0\.05, 0\.1, 0\.2 s;"):
+    with pytest.raises(PlanningError, match=r"no joint-space path in 0\.35 s \(3 searches of 0\.05, 0\.1, 0\.2 s;"
+                                            r".*; no further goal configuration found"):  # one goal pose exists
         motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+
+
+def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_configurations(monkeypatch):
+    # the first goal configurations lie near the start pose; where the body cannot reach them, the
+    # last search must also aim at new ones, with the last restart's budget, and its plan is returned
+    sc = Scenario.load(CREEP)
+    settings = replace(Controller.load("global").motion, tip_following=False, goals=2)
+    calls, real = [], motion_planning._search
+
+    def first_fails(space, q_from, goals, budgets, *rest):
+        calls.append(([g.copy() for g in goals], list(budgets)))
+        if len(calls) == 1:
+            raise PlanningError("OMPL rrtconnect found no joint-space path (stand-in)")
+        return real(space, q_from, goals, budgets, *rest)
+
+    monkeypatch.setattr(motion_planning, "_search", first_fails)
+    path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+    (first, budgets), (widened, last) = calls
+    assert len(first) == 2 and budgets == [2.0, 6.0, 18.0]
+    assert len(widened) == 4 and all(np.array_equal(a, b) for a, b in zip(first, widened[:2], strict=False))
+    assert last == [18.0] and path.stats["goal_configurations"] == 4
+    _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)
+    assert np.linalg.norm(ee - sc.goal) < 1e-4
+
+
+def test_goal_configurations_drawn_in_turns_are_the_ones_drawn_at_once():
+    sc = Scenario.load(CREEP)
+    settings = MotionPlannerSettings()
+    search = motion_planning.goal_configurations(sc, settings)
+    turns = search.take(2) + search.take(2)
+    at_once = motion_planning.goal_configurations(sc, settings).take(4)
+    assert len(turns) == 4 and all(np.array_equal(a, b) for a, b in zip(turns, at_once, strict=True))
 
 
 def test_search_settings_are_validated():

@@ -62,6 +62,15 @@ def clear_configurations(goal: NDArray, n: int, a: float, b: float, q_max: float
                          ) -> tuple[list[NDArray], list[Attempt]]:
     """Up to ``count`` configurations on the goal with ``margin`` of clearance, and every attempt.
 
+    The first ``count`` of :class:`ClearConfigurations` (see there for the arguments).
+    """
+    search = ClearConfigurations(goal, n, a, b, q_max, centers, radii, margin, first, seed)
+    return search.take(count), search.tried
+
+
+class ClearConfigurations:
+    """Configurations on the goal with ``margin`` of clearance, found on demand, one start after another.
+
     Solutions closer than 2 cm (largest body-point distance) to one already found are dropped.
 
     Args:
@@ -73,22 +82,36 @@ def clear_configurations(goal: NDArray, n: int, a: float, b: float, q_max: float
         centers: Obstacle centres, shape (m, 2) [m].
         radii: Obstacle radii, shape (m,) [m].
         margin: Clearance wanted from obstacles and between non-adjacent links [m].
-        count: Configurations wanted.
         first: Configurations to start from first [rad].
         seed: Seed of the random starts.
+
+    Attributes:
+        found: The configurations found so far, in order.
+        tried: Every attempt so far.
     """
-    rng = np.random.default_rng(seed)
-    found: list[NDArray] = []
-    tried: list[Attempt] = []
-    for q0 in starts(n, q_max, rng, first):
-        attempt = solve(goal, q0, n, a, b, q_max, centers, radii, 1.5 * margin + 1e-3)
-        tried.append(attempt)
-        clear = attempt.on_goal and attempt.obstacle >= margin and attempt.itself >= margin
-        if clear and all(body.displacements(attempt.q, g, a, b).max() > 0.02 for g in found):
-            found.append(attempt.q)
-            if len(found) >= count:
+
+    def __init__(self, goal: NDArray, n: int, a: float, b: float, q_max: float, centers: NDArray, radii: NDArray,
+                 margin: float, first: list[NDArray], seed: int = 0) -> None:
+        self.goal, self.n, self.a, self.b, self.q_max = goal, n, a, b, q_max
+        self.centers, self.radii, self.margin = centers, radii, margin
+        self._starts = iter(starts(n, q_max, np.random.default_rng(seed), first))
+        self.found: list[NDArray] = []
+        self.tried: list[Attempt] = []
+
+    def take(self, count: int) -> list[NDArray]:
+        """Up to ``count`` further configurations, fewer once the starts run out [rad]."""
+        before = len(self.found)
+        while len(self.found) - before < count:
+            q0 = next(self._starts, None)
+            if q0 is None:
                 break
-    return found, tried
+            attempt = solve(self.goal, q0, self.n, self.a, self.b, self.q_max, self.centers, self.radii,
+                            1.5 * self.margin + 1e-3)
+            self.tried.append(attempt)
+            clear = attempt.on_goal and attempt.obstacle >= self.margin and attempt.itself >= self.margin
+            if clear and all(body.displacements(attempt.q, g, self.a, self.b).max() > 0.02 for g in self.found):
+                self.found.append(attempt.q)
+        return self.found[before:]
 
 
 def blocker(tried: list[Attempt]) -> str:

@@ -22,7 +22,11 @@ several goal configurations:
   bidirectional RRT-Connect by default (it grows trees from the start and from
   every goal configuration, which is what gets a long body through a narrow passage where
   uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
-  shortcutting, checked by the same motion validator.
+  shortcutting, checked by the same motion validator. The searches restart from fresh trees with
+  growing budgets; when every one fails, one more search, with the last budget, also heads for
+  ``settings.goals`` further goal configurations (:func:`_widened`): the first ones start from the
+  current and the start pose and tend to lie where the body is now, which may be a way round the
+  obstacles that the body cannot take (in the 3-50 sweep, seed 4 at n = 38 and 45 was solved so).
 * **Infeasible tasks**: where OMPL finds no path for a chain of at most
   :data:`tenseg_sim.feasibility.MAX_SEGMENTS` segments, a cover of the joint box
   (:func:`tenseg_sim.feasibility.certify`) may prove that no motion keeping the margin reaches
@@ -115,23 +119,24 @@ class _Validator(ob.MotionValidator):
 
 
 def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
-                        near: NDArray | None = None) -> tuple[list[NDArray], list[inverse_kinematics.Attempt]]:
-    """Valid configurations that put the end effector on the goal (:mod:`tenseg_sim.inverse_kinematics`).
+                        near: NDArray | None = None) -> inverse_kinematics.ClearConfigurations:
+    """The search of valid configurations that put the end effector on the goal, drawn on demand.
 
     Args:
         scenario: Robot, obstacles, goal.
-        settings: Margin and the number of configurations wanted.
+        settings: The margin.
         seed: Seed of the random starts.
         near: A configuration to start from first (e.g. the current pose) [rad].
 
     Returns:
-        Up to ``settings.goals`` configurations, best first, and every attempt.
+        The :class:`~tenseg_sim.inverse_kinematics.ClearConfigurations` search: its ``take(k)``
+        gives up to ``k`` further configurations.
     """
     r = scenario.robot
     first = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
-    return inverse_kinematics.clear_configurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
-                                                   r.working_limit, scenario.centers, scenario.radii,
-                                                   settings.margin, settings.goals, first, seed)
+    return inverse_kinematics.ClearConfigurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
+                                                  r.working_limit, scenario.centers, scenario.radii,
+                                                  settings.margin, first, seed)
 
 
 def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0) -> JointPath:
@@ -170,22 +175,50 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
                          {**stats, "planner": "tip-following"}, t0)
         except PlanningError as exc:
             stats["tip_following"] = str(exc)
-    goals, tried = goal_configurations(scenario, settings, seed, near=q_from)
+    search = goal_configurations(scenario, settings, seed, near=q_from)
+    goals = search.take(settings.goals)
     stats.update(planner=settings.planner, goal_configurations=len(goals), goal_search_s=time.perf_counter() - t0)
     if not goals:
+        tried = search.tried
         raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
                             f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
                             f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                             f"(searched {stats['goal_search_s']:.2f} s){_tried(stats)}")
+    budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
     try:
-        path = _search(space, q_from, goals, settings, stats)
+        path = _search(space, q_from, goals, budgets, settings.planner, settings.simplify, stats)
     except PlanningError as exc:
-        proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
-        if proof is None or not proof.infeasible:
-            raise
-        raise PlanningError(f"{proof}: {feasibility.INFEASIBLE} at this margin; {exc}") from None
+        path, failure = _widened(space, q_from, search, budgets[-1], settings, stats, str(exc))
+        if path is None:
+            proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
+            if proof is not None and proof.infeasible:
+                failure = f"{proof}: {feasibility.INFEASIBLE} at this margin; {failure}"
+            raise PlanningError(f"{failure}{_tried(stats)}") from None
     stats.update(states_checked=space.states, motions_checked=space.motions)
     return _path(path, r, stats, t0)
+
+
+def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: float,
+             settings: MotionPlannerSettings, stats: dict, failure: str) -> tuple[list[NDArray] | None, str]:
+    """One more search, ``budget`` long, towards ``settings.goals`` further goal configurations too.
+
+    The first configurations found start from the current pose and the start pose, so they tend
+    to lie in one homotopy class of the body among the obstacles, which may be one the body cannot
+    reach; the further ones start from uniform curls and random poses.
+
+    Returns:
+        The waypoints, or ``None`` and what every search said.
+    """
+    t = time.perf_counter()
+    more = search.take(settings.goals)
+    stats["goal_search_s"] += time.perf_counter() - t
+    if not more:
+        return None, f"{failure}; no further goal configuration found"
+    stats["goal_configurations"] += len(more)
+    try:
+        return _search(space, q_from, search.found, [budget], settings.planner, settings.simplify, stats), ""
+    except PlanningError as exc:
+        return None, f"{failure}; then with {len(more)} more: {exc}"
 
 
 def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> JointPath:
@@ -200,9 +233,9 @@ def _tried(stats: dict) -> str:
     return f"; tip-following first: {stats['tip_following']}" if "tip_following" in stats else ""
 
 
-def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: MotionPlannerSettings,
-            stats: dict) -> list[NDArray]:
-    """OMPL's search and shortcutting; the waypoints."""
+def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[float], planner: str,
+            simplify: float, stats: dict) -> list[NDArray]:
+    """OMPL's searches, each from fresh trees with its budget [s], then shortcutting; the waypoints."""
     n = space.n
     states = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
@@ -225,8 +258,7 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
             g[i] = q[i]
         goal.addState(g)
     setup.setGoal(goal)
-    setup.setPlanner(PLANNERS[settings.planner](si))
-    budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
+    setup.setPlanner(PLANNERS[planner](si))
     t = time.perf_counter()
     for k, budget in enumerate(budgets):
         if k:
@@ -234,7 +266,8 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
         setup.solve(budget)
         if setup.haveExactSolutionPath():
             break
-    stats.update(search_s=time.perf_counter() - t, searches=k + 1)
+    stats["search_s"] = stats.get("search_s", 0.0) + time.perf_counter() - t
+    stats["searches"] = stats.get("searches", 0) + k + 1
     if not setup.haveExactSolutionPath():
         nearest = ""
         if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
@@ -243,12 +276,12 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], settings: Moti
             gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
             nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
         tries = ", ".join(f"{b:g}" for b in budgets)
-        raise PlanningError(f"OMPL {settings.planner} found no joint-space path in {sum(budgets):g} s "
+        raise PlanningError(f"OMPL {planner} found no joint-space path in {sum(budgets):g} s "
                             f"({len(budgets)} searches of {tries} s; {space.states} states and {space.motions} "
                             f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
-                            f"{nearest}{_tried(stats)}")
+                            f"{nearest}")
     t = time.perf_counter()
-    setup.simplifySolution(settings.simplify)
+    setup.simplifySolution(simplify)
     stats["simplify_s"] = time.perf_counter() - t
     result = setup.getSolutionPath()
     return [_vector(result.getState(k), n) for k in range(result.getStateCount())]
