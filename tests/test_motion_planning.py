@@ -116,8 +116,8 @@ def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tri
 
 
 def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_configurations(monkeypatch):
-    # the first goal configurations lie near the start pose; where the body cannot reach them, the
-    # last search must also aim at new ones, with the last restart's budget, and its plan is returned
+    # the first goal configurations lie near the start pose; where the body cannot reach them, one
+    # more restart (growth times the last budget) must also aim at new ones, and its plan is returned
     sc = Scenario.load(CREEP)
     settings = replace(Controller.load("global").motion, tip_following=False, goals=2)
     calls, real = [], motion_planning._search
@@ -133,7 +133,7 @@ def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_con
     (first, budgets), (widened, last) = calls
     assert len(first) == 2 and budgets == [2.0, 6.0, 18.0]
     assert len(widened) == 4 and all(np.array_equal(a, b) for a, b in zip(first, widened[:2], strict=False))
-    assert last == [18.0] and path.stats["goal_configurations"] == 4
+    assert last == [54.0] and path.stats["goal_configurations"] == 4
     _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)
     assert np.linalg.norm(ee - sc.goal) < 1e-4
 

@@ -23,10 +23,10 @@ several goal configurations:
   every goal configuration, which is what gets a long body through a narrow passage where
   uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
   shortcutting, checked by the same motion validator. The searches restart from fresh trees with
-  growing budgets; when every one fails, one more search, with the last budget, also heads for
+  growing budgets; when every one fails, one more restart, ``growth`` times longer, also heads for
   ``settings.goals`` further goal configurations (:func:`_widened`): the first ones start from the
   current and the start pose and tend to lie where the body is now, which may be a way round the
-  obstacles that the body cannot take (in the 3-50 sweep, seed 4 at n = 38 and 45 was solved so).
+  obstacles that the body cannot take.
 * **Infeasible tasks**: where OMPL finds no path for a chain of at most
   :data:`tenseg_sim.feasibility.MAX_SEGMENTS` segments, a cover of the joint box
   (:func:`tenseg_sim.feasibility.certify`) may prove that no motion keeping the margin reaches
@@ -188,7 +188,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     try:
         path = _search(space, q_from, goals, budgets, settings.planner, settings.simplify, stats)
     except PlanningError as exc:
-        path, failure = _widened(space, q_from, search, budgets[-1], settings, stats, str(exc))
+        path, failure = _widened(space, q_from, search, budgets[-1] * settings.growth, settings, stats, str(exc))
         if path is None:
             proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
             if proof is not None and proof.infeasible:
@@ -200,7 +200,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
 
 def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: float,
              settings: MotionPlannerSettings, stats: dict, failure: str) -> tuple[list[NDArray] | None, str]:
-    """One more search, ``budget`` long, towards ``settings.goals`` further goal configurations too.
+    """One more restart, ``budget`` long [s], towards ``settings.goals`` further goal configurations too.
 
     The first configurations found start from the current pose and the start pose, so they tend
     to lie in one homotopy class of the body among the obstacles, which may be one the body cannot
@@ -276,8 +276,9 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[
             gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
             nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
         tries = ", ".join(f"{b:g}" for b in budgets)
+        searches = f"{len(budgets)} searches" if len(budgets) > 1 else "1 search"
         raise PlanningError(f"OMPL {planner} found no joint-space path in {sum(budgets):g} s "
-                            f"({len(budgets)} searches of {tries} s; {space.states} states and {space.motions} "
+                            f"({searches} of {tries} s; {space.states} states and {space.motions} "
                             f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
                             f"{nearest}")
     t = time.perf_counter()
