@@ -132,7 +132,7 @@ def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_con
     path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
     (first, budgets), (widened, last) = calls
     assert len(first) == 2 and budgets == [2.0, 6.0, 18.0]
-    assert len(widened) == 4 and all(np.array_equal(a, b) for a, b in zip(first, widened[:2], strict=False))
+    assert len(widened) == 4 and all(np.array_equal(a, b) for a, b in zip(first, widened[:2], strict=True))
     assert last == [54.0] and path.stats["goal_configurations"] == 4
     _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)
     assert np.linalg.norm(ee - sc.goal) < 1e-4

@@ -197,14 +197,16 @@ class MotionPlannerSettings:
     Attributes:
         planner: An OMPL planner: one of :data:`MOTION_PLANNERS`.
         time: Time budget of the first search [s].
-        attempts: Searches before giving up, each from fresh trees with ``growth`` times the
-            previous one's budget (sampling planners' times have heavy tails: a restart from
-            fresh trees can succeed where the first search got stuck).
+        attempts: Searches towards the first ``goals`` goal configurations, each from fresh
+            trees with ``growth`` times the previous one's budget (sampling planners' times have
+            heavy tails: a restart from fresh trees can succeed where the first search got
+            stuck); when all fail, one more restart, ``growth`` times longer again, also heads
+            for ``goals`` further configurations (:mod:`tenseg_sim.motion_planning`).
         growth: Budget factor from one search to the next.
         simplify: Time budget of the shortcutting [s].
         margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
             checked states [m] (at least half of it in between).
-        goals: Goal configurations to search for.
+        goals: Goal configurations the first searches head for, and how many more the last one adds.
         tip_following: Try :func:`tenseg_sim.tip_following.follow_tip` first (no sampling: the
             distal body slides along the tip's own path), and OMPL only where it fails.
         tip_time: Wall-time budget of tip-following [s].
