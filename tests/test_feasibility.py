@@ -88,3 +88,16 @@ def test_bad_input_names_the_field(q, margin, field):
     scenario = random_scenario(3, 12, 3)
     with pytest.raises(ScenarioError, match=rf"^{field}"):
         feasibility.certify(scenario, np.array(q), margin, TOLERANCE)
+
+
+def test_a_finer_cover_is_tried_only_where_the_coarser_one_proves_nothing(monkeypatch):
+    scenario = random_scenario(3, 12, 3)  # infeasible at 15 mm: proven by 31 cells per joint, not by 21
+    start, margin = np.asarray(scenario.start, dtype=float), 0.015
+    monkeypatch.setitem(feasibility.CELLS, 3, (21,))
+    coarse = feasibility.certify(scenario, start, margin, TOLERANCE)
+    assert not coarse.infeasible and coarse.cells == 21
+    monkeypatch.setitem(feasibility.CELLS, 3, (21, 31, 41))
+    refined = feasibility.certify(scenario, start, margin, TOLERANCE)
+    assert refined.infeasible and refined.cells == 31  # stops at the first cover that proves it
+    witnessed, q = _witnessed(3, 4)
+    assert feasibility.certify(witnessed, q, MARGIN, TOLERANCE).cells == 41  # feasible: the finest, no proof

@@ -2,7 +2,8 @@
 
 A sampling planner that finds no path says nothing about whether one exists. For a chain of at
 most :data:`MAX_SEGMENTS` segments the joint box ``[-q_max, q_max]^n`` is small enough to cover
-with ``N^n`` cells (:data:`CELLS`), and :func:`certify` answers soundly:
+with ``N^n`` cells (:data:`CELLS`), and :func:`certify` answers soundly (with a finer cover
+where a coarse one proves nothing):
 
 * Within a cell (side ``h``) no body point is farther than ``D = sum_s (h / 2) R_s`` from where
   it is at the cell's centre (``R_s`` the lever of joint ``s``, :func:`tenseg_sim.body.levers`),
@@ -39,8 +40,10 @@ from tenseg_sim.validation import check_number
 INFEASIBLE = "the task is infeasible"
 #: Longest chain certified: the cells grow as ``N^n``.
 MAX_SEGMENTS = 4
-#: Cells per joint axis by number of segments (at most 14 million cells: about 70 s at n = 4 here).
-CELLS = {1: 2001, 2: 401, 3: 101, 4: 61}
+#: Cells per joint axis by number of segments, coarse to fine: a finer cover is tried only where the
+#: coarser one proves nothing (n = 4: 14 million cells in 29 s, then 43 million in 91 s, one core here;
+#: the 3-50 sweep's n = 4 seed 2 needs the finer one).
+CELLS = {1: (2001,), 2: (401,), 3: (101,), 4: (61, 81)}
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,8 @@ def certify(scenario: Scenario, q_from: NDArray, margin: float, tolerance: float
         tolerance: Radius of the goal region about the goal [m].
 
     Returns:
-        The certificate, or ``None`` for chains longer than :data:`MAX_SEGMENTS`.
+        The certificate of the first cover of :data:`CELLS` that proves the task infeasible, else
+        of the finest; ``None`` for chains longer than :data:`MAX_SEGMENTS`.
 
     Raises:
         ScenarioError: ``q_from`` is not ``n`` finite angles within the working limit, or
@@ -102,7 +106,17 @@ def certify(scenario: Scenario, q_from: NDArray, margin: float, tolerance: float
     check_number(tolerance, "tolerance", minimum=0.0, strict=False)
     if n > MAX_SEGMENTS:
         return None
-    cells = CELLS[n]
+    for cells in CELLS[n]:
+        certificate = _cover(scenario, q_from, margin, tolerance, cells)
+        if certificate.infeasible:
+            break
+    return certificate
+
+
+def _cover(scenario: Scenario, q_from: NDArray, margin: float, tolerance: float, cells: int) -> Certificate:
+    """The certificate of a cover by ``cells`` cells per joint axis (the module docstring)."""
+    r = scenario.robot
+    n = r.segments
     h = 2.0 * r.working_limit / cells
     levers = body.levers(n, r.a, r.b)
     reach = 0.5 * h * float(levers.sum())
