@@ -17,7 +17,7 @@ delay):
 * ``broken``: the left spring of segment 1, n/2 or n breaks at t = 2 s; ``stuck``: that of
   segment n/2 keeps its rest length from t = 2 s (``--levels all`` only).
 
-Episodes run through the sweep machinery (:func:`tenseg_sim.sweep.run_episode`); rows are appended
+Episodes run through the sweep machinery (:func:`tenseg_sim.studies.sweep.run_episode`); rows are appended
 to ``OUT/results.jsonl`` as they finish (every metric; not committed), so a killed run resumes
 where it stopped. Prints the tables and writes ``OUT/episodes.csv`` (one flat row per episode),
 ``OUT/summary.csv``, ``OUT/failures.csv``, ``OUT/summary.json``, ``OUT/tables.md``,
@@ -39,8 +39,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from scipy.stats import binomtest  # noqa: E402
 
-from tenseg_sim.stats import rate, wilson  # noqa: E402
-from tenseg_sim.sweep import Episode, parse_range, run_episode  # noqa: E402
+from tenseg_sim.studies.stats import rate, wilson  # noqa: E402
+from tenseg_sim.studies.sweep import Episode, parse_range, run_episode  # noqa: E402
 
 SHIPPED = ("default", "narrow-gap", "free", "curl")
 #: Each swept fault: its magnitudes (besides 0, the ``none`` case) and its target.
@@ -81,7 +81,7 @@ def failures(n):
 
 def episodes(controllers, seeds, levels):
     """Every ``(axis, magnitude, episode)``."""
-    from tenseg_sim.scenario import Scenario
+    from tenseg_sim.config.scenario import Scenario
 
     bases = [(name, (), Scenario.load(name).robot.segments) for name in SHIPPED]
     bases += [("random", (("seed", s),), 10) for s in seeds]

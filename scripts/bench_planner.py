@@ -25,11 +25,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from tenseg_sim import geometry, kinematics, planning
-from tenseg_sim.generators import GENERATORS
-from tenseg_sim.grid import inflated_circles, make_grid, occupancy, workspace_radius
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
-from tenseg_sim.settings import PlannerSettings
+from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.config.settings import PlannerSettings
+from tenseg_sim.path import planning
+from tenseg_sim.path.grid import inflated_circles, make_grid, occupancy, workspace_radius
+from tenseg_sim.robot import geometry, kinematics
+from tenseg_sim.studies.generators import GENERATORS
 
 
 def dijkstra_time(sc, rows, cols):

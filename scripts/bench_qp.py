@@ -20,13 +20,15 @@ import time
 
 import numpy as np
 
-from tenseg_sim import body, kinematics, reference, simulation
+from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.control import reference
 from tenseg_sim.errors import SolverError
 from tenseg_sim.redundancy import OsqpSolver, Step, StepState, make_solver
 from tenseg_sim.redundancy.assembly import DEFAULT_TASKS, PAPER_LIMITS
 from tenseg_sim.redundancy.daqp_solver import _sense
 from tenseg_sim.redundancy.limits import SelfDistance
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.robot import body, kinematics
+from tenseg_sim.sim import simulation
 
 A, B = 0.03, 0.05
 RB = np.hypot(A, B)

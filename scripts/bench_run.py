@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tenseg_sim import record, render, simulation  # selects MUJOCO_GL before mujoco is imported
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.outputs import record, render  # selects MUJOCO_GL before mujoco is imported
+from tenseg_sim.sim import simulation
 
 
 def renderer_fps(result, width, height, frames=120):

@@ -3,7 +3,7 @@
     python scripts/bench_safety.py [--seeds 0:999] [--controllers global,paper,osqp,daqp] [--workers 2]
                                    [--set KEY=VALUE ...] [--out runs/bench_safety] [--json FILE]
 
-Each seed is a scenario of the ``dense`` generator (:class:`tenseg_sim.generators.Dense`:
+Each seed is a scenario of the ``dense`` generator (:class:`tenseg_sim.studies.generators.Dense`:
 n 4-30, three link shapes, 8-14 obstacles, straight, bent and wavy starts, up to three
 obstacles 1-10 mm from the start body, inside the disk rows' margin). Every preset runs every
 scenario for at most 10 s simulated (``loop.timeout``). The episodes run through the sweep
@@ -24,9 +24,9 @@ import json
 import re
 from pathlib import Path
 
-from tenseg_sim.overrides import parse_assignment
-from tenseg_sim.stats import rate
-from tenseg_sim.sweep import SweepSpec, parse_range, read_results, sweep
+from tenseg_sim.config.overrides import parse_assignment
+from tenseg_sim.studies.stats import rate
+from tenseg_sim.studies.sweep import SweepSpec, parse_range, read_results, sweep
 
 
 def fmt(v):

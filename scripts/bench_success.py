@@ -3,10 +3,10 @@
     python scripts/bench_success.py [--presets global,paper] [--per-category 25] [--categories clutter,...]
                                     [--seed 0] [--jobs 1] [--json FILE]
 
-Cases come from :mod:`tenseg_sim.benchmark` (``clutter``, ``blocking``, ``corridor``, ``curled``,
+Cases come from :mod:`tenseg_sim.studies.benchmark` (``clutter``, ``blocking``, ``corridor``, ``curled``,
 ``far-goal``, ``long``; case ``i`` of a category has seed ``1000 * seed + i``); each carries a
 feasibility witness, a joint path checked with exact link shapes, or is marked refusal-only when none
-could be built. Every preset runs every case (:func:`tenseg_sim.simulation.run`); a run that raises
+could be built. Every preset runs every case (:func:`tenseg_sim.sim.simulation.run`); a run that raises
 with a :class:`~tenseg_sim.errors.TensegSimError` (e.g. the paper's planner finds no end-effector
 path) is a refusal. A run's outcome is ``success``, ``safe stop`` (stopped short, nothing touched),
 ``refused``, ``unsafe`` (any obstacle contact or self-contact) or ``error`` (any other exception).
@@ -28,11 +28,12 @@ import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from tenseg_sim import benchmark, simulation
-from tenseg_sim.controller import Controller
+from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import TensegSimError
 from tenseg_sim.redundancy import make_solver
-from tenseg_sim.stats import rate, wilson
+from tenseg_sim.sim import simulation
+from tenseg_sim.studies import benchmark
+from tenseg_sim.studies.stats import rate, wilson
 
 
 def make_case(category, seed):

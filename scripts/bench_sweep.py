@@ -11,7 +11,7 @@ import json
 import tempfile
 import time
 
-from tenseg_sim.sweep import SweepSpec, parse_range, sweep
+from tenseg_sim.studies.sweep import SweepSpec, parse_range, sweep
 
 
 def main():

@@ -10,8 +10,9 @@ import time
 import mujoco
 import numpy as np
 
-from tenseg_sim import kinematics, model, statics
-from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.robot import kinematics, statics
+from tenseg_sim.sim import model
 
 
 def jacobian_error(rng, trials=5):

@@ -13,9 +13,10 @@ import argparse
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tenseg_sim import plots, simulation
-from tenseg_sim.render import scene_extent
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.outputs import plots
+from tenseg_sim.outputs.render import scene_extent
+from tenseg_sim.sim import simulation
 
 
 def main():

@@ -1,14 +1,14 @@
 """Copy the controller presets into the package (run by `make presets`).
 
-controllers/ is the source; src/tenseg_sim/presets/ is the copy a wheel or a
-non-editable install ships (tenseg_sim.controller.controller_dir falls back to
+controllers/ is the source; src/tenseg_sim/control/presets/ is the copy a wheel or a
+non-editable install ships (tenseg_sim.control.controller.controller_dir falls back to
 it). tests/test_presets.py fails when the copy is stale.
 """
 
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCE, COPY = ROOT / "controllers", ROOT / "src" / "tenseg_sim" / "presets"
+SOURCE, COPY = ROOT / "controllers", ROOT / "src" / "tenseg_sim" / "control" / "presets"
 
 
 def header(name: str) -> str:

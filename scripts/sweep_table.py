@@ -6,11 +6,11 @@
 Rows are grouped by the ``--by`` columns (any column of ``results.csv``) and, with ``--bins``, by
 bins of the number of segments. Per group: episodes, success ``k/N (p %, CI)``, obstacle
 contacts and self-contacts summed, episodes with a snap-through, timeouts (reason starting
-``timeout``), episodes proven infeasible (the planner's proof, :mod:`tenseg_sim.feasibility`:
+``timeout``), episodes proven infeasible (the planner's proof, :mod:`tenseg_sim.motion.feasibility`:
 no motion keeping its margin reaches the goal), episodes that raised, and the mean speed to the
 goal [m/s] of those that arrived.
 Several files are read as one (e.g. sweeps of one scenario set run per controller); ``--plots``
-draws the sweep's summary figures of all of them into OUT (:func:`tenseg_sim.plots.plot_sweep`).
+draws the sweep's summary figures of all of them into OUT (:func:`tenseg_sim.studies.sweep_plots.plot_sweep`).
 """
 
 import argparse
@@ -18,10 +18,10 @@ import collections
 import math
 from pathlib import Path
 
-from tenseg_sim.feasibility import INFEASIBLE
-from tenseg_sim.plots import plot_sweep
-from tenseg_sim.stats import rate
-from tenseg_sim.sweep import parse_range, read_results
+from tenseg_sim.motion.feasibility import INFEASIBLE
+from tenseg_sim.studies.stats import rate
+from tenseg_sim.studies.sweep import parse_range, read_results
+from tenseg_sim.studies.sweep_plots import plot_sweep
 
 
 def _number(value):

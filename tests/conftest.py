@@ -6,7 +6,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
 
-from tenseg_sim.scenario import Robot, Scenario  # noqa: E402
+from tenseg_sim.config.scenario import Robot, Scenario  # noqa: E402
 
 
 @pytest.fixture

@@ -5,10 +5,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import simulation
-from tenseg_sim.controller import Controller
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import ScenarioError, SolverError
-from tenseg_sim.generators import generate
 from tenseg_sim.redundancy import (
     SOLVERS,
     DaqpSolver,
@@ -22,7 +21,8 @@ from tenseg_sim.redundancy import (
 from tenseg_sim.redundancy.assembly import DEFAULT_LIMITS
 from tenseg_sim.redundancy.limits import ObstacleClearance, ObstacleDistance, SelfDistance
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
-from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.sim import simulation
+from tenseg_sim.studies.generators import generate
 
 ALL = Step((MinimumMotion(0.5), EndEffector(), Posture(1e-2, ()), JointTarget(0.1)),
            (*DEFAULT_LIMITS, ObstacleClearance()))

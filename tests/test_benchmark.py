@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
-from tenseg_sim import benchmark, body, geometry, kinematics
-from tenseg_sim.benchmark import WITNESS_CLEARANCE, WITNESS_SELF, witness_ok
+from tenseg_sim.config.scenario import Obstacle, Scenario
 from tenseg_sim.errors import UnknownNameError
-from tenseg_sim.scenario import Obstacle, Scenario
+from tenseg_sim.robot import body, geometry, kinematics
+from tenseg_sim.studies import benchmark
+from tenseg_sim.studies.benchmark import WITNESS_CLEARANCE, WITNESS_SELF, witness_ok
 
 #: Seeds generated per category (few: corridors and long chains take seconds each; corridor seed 2 is narrow).
 SEEDS = {"clutter": range(3), "blocking": range(2), "corridor": range(3), "curled": range(2), "far-goal": range(2),
@@ -35,7 +36,7 @@ def _triangle_gaps(P, Q):
 def _clearances(states, robot, centers, radii, far=0.05):
     """Smallest obstacle clearance and smallest distance between non-adjacent links over ``states`` [m].
 
-    Independent of :mod:`tenseg_sim.body`: the triangles of :func:`tenseg_sim.geometry.triangles` (triangle
+    Independent of :mod:`tenseg_sim.robot.body`: the triangles of :func:`tenseg_sim.robot.geometry.triangles` (triangle
     ``t`` belongs to link ``(t + 1) // 2``); pairs whose centroids are ``far`` plus both circumradii apart
     are skipped, so the self distance is exact below ``far``.
     """

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from tenseg_sim import body
+from tenseg_sim.robot import body
 
 
 def _edge_points(poly, per_edge=400):

@@ -6,7 +6,7 @@ import mujoco
 import pytest
 
 from tenseg_sim import cli
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.config.scenario import Scenario
 
 
 def test_model_command_writes_robot_and_scene(tmp_path):

@@ -2,8 +2,9 @@ import csv
 
 import imageio.v3 as iio
 
-from tenseg_sim import cli, compare
-from tenseg_sim.controller import Controller
+from tenseg_sim import cli
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.studies import compare
 
 
 def test_compare_command_writes_table_plot_video_and_a_run_per_controller(tmp_path, capsys):

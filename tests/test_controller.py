@@ -1,8 +1,8 @@
 import pytest
 
-from tenseg_sim.controller import Controller, available
+from tenseg_sim.config.settings import PlannerSettings
+from tenseg_sim.control.controller import Controller, available
 from tenseg_sim.errors import ScenarioError, UnknownNameError
-from tenseg_sim.settings import PlannerSettings
 
 
 def test_shipped_presets_load_and_name_their_parts():

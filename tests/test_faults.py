@@ -12,14 +12,17 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim import body, cli, estimation, model, simulation, statics
+from tenseg_sim import cli
+from tenseg_sim.config.faults import Actuation, FaultSettings, apply_springs
+from tenseg_sim.config.overrides import override_scenario
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.control import estimation
+from tenseg_sim.control.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.faults import Actuation, FaultSettings, apply_springs
-from tenseg_sim.overrides import override_scenario
-from tenseg_sim.random_scenario import random_scenario
-from tenseg_sim.scenario import Robot, Scenario
-from tenseg_sim.sweep import SweepSpec, read_results, sweep
-from tenseg_sim.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
+from tenseg_sim.robot import body, statics
+from tenseg_sim.sim import model, simulation
+from tenseg_sim.studies.random_scenario import random_scenario
+from tenseg_sim.studies.sweep import SweepSpec, read_results, sweep
 
 A, B, K, P = 0.03, 0.05, 2000.0, 20.0
 #: A short task (5 segments, 2 obstacles; 2.3 s simulated) for the closed-loop tests.

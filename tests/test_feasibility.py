@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from tenseg_sim import body, feasibility, kinematics, motion_planning
+from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.errors import PlanningError, ScenarioError
-from tenseg_sim.random_scenario import random_scenario
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
-from tenseg_sim.settings import MotionPlannerSettings
+from tenseg_sim.motion import feasibility, motion_planning
+from tenseg_sim.robot import body, kinematics
+from tenseg_sim.studies.random_scenario import random_scenario
 
 MARGIN = 0.005
 TOLERANCE = 0.005

@@ -2,7 +2,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import geometry, kinematics
+from tenseg_sim.robot import geometry, kinematics
 
 
 def test_triangle_apexes_are_joint_centres():

@@ -6,15 +6,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tenseg_sim import drivers, model, simulation, statics
-from tenseg_sim.controller import Controller
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.settings import TrackingSettings
+from tenseg_sim.control import drivers
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.governor import Governor
+from tenseg_sim.control.reference import Reference
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.governor import Governor
 from tenseg_sim.redundancy import Step, make_solver
 from tenseg_sim.redundancy.limits import JointWorkingLimit, ObstacleDistance
-from tenseg_sim.reference import Reference
-from tenseg_sim.scenario import Scenario
-from tenseg_sim.settings import TrackingSettings
+from tenseg_sim.robot import statics
+from tenseg_sim.sim import model, simulation
 
 WHIP = Path(__file__).parent / "data" / "whip-45.toml"
 

@@ -2,8 +2,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim import kinematics, model
-from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.robot import kinematics
+from tenseg_sim.sim import model
 
 
 def _finite_difference(q, b, eps=1e-6):

@@ -5,8 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim import cli, model, statics
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
+from tenseg_sim import cli
+from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.robot import statics
+from tenseg_sim.sim import model
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 SCENES = sorted(MODELS.glob("*/scene.xml"))
@@ -81,7 +83,7 @@ def _contacts(m, d):
 
 def test_links_collide_with_obstacles_and_with_non_adjacent_links_only():
     """Random poses: links are in contact exactly when two non-adjacent ones touch; an obstacle is reported."""
-    from tenseg_sim import body
+    from tenseg_sim.robot import body
 
     robot = Robot(8, 0.03, 0.05)
     m = model.compile_model(Scenario.for_robot(robot))
@@ -115,7 +117,7 @@ def test_links_collide_with_obstacles_and_with_non_adjacent_links_only():
 
 def test_mesh_geometry_matches_planar_triangles():
     """mj_geomDistance to an obstacle equals the analytic triangle clearance."""
-    from tenseg_sim import geometry
+    from tenseg_sim.robot import geometry
 
     sc = Scenario("t", Robot(5, 0.03, 0.05), (0.3, 0.3), (0.2,) * 5,
                   (Obstacle((0.3, -0.1), 0.04),))

@@ -1,9 +1,10 @@
 import mujoco
 import numpy as np
 
-from tenseg_sim import body, geometry, model
-from tenseg_sim.monitor import ContactMonitor
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.robot import body, geometry
+from tenseg_sim.sim import model
+from tenseg_sim.sim.monitor import ContactMonitor
 
 
 def _robot_and_obstacle_geoms(m):

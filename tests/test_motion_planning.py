@@ -6,13 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tenseg_sim import body, geometry, kinematics, motion_planning, simulation
-from tenseg_sim.controller import Controller
-from tenseg_sim.drivers import JointPathDriver, joint_step
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.settings import MotionPlannerSettings
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.drivers import JointPathDriver, joint_step
 from tenseg_sim.errors import PlanningError, ScenarioError
-from tenseg_sim.random_scenario import random_scenario
-from tenseg_sim.scenario import Scenario
-from tenseg_sim.settings import MotionPlannerSettings
+from tenseg_sim.motion import motion_planning
+from tenseg_sim.robot import body, geometry, kinematics
+from tenseg_sim.sim import simulation
+from tenseg_sim.studies.random_scenario import random_scenario
 
 CREEP = Path(__file__).parent / "data" / "creep-20.toml"
 
@@ -106,7 +108,7 @@ def test_the_global_strategy_runs_the_local_method_where_its_rollout_reaches_the
 
 
 def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tried():
-    # n = 3, seed 2: no collision-free motion reaches the goal (tenseg_sim.feasibility proves it
+    # n = 3, seed 2: no collision-free motion reaches the goal (tenseg_sim.motion.feasibility proves it
     # with no margin at all), so every search must fail
     sc = random_scenario(3, 12, 2)
     settings = MotionPlannerSettings(time=0.05, attempts=3, growth=2.0)

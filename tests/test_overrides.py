@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from tenseg_sim import overrides
-from tenseg_sim.controller import Controller
+from tenseg_sim.config import overrides
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.scenario import Scenario
 
 
 def test_values_are_parsed_as_toml_values_else_kept_as_strings():

@@ -7,11 +7,12 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from tenseg_sim import geometry, kinematics, planning
+from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.config.settings import PlannerSettings
 from tenseg_sim.errors import PlanningError, ScenarioError
-from tenseg_sim.grid import inflated_circles, make_grid, occupancy, workspace_radius
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
-from tenseg_sim.settings import PlannerSettings
+from tenseg_sim.path import planning
+from tenseg_sim.path.grid import inflated_circles, make_grid, occupancy, workspace_radius
+from tenseg_sim.robot import geometry, kinematics
 
 
 def dijkstra_length(sc: Scenario, s: PlannerSettings) -> float:

@@ -2,8 +2,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from tenseg_sim import geometry, plots, simulation
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.outputs import plots
+from tenseg_sim.robot import geometry
+from tenseg_sim.sim import simulation
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +51,8 @@ def _sweep_rows(seeds, ns=(3, 4, 5)):
 
 
 def test_sweep_plots_use_integer_ticks_for_n():
-    for panel in plots.SWEEP_PANELS:
-        fig = plots.sweep_figure(_sweep_rows(plots.SWEEP_BIN_EPISODES), panel)
+    for panel in sweep_plots.SWEEP_PANELS:
+        fig = sweep_plots.sweep_figure(_sweep_rows(sweep_plots.SWEEP_BIN_EPISODES), panel)
         ticks = [t for t in fig.axes[0].get_xticks() if 3 <= t <= 5]
         assert ticks == [3, 4, 5] and fig.axes[0].get_xlabel() == "segments n"
         plt.close(fig)
@@ -58,10 +60,10 @@ def test_sweep_plots_use_integer_ticks_for_n():
 
 def test_sweep_success_is_binned_with_wilson_bands_and_distinct_lines():
     rows = _sweep_rows(2, ns=range(3, 51))  # two seeds per n: points of 0, 1/2 or 1 unless binned
-    fig = plots.sweep_figure(rows, "success_rate")
+    fig = sweep_plots.sweep_figure(rows, "success_rate")
     ax = fig.axes[0]
     assert "bins" in ax.get_xlabel()
-    assert len(ax.lines[0].get_xdata()) == len(plots.sweep_bins(list(range(3, 51)), 2)) == 5
+    assert len(ax.lines[0].get_xdata()) == len(sweep_plots.sweep_bins(list(range(3, 51)), 2)) == 5
     assert len(ax.collections) == 2  # one band per controller
     daqp, pinv = ax.lines
     assert daqp.get_marker() != pinv.get_marker() and daqp.get_linestyle() != pinv.get_linestyle()

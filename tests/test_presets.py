@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from tenseg_sim import controller
-from tenseg_sim.controller import Controller
+from tenseg_sim.control import controller
+from tenseg_sim.control.controller import Controller
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,7 +20,7 @@ def test_packaged_presets_are_not_stale():
 
 def test_an_install_without_the_repository_finds_the_packaged_presets(monkeypatch, tmp_path):
     monkeypatch.delenv("TENSEG_SIM_CONTROLLERS", raising=False)
-    monkeypatch.setattr(controller, "__file__", str(tmp_path / "site-packages" / "tenseg_sim" / "controller.py"))
+    monkeypatch.setattr(controller, "__file__", str(tmp_path / "site-packages" / "tenseg_sim" / "control" / "controller.py"))
     assert controller.controller_dir() == controller.PACKAGED_PRESETS
     assert controller.available() == ["daqp", "global", "osqp", "paper", "pinv"]
     monkeypatch.undo()

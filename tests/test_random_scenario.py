@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from tenseg_sim import geometry
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.random_scenario import random_scenario
+from tenseg_sim.robot import geometry
+from tenseg_sim.studies.random_scenario import random_scenario
 
 
 @pytest.mark.parametrize("seed", range(10))

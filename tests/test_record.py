@@ -4,8 +4,9 @@ import json
 import numpy as np
 import pytest
 
-from tenseg_sim import record, simulation
-from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.outputs import record
+from tenseg_sim.sim import simulation
 
 
 @pytest.fixture(scope="module")

@@ -3,13 +3,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import kinematics, redundancy
+from tenseg_sim import redundancy
+from tenseg_sim.config.scenario import Robot
 from tenseg_sim.errors import SolverError, UnknownNameError
 from tenseg_sim.redundancy import SAFETY_TOL, Step, StepState, kkt_residuals, make_solver, max_violation
 from tenseg_sim.redundancy.limits import JointWorkingLimit, ObstacleDistance, StepBound
 from tenseg_sim.redundancy.tasks import EndEffector, MinimumMotion
-from tenseg_sim.scenario import Robot
-from tenseg_sim.segment import working_limit
+from tenseg_sim.robot import kinematics
+from tenseg_sim.robot.segment import working_limit
 
 A, B = 0.03, 0.05
 RB = np.hypot(A, B)

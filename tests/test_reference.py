@@ -6,11 +6,11 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import body, kinematics
-from tenseg_sim.generators import generate
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control.reference import Reference
 from tenseg_sim.redundancy import Step, make_solver
-from tenseg_sim.reference import Reference
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.robot import body, kinematics
+from tenseg_sim.studies.generators import generate
 
 CREEP = Path(__file__).parent / "data" / "creep-20.toml"
 

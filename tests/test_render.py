@@ -2,9 +2,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim import render, simulation
+from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.errors import RenderError
-from tenseg_sim.scenario import Scenario
+from tenseg_sim.outputs import render
+from tenseg_sim.sim import simulation
 
 
 @pytest.fixture(scope="module")

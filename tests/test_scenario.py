@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from tenseg_sim import geometry, inverse_kinematics, kinematics
+from tenseg_sim.config.scenario import Scenario, shipped
 from tenseg_sim.errors import ScenarioError, TensegSimError
-from tenseg_sim.scenario import Scenario, shipped
+from tenseg_sim.robot import geometry, inverse_kinematics, kinematics
 
 GOOD = {
     "name": "t",

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from tenseg_sim import segment
+from tenseg_sim.robot import segment
 
 
 def test_both_springs_measure_2b_when_straight():

@@ -9,12 +9,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import body, render, simulation, statics, tracking
-from tenseg_sim.controller import Controller
+from tenseg_sim.config.scenario import Obstacle, Scenario
+from tenseg_sim.control import tracking
+from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import PlanningError, ScenarioError, UnknownNameError
-from tenseg_sim.generators import generate
-from tenseg_sim.random_scenario import random_scenario
-from tenseg_sim.scenario import Obstacle, Scenario
+from tenseg_sim.outputs import render
+from tenseg_sim.robot import body, statics
+from tenseg_sim.sim import simulation
+from tenseg_sim.studies.generators import generate
+from tenseg_sim.studies.random_scenario import random_scenario
 
 SHIPPED = ("default", "narrow-gap", "free", "curl")
 

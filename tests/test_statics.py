@@ -4,9 +4,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tenseg_sim import model, segment, statics
+from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.errors import StaticsError
-from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.robot import segment, statics
+from tenseg_sim.sim import model
 
 A, B, K, P = 0.03, 0.05, 2000.0, 20.0
 LIM = segment.working_limit(A, B)

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tenseg_sim.config.scenario import Robot
 from tenseg_sim.redundancy import Step, StepState, make_solver
 from tenseg_sim.redundancy.assembly import DEFAULT_TASKS, PAPER_LIMITS
 from tenseg_sim.redundancy.osqp_solver import SETTINGS
-from tenseg_sim.scenario import Robot
 
 DATA = np.load(Path(__file__).parent / "data" / "step_reference.npz")
 TOLERANCE = {"daqp": 1e-9, "paper": 1e-9, "pinv": 1e-9, "osqp": 1e-7}

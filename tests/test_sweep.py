@@ -7,7 +7,7 @@ import pytest
 
 from tenseg_sim import cli
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.sweep import SweepSpec, comparable, failed, parse_range, read_results, sweep
+from tenseg_sim.studies.sweep import SweepSpec, comparable, failed, parse_range, read_results, sweep
 
 SMALL = SweepSpec("random", 2, (0, 1), (("segments", (5, 6)), ("controller", ("daqp", "pinv"))))
 

@@ -8,8 +8,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tenseg_sim import segment, simulation
-from tenseg_sim.scenario import Robot, Scenario
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.robot import segment
+from tenseg_sim.sim import simulation
 from tenseg_sim.testing import assert_contact_free, assert_no_snap_through, assert_reaches_goal
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
@@ -81,7 +82,7 @@ def test_a_hinge_beyond_the_tension_limit_fails_naming_it():
 
 
 def test_the_pytest_plugin_is_registered_and_parametrises_over_shipped_names(tmp_path):
-    assert "tenseg_sim.pytest_plugin" in {e.value for e in importlib.metadata.entry_points(group="pytest11")}
+    assert "tenseg_sim.testing.pytest_plugin" in {e.value for e in importlib.metadata.entry_points(group="pytest11")}
     (tmp_path / "test_names.py").write_text(
         "def test_s(tenseg_scenario):\n    assert tenseg_scenario.robot.segments > 0\n\n"
         "def test_c(tenseg_controller):\n    assert tenseg_controller.loop.rate > 0\n\n"

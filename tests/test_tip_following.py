@@ -4,10 +4,14 @@ import numpy as np
 import pytest
 from test_benchmark import _clearances, _dense
 
-from tenseg_sim import benchmark, kinematics, motion_planning, planning, simulation, tip_following
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.errors import PlanningError, ScenarioError
-from tenseg_sim.scenario import Scenario
-from tenseg_sim.settings import MotionPlannerSettings
+from tenseg_sim.motion import motion_planning, tip_following
+from tenseg_sim.path import planning
+from tenseg_sim.robot import kinematics
+from tenseg_sim.sim import simulation
+from tenseg_sim.studies import benchmark
 
 MARGIN = 0.015
 

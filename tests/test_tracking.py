@@ -4,10 +4,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim import body, model
-from tenseg_sim.scenario import Robot, Scenario
-from tenseg_sim.settings import TrackingSettings
-from tenseg_sim.tracking import Tracker
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.config.settings import TrackingSettings
+from tenseg_sim.control.tracking import Tracker
+from tenseg_sim.robot import body
+from tenseg_sim.sim import model
 
 
 def _follow(n, damping_scale, seconds=3.0):

@@ -6,11 +6,13 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from tenseg_sim import cli, geometry, kinematics, planning, visibility
+from tenseg_sim import cli
+from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
+from tenseg_sim.config.settings import PlannerSettings
 from tenseg_sim.errors import PlanningError
-from tenseg_sim.grid import Circles
-from tenseg_sim.scenario import Obstacle, Robot, Scenario
-from tenseg_sim.settings import PlannerSettings
+from tenseg_sim.path import planning, visibility
+from tenseg_sim.path.grid import Circles
+from tenseg_sim.robot import geometry, kinematics
 
 R = 1.0  # workspace radius of the random fields [m]
 NODES = 200  # reference grid nodes per axis

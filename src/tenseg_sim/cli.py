@@ -22,8 +22,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from tenseg_sim import __version__
+from tenseg_sim.config.settings import PLANNER_METHODS
 from tenseg_sim.errors import ScenarioError, TensegSimError
-from tenseg_sim.settings import PLANNER_METHODS
 
 #: What the tool does (the top of ``--help``).
 DESCRIPTION = ("Plan and run collision-free motions of tensegrity manipulators in MuJoCo: plan an end-effector path, "
@@ -90,7 +90,7 @@ def safe_write(path: Path, text: str, force: bool) -> None:
 
 def _sets(args: argparse.Namespace) -> list:
     """The fault flags, then ``--set``, as ``(key, value)`` pairs (a ``--set`` wins)."""
-    from tenseg_sim.overrides import parse_assignment
+    from tenseg_sim.config.overrides import parse_assignment
 
     return _fault_sets(args) + [parse_assignment(text) for text in args.set or ()]
 
@@ -118,7 +118,7 @@ def _tendon_failure(text: str) -> dict:
 
 
 def _scenario_for_model(args: argparse.Namespace):
-    from tenseg_sim.scenario import Robot, Scenario
+    from tenseg_sim.config.scenario import Robot, Scenario
 
     changes = {k: v for k, v in (("segments", args.segments), ("a", args.a), ("b", args.b)) if v is not None}
     if args.scenario:
@@ -131,7 +131,7 @@ def _scenario_for_model(args: argparse.Namespace):
 
 def cmd_model(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Write the robot and scene MJCF files."""
-    from tenseg_sim import model
+    from tenseg_sim.sim import model
 
     out = output_file(Path(args.out))
     sc = _scenario_for_model(args)
@@ -143,7 +143,7 @@ def cmd_model(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 def cmd_scenario_random(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Write a random valid scenario."""
-    from tenseg_sim.random_scenario import random_scenario
+    from tenseg_sim.studies.random_scenario import random_scenario
 
     out = output_file(Path(args.out))
     sc = random_scenario(args.segments, args.obstacles, args.seed)
@@ -154,8 +154,8 @@ def cmd_scenario_random(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 def cmd_scenario_check(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Validate a scenario and compile its model."""
-    from tenseg_sim import model
-    from tenseg_sim.scenario import Scenario
+    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.sim import model
 
     sc = Scenario.load(args.file)
     m = model.compile_model(sc)
@@ -168,8 +168,10 @@ def cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> None:
     import json
     from dataclasses import replace
 
-    from tenseg_sim import overrides, planning, plots
-    from tenseg_sim.scenario import Scenario
+    from tenseg_sim.config import overrides
+    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.outputs import plots
+    from tenseg_sim.path import planning
 
     out = output_folder(Path(args.out))
     sc, _ = overrides.apply(Scenario.load(args.scenario), None, _sets(args))
@@ -196,9 +198,9 @@ def _run_folder(out: Path, force: bool) -> None:
 
 def _inputs(args: argparse.Namespace, controller: str):
     """The scenario and the controller of ``run`` and ``compare``, ``--segments`` and ``--set`` applied."""
-    from tenseg_sim import overrides
-    from tenseg_sim.controller import Controller
-    from tenseg_sim.scenario import Scenario
+    from tenseg_sim.config import overrides
+    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.control.controller import Controller
 
     sc = Scenario.load(args.scenario)
     if args.segments is not None:
@@ -214,7 +216,7 @@ def _render_settings(args: argparse.Namespace, sc):
 
 
 def _video(result, out: Path, args: argparse.Namespace) -> dict:
-    from tenseg_sim.render import render_video
+    from tenseg_sim.outputs.render import render_video
 
     settings = _render_settings(args, result.scenario)
     t = time.perf_counter()
@@ -233,7 +235,8 @@ def _summary(name: str, m: dict, out: Path) -> str:
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the closed loop and write the outputs; exit 1 on a safe stop."""
-    from tenseg_sim import plots, record, render, simulation
+    from tenseg_sim.outputs import plots, record, render
+    from tenseg_sim.sim import simulation
 
     out = Path(args.out)
     _run_folder(out, args.force)
@@ -252,7 +255,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run several controllers on one scenario; print and write the table; exit 1 unless all succeed."""
-    from tenseg_sim import compare
+    from tenseg_sim.studies import compare
 
     out = Path(args.out)
     compare.check_folder(out, args.force)
@@ -271,8 +274,8 @@ def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Open MuJoCo's interactive viewer."""
     import os
 
-    from tenseg_sim import model
-    from tenseg_sim.scenario import Scenario
+    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.sim import model
 
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise TensegSimError("view needs a display (DISPLAY and WAYLAND_DISPLAY are unset); on a headless "
@@ -289,7 +292,7 @@ def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> None:
 def _sweep_spec(args: argparse.Namespace):
     from dataclasses import replace
 
-    from tenseg_sim.sweep import SweepSpec, parse_range
+    from tenseg_sim.studies.sweep import SweepSpec, parse_range
 
     spec = SweepSpec.load(args.spec) if args.spec else SweepSpec(vary=())
     vary = dict(spec.vary)
@@ -313,7 +316,7 @@ def _sweep_spec(args: argparse.Namespace):
 
 def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run a parameter sweep; flags override or replace the spec file; exit 1 if an episode raised."""
-    from tenseg_sim.sweep import failed, read_results, sweep
+    from tenseg_sim.studies.sweep import failed, read_results, sweep
 
     out = output_folder(Path(args.out))
     spec = _sweep_spec(args)
@@ -329,8 +332,8 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _shipped() -> str:
-    from tenseg_sim.controller import Controller, available
-    from tenseg_sim.scenario import shipped
+    from tenseg_sim.config.scenario import shipped
+    from tenseg_sim.control.controller import Controller, available
 
     presets = ", ".join(f"{n} ({Controller.load(n).description})" for n in available())
     return f"Shipped scenarios: {', '.join(shipped())}. Controller presets: {presets}."
@@ -353,7 +356,7 @@ def _add_run_inputs(p: argparse.ArgumentParser) -> None:
 
 def _add_faults(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("faults", "how the simulated robot differs from the controller's model: the [faults] "
-                                       "table (tenseg_sim.faults); each flag is --set faults.KEY=VALUE")
+                                       "table (tenseg_sim.config.faults); each flag is --set faults.KEY=VALUE")
     for key, (metavar, text) in FAULT_FLAGS.items():
         g.add_argument(f"--{key.replace('_', '-')}", type=float, metavar=metavar, help=text)
     g.add_argument("--tendon-failure", metavar="SEGMENT:SIDE:TIME[:MODE]",
@@ -390,7 +393,7 @@ def _add_run(sub) -> None:
 
 def _add_sweep(sub) -> None:
     w = sub.add_parser("sweep", help="sweep segments, controllers and any field; local pool or Dask")
-    w.add_argument("spec", nargs="?", help="sweep spec TOML (see tenseg_sim.sweep)")
+    w.add_argument("spec", nargs="?", help="sweep spec TOML (see tenseg_sim.studies.sweep)")
     w.add_argument("--out", required=True, help="folder for results.csv and the summary plots")
     w.add_argument("--segments", help="A:B (inclusive), one value, or a comma-separated list")
     w.add_argument("--controllers", help="comma-separated preset names, e.g. paper,osqp,pinv")

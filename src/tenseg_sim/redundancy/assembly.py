@@ -26,6 +26,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from tenseg_sim.config.validation import check_keys
 from tenseg_sim.errors import ScenarioError, UnknownNameError
 from tenseg_sim.redundancy.limits import (
     JointWorkingLimit,
@@ -45,7 +46,6 @@ from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.redundancy.tasks import EndEffector, MinimumMotion, Task, task_class
 from tenseg_sim.redundancy.tasks.base import IDENTITY, STATE_TARGET, identity_kernel, missing_target
 from tenseg_sim.redundancy.tasks.end_effector import END_EFFECTOR
-from tenseg_sim.validation import check_keys
 
 #: The paper's step: minimum motion (eq. 9), the end effector (eq. 10), the box, the disk rows (eqs. 12-14).
 DEFAULT_TASKS: tuple[Task, ...] = (MinimumMotion(), EndEffector())

@@ -7,8 +7,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tenseg_sim import kinematics
-from tenseg_sim.scenario import Robot
+from tenseg_sim.config.scenario import Robot
+from tenseg_sim.robot import kinematics
 
 
 class StepState(NamedTuple):
@@ -41,7 +41,7 @@ class StepState(NamedTuple):
     @classmethod
     def evaluate(cls, q: ArrayLike, robot: Robot, centers: ArrayLike, radii: ArrayLike, dp: ArrayLike = (0.0, 0.0),
                  q_target: ArrayLike | None = None) -> StepState:
-        """Forward kinematics and every Jacobian at ``q`` (one call of :func:`tenseg_sim.kinematics.kernel`).
+        """Forward kinematics and every Jacobian at ``q`` (one call of :func:`tenseg_sim.robot.kinematics.kernel`).
 
         Args:
             q: Joint angles, shape (n,) [rad].

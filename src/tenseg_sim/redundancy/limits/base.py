@@ -8,9 +8,9 @@ from typing import Any, ClassVar
 
 from numpy.typing import NDArray
 
+from tenseg_sim.config.validation import check_number
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.validation import check_number
 
 
 class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overrides what it needs

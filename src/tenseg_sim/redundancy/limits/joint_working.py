@@ -31,7 +31,7 @@ class JointWorkingLimit(Limit):
     closes at most that fraction of the way left to the limit (a velocity damper, as mink's
     ``ConfigurationLimit``): the joint slows down on its way to the limit instead of stopping
     there within one step, which the hinges of a long chain cannot follow
-    (:mod:`tenseg_sim.governor`).
+    (:mod:`tenseg_sim.control.governor`).
 
     Attributes:
         gain: Fraction of the way to the limit one step may close, in (0, 1]; 1 is the hard limit.

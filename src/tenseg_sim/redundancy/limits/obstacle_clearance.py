@@ -1,7 +1,7 @@
 """Exact clearance between each link and each obstacle (the exact geometry the paper's disks cover).
 
 For link ``k = 1 .. n`` and obstacle ``j`` (centre ``c_j``, radius ``r_j``), with ``p`` the point of
-the link closest to ``c_j`` (:func:`tenseg_sim.body.point_polygon`, the exact link shape),
+the link closest to ``c_j`` (:func:`tenseg_sim.robot.body.point_polygon`, the exact link shape),
 ``d = |p - c_j| - r_j`` and ``e = (p - c_j) / |p - c_j|``::
 
     sum_{s <= k} e . perp(p - p_s) dq_s >= margin - d
@@ -23,9 +23,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim import body
 from tenseg_sim.redundancy.limits.base import DistanceLimit
 from tenseg_sim.redundancy.state import StepState
+from tenseg_sim.robot import body
 
 #: Code of these rows in the compiled assembly.
 LINKS = 22

@@ -5,7 +5,7 @@ For every joint centre ``i = 2 .. n`` and the end effector, and every obstacle `
     e_ij^T J_i dq >= d0_j - d_ij,    d0_j = r_j + sqrt(a^2 + b^2) + margin
 
 with ``d_ij = |p_i - c_j|`` and ``e_ij = (p_i - c_j) / d_ij``. The disks of radius
-``sqrt(a^2 + b^2)`` about the joint centres cover the whole body (:mod:`tenseg_sim.geometry`),
+``sqrt(a^2 + b^2)`` about the joint centres cover the whole body (:mod:`tenseg_sim.robot.geometry`),
 so a clear disk means a clear body. Joint 1 cannot move and has no rows.
 
 **Correction of eq. (14).** The paper writes ``e^T J_i dq - d0_j >= 0``, which omits the current
@@ -21,7 +21,7 @@ only forbids further approach and which ``dq = 0`` satisfies.
 one step closes at most that fraction of the gap, so the approach slows down as the gap closes
 (the velocity damper of mink's collision avoidance) instead of stopping dead at the boundary
 within one step, a deceleration the hinges of a long chain cannot exert
-(:mod:`tenseg_sim.governor`). ``gain = 1`` is the paper's row. The rows of the exact link
+(:mod:`tenseg_sim.control.governor`). ``gain = 1`` is the paper's row. The rows of the exact link
 clearance and of self-distance take the same gain.
 
 **Row activation.** Inside the box, ``|e^T J_i dq| <= sum_s |e^T J_i|_s max(|lb_s|, |ub_s|)``; a

@@ -1,7 +1,7 @@
 """Distances between non-adjacent links: the body must not pass through itself.
 
 For links ``k < l`` that do not share a hinge (``l >= k + 2``), with ``p`` on link ``k`` and ``p'``
-on link ``l`` the closest pair (:func:`tenseg_sim.body.polygon_polygon`, the exact link shapes),
+on link ``l`` the closest pair (:func:`tenseg_sim.robot.body.polygon_polygon`, the exact link shapes),
 ``d = |p - p'|`` and ``e = (p - p') / d``::
 
     sum_{s = k+1}^{l} -e . perp(p' - p_s) dq_s >= margin - d
@@ -33,9 +33,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim import body
 from tenseg_sim.redundancy.limits.base import DistanceLimit
 from tenseg_sim.redundancy.state import StepState
+from tenseg_sim.robot import body
 
 #: Code of the self rows in the compiled assembly.
 SELF = 21

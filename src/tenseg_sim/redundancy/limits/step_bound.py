@@ -8,9 +8,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from tenseg_sim.config.validation import check_number
 from tenseg_sim.redundancy.limits.base import Limit
 from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.validation import check_number
 
 #: Code of a constant symmetric box in the compiled assembly.
 BOX = 11

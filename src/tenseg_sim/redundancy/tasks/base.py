@@ -9,8 +9,8 @@ from typing import Any, ClassVar
 import numba
 from numpy.typing import NDArray
 
+from tenseg_sim.config.validation import check_number
 from tenseg_sim.redundancy.state import StepState
-from tenseg_sim.validation import check_number
 
 
 class Task(abc.ABC):  # noqa: B024 - every method has a default: a task overrides what it needs

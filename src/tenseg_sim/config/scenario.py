@@ -1,0 +1,393 @@
+"""Scenario files: TOML into a frozen, validated :class:`Scenario`.
+
+A scenario is the robot, its start pose, the goal and the obstacles::
+
+    name = "narrow-gap"
+    [robot]
+    segments = 10          # n >= 1
+    a = 0.03               # triangle half base width [m]
+    b = 0.05               # triangle height [m]
+    stiffness = 2000.0     # [N/m], optional
+    preload = 20.0         # [N], optional
+    damping = 0.05         # hinge damping [N m s/rad], optional
+    damping_ratio = 0.0    # > 0: fraction of critical for the heaviest hinge instead, optional
+    [start]
+    q = [0.0, ...]         # [rad], length n, optional (default straight)
+    [goal]
+    position = [0.6, 0.2]  # [m]
+    [[obstacles]]
+    center = [0.4, 0.1]    # [m]
+    radius = 0.04          # [m]
+    [faults]               # optional: how the simulated robot differs from the model (tenseg_sim.config.faults)
+    sensor_noise = 0.002   # [rad]
+
+Unknown keys are errors. Every check raises :class:`ScenarioError` naming the
+key and the allowed values.
+"""
+
+from __future__ import annotations
+
+import functools
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tenseg_sim.config.faults import FaultSettings
+from tenseg_sim.config.settings import PlannerSettings, RenderSettings
+from tenseg_sim.config.validation import check_keys, check_number
+from tenseg_sim.errors import ScenarioError, StaticsError
+from tenseg_sim.robot import body, geometry, inverse_kinematics, kinematics, segment, statics
+
+#: Default spring stiffness [N/m].
+DEFAULT_STIFFNESS = 2000.0
+#: Default spring tension at rest [N].
+DEFAULT_PRELOAD = 20.0
+#: Default viscous damping of each hinge [N m s/rad]: a physical property of the joint, the same
+#: for every hinge whatever follows it. Real tensegrity hinges are lightly damped: this is 0.6 of
+#: critical for the heaviest hinge of a 3-segment chain, 0.08 at n = 10 and 0.007 at n = 50.
+DEFAULT_DAMPING = 0.05
+#: Fraction of the reach beyond which the end-effector planner's grid has no nodes (the chain
+#: straightens there); the goal and the start end effector extend it (:mod:`tenseg_sim.path.grid`).
+REACH_MARGIN = 0.02
+#: A goal farther than this from every pose within the working limit is out of reach [m].
+GOAL_REACH_TOL = 1e-4
+#: Clearance from obstacles and between links that some configuration on the goal must have [m].
+GOAL_CLEARANCE = 1e-4
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
+def _number(table: dict, key: str, prefix: str, *, positive: bool = True) -> float:
+    return check_number(table[key], f"{prefix}{key}", minimum=0.0 if positive else None)
+
+
+def _vector(table: dict, key: str, prefix: str, length: int) -> tuple[float, ...]:
+    value = table[key]
+    name = f"{prefix}{key}"
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise ScenarioError(name, f"must be a list of {length} numbers, got {value!r}")
+    return tuple(check_number(v, f"{name}[{i}]") for i, v in enumerate(value))
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The manipulator: n identical dual-triangle segments.
+
+    Attributes:
+        segments: Number of segments ``n`` (>= 1).
+        a: Triangle half base width [m].
+        b: Triangle height [m]; joint centres are ``2b`` apart.
+        stiffness: Spring stiffness ``k`` [N/m].
+        preload: Spring tension at ``q = 0`` [N].
+        damping: Viscous damping of every hinge [N m s/rad] (used unless ``damping_ratio`` is set).
+        damping_ratio: If > 0, every hinge gets this fraction of the critical damping of the
+            heaviest hinge in the straight pose instead (``2 sqrt(K_0 I_max)``, for sweeps from
+            lightly damped to overdamped); 0 uses ``damping``.
+    """
+
+    segments: int
+    a: float
+    b: float
+    stiffness: float = DEFAULT_STIFFNESS
+    preload: float = DEFAULT_PRELOAD
+    damping: float = DEFAULT_DAMPING
+    damping_ratio: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.segments, bool) or not isinstance(self.segments, int) or self.segments < 1:
+            raise ScenarioError("robot.segments", f"must be an integer >= 1, got {self.segments!r}")
+        for key in ("a", "b", "stiffness", "preload", "damping"):
+            _number({key: getattr(self, key)}, key, "robot.")
+        check_number(self.damping_ratio, "robot.damping_ratio", strict=False, minimum=0.0)
+        try:
+            statics.inverse([0.0, self.working_limit, -self.working_limit], self.a, self.b,
+                            self.stiffness, self.preload)
+        except StaticsError as exc:
+            raise ScenarioError("robot.stiffness", f"{exc}; raise stiffness or lower preload") from None
+
+    @functools.cached_property
+    def reach(self) -> float:
+        """Length of the straight chain from base to end effector [m]."""
+        return kinematics.reach(self.segments, self.b)
+
+    @functools.cached_property
+    def working_limit(self) -> float:
+        """Joint range used by statics and control, ``|q| <=`` this [rad]."""
+        return segment.working_limit(self.a, self.b)
+
+    @functools.cached_property
+    def body_radius(self) -> float:
+        """Radius of the disk about each joint centre covering the body [m]."""
+        return geometry.body_radius(self.a, self.b)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A cylinder with axis z.
+
+    Attributes:
+        center: Axis position ``(x, y)`` [m].
+        radius: Radius [m] (> 0).
+    """
+
+    center: tuple[float, float]
+    radius: float
+
+    def __post_init__(self) -> None:
+        _vector({"center": list(self.center)}, "center", "obstacles.", 2)
+        _number({"radius": self.radius}, "radius", "obstacles.")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated task: robot, start pose, goal and obstacles.
+
+    Attributes:
+        name: Short identifier.
+        robot: The manipulator.
+        goal: Desired end-effector position ``(x, y)`` [m].
+        start: Initial joint angles, length n [rad] (default: all zero).
+        obstacles: Cylinders, possibly none.
+        planner: The ``[planner]`` table.
+        render: The ``[render]`` table.
+        faults: The ``[faults]`` table: how the simulated robot differs from the controller's model
+            (:mod:`tenseg_sim.config.faults`; none by default).
+        source: File the scenario was read from, if any.
+    """
+
+    name: str
+    robot: Robot
+    goal: tuple[float, float]
+    start: tuple[float, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    planner: PlannerSettings = PlannerSettings()
+    render: RenderSettings = RenderSettings()
+    faults: FaultSettings = FaultSettings()
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.start:
+            object.__setattr__(self, "start", (0.0,) * self.robot.segments)
+        self._validate()
+
+    # -- construction -----------------------------------------------------
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        """Read a scenario file, or a shipped scenario by name (``default``).
+
+        Args:
+            path: A TOML file, or the name of a file in the shipped folder.
+
+        Raises:
+            ScenarioError: The file is missing, malformed or invalid.
+        """
+        p = Path(path)
+        if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
+            p = SCENARIO_DIR / f"{path}.toml"
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
+        return cls.from_dict(data, source=str(p))
+
+    @classmethod
+    def for_robot(cls, robot: Robot, name: str | None = None) -> Scenario:
+        """A scenario for ``robot`` alone: straight start, no obstacles, a reachable goal.
+
+        The goal is the end effector of a uniform curl turning by a total of
+        at most 90 deg, at most half the working limit per joint (used to write
+        bare models, e.g. ``tenseg-sim model --segments N``).
+        """
+        curl = np.full(robot.segments, min(0.5 * robot.working_limit, 0.5 * np.pi / robot.segments))
+        goal = kinematics.forward(curl, robot.b)[1]
+        return cls(name or f"tenseg_{robot.segments}", robot, (float(goal[0]), float(goal[1])))
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str | None = None) -> Scenario:
+        """Build a scenario from parsed TOML.
+
+        Raises:
+            ScenarioError: Unknown, missing or invalid fields.
+        """
+        try:
+            return cls._from_dict(data, source)
+        except ScenarioError as exc:
+            if exc.source is None and source is not None:
+                raise ScenarioError(exc.key, str(exc).split(": ", 1)[1], source) from None
+            raise
+
+    @classmethod
+    def _from_dict(cls, data: dict, source: str | None) -> Scenario:
+        check_keys(data, {"name", "robot", "start", "goal", "obstacles", *TABLES},
+                    {"robot", "goal"}, "")
+        name = data.get("name", Path(source).stem if source else "scenario")
+        if not isinstance(name, str) or not name:
+            raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
+        rt = check_keys(data["robot"], {f.name for f in fields(Robot)}, {"segments", "a", "b"}, "robot")
+        robot = Robot(**rt)
+        st = check_keys(data.get("start", {}), {"q"}, set(), "start")
+        start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
+        gt = check_keys(data["goal"], {"position"}, {"position"}, "goal")
+        goal = _vector(gt, "position", "goal.", 2)
+        obstacles_raw = data.get("obstacles", [])
+        if not isinstance(obstacles_raw, list):
+            raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
+        obstacles = []
+        for i, ot in enumerate(obstacles_raw):
+            key = f"obstacles[{i}]"
+            check_keys(ot, {"center", "radius"}, {"center", "radius"}, key)
+            obstacles.append(Obstacle(_vector(ot, "center", f"{key}.", 2), _number(ot, "radius", f"{key}.")))
+        tables = {key: TABLES[key].from_dict(data[key]) for key in TABLES if key in data}
+        return cls(name, robot, goal, start, tuple(obstacles), source=source, **tables)
+
+    # -- validation -------------------------------------------------------
+    def _validate(self) -> None:
+        r = self.robot
+        if len(self.start) != r.segments:
+            raise ScenarioError("start.q", f"must have length robot.segments = {r.segments}, got {len(self.start)}")
+        q = np.asarray(self.start, dtype=float)
+        lim = r.working_limit
+        if not np.all(np.isfinite(q)) or np.any(np.abs(q) > lim):
+            raise ScenarioError("start.q",
+                                f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
+        goal = np.asarray(self.goal, dtype=float)
+        if not np.isfinite(goal).all() or np.linalg.norm(goal) > r.reach:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is beyond the reach: |goal| must be <= 2*b*n = {r.reach:.4f} m")
+        if np.linalg.norm(goal) <= r.b:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
+        self._validate_self(q)
+        self._validate_obstacles(goal, q)
+        self._validate_goal(goal, q)
+        self.faults.check(r)
+
+    def _validate_goal(self, goal: np.ndarray, q: np.ndarray) -> None:
+        """Refuse a goal that no clear configuration within the working limit reaches.
+
+        The closest reachable pose settles most goals at once; otherwise the clearance-penalised
+        inverse kinematics of :mod:`tenseg_sim.robot.inverse_kinematics` looks for one clear configuration.
+        """
+        r = self.robot
+        lim = r.working_limit
+        gap, q_reach = kinematics.closest_reachable(goal, r.segments, r.b, lim)
+        if gap > GOAL_REACH_TOL:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is out of reach: no pose with every joint in [-{lim:.4f}, "
+                                f"{lim:.4f}] rad (the working limit) puts the end effector there; the closest "
+                                f"reachable point is {gap:.4f} m away")
+        if min(body.configuration_clearance(q_reach, r.a, r.b, self.centers, self.radii)) > 0:
+            return
+        found, tried = inverse_kinematics.clear_configurations(goal, r.segments, r.a, r.b, lim, self.centers,
+                                                               self.radii, GOAL_CLEARANCE, 1, [q_reach, q])
+        if found:
+            return
+        raise ScenarioError("goal.position",
+                            f"{list(self.goal)} cannot be reached clear: every configuration found within the "
+                            f"working limit that reaches it ({len(tried)} tried) touches "
+                            f"{inverse_kinematics.blocker(tried)}; move the goal or the obstacle")
+
+    def _validate_self(self, q: np.ndarray) -> None:
+        r = self.robot
+        gaps = body.self_gaps(q, r.a, r.b)
+        if np.isfinite(gaps).any() and gaps.min() <= 0:
+            k, ll = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+            raise ScenarioError("start.q", f"start pose overlaps itself: link_{min(k, ll)} and link_{max(k, ll)} "
+                                           "touch (non-adjacent links must be apart)")
+
+    def _validate_obstacles(self, goal: np.ndarray, q: np.ndarray) -> None:
+        r = self.robot
+        base_joint = np.array([r.b, 0.0])
+        for i, ob in enumerate(self.obstacles):
+            c = np.asarray(ob.center)
+            need = ob.radius + r.body_radius
+            if np.linalg.norm(c - base_joint) <= need:
+                raise ScenarioError(f"obstacles[{i}]",
+                                    f"is over the base: its centre must be > radius + sqrt(a^2+b^2) = {need:.4f} m "
+                                    f"from joint 1 at ({r.b:g}, 0), which cannot move")
+            if np.linalg.norm(goal - c) <= ob.radius:
+                raise ScenarioError("goal.position",
+                                    f"{list(self.goal)} is inside obstacles[{i}]: it must be > radius = "
+                                    f"{ob.radius:.4f} m from {list(ob.center)}")
+        if self.obstacles:
+            clear = geometry.body_clearance(q, r.a, r.b, self.centers, self.radii)
+            j = int(np.argmin(clear))
+            if clear[j] <= 0:
+                raise ScenarioError("start.q",
+                                    f"start pose touches obstacles[{j}] (clearance {clear[j]:.4g} m, must be > 0)")
+
+    # -- views ------------------------------------------------------------
+    @functools.cached_property
+    def centers(self) -> np.ndarray:
+        """Obstacle centres, shape (m, 2) [m] (computed once: do not modify)."""
+        return np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 2)
+
+    @functools.cached_property
+    def radii(self) -> np.ndarray:
+        """Obstacle radii, shape (m,) [m] (computed once: do not modify)."""
+        return np.array([o.radius for o in self.obstacles], dtype=float)
+
+    def with_robot(self, **changes: Any) -> Scenario:
+        """Copy with robot fields changed.
+
+        When the number of segments changes, the start pose keeps its shape:
+        the absolute link angle ``theta(s)`` along the normalised arc length
+        ``s`` is resampled at the new joints (a uniform curl stays a curl of
+        the same total angle), clipped to the working limit.
+
+        Raises:
+            ScenarioError: The changed scenario is invalid (e.g. the goal is
+                out of the new reach, or the new body touches an obstacle).
+        """
+        robot = replace(self.robot, **changes)
+        start = self.start
+        if robot.segments != self.robot.segments:
+            theta = np.concatenate(([0.0], np.cumsum(self.start)))
+            s_old = np.linspace(0.0, 1.0, self.robot.segments + 1)
+            resampled = np.interp(np.linspace(0.0, 1.0, robot.segments + 1), s_old, theta)
+            start = tuple(np.clip(np.diff(resampled), -robot.working_limit, robot.working_limit).tolist())
+        return replace(self, robot=robot, start=start)
+
+    def to_toml(self) -> str:
+        """Serialise to the TOML file format (optional tables included)."""
+        r = self.robot
+        lines = [f"name = {_toml(self.name)}", "", "[robot]", f"segments = {r.segments}",
+                 f"a = {r.a!r}", f"b = {r.b!r}", f"stiffness = {r.stiffness!r}", f"preload = {r.preload!r}",
+                 f"damping = {r.damping!r}", f"damping_ratio = {r.damping_ratio!r}", "", "[start]",
+                 f"q = {_toml(list(self.start))}", "", "[goal]",
+                 f"position = {_toml(list(self.goal))}"]
+        for ob in self.obstacles:
+            lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]
+        for key in TABLES:
+            table = getattr(self, key)
+            changed = {f.name: getattr(table, f.name) for f in fields(table)
+                       if getattr(table, f.name) != f.default}
+            if changed:
+                lines += ["", f"[{key}]"] + [f"{k} = {_toml(v)}" for k, v in changed.items()]
+        return "\n".join(lines) + "\n"
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if is_dataclass(value):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in asdict(value).items()) + "}"
+    return repr(float(value)) if isinstance(value, float) else repr(value)
+
+
+def shipped() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+#: Optional tables: key in the file -> settings class (also the Scenario field).
+TABLES: dict[str, Any] = {"planner": PlannerSettings, "render": RenderSettings, "faults": FaultSettings}

@@ -1,0 +1,6 @@
+"""The controller: a preset, its kinematic reference, the drivers it follows and the joint tracker.
+
+Main types: :class:`~.controller.Controller` (a preset), :class:`~.reference.Reference`,
+:class:`~.drivers.Driver` and its subclasses, :class:`~.governor.Governor`, :class:`~.tracking.Tracker`,
+:class:`~.estimation.Estimator`; :func:`.diagnosis.diagnose` says what held a stopped run back.
+"""

@@ -1,0 +1,213 @@
+"""Controller presets: named TOML files that fix planner, step solver and loop.
+
+A preset (``controllers/<name>.toml``)::
+
+    name = "paper"
+    description = "DP path + the paper's active-set method"
+    solver = "paper"             # a registered solver: paper | osqp | daqp | pinv
+    [planner]                    # PlannerSettings fields (method, grid, margin, ...)
+    method = "exact"
+    grid = [201, 201]
+    [tasks.end_effector]         # tasks and limits of the step (tenseg_sim.redundancy.Step)
+    relax_weight = 1e6
+    [limits.obstacle_distance]
+    margin = 0.01
+    [loop]                       # LoopSettings fields (rate, speed, lookahead, ...)
+    rate = 100.0
+    [tracking]                   # TrackingSettings fields (bandwidth, min_tension, max_tension)
+    bandwidth = 12.0
+
+Without ``[tasks]`` and ``[limits]`` tables the step is the paper's (see
+:meth:`tenseg_sim.redundancy.Step.from_tables`).
+
+``--controller NAME|FILE`` takes a shipped name or a path. Shipped presets
+are looked up in ``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's
+``controllers/`` folder (a source checkout), else in the copy inside the
+package (``tenseg_sim/control/presets/``, made by ``make presets``; an installed wheel).
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from tenseg_sim.config.settings import (
+    LoopSettings,
+    MotionPlannerSettings,
+    PlannerSettings,
+    StrategySettings,
+    TrackingSettings,
+    table_from_dict,
+)
+from tenseg_sim.config.validation import check_keys
+from tenseg_sim.errors import ScenarioError, UnknownNameError
+from tenseg_sim.redundancy import SOLVERS, Step
+from tenseg_sim.redundancy.limits.base import DistanceLimit, Limit
+
+#: Tables of plain settings, by key.
+TABLES = {"planner": PlannerSettings, "loop": LoopSettings, "tracking": TrackingSettings,
+          "strategy": StrategySettings, "motion": MotionPlannerSettings}
+
+
+#: The presets inside the package: a copy of the repository's ``controllers/`` (``make presets``).
+PACKAGED_PRESETS = Path(__file__).resolve().parent / "presets"
+
+
+def controller_dir() -> Path:
+    """Folder of the shipped presets: ``$TENSEG_SIM_CONTROLLERS``, the repository's ``controllers/``, or the copy."""
+    env = os.environ.get("TENSEG_SIM_CONTROLLERS")
+    if env:
+        return Path(env)
+    repository = Path(__file__).resolve().parents[3] / "controllers"
+    return repository if repository.is_dir() else PACKAGED_PRESETS
+
+
+def available() -> list[str]:
+    """Names of the shipped presets."""
+    return sorted(p.stem for p in controller_dir().glob("*.toml"))
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller preset.
+
+    Attributes:
+        name: Preset name (recorded with every run).
+        solver: Redundancy solver name.
+        planner: Planner settings (a scenario's ``[planner]`` table overrides
+            the fields it sets).
+        step: Tasks and limits of the step QP.
+        loop: Control-loop settings.
+        tracking: Joint-level tracker settings.
+        strategy: Which strategy drives the reference (``local``: the paper's method; ``global``).
+        motion: The joint-space planner of the global strategy.
+        description: One line for humans.
+        source: File it was read from.
+    """
+
+    name: str
+    solver: str = "daqp"
+    planner: PlannerSettings = PlannerSettings()
+    step: Step = Step()
+    loop: LoopSettings = LoopSettings()
+    tracking: TrackingSettings = TrackingSettings()
+    strategy: StrategySettings = StrategySettings()
+    motion: MotionPlannerSettings = MotionPlannerSettings()
+    description: str = ""
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ScenarioError("solver", f"unknown {self.solver!r}; allowed: {', '.join(sorted(SOLVERS))}",
+                                self.source)
+
+    @classmethod
+    def load(cls, name_or_path: str | Path) -> Controller:
+        """Read a preset by shipped name or path.
+
+        Raises:
+            UnknownNameError: Not a file and not a shipped name (lists them).
+            ScenarioError: Malformed or invalid preset.
+        """
+        path = Path(name_or_path)
+        if not path.is_file():
+            shipped = controller_dir() / f"{name_or_path}.toml"
+            if not shipped.is_file():
+                raise UnknownNameError("controller", str(name_or_path), available())
+            path = shipped
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError("toml", f"malformed TOML: {exc}", str(path)) from None
+        try:
+            return cls.from_dict(data, str(path))
+        except ScenarioError as exc:
+            raise ScenarioError(exc.key, str(exc).split(": ", 1)[1], str(path)) from None
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Controller:
+        """Build a preset from parsed TOML (unknown keys are errors)."""
+        check_keys(data, {f.name for f in fields(cls)} - {"source", "step"} | {"tasks", "limits"}, set(), "")
+        values = {k: (table_from_dict(TABLES[k], v, k) if k in TABLES else v) for k, v in data.items()
+                  if k not in ("tasks", "limits")}
+        values["step"] = Step.from_tables(data.get("tasks"), data.get("limits"))
+        values.setdefault("name", Path(source).stem if source else "controller")
+        return cls(**values, source=source)
+
+    def override(self, key: str, value: Any) -> Controller:
+        """A copy with one dotted field changed, validated as in a preset file.
+
+        ``planner.*``, ``loop.*``, ``tracking.*``, ``strategy.*`` and ``motion.*`` set a settings field;
+        ``tasks.<name>.<key>`` and ``limits.<name>.<key>`` set a parameter of a task or limit (adding
+        it if the step has none); ``solver`` picks the solver.
+
+        Raises:
+            ScenarioError: Unknown table, field, task or limit, or a bad value.
+        """
+        head, _, rest = key.partition(".")
+        if head == "solver" and not rest:
+            return replace(self, solver=value)
+        if head in TABLES and rest:
+            table = {f.name: getattr(getattr(self, head), f.name) for f in fields(TABLES[head])}
+            check_keys({rest: value}, set(table), set(), head)
+            return replace(self, **{head: table_from_dict(TABLES[head], {**table, rest: value}, head)})
+        name, _, param = rest.partition(".")
+        if head in ("tasks", "limits") and name and param:
+            tables = self.step.to_dict()
+            tables[head] = {**tables[head], name: {**tables[head].get(name, {}), param: value}}
+            return replace(self, step=Step.from_dict(tables))
+        raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, strategy.*, motion.*, "
+                                 "tasks.<name>.* or "
+                                 "limits.<name>.*")
+
+    def with_margin(self, extra: float) -> Controller:
+        """A copy keeping ``extra`` [m] more clearance: every limit's margin, the planner's and the motion planner's.
+
+        Used for the clearance that sensor noise, bias and delay cost
+        (:func:`tenseg_sim.control.estimation.uncertainty_margin`).
+        """
+        if extra == 0.0:
+            return self
+        limits = tuple(replace(lim, margin=lim.margin + extra) if hasattr(lim, "margin") else lim
+                       for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits),
+                       planner=replace(self.planner, margin=self.planner.margin + extra),
+                       motion=replace(self.motion, margin=self.motion.margin + extra))
+
+    def slowed(self, factor: float) -> Controller:
+        """A copy whose reference moves ``factor`` (<= 1) times as fast: ``loop.speed``, the step bound, the push-outs.
+
+        The push-outs are the distance limits' ``recovery`` (per step, a speed too). Used with a
+        derated tracking bandwidth (:func:`tenseg_sim.control.tracking.derated_bandwidth`), so that the
+        tracking lag, which grows as speed over bandwidth, stays what it was; and for long chains
+        (:func:`tenseg_sim.sim.simulation.held_back`).
+        """
+        if factor >= 1.0:
+            return self
+        limits = tuple(_slowed(lim, factor) for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits),
+                       loop=replace(self.loop, speed=self.loop.speed * factor))
+
+    def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
+        """The preset's planner with the fields a scenario set explicitly."""
+        default = PlannerSettings()
+        changed = {f.name: getattr(scenario_planner, f.name) for f in fields(default)
+                   if getattr(scenario_planner, f.name) != getattr(default, f.name)}
+        return replace(self.planner, **changed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The preset as plain data (recorded in ``metrics.json``)."""
+        return {"name": self.name, "solver": self.solver, "description": self.description,
+                **{k: asdict(getattr(self, k)) for k in TABLES}, **self.step.to_dict()}
+
+
+def _slowed(limit: Limit, factor: float) -> Limit:
+    """``limit`` with its per-step speeds (the step bound, a push-out ``recovery``) scaled by ``factor``."""
+    if limit.name == "step_bound":
+        return replace(limit, dq_max=limit.dq_max * factor, point_step=limit.point_step * factor)
+    if isinstance(limit, DistanceLimit):
+        return replace(limit, recovery=limit.recovery * factor)
+    return limit

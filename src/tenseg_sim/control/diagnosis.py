@@ -1,0 +1,76 @@
+"""Why a run stopped short of the goal, in terms a user can act on.
+
+:func:`diagnose` reads the reference's last step and the run's counts: which hinges sat at their
+working limit, which obstacles (and which pairs of links) held the reference back through active
+rows, what share of the steps were relaxed (the end effector could not follow its path), and what
+the global planner tried and for how long.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tenseg_sim.control.reference import Reference, StepReport
+
+#: A hinge this close to its working limit counts as at the limit [rad].
+AT_LIMIT = 1e-3
+
+
+def _active(report: StepReport | None, n: int, m: int) -> dict[str, list[str]]:
+    """What the active rows of the last step stand for, by limit: obstacles with the parts they hold."""
+    held: dict[str, dict[str, list[str]]] = {}
+    if report is None:
+        return {}
+    for slot in report.active:
+        limit, key = report.problem.row(int(slot))
+        if limit == "obstacle_distance":
+            point = key // m + 2
+            what, part = f"obstacles[{key % m}]", "end effector" if point > n else f"joint centre {point}"
+        elif limit == "obstacle_clearance":
+            what, part = f"obstacles[{key % m}]", f"link_{key // m + 1}"
+        elif limit == "self_distance":
+            what, part = f"link_{key // (n + 1)}", f"link_{key % (n + 1)}"
+        else:
+            what, part = f"row {key}", ""
+        held.setdefault(limit, {}).setdefault(what, []).append(part)
+    return {limit: [f"{what} ({', '.join(parts)})" if parts[0] else what for what, parts in items.items()]
+            for limit, items in held.items()}
+
+
+def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str, int],
+             strategy: dict) -> tuple[dict, str]:
+    """A stopped run's diagnosis.
+
+    Args:
+        reference: The reference where it stopped.
+        report: Its last step (``None`` if it never took one).
+        statuses: Solver statuses of every step, counted.
+        strategy: The strategy's record (rollout, plans).
+
+    Returns:
+        ``(diagnosis, summary)``: the ``metrics.json`` document and one line for the reason.
+    """
+    sc = reference.scenario
+    n, m, lim = sc.robot.segments, len(sc.obstacles), sc.robot.working_limit
+    at_limit = [f"hinge_{s + 1}" for s in np.flatnonzero(np.abs(reference.q) >= lim - AT_LIMIT)]
+    active = _active(report, n, m)
+    steps = sum(statuses.values())
+    relaxed = (statuses.get("relaxed", 0) + statuses.get("held", 0)) / steps if steps else 0.0
+    plans = strategy.get("plans", [])
+    doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed,
+           "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans))}
+    parts = []
+    blockers = active.get("obstacle_distance", []) + active.get("obstacle_clearance", [])
+    if blockers:
+        parts.append(f"held back by {', '.join(blockers[:4])}")
+    if active.get("self_distance"):
+        parts.append(f"by its own links ({', '.join(active['self_distance'][:3])})")
+    if at_limit:
+        parts.append(f"{', '.join(at_limit[:6])} at the working limit")
+    if steps:
+        parts.append(f"{relaxed:.0%} of the steps could not follow the path (relaxed)")
+    if "rollout" in strategy:
+        parts.append(f"the local method's rollout {strategy['rollout']['outcome']}")
+    if plans:
+        parts.append(f"{len(plans)} joint-space plan(s) in {doc['planning_time']:.2f} s")
+    return doc, "; ".join(parts)

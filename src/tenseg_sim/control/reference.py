@@ -1,0 +1,247 @@
+"""The kinematic reference: the paper's method, stepped at the reference pose and checked exactly.
+
+The paper's controller is kinematic: each step solves the QP of Section 4 at the current
+configuration and moves the configuration by ``dq``. :class:`Reference` does exactly that
+for a configuration of its own, the *reference* ``q_ref``, which the joint-level tracker
+(:mod:`tenseg_sim.control.tracking`) makes the physical body follow. Solving at the reference rather
+than at the measured pose keeps the method's guarantee honest: the rows constrain the motion
+of the configuration they are written for, not a command to a body that lags it.
+
+**Smooth enough to track.** A step whose exact motion moves some body point by more than
+``point_step`` (:func:`tenseg_sim.robot.body.displacements`) is scaled down until none does: the
+QP can jump (a row becoming active, a push-out), the body cannot.
+
+**Exact check of every step.** The rows are linearised; the distances they bound are not
+linear. After each solve two sets of exact distances at ``q_ref + dq`` are compared with
+their floors:
+
+* the method's own rows, the exact values of every limit that linearises a distance
+  (:meth:`~tenseg_sim.redundancy.limits.Limit.gaps`; for the disks ``d_ij - d0_j``): a row clear
+  at ``q_ref`` must stay clear (``gap >= 0``), a row already violated must not get worse
+  (``gap >= gap(q_ref)``);
+* the body itself, the clearance of every link to every obstacle
+  (:func:`tenseg_sim.robot.body.obstacle_gaps`, the exact triangles): at least the margin, or,
+  where it is below the margin at ``q_ref``, no less than there. The disks cover the body,
+  but a disk already violated holds only its centre's distance, and a link can turn about
+  its joint towards the obstacle; this floor is what closes that gap.
+
+A row short of its floor by ``delta`` is tightened by ``1.5 delta`` and the step solved again
+(at most :data:`CORRECTIONS` times); if that does not succeed, or the body is short of its
+floor, the step is shortened, ``alpha dq`` with ``alpha`` halved down to ``2**-10``, and
+otherwise not taken. So no reference pose ever has a distance below its floor, in exact
+arithmetic of the distances: the reference cannot creep into an obstacle, and it never
+touches one (a start pose that touches is refused by :class:`~tenseg_sim.config.scenario.Scenario`).
+The ``pinv`` baseline, which has no safety rows, gets neither check.
+
+**Accelerations the hinges can follow.** With a :class:`~tenseg_sim.control.governor.Governor` the increment
+changes from one step to the next by no more than the springs can exert back; the governed step is
+clipped to the step's box and passes the same exact check, or is brought nearer the solver's until
+it does; failing that, the step is *forced*: the solver's step or the governed one shortened (down
+to no step), whichever passes the check with the least torque demand. Holding still stays a stop at
+once: the tracking gate's argument needs a reference that stands (a governed deceleration let the
+body of a 20-segment chain, lagging a push-out at the start, drift 2.7 mm further into an obstacle's
+margin and touch it: dense seed 721).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control.governor import Governor
+from tenseg_sim.errors import SolverError
+from tenseg_sim.redundancy import QP, Solver, Step, StepState
+from tenseg_sim.robot import body
+
+#: Re-solves with tightened rows before the step is shortened instead.
+CORRECTIONS = 4
+#: Halvings of the step length tried before the step is dropped.
+HALVINGS = 10
+#: Governed shares tried between the governor's and the solver's step (each halving the distance to 1).
+RELEASES = 4
+#: Fractions of the governed step tried when no share passes the checks (0: no step, always admissible).
+SHORTENINGS = (0.5, 0.25, 0.0)
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """What one reference step did.
+
+    Attributes:
+        dq: The increment taken, shape (n,) [rad].
+        status: The solver's status of the first solve (see :class:`~tenseg_sim.redundancy.StepResult`).
+        ee_error: ``|J_e dq - dp|`` of the increment taken [m].
+        corrections: Re-solves with tightened rows the exact check needed.
+        scale: Fraction of the paced solver's step taken (1 unless scaled to ``point_step`` or shortened).
+        problem: The QP of the first solve.
+        active: Slots of its active rows.
+        governed: The governor's share of the change of the increment (1 without a governor or
+            where it does not bind).
+        forced: Whether the step taken changed the increment by more than the governor's bound
+            (no gentler step passed the checks).
+    """
+
+    dq: NDArray
+    status: str
+    ee_error: float
+    corrections: int
+    scale: float
+    problem: QP
+    active: NDArray
+    governed: float = 1.0
+    forced: bool = False
+
+
+class Reference:
+    """The reference configuration and its last increment, advanced one QP step at a time.
+
+    Args:
+        scenario: Robot, start pose (the first reference) and obstacles.
+        step: The tasks and limits of the step.
+        solver: The redundancy solver.
+        governor: Bounds the change of the increment from step to step (default none).
+    """
+
+    def __init__(self, scenario: Scenario, step: Step, solver: Solver, governor: Governor | None = None) -> None:
+        self.scenario, self.step, self.solver, self.governor = scenario, step, solver, governor
+        self.dq = np.zeros(scenario.robot.segments)
+        self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
+        self._checked = [(k, limit) for k, limit in enumerate(step.limits)
+                         if solver.safe and limit.gaps(self.current) is not None]
+
+    @property
+    def q(self) -> NDArray:
+        """The reference configuration [rad]."""
+        return self.current.q
+
+    def state(self, q: NDArray) -> StepState:
+        """The :class:`~tenseg_sim.redundancy.StepState` of ``q`` in this scene (no targets)."""
+        sc = self.scenario
+        return StepState.evaluate(q, sc.robot, sc.centers, sc.radii)
+
+    def gaps(self, q: NDArray) -> list[NDArray]:
+        """Exact values of the checked limits at ``q``, by key (one array per limit) [m]."""
+        state = self.state(q)
+        return [limit.gaps(state) for _, limit in self._checked]
+
+    def clearances(self, q: NDArray) -> NDArray:
+        """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m].
+
+        Pairs farther than twice the margin get a lower bound of their clearance instead (all the
+        body floors need of them, which are at most the margin).
+        """
+        r, sc = self.scenario.robot, self.scenario
+        return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii,
+                                  2.0 * self.step.margin)
+
+    def advance(self, dp: NDArray, q_target: NDArray | None = None, pace: float = 1.0) -> StepReport:
+        """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
+
+        Args:
+            dp: Desired end-effector displacement [m].
+            q_target: Joint target of a joint-space task [rad], if the step has one.
+            pace: Fraction of the solver's step taken, in (0, 1]: the whole step slowed, push-outs
+                and self-motion included, not only ``dp`` (given at full speed).
+
+        Raises:
+            SolverError: The solver found no admissible step.
+        """
+        state = self.current._replace(dp=np.asarray(dp, dtype=float), q_target=q_target)
+        first = self.solver.solve(self.step.build(state))
+        problem = first.problem
+        dq, corrections = self._governed(pace * first.dq), 0
+        checked = bool(self._checked or (self.solver.safe and self.scenario.obstacles))
+        floors = self._floors() if checked else None
+        if checked:
+            dq, corrections = self._exact(state, problem, dq, floors, pace)
+        scale = float(np.linalg.norm(dq) / (pace * np.linalg.norm(first.dq))) if first.dq.any() else 1.0
+        governed, forced = 1.0, False
+        if self.governor is not None:
+            dq, governed, forced = self._within_authority(problem, dq, floors)
+        self.dq = dq
+        self.current = self.state(self.q + dq)
+        ee_error = float(np.linalg.norm(problem.A @ dq - problem.b)) if problem.b.size else 0.0
+        return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active, governed, forced)
+
+    def hold(self) -> None:
+        """Take no step (the reference stands still, at once: the tracking gate's stop needs it)."""
+        self.dq = np.zeros_like(self.q)
+
+    def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:
+        """``(step, share, forced)``: ``dq`` brought within the governor's bound where the checks allow.
+
+        ``share`` is the governor's; ``forced`` says that the step taken exceeds it.
+        """
+        change = dq - self.dq
+        bound = self.governor.share(self.q, change)
+        if bound >= 1.0:
+            return dq, 1.0, False
+        share = bound
+        for _ in range(RELEASES + 1):
+            step = np.clip(self.dq + share * change, problem.lb, problem.ub)
+            if floors is None or self._admissible(*floors, step):
+                return step, bound, share > bound
+            share = 0.5 * (1.0 + share)
+        governed = np.clip(self.dq + bound * change, problem.lb, problem.ub)
+        shortened = (np.clip(f * governed, problem.lb, problem.ub) for f in SHORTENINGS)
+        candidates = [dq, *(step for step in shortened if self._admissible(*floors, step))]
+        excess = self.governor.excess(self.q, np.array(candidates) - self.dq)
+        best = int(np.argmin(excess))
+        return candidates[best], bound, excess[best] > 1.0
+
+    def _governed(self, dq: NDArray) -> NDArray:
+        """``dq`` scaled down until no body point moves by more than ``point_step``."""
+        r, limit = self.scenario.robot, self.step.point_step
+        for _ in range(3):  # the displacement is nearly linear in the scale: one or two passes
+            moved = float(body.displacements(self.q, self.q + dq, r.a, r.b).max())
+            if moved <= limit:
+                break
+            dq = dq * (0.999 * limit / moved)
+        return dq
+
+    def _admissible(self, floors: list[NDArray], body_floors: NDArray, dq: NDArray) -> bool:
+        q = self.q + dq
+        return (all((g >= f).all() for g, f in zip(self.gaps(q), floors, strict=True))
+                and bool((self.clearances(q) >= body_floors).all()))
+
+    def _floors(self) -> tuple[list[NDArray], NDArray]:
+        """The floors of the exact check at the reference: of the checked limits' gaps, and of the body's clearances."""
+        return [np.minimum(g, 0.0) for g in self.gaps(self.q)], np.minimum(self.clearances(self.q), self.step.margin)
+
+    def _exact(self, state: StepState, problem: QP, dq: NDArray, floors: tuple[list[NDArray], NDArray],
+               pace: float) -> tuple[NDArray, int]:
+        """The step corrected until every exact distance is at or above its floor (see the module docstring)."""
+        floors, body_floors = floors
+        corrections = 0
+        while corrections < CORRECTIONS:
+            deficits = [f - g for f, g in zip(floors, self.gaps(self.q + dq), strict=True)]
+            if all(d.max(initial=0.0) <= 0.0 for d in deficits):
+                break
+            wanted = np.concatenate([problem.offsets[k] + np.flatnonzero(d > 0.0)
+                                     for (k, _), d in zip(self._checked, deficits, strict=True)])
+            amount = np.concatenate([d[d > 0.0] for d in deficits])
+            if not np.isin(wanted, problem.slots).all():  # a row left out by activation: keep every row
+                full = self.step.build(state, activation=False)
+                problem = full.with_h(_carried(problem, full))
+            h = problem.h.copy()
+            h[np.searchsorted(problem.slots, wanted)] += 1.5 * amount + 1e-12
+            problem = problem.with_h(h)
+            corrections += 1
+            try:
+                dq = self._governed(pace * self.solver.solve(problem).dq)
+            except SolverError:
+                break
+        for halving in range(HALVINGS + 1):
+            if self._admissible(floors, body_floors, 0.5**halving * dq):
+                return 0.5**halving * dq, corrections
+        return np.zeros_like(dq), corrections
+
+
+def _carried(active: QP, full: QP) -> NDArray:
+    """Right-hand sides of ``full`` with the tightening already applied to the rows of ``active``."""
+    h = full.h.copy()
+    h[np.searchsorted(full.slots, active.slots)] = active.h
+    return h

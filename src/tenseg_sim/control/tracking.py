@@ -1,0 +1,189 @@
+"""Joint-level tracking: make the body follow the kinematic reference, whatever its damping.
+
+The springs are the only actuators, but they set every hinge torque independently: at the
+measured angles ``q`` the rest lengths of :func:`tenseg_sim.robot.statics.torque_commands` make the
+two springs of a segment exert any torque ``tau`` (within the cable limits), at a fixed tension
+level. So the chain is fully actuated, and the tracker is a computed-torque controller built from
+the controller's model of the robot (mass matrix and bias forces from MuJoCo, joint stiffness and
+damping from statics)::
+
+    tau = M(q) (a_ref + 2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q) + tau_I
+
+``w`` is the closed-loop bandwidth [rad/s]. The first term places the error dynamics of the
+heavy (proximal, slow) modes at a critically damped ``w``; the last term is the springs' own
+stiffness ``K`` about the reference, which dominates for the light distal hinges whose modes are
+far faster than the control rate (there the springs themselves servo to the reference and the
+hinge damping, far above critical for a light hinge, settles them).
+
+``q_ref`` is the reference at the current time and ``v_ref`` its velocity over the coming control
+period, so that the body arrives where the reference will be at the end of it (aiming at the end
+pose instead makes the body lead the reference by one period: 10.4 mm against 5.0 mm of error
+for 20 segments on a smooth 3 s motion). The hinge damping ``c`` is
+fed forward along the reference velocity only: cancelling it with the measured velocity would
+leave the light hinges undamped. No term depends on the damping being uniform or critical,
+which is what lets one controller drive lightly damped and overdamped robots alike.
+
+``tau_I`` is integral action for a robot that is not its model (:mod:`tenseg_sim.config.faults`): a
+spring stiffer than the model or a rest length off by a millimetre exerts a torque the statics do
+not know, which the stiffness terms alone leave as a steady error (0.15 rad on the shipped ``free``
+with 2 mm and +-30 %; 1.4 mrad with the integral action). With an
+``integral_time`` ``T_i > 0`` the stiffness feedback is integrated,
+``tau_I += (h / T_i) (w^2 M(q) + K(q)) (q_ref - q)`` every control period ``h``, except on joints
+whose command was clamped (no wind-up); ``T_i = 0`` leaves it out. The loop
+(:mod:`tenseg_sim.sim.simulation`) uses it only with faults, and then also derates ``w`` to keep its
+phase margin with the estimated velocity and the declared delay (:func:`derated_bandwidth`).
+
+**Authority.** Near the tension limit a hinge can be driven further out with ease but hardly
+pulled back (:func:`tenseg_sim.robot.statics.restoring_torque`: 0.07 N m at the working limit for
+a = 0.025, b = 0.05, against 1.45 N m at ``q = 0``), while accelerating a long chain about its
+base takes a torque that grows with ``M L``. When the torque demand exceeds what the springs can
+exert back, the hinge runs away past the tension limit within tens of milliseconds, faster than
+any stop. :func:`acceleration_limit` therefore bounds the acceleration of the body so that the
+torque to accelerate the chain about its base hinge, ``M L A / 3`` (the chain as a uniform rod of
+mass ``M`` and length ``L = 2 b n`` whose far end accelerates at ``A``), stays within half the
+restoring torque at the working limit. The run scales the loop's ``accel`` by ``f`` = limit /
+``accel`` and its ``speed`` by ``sqrt(f)`` where ``f < 1``: the reference's accelerations come from
+both (``A`` along the path, ``v^2`` times its curvature), so each then scales by ``f``. It binds
+from about 28 segments on (``f`` = 0.32 at n = 40 for a = 0.025, b = 0.05: 0.065 m/s^2 and
+0.057 m/s instead of 0.2 and 0.1). Measured on a 45-segment chain starting with hinge 1 at
+0.95 of the working limit: at the default 0.2 m/s^2 and 0.1 m/s hinge 1 ran away at 0.84 s
+(417 obstacle contacts after the stop); at 0.05 m/s^2 alone it still ran away at 1.56 s; at
+0.05 m/s^2 and 0.05 m/s it reached the goal without contact.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from tenseg_sim.config.scenario import Robot
+from tenseg_sim.config.settings import TrackingSettings
+from tenseg_sim.robot import segment, statics
+
+#: Phase margin the tracker keeps with its velocity estimate and the declared delay [rad] (30 deg).
+PHASE_MARGIN = np.radians(30.0)
+
+
+def phase_margin(bandwidth: float, delay: float, period: float, cutoff: float) -> float:
+    """Phase margin [rad] of the tracking loop when the velocity is estimated and the commands are late.
+
+    With a perfect model the computed-torque law leaves the error dynamics of a double integrator
+    under the loop gain::
+
+        L(s) = exp(-s T) (w^2 + 2 w s F(s)) / s^2,    T = delay + period / 2,
+        F(s) = exp(-s period / 2) / (1 + s / (2 pi f_c)),
+
+    ``T`` the actuation delay plus the zero-order hold of the control period, ``F`` the velocity
+    estimate of :mod:`tenseg_sim.control.estimation` (a backward difference lags half a period, the
+    low-pass of cutoff ``f_c`` its own). The margin is ``arg(w^2 + 2 w j omega_c F) - omega_c T`` at
+    the crossover ``|L(j omega_c)| = 1``: 76 deg with the exact velocity and no delay; 29 deg at
+    12 rad/s with the 5 Hz estimate; 1.5 deg with a 20 ms delay on top. The springs' own
+    stiffness acts undelayed and adds margin the model leaves out.
+
+    Args:
+        bandwidth: The tracker's ``w`` [rad/s].
+        delay: Actuation delay [s].
+        period: Control period ``h`` [s].
+        cutoff: Cutoff ``f_c`` of the velocity filter [Hz].
+    """
+    tau = 1.0 / (2.0 * np.pi * cutoff)
+
+    def numerator(omega: float) -> complex:
+        return bandwidth ** 2 + 2j * bandwidth * omega * np.exp(-0.5j * omega * period) / (1.0 + 1j * omega * tau)
+
+    crossover = brentq(lambda omega: abs(numerator(omega)) - omega ** 2, 1e-3 * bandwidth, 1e3 * bandwidth)
+    return float(np.angle(numerator(crossover)) - crossover * (delay + 0.5 * period))
+
+
+def derated_bandwidth(bandwidth: float, delay: float, period: float, cutoff: float) -> float:
+    """The largest ``w <= bandwidth`` [rad/s] that keeps :data:`PHASE_MARGIN` (:func:`phase_margin`).
+
+    With the 5 Hz estimate at 100 Hz: 11.5 rad/s without delay, 8.4 at 10 ms, 6.7 at 20 ms, 4.9
+    at 40 ms (the margin falls as ``w`` grows).
+
+    Args:
+        bandwidth: The preset's ``w`` [rad/s].
+        delay: Declared actuation delay [s].
+        period: Control period ``h`` [s].
+        cutoff: Cutoff of the velocity filter [Hz].
+    """
+    def excess(w: float) -> float:
+        return phase_margin(w, delay, period, cutoff) - PHASE_MARGIN
+
+    if excess(bandwidth) >= 0.0:
+        return bandwidth
+    return float(brentq(excess, 1e-3 * bandwidth, bandwidth, xtol=1e-6))
+
+
+class Tracker:
+    """Computed-torque tracking through the spring tensions.
+
+    Args:
+        model: The controller's model of the robot (nominal parameters); only its inertia and
+            hinge damping are used.
+        robot: Geometry, spring stiffness and preload the statics assume.
+        settings: Bandwidth, the tension range and the integral time.
+        period: The control period ``h`` [s] (the time between calls of :meth:`command`).
+    """
+
+    def __init__(self, model: mujoco.MjModel, robot: Robot, settings: TrackingSettings, period: float = 0.01) -> None:
+        self.model, self.robot, self.settings, self.period = model, robot, settings, period
+        self.data = mujoco.MjData(model)
+        self.damping = model.dof_damping.copy()
+        n = model.nv
+        self._mass = np.empty((n, n))
+        self._bias = np.empty(n)
+        self.integral = np.zeros(n)
+        self._clamped = np.zeros(n, dtype=bool)
+
+    def torque(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray, a_ref: NDArray | None = None) -> NDArray:
+        """The hinge torques that drive ``(q, v)`` onto the reference [N m].
+
+        Args:
+            q: Measured joint angles [rad].
+            v: Estimated joint velocities [rad/s].
+            q_ref: Reference angles now [rad].
+            v_ref: Reference velocities over the coming control period [rad/s].
+            a_ref: Reference accelerations [rad/s^2] (default none).
+        """
+        m, d, r = self.model, self.data, self.robot
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_crb(m, d)
+        mujoco.mj_fullM(m, d, self._mass)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_rne(m, d, 0, self._bias)
+        w = self.settings.bandwidth
+        e = q_ref - q
+        acc = 2.0 * w * (v_ref - v) + w * w * e
+        if a_ref is not None:
+            acc = acc + a_ref
+        ratio = (r.b / r.a) * np.tan(0.5 * q)
+        stiffness = statics.joint_stiffness(q, r.a, r.b, r.stiffness, r.preload * (1 - ratio), r.preload * (1 + ratio))
+        if self.settings.integral_time > 0:
+            grow = (self.period / self.settings.integral_time) * (w * w * (self._mass @ e) + stiffness * e)
+            self.integral += np.where(self._clamped, 0.0, grow)
+            return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e + self.integral
+        return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e
+
+    def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray,
+                a_ref: NDArray | None = None) -> tuple[NDArray, NDArray]:
+        """Actuator controls (rest lengths ``u_1_left, u_1_right, ...``) [m] and the clamped joints (:meth:`torque`)."""
+        r = self.robot
+        tau = self.torque(q, v, q_ref, v_ref, a_ref)
+        cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,
+                                                 self.settings.min_tension, self.settings.max_tension)
+        self._clamped = saturated
+        return cmd.interleaved(), saturated
+
+
+def acceleration_limit(robot: Robot, settings: TrackingSettings) -> float:
+    """The largest body-point acceleration the springs can be trusted to hold back [m/s^2] (module docstring)."""
+    mass = robot.segments * 2.0 * robot.a * robot.b * segment.THICKNESS * segment.DENSITY  # two triangles a segment
+    length = 2.0 * robot.b * robot.segments
+    back = float(statics.restoring_torque(robot.working_limit, robot.a, robot.b, robot.stiffness, robot.preload,
+                                          settings.min_tension, settings.max_tension))
+    return 0.5 * 3.0 * back / (mass * length)

@@ -1,0 +1,289 @@
+"""Whole-body motion planning in joint space with OMPL: the global layer over the paper's local method.
+
+:func:`plan_motion` searches a collision-free joint-space path from a configuration to one of
+several goal configurations:
+
+* **Validity** of a configuration: every joint within the working limit, every link at least
+  ``margin`` from every obstacle and non-adjacent links at least ``margin`` apart, with the exact
+  link shapes (:func:`tenseg_sim.robot.body.configuration_clearance`, compiled).
+* **Motions** between two configurations are checked by conservative advancement
+  (:func:`tenseg_sim.robot.body.motion_clear`): along a straight joint-space motion no body point moves
+  farther than ``D = sum_s |dq_s| R_s`` (``R_s`` a bound of the distance from joint ``s`` to any
+  point it moves), so checking states ``(c - margin / 2) / D`` apart, each with the full margin,
+  bounds every state in between: **a valid edge keeps every link at least ``margin / 2`` from the
+  obstacles and non-adjacent links at least ``margin / 2`` apart**, between its checked states too.
+* **Goal**: configurations within the working limit that put the end effector on the goal
+  (within 0.1 mm) and are valid, found by bounded least squares on the end-effector error plus a
+  clearance penalty, from several starts (:func:`goal_configurations`,
+  :mod:`tenseg_sim.robot.inverse_kinematics`).
+* **Method**: first tip-following (:mod:`tenseg_sim.motion.tip_following`, unless
+  ``settings.tip_following`` is false): no sampling, the distal body slides along the tip's own
+  path, checked by the same motion check; it ends within 5 mm of the goal. Where it fails, OMPL's
+  bidirectional RRT-Connect by default (it grows trees from the start and from
+  every goal configuration, which is what gets a long body through a narrow passage where
+  uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
+  shortcutting, checked by the same motion validator. The searches restart from fresh trees with
+  growing budgets; when every one fails, one more restart, ``growth`` times longer, also heads for
+  ``settings.goals`` further goal configurations (:func:`_widened`): the first ones start from the
+  current and the start pose and tend to lie where the body is now, which may be a way round the
+  obstacles that the body cannot take.
+* **Infeasible tasks**: where OMPL finds no path for a chain of at most
+  :data:`tenseg_sim.motion.feasibility.MAX_SEGMENTS` segments, a cover of the joint box
+  (:func:`tenseg_sim.motion.feasibility.certify`) may prove that no motion keeping the margin reaches
+  the goal; the error then says so, instead of only that the search failed.
+
+The plan is never executed open-loop: the closed loop tracks it with the joint-target task, and
+the safety rows, not the plan, guarantee that nothing is touched (:mod:`tenseg_sim.motion.strategy`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.config.settings import MotionPlannerSettings
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.motion import feasibility, tip_following
+from tenseg_sim.robot import body, inverse_kinematics, kinematics
+
+ou.setLogLevel(ou.LOG_WARN)
+ou.RNG.setSeed(1)  # OMPL seeds every sampler of this process from it, once: plans repeat run after run
+
+#: Rounding by which a pose held at the working limit may exceed it [rad].
+LIMIT_TOLERANCE = 1e-9
+
+#: OMPL planners by name (the names of :data:`tenseg_sim.config.settings.MOTION_PLANNERS`).
+PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
+            "bitstar": og.BITstar}
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """A planned joint-space path.
+
+    Attributes:
+        waypoints: Configurations, shape (k, n) [rad]; straight motions in between.
+        length: Largest travel of a body point along it, ``sum_s |dq_s| R_s`` summed [m].
+        time_s: Wall time of the search and the shortcutting [s].
+        stats: What the planner did (states and motions checked, goal configurations, ...).
+    """
+
+    waypoints: NDArray
+    length: float
+    time_s: float
+    stats: dict = field(default_factory=dict)
+
+
+class _Space:
+    """The scene as OMPL sees it: validity and motion checks, counted."""
+
+    def __init__(self, scenario: Scenario, margin: float) -> None:
+        r = scenario.robot
+        self.a, self.b, self.centers, self.radii = r.a, r.b, scenario.centers, scenario.radii
+        self.margin, self.q_max, self.n = margin, r.working_limit, r.segments
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        self.states = self.motions = 0
+
+    def valid(self, q: NDArray) -> bool:
+        self.states += 1
+        if np.abs(q).max() > self.q_max:
+            return False
+        obstacle, itself = body.configuration_clearance(q, self.a, self.b, self.centers, self.radii, self.margin)
+        return bool(obstacle >= self.margin and itself >= self.margin)
+
+    def motion(self, q1: NDArray, q2: NDArray) -> bool:
+        self.motions += 1
+        return bool(body.motion_clear(q1, q2, self.a, self.b, self.centers, self.radii, self.margin, self.margin))
+
+
+def _vector(state, n: int) -> NDArray:
+    return np.fromiter((state[i] for i in range(n)), dtype=float, count=n)
+
+
+class _Validator(ob.MotionValidator):
+    """OMPL motion validator calling :meth:`_Space.motion` (conservative advancement)."""
+
+    def __init__(self, si: ob.SpaceInformation, space: _Space) -> None:
+        super().__init__(si)
+        self.space = space
+
+    def checkMotion(self, s1, s2, *last_valid) -> bool:  # noqa: N802 - OMPL's name
+        """Whether the straight motion between two states is valid."""
+        return self.space.motion(_vector(s1, self.space.n), _vector(s2, self.space.n))
+
+
+def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
+                        near: NDArray | None = None) -> inverse_kinematics.ClearConfigurations:
+    """The search of valid configurations that put the end effector on the goal, drawn on demand.
+
+    Args:
+        scenario: Robot, obstacles, goal.
+        settings: The margin.
+        seed: Seed of the random starts.
+        near: A configuration to start from first (e.g. the current pose) [rad].
+
+    Returns:
+        The :class:`~tenseg_sim.robot.inverse_kinematics.ClearConfigurations` search: its ``take(k)``
+        gives up to ``k`` further configurations.
+    """
+    r = scenario.robot
+    first = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
+    return inverse_kinematics.ClearConfigurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
+                                                  r.working_limit, scenario.centers, scenario.radii,
+                                                  settings.margin, first, seed)
+
+
+def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0) -> JointPath:
+    """A valid joint-space path from ``q_from`` to the goal (see the module docstring).
+
+    The path ends on the goal (within 0.1 mm) when OMPL planned it, within
+    :data:`tenseg_sim.motion.tip_following.ARRIVAL` when tip-following did (``stats["planner"]``).
+
+    Args:
+        scenario: Robot, obstacles, goal.
+        q_from: The configuration to plan from [rad] (its margin may be violated: it is the
+            current pose; the first motion must still leave it validly).
+        settings: Planner, budgets, margin, goal configurations.
+        seed: Seed of OMPL's sampler and of the goal search.
+
+    Raises:
+        PlanningError: Tip-following failed and OMPL found no goal configuration, or no path
+            within the time budget; the message says what was tried and for how long, and
+            whether the task is proven infeasible (:mod:`tenseg_sim.motion.feasibility`).
+    """
+    t0 = time.perf_counter()
+    r = scenario.robot
+    space = _Space(scenario, settings.margin)
+    excess = float(np.abs(q_from).max()) - space.q_max
+    if excess > LIMIT_TOLERANCE:
+        raise PlanningError(f"the pose to plan from lies {excess:.3g} rad beyond the working limit "
+                            f"{space.q_max:.4f} rad")
+    q_from = np.clip(q_from, -space.q_max, space.q_max)  # a reference held at a limit may exceed it by rounding
+    # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
+    obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
+    space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
+    stats: dict = {"margin": space.margin}
+    if settings.tip_following:
+        try:
+            return _path(tip_following.follow_tip(scenario, q_from, space.margin, settings.tip_time), r,
+                         {**stats, "planner": "tip-following"}, t0)
+        except PlanningError as exc:
+            stats["tip_following"] = str(exc)
+    search = goal_configurations(scenario, settings, seed, near=q_from)
+    goals = search.take(settings.goals)
+    stats.update(planner=settings.planner, goal_configurations=len(goals), goal_search_s=time.perf_counter() - t0)
+    if not goals:
+        tried = search.tried
+        raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
+                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
+                            f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
+                            f"(searched {stats['goal_search_s']:.2f} s){_tried(stats)}")
+    budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
+    try:
+        path = _search(space, q_from, goals, budgets, settings.planner, settings.simplify, stats)
+    except PlanningError as exc:
+        path, failure = _widened(space, q_from, search, budgets[-1] * settings.growth, settings, stats, str(exc))
+        if path is None:
+            proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
+            if proof is not None and proof.infeasible:
+                failure = f"{proof}: {feasibility.INFEASIBLE} at this margin; {failure}"
+            raise PlanningError(f"{failure}{_tried(stats)}") from None
+    stats.update(states_checked=space.states, motions_checked=space.motions)
+    return _path(path, r, stats, t0)
+
+
+def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: float,
+             settings: MotionPlannerSettings, stats: dict, failure: str) -> tuple[list[NDArray] | None, str]:
+    """One more restart, ``budget`` long [s], towards ``settings.goals`` further goal configurations too.
+
+    The first configurations found start from the current pose and the start pose, so they tend
+    to lie in one homotopy class of the body among the obstacles, which may be one the body cannot
+    reach; the further ones start from uniform curls and random poses.
+
+    Returns:
+        The waypoints, or ``None`` and what every search said.
+    """
+    t = time.perf_counter()
+    more = search.take(settings.goals)
+    stats["goal_search_s"] += time.perf_counter() - t
+    if not more:
+        return None, f"{failure}; no further goal configuration found"
+    stats["goal_configurations"] += len(more)
+    try:
+        return _search(space, q_from, search.found, [budget], settings.planner, settings.simplify, stats), ""
+    except PlanningError as exc:
+        return None, f"{failure}; then with {len(more)} more: {exc}"
+
+
+def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> JointPath:
+    """The :class:`JointPath` through ``waypoints``, planned since ``t0``."""
+    array = np.array(waypoints)
+    length = float(sum(np.abs(np.diff(array, axis=0)) @ body.levers(robot.segments, robot.a, robot.b)))
+    return JointPath(array, length, time.perf_counter() - t0, stats)
+
+
+def _tried(stats: dict) -> str:
+    """What tip-following said, for a failure message."""
+    return f"; tip-following first: {stats['tip_following']}" if "tip_following" in stats else ""
+
+
+def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[float], planner: str,
+            simplify: float, stats: dict) -> list[NDArray]:
+    """OMPL's searches, each from fresh trees with its budget [s], then shortcutting; the waypoints."""
+    n = space.n
+    states = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    bounds.setLow(-space.q_max)
+    bounds.setHigh(space.q_max)
+    states.setBounds(bounds)
+    setup = og.SimpleSetup(states)
+    setup.setStateValidityChecker(lambda s: space.valid(_vector(s, n)))
+    si = setup.getSpaceInformation()
+    validator = _Validator(si, space)
+    si.setMotionValidator(validator)
+    start = states.allocState()
+    for i in range(n):
+        start[i] = q_from[i]
+    setup.setStartState(start)
+    goal = ob.GoalStates(si)
+    for q in goals:
+        g = states.allocState()
+        for i in range(n):
+            g[i] = q[i]
+        goal.addState(g)
+    setup.setGoal(goal)
+    setup.setPlanner(PLANNERS[planner](si))
+    t = time.perf_counter()
+    for k, budget in enumerate(budgets):
+        if k:
+            setup.clear()  # fresh trees: the start and goals stay
+        setup.solve(budget)
+        if setup.haveExactSolutionPath():
+            break
+    stats["search_s"] = stats.get("search_s", 0.0) + time.perf_counter() - t
+    stats["searches"] = stats.get("searches", 0) + k + 1
+    if not setup.haveExactSolutionPath():
+        nearest = ""
+        if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
+            approximate = setup.getSolutionPath()
+            last = _vector(approximate.getState(approximate.getStateCount() - 1), n)
+            gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
+            nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
+        tries = ", ".join(f"{b:g}" for b in budgets)
+        searches = f"{len(budgets)} searches" if len(budgets) > 1 else "1 search"
+        raise PlanningError(f"OMPL {planner} found no joint-space path in {sum(budgets):g} s "
+                            f"({searches} of {tries} s; {space.states} states and {space.motions} "
+                            f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
+                            f"{nearest}")
+    t = time.perf_counter()
+    setup.simplifySolution(simplify)
+    stats["simplify_s"] = time.perf_counter() - t
+    result = setup.getSolutionPath()
+    return [_vector(result.getState(k), n) for k in range(result.getStateCount())]

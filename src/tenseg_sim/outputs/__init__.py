@@ -1,0 +1,1 @@
+"""What a run leaves behind: the run folder (:mod:`.record`), the plots (:mod:`.plots`), the video (:mod:`.render`)."""

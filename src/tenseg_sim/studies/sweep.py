@@ -1,0 +1,367 @@
+"""Parameter sweeps: a spec expands to episodes, run on a process pool or a Dask cluster.
+
+A spec (TOML)::
+
+    [base]
+    scenario = "random"     # a generator (tenseg_sim.studies.generators: random, dense), a shipped name, or a path
+    obstacles = 5           # generators only (default: the generator's own)
+    seeds = "0:9"           # generators only; "A:B" includes both ends, or a list
+    [vary]                  # every combination is one episode (cartesian product)
+    segments = "3:30"
+    controller = ["paper", "osqp", "pinv"]
+    "limits.obstacle_distance.margin" = [0.01, 0.02]   # any controller field (Controller.override)
+    "robot.stiffness" = [2000.0]      # any scenario field (tenseg_sim.config.overrides)
+
+The whole spec is checked before anything runs (:meth:`SweepSpec.check`): an
+unknown scenario, controller or key, or a value invalid alone, is refused.
+Each episode runs without video; its row holds every ``metrics.json`` field
+(nested ones as JSON), the parameters, the seed, the git revision and the
+package versions. Rows are appended to ``results.csv`` as episodes finish;
+an episode that raises (values valid alone but not together) becomes a
+failed row carrying the error (:func:`failed`). Re-running
+the same sweep skips episodes already in ``results.csv``, so a sweep killed
+mid-way resumes losing nothing. The same spec gives the same rows apart from
+the timing columns (:data:`TIMING_COLUMNS`).
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import tomllib
+from collections.abc import Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tenseg_sim.config import overrides
+from tenseg_sim.config.validation import check_number
+from tenseg_sim.errors import ScenarioError, TensegSimError
+from tenseg_sim.outputs.record import PACKAGES, provenance
+
+#: Columns that measure time and so differ between identical runs.
+TIMING_COLUMNS = ("wall_time", "plan_time", "control_time", "physics_time", "control_step_us")
+#: Metrics columns of every row (missing ones stay empty in failed rows).
+METRICS = ("success", "reason", "contacts", "self_contacts", "min_clearance", "min_self_clearance",
+           "min_reference_clearance", "final_error", "path_length",
+           "planned_length", "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status",
+           "corrected_steps", "shortened_steps", "saturated_steps", "sim_time", "wall_time", "plan_time",
+           "control_time", "physics_time", "control_step_us", "first_contact", "first_self_contact",
+           "snap_throughs", "time_to_goal", "speed", "faults")
+
+
+#: Varied keys whose values are integers.
+INTEGER_KEYS = ("segments", "robot.segments")
+
+
+def parse_range(value: Any, key: str, integer: bool = False) -> list:
+    """``"A:B"`` (inclusive), a list or a scalar, as a list.
+
+    Args:
+        value: What the spec or the command line holds.
+        key: Name for the message, e.g. ``vary.segments``.
+        integer: Require integers; strings are parsed (``"3"``, ``"3,5,8"``).
+
+    Raises:
+        ScenarioError: A malformed or empty range, or a value that is not an integer.
+    """
+    if isinstance(value, str) and ":" in value:
+        try:
+            lo, hi = (int(v) for v in value.split(":"))
+        except ValueError:
+            raise ScenarioError(key, f"range must be 'A:B' with integers, got {value!r}") from None
+        if hi < lo:
+            raise ScenarioError(key, f"range {value!r} is empty (A must be <= B)")
+        return list(range(lo, hi + 1))
+    if integer and isinstance(value, str):
+        value = value.split(",")
+    values = list(value) if isinstance(value, (list, tuple)) else [value]
+    return [_integer(v, key) for v in values] if integer else values
+
+
+def _integer(value: Any, key: str) -> int:
+    if isinstance(value, str):
+        try:
+            return int(value)
+        except ValueError:
+            raise ScenarioError(key, f"must be an integer, 'A:B' or a comma-separated list, got {value!r}") from None
+    return check_number(value, key, integer=True)
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One run of a sweep.
+
+    Attributes:
+        scenario: A generator name, a shipped name or a path.
+        params: Varied values, e.g. ``{"segments": 10, "controller": "paper", "seed": 3}``.
+        obstacles: Obstacle count of generated scenarios (``None``: the generator's own).
+    """
+
+    scenario: str
+    params: tuple[tuple[str, Any], ...]
+    obstacles: int | None = None
+
+    @property
+    def id(self) -> str:
+        """Stable identity of the episode (used to resume)."""
+        return json.dumps({"scenario": self.scenario, "obstacles": self.obstacles, **dict(self.params)},
+                          sort_keys=True)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What to sweep.
+
+    Attributes:
+        scenario: A generator name (:data:`tenseg_sim.studies.generators.GENERATORS`), a shipped
+            scenario name or a path.
+        obstacles: Obstacles per generated scenario (``None``: the generator's own).
+        seeds: Seeds of generated scenarios (ignored otherwise).
+        vary: Field name -> values; ``segments``, ``controller``, ``robot.*``, or a controller
+            field (``planner.*``, ``loop.*``, ``tracking.*``, ``tasks.<name>.*``,
+            ``limits.<name>.*``; :meth:`tenseg_sim.control.controller.Controller.override`).
+    """
+
+    scenario: str = "random"
+    obstacles: int | None = None
+    seeds: tuple[int, ...] = (0,)
+    vary: tuple[tuple[str, tuple], ...] = (("controller", ("global",)),)
+
+    @classmethod
+    def load(cls, path: str | Path) -> SweepSpec:
+        """Read a spec file (see the module docstring)."""
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ScenarioError("spec", f"cannot read {path}: {exc}") from None
+        unknown = set(data) - {"base", "vary"}
+        if unknown:
+            raise ScenarioError(sorted(unknown)[0], "unknown table; allowed: base, vary", str(path))
+        base = data.get("base", {})
+        bad = set(base) - {"scenario", "obstacles", "seeds"}
+        if bad:
+            raise ScenarioError(f"base.{sorted(bad)[0]}", "unknown key; allowed: obstacles, scenario, seeds", str(path))
+        vary = {k: tuple(parse_range(v, f"vary.{k}", k in INTEGER_KEYS)) for k, v in data.get("vary", {}).items()}
+        return cls(base.get("scenario", "random"), base.get("obstacles"),
+                   tuple(parse_range(base.get("seeds", 0), "base.seeds", True)), tuple(vary.items()))
+
+    @property
+    def generated(self) -> bool:
+        """Whether the base scenario comes from a generator (and so varies with the seed)."""
+        from tenseg_sim.studies.generators import GENERATORS
+
+        return self.scenario in GENERATORS
+
+    def episodes(self) -> list[Episode]:
+        """The cartesian product of the varied values (and seeds, for random scenarios)."""
+        axes = list(self.vary) + ([("seed", self.seeds)] if self.generated else [])
+        names = [k for k, _ in axes]
+        return [Episode(self.scenario, tuple(zip(names, combo, strict=True)), self.obstacles)
+                for combo in itertools.product(*(v for _, v in axes))]
+
+    def check(self) -> None:
+        """Refuse the spec before anything runs: an unknown scenario, controller or key, or a bad value.
+
+        Each varied value is checked alone, against every varied preset and the base scenario (the
+        first seed's, for generators; their robot fields are only checked by name). Values valid
+        alone but not together fail their rows instead.
+
+        Raises:
+            TensegSimError: The first problem found, naming the key.
+        """
+        from tenseg_sim.control.controller import Controller
+
+        vary = dict(self.vary)
+        for key in vary:
+            _check_vary_key(key)
+        if self.obstacles is not None:
+            check_number(self.obstacles, "base.obstacles", integer=True, minimum=0, strict=False)
+        presets = [Controller.load(name) for name in vary.get("controller", ("global",))]
+        base = _base_scenario(Episode(self.scenario, (), self.obstacles), {"seed": self.seeds[0]})
+        for key, values in vary.items():
+            for value in values:
+                try:
+                    _check_value(key, value, presets, base, self.generated)
+                except ScenarioError as exc:
+                    if exc.key == key:
+                        raise
+                    raise ScenarioError(f"vary.{key} = {value!r}", str(exc)) from None
+
+
+def _check_vary_key(key: str) -> None:
+    if key == "seed":
+        raise ScenarioError("vary.seed", "seeds are not varied: set [base] seeds (or --seeds)")
+    if key != "controller":
+        overrides.check_key(key)
+
+
+def _check_value(key: str, value: Any, presets: list, base, generated: bool) -> None:
+    if key in INTEGER_KEYS:
+        check_number(value, f"vary.{key}", integer=True, minimum=1, strict=False)
+    if overrides.is_controller_key(key):
+        for preset in presets:
+            preset.override(key, value)
+    if overrides.is_scenario_key(key) and not (generated and key.startswith(("robot.", "segments"))):
+        overrides.override_scenario(base, key, value)
+
+
+def _base_scenario(ep: Episode, params: dict):
+    """The episode's scenario before overrides; a generator consumes (pops) segments, robot.a and robot.b."""
+    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.studies.generators import GENERATORS, generate
+
+    if ep.scenario not in GENERATORS:
+        return Scenario.load(ep.scenario)
+    segments = params.pop("segments", params.pop("robot.segments", None))
+    return generate(ep.scenario, params.pop("seed", 0), segments, ep.obstacles, params.pop("robot.a", None),
+                    params.pop("robot.b", None))
+
+
+def setup(ep: Episode):
+    """The scenario and controller of an episode, varied values applied.
+
+    Returns:
+        ``(scenario, controller)``.
+
+    Raises:
+        TensegSimError: A value that is invalid (alone or in this combination).
+    """
+    from tenseg_sim.control.controller import Controller
+
+    params = dict(ep.params)
+    ctl = Controller.load(params.pop("controller", "global"))
+    sc = _base_scenario(ep, params)
+    params.pop("seed", None)
+    return overrides.apply(sc, ctl, params.items())
+
+
+def run_episode(ep: Episode) -> dict[str, Any]:
+    """Run one episode; never raises: an error becomes a failed row carrying it."""
+    from tenseg_sim.sim import simulation
+
+    row: dict[str, Any] = {"episode": ep.id, "scenario": ep.scenario, **dict(ep.params), "error": ""}
+    try:
+        result = simulation.run(*setup(ep))
+        row.update({k: result.metrics.get(k) for k in METRICS})
+        row["segments"] = result.metrics["segments"]
+    except (TensegSimError, TypeError, ValueError) as exc:  # values valid alone but not together, a failed plan
+        row.update({"success": False, "reason": f"error: {exc}", "error": f"{type(exc).__name__}: {exc}"})
+    return row
+
+
+def _columns(spec: SweepSpec) -> list[str]:
+    varied = [k for k, _ in spec.vary] + (["seed"] if spec.generated else [])
+    base = ["episode", "scenario"] + [k for k in varied if k != "segments"] + ["segments"]
+    return base + list(METRICS) + ["error", "git_revision"] + [f"version_{p}" for p in PACKAGES]
+
+
+def finished(results: Path) -> set[str]:
+    """Episode ids already recorded in a results file."""
+    if not results.exists():
+        return set()
+    with results.open(newline="") as f:
+        return {row["episode"] for row in csv.DictReader(f)}
+
+
+def _iterate(todo: list[Episode], workers: int, dask: str | None) -> Iterator[dict]:
+    if dask:
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
+
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) if dask == "local" else None
+        with Client(cluster if cluster is not None else dask) as client:
+            futures = client.map(run_episode, todo, pure=False)
+            for fut in dask_completed(futures):
+                yield fut.result()
+        if cluster is not None:
+            cluster.close()
+    elif workers <= 1:
+        yield from map(run_episode, todo)
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for fut in as_completed([pool.submit(run_episode, ep) for ep in todo]):
+                yield fut.result()
+
+
+def sweep(spec: SweepSpec, out: str | Path, workers: int = 1, dask: str | None = None,
+          progress: bool = True) -> Path:
+    """Run every episode of ``spec`` not yet in ``out/results.csv``; write summary plots.
+
+    Args:
+        spec: The sweep.
+        out: Output folder.
+        workers: Local processes (or Dask LocalCluster workers).
+        dask: ``None`` for the local pool, ``"local"`` for a Dask LocalCluster, or a
+            scheduler address such as ``tcp://host:8786``.
+        progress: Show a progress bar with ETA.
+
+    Returns:
+        The results file.
+
+    Raises:
+        TensegSimError: The spec is invalid (:meth:`SweepSpec.check`; nothing runs), or ``out``
+            holds a different sweep.
+    """
+    from tqdm import tqdm
+
+    spec.check()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "results.csv"
+    done = finished(results)
+    todo = [ep for ep in spec.episodes() if ep.id not in done]
+    columns = _columns(spec)
+    if results.exists():
+        with results.open(newline="") as f:
+            header = next(csv.reader(f), [])
+        if header != columns:
+            raise TensegSimError(f"{results} holds a different sweep (other columns); pick another --out")
+    prov = provenance()
+    new = not results.exists()
+    with results.open("a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        if new:
+            writer.writeheader()
+        for row in tqdm(_iterate(todo, workers, dask), total=len(todo), desc="sweep", unit="episode",
+                        disable=not progress, mininterval=1.0):
+            row.update(prov)
+            writer.writerow({k: json.dumps(v) if isinstance(v, (dict, list, tuple)) else v for k, v in row.items()})
+            f.flush()
+    from tenseg_sim.studies.sweep_plots import plot_sweep
+
+    plot_sweep(read_results(results), out)
+    return results
+
+
+def read_results(path: str | Path) -> list[dict[str, Any]]:
+    """Rows of a results file, numbers parsed."""
+    def parse(v: str) -> Any:
+        if v in ("", "None"):
+            return None
+        if v in ("True", "False"):
+            return v == "True"
+        try:
+            return json.loads(v)
+        except ValueError:
+            return v
+
+    with Path(path).open(newline="") as f:
+        return [{k: v if k == "episode" else parse(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def failed(rows: Iterable[dict]) -> list[dict]:
+    """Rows of episodes that raised (their ``error`` column is set)."""
+    return [r for r in rows if r.get("error")]
+
+
+def comparable(rows: Iterable[dict]) -> list[dict]:
+    """Rows without timing and provenance columns, sorted by episode (for determinism checks)."""
+    drop = set(TIMING_COLUMNS) | {"git_revision"} | {f"version_{p}" for p in PACKAGES}
+    return sorted(({k: v for k, v in r.items() if k not in drop} for r in rows), key=lambda r: r["episode"])
+
+
+__all__ = ["Episode", "SweepSpec", "sweep", "run_episode", "read_results", "comparable", "failed", "parse_range",
+           "provenance"]
