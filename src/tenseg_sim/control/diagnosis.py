@@ -16,22 +16,15 @@ from tenseg_sim.control.reference import Reference, StepReport
 AT_LIMIT = 1e-3
 
 
-def _active(report: StepReport | None, n: int, m: int) -> dict[str, list[str]]:
-    """What the active rows of the last step stand for, by limit: obstacles with the parts they hold."""
+def _active(reference: Reference, report: StepReport | None, n: int, m: int) -> dict[str, list[str]]:
+    """What the active rows of the last step stand for, by limit (:meth:`~tenseg_sim.redundancy.Limit.describe`)."""
     held: dict[str, dict[str, list[str]]] = {}
     if report is None:
         return {}
     for slot in report.active:
         limit, key = report.problem.row(int(slot))
-        if limit == "obstacle_distance":
-            point = key // m + 2
-            what, part = f"obstacles[{key % m}]", "end effector" if point > n else f"joint centre {point}"
-        elif limit == "obstacle_clearance":
-            what, part = f"obstacles[{key % m}]", f"link_{key // m + 1}"
-        elif limit == "self_distance":
-            what, part = f"link_{key // (n + 1)}", f"link_{key % (n + 1)}"
-        else:
-            what, part = f"row {key}", ""
+        owner = reference.step.limit(limit)  # None only if the driver changed the step since
+        what, part = owner.describe(key, n, m) if owner is not None else (f"row {key}", "")
         held.setdefault(limit, {}).setdefault(what, []).append(part)
     return {limit: [f"{what} ({', '.join(parts)})" if parts[0] else what for what, parts in items.items()]
             for limit, items in held.items()}
@@ -53,18 +46,20 @@ def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str
     sc = reference.scenario
     n, m, lim = sc.robot.segments, len(sc.obstacles), sc.robot.working_limit
     at_limit = [f"hinge_{s + 1}" for s in np.flatnonzero(np.abs(reference.q) >= lim - AT_LIMIT)]
-    active = _active(report, n, m)
+    active = _active(reference, report, n, m)
+    guarding = {lim.name: lim.guards for lim in reference.step.limits}
     steps = sum(statuses.values())
     relaxed = (statuses.get("relaxed", 0) + statuses.get("held", 0)) / steps if steps else 0.0
     plans = strategy.get("plans", [])
     doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed,
            "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans))}
     parts = []
-    blockers = active.get("obstacle_distance", []) + active.get("obstacle_clearance", [])
+    blockers = [row for name, rows in active.items() if guarding.get(name) == "obstacles" for row in rows]
+    links = [row for name, rows in active.items() if guarding.get(name) == "links" for row in rows]
     if blockers:
         parts.append(f"held back by {', '.join(blockers[:4])}")
-    if active.get("self_distance"):
-        parts.append(f"by its own links ({', '.join(active['self_distance'][:3])})")
+    if links:
+        parts.append(f"by its own links ({', '.join(links[:3])})")
     if at_limit:
         parts.append(f"{', '.join(at_limit[:6])} at the working limit")
     if steps:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import abc
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, ClassVar
 
 from numpy.typing import NDArray
@@ -28,6 +28,16 @@ class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overri
     """
 
     name: ClassVar[str] = ""
+    #: What its rows keep the body from, for a stopped run's diagnosis: ``"obstacles"``, ``"links"`` or ``""``.
+    guards: ClassVar[str] = ""
+
+    def slowed(self, factor: float) -> Limit:
+        """This limit for a reference ``factor`` (<= 1) times as fast: its per-step speeds scaled (default: none)."""
+        return self
+
+    def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
+        """What row ``key`` keeps apart, for ``n`` joints and ``m`` obstacles: ``(what, which part)``."""
+        return f"row {key}", ""
 
     def bounds(self, state: StepState, lb: NDArray, ub: NDArray) -> None:  # noqa: B027 - box limits override
         """Tighten the box ``lb <= dq <= ub`` in place [rad]."""
@@ -85,3 +95,7 @@ class DistanceLimit(Limit):
         for key in ("margin", "recovery"):
             check_number(getattr(self, key), f"limits.{self.name}.{key}", strict=False, minimum=0.0)
         check_gain(self.gain, f"limits.{self.name}.gain")
+
+    def slowed(self, factor: float) -> DistanceLimit:
+        """The push-out ``recovery`` (a speed: metres per step) scaled by ``factor``."""
+        return replace(self, recovery=self.recovery * factor)

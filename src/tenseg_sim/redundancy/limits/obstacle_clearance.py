@@ -78,6 +78,11 @@ class ObstacleClearance(DistanceLimit):
     """
 
     name = "obstacle_clearance"
+    guards = "obstacles"
+
+    def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
+        """Row ``key`` keeps link ``key // m + 1`` off obstacle ``key % m``."""
+        return f"obstacles[{key % m}]", f"link_{key // m + 1}"
 
     def size(self, n: int, m: int) -> int:
         """``n m``: one row per moving link and obstacle."""

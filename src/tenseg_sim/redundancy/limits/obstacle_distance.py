@@ -107,6 +107,12 @@ class ObstacleDistance(DistanceLimit):
     """
 
     name = "obstacle_distance"
+    guards = "obstacles"
+
+    def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
+        """Row ``key`` keeps joint centre ``key // m + 2`` (the end effector past ``n + 1``) off obstacle ``key % m``."""
+        point = key // m + 2
+        return f"obstacles[{key % m}]", "end effector" if point > n else f"joint centre {point}"
 
     def _d0(self, state: StepState) -> NDArray:
         return state.radii + (state.robot.body_radius + self.margin)

@@ -103,6 +103,11 @@ class SelfDistance(DistanceLimit):
     """
 
     name = "self_distance"
+    guards = "links"
+
+    def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
+        """Row ``key`` keeps link ``key // (n + 1)`` and link ``key % (n + 1)`` apart."""
+        return f"link_{key // (n + 1)}", f"link_{key % (n + 1)}"
 
     def size(self, n: int, m: int) -> int:
         """``(n + 1)^2``: one slot per ordered pair of links (only ``l >= k + 2`` are used)."""

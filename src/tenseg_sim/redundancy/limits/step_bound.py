@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
@@ -41,6 +41,10 @@ class StepBound(Limit):
     dq_max: float = 0.01
     point_step: float = 0.002
     name = "step_bound"
+
+    def slowed(self, factor: float) -> StepBound:
+        """Both per-step bounds scaled by ``factor``."""
+        return replace(self, dq_max=self.dq_max * factor, point_step=self.point_step * factor)
 
     def __post_init__(self) -> None:
         check_number(self.dq_max, "limits.step_bound.dq_max", minimum=0.0)
