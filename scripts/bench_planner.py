@@ -36,7 +36,7 @@ from tenseg_sim.studies.generators import GENERATORS
 def dijkstra_time(sc, rows, cols):
     """Build the explicit graph (untimed), then time scipy's Dijkstra."""
     grid = make_grid(sc, rows, cols)
-    circles = inflated_circles(sc, sc.planner.margin)
+    circles = inflated_circles(sc, sc.planner.settings().margin)
     blocked = occupancy(grid, circles, workspace_radius(sc))
     pts = grid.nodes()
     ii, tt = np.meshgrid(np.arange(rows), np.arange(rows), indexing="ij")

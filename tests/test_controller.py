@@ -1,6 +1,6 @@
 import pytest
 
-from tenseg_sim.config.settings import PlannerSettings
+from tenseg_sim.config.settings import PlannerTable
 from tenseg_sim.control.controller import Controller, available
 from tenseg_sim.errors import ScenarioError, UnknownNameError
 
@@ -32,5 +32,5 @@ def test_unknown_preset_lists_the_available_ones():
 
 def test_scenario_planner_table_overrides_only_what_it_sets():
     c = Controller.load("paper")
-    merged = c.planner_for(PlannerSettings(width=0.5))
+    merged = c.planner_for(PlannerTable.from_dict({"width": 0.5}))
     assert merged.width == 0.5 and merged.grid == c.planner.grid and merged.method == c.planner.method

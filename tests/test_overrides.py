@@ -60,7 +60,7 @@ def test_without_a_controller_controller_fields_are_refused():
     with pytest.raises(ScenarioError, match="loop.rate: is a controller field"):
         overrides.apply(Scenario.load("free"), None, [("loop.rate", 50.0)])
     sc, ctl = overrides.apply(Scenario.load("free"), None, [("planner.margin", 0.02)])
-    assert ctl is None and sc.planner.margin == 0.02
+    assert ctl is None and sc.planner.settings().margin == 0.02
 
 
 def _data(name):
@@ -75,3 +75,29 @@ def test_strategy_and_motion_fields_are_set_and_validated():
     assert ctl.motion.attempts == 1 and ctl.strategy.replans == 0
     with pytest.raises(ScenarioError, match="motion.attempts: must be >= 1"):
         overrides.apply(Scenario.load("default"), Controller.load("global"), [("motion.attempts", 0)])
+
+
+@pytest.mark.parametrize("preset", ["paper", "daqp", "osqp", "pinv"])
+def test_a_scenarios_explicit_fallback_wins_over_a_presets_false(tmp_path, preset):
+    """The bug: the preset's ``fallback = false`` won, since the scenario's ``true`` equals the default."""
+    from test_visibility import cup_scenario  # no monotone path: only the visibility fallback plans it
+
+    from tenseg_sim.path import planning
+    from tenseg_sim.sim.resolve import resolve
+
+    f = tmp_path / "cup.toml"
+    f.write_text(cup_scenario().to_toml() + "\n[planner]\nfallback = true\n")
+    sc, ctl = resolve(f, preset)
+    assert Controller.load(preset).planner.fallback is False
+    assert ctl.planner.fallback is True and ctl.planner_for(sc.planner).fallback is True
+    assert planning.plan(sc, ctl.planner).method == "visibility"
+    sc, ctl = resolve(cup_scenario(), preset)  # a scenario that sets nothing keeps the preset's
+    assert ctl.planner.fallback is False
+
+
+def test_interacting_keys_are_validated_together():
+    _, ctl = overrides.apply(Scenario.load("free"), Controller.load("daqp"),
+                             [("loop.slow_error", 0.6), ("loop.stop_error", 0.7)])
+    assert (ctl.loop.slow_error, ctl.loop.stop_error) == (0.6, 0.7)
+    with pytest.raises(ScenarioError, match=r"^--set: solver: unknown 'gurobi'"):
+        overrides.apply(Scenario.load("free"), Controller.load("daqp"), [("solver", "gurobi")])

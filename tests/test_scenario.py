@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -71,7 +72,7 @@ def test_shipped_scenarios_load(name):
 )
 def test_invalid_field_raises_one_clear_error(path, value, key, fragment):
     with pytest.raises(ScenarioError) as info:
-        Scenario.from_dict(_with(path, value))
+        Scenario.from_dict(_with(path, value)).check_reachable()
     assert info.value.key == key
     assert fragment in str(info.value)
     assert isinstance(info.value, TensegSimError)
@@ -140,4 +141,22 @@ def test_a_goal_that_every_configuration_reaches_touching_an_obstacle_is_refused
     obstacles = [((0.9, 0.9), 0.03), ((0.5, 0.37), 0.05), ((0.5, 0.23), 0.05)]
     with pytest.raises(ScenarioError, match=r"goal.position: \[0.5, 0.3\] cannot be reached clear: every "
                                             r"configuration .* touches obstacles\[[12]\]"):
-        Scenario.from_dict(_ten((0.5, 0.3), obstacles))
+        Scenario.from_dict(_ten((0.5, 0.3), obstacles)).check_reachable()
+
+
+def test_construction_runs_no_search_and_resolve_checks_the_goal_once(tmp_path, monkeypatch):
+    from tenseg_sim.robot import inverse_kinematics
+    from tenseg_sim.sim.resolve import resolve
+
+    calls = []
+    search = inverse_kinematics.clear_configurations
+    monkeypatch.setattr(inverse_kinematics, "clear_configurations", lambda *a, **k: calls.append(1) or search(*a, **k))
+    obstacles = [((0.9, 0.9), 0.03), ((0.5, 0.37), 0.05), ((0.5, 0.23), 0.05)]
+    sc = Scenario.from_dict(_ten((0.5, 0.3), obstacles))  # unreachable clear, but constructing it searches nothing
+    sc = replace(sc, name="copy")
+    assert calls == []
+    f = tmp_path / "slot.toml"
+    f.write_text(sc.to_toml())
+    with pytest.raises(ScenarioError, match=r"slot.toml: goal.position: \[0.5, 0.3\] cannot be reached clear"):
+        resolve(f, "daqp", [("robot.stiffness", 2500.0), ("loop.speed", 0.05)])
+    assert calls == [1]

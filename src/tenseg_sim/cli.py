@@ -154,10 +154,10 @@ def cmd_scenario_random(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 def cmd_scenario_check(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Validate a scenario and compile its model."""
-    from tenseg_sim.config.scenario import Scenario
     from tenseg_sim.sim import model
+    from tenseg_sim.sim.resolve import resolve
 
-    sc = Scenario.load(args.file)
+    sc, _ = resolve(args.file, None)
     m = model.compile_model(sc)
     print(f"{sc.name}: valid; n = {sc.robot.segments}, {len(sc.obstacles)} obstacles, "
           f"model compiles ({m.nbody} bodies, {m.ntendon} tendons, {m.nu} actuators)")
@@ -168,16 +168,15 @@ def cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> None:
     import json
     from dataclasses import replace
 
-    from tenseg_sim.config import overrides
-    from tenseg_sim.config.scenario import Scenario
     from tenseg_sim.outputs import plots
     from tenseg_sim.path import planning
+    from tenseg_sim.sim.resolve import resolve
 
     out = output_folder(Path(args.out))
-    sc, _ = overrides.apply(Scenario.load(args.scenario), None, _sets(args))
+    sc, _ = resolve(args.scenario, None, _sets(args))
     changes = {k: v for k, v in (("grid", None if args.grid is None else tuple(args.grid)), ("method", args.method),
                                  ("margin", args.margin)) if v is not None}
-    settings = replace(sc.planner, **changes) if changes else sc.planner
+    settings = replace(sc.planner.settings(), **changes)
     path = planning.plan(sc, settings)
     out.mkdir(parents=True, exist_ok=True)
     (out / "path.json").write_text(json.dumps(path.to_json(), indent=1) + "\n")
@@ -198,14 +197,10 @@ def _run_folder(out: Path, force: bool) -> None:
 
 def _inputs(args: argparse.Namespace, controller: str):
     """The scenario and the controller of ``run`` and ``compare``, ``--segments`` and ``--set`` applied."""
-    from tenseg_sim.config import overrides
-    from tenseg_sim.config.scenario import Scenario
-    from tenseg_sim.control.controller import Controller
+    from tenseg_sim.sim.resolve import resolve
 
-    sc = Scenario.load(args.scenario)
-    if args.segments is not None:
-        sc = sc.with_robot(segments=args.segments)
-    return overrides.apply(sc, Controller.load(controller), _sets(args))
+    segments = [] if args.segments is None else [("segments", args.segments)]
+    return resolve(args.scenario, controller, segments + _sets(args))
 
 
 def _render_settings(args: argparse.Namespace, sc):

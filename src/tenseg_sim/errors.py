@@ -16,11 +16,13 @@ class ScenarioError(TensegSimError, ValueError):
 
     Attributes:
         key: Dotted name of the offending field, e.g. ``robot.a``.
-        source: File the value came from, if any.
+        detail: What is wrong with it and what is allowed.
+        source: File the value came from (or ``--set`` for an override), if any.
     """
 
     def __init__(self, key: str, message: str, source: str | None = None) -> None:
         self.key = key
+        self.detail = message
         self.source = source
         where = f"{source}: " if source else ""
         super().__init__(f"{where}{key}: {message}")

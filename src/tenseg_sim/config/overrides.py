@@ -86,40 +86,53 @@ def _robot_fields() -> set[str]:
 
 
 def override_scenario(scenario, key: str, value: Any):
-    """A copy of ``scenario`` with one field changed, validated as in a scenario file.
+    """A copy of ``scenario`` with one field changed (:func:`overridden_scenario`)."""
+    return overridden_scenario(scenario, [(key, value)])
+
+
+def overridden_scenario(scenario, pairs: Iterable[tuple[str, Any]]):
+    """A copy of ``scenario`` with dotted fields changed: merged into its tables, validated once.
 
     Args:
         scenario: A :class:`tenseg_sim.config.scenario.Scenario`.
-        key: Dotted key, e.g. ``robot.stiffness`` or ``goal.position``.
-        value: New value (TOML types).
+        pairs: ``(key, value)`` pairs, e.g. ``("robot.stiffness", 2500.0)``, applied in order.
 
     Raises:
-        ScenarioError: Unknown key or invalid value.
+        ScenarioError: Unknown key or invalid value (its source is the ``--set`` that gave it).
     """
-    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.config.scenario import Robot, Scenario, resampled_start
 
-    check_key(key)
-    if key in ("segments", "robot.segments"):
-        return scenario.with_robot(segments=value)
-    data = tomllib.loads(scenario.to_toml())
-    *tables, last = key.split(".")
-    table = data
-    for name in tables:  # faults.tendon_failure.time: a field of a nested table
-        table = table.setdefault(name, {})
-        if not isinstance(table, dict):
-            raise ScenarioError(key, f"{name} is not a table")
-    table[last] = value
-    return Scenario.from_dict(data)
+    data, given = tomllib.loads(scenario.to_toml()), set()
+    for key, value in pairs:
+        check_key(key)
+        if key in ("segments", "robot.segments"):
+            robot = Robot(**{**data["robot"], "segments": value})
+            data["start"]["q"] = list(resampled_start(data["start"]["q"], robot.segments, robot.working_limit))
+            key = "robot.segments"
+        *tables, last = key.split(".")
+        table = data
+        for name in tables:  # faults.tendon_failure.time: a field of a nested table
+            table = table.setdefault(name, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(key, f"{name} is not a table")
+        table[last] = value
+        given.add(key)
+    try:
+        return Scenario.from_dict(data)
+    except ScenarioError as exc:
+        if any(exc.key == k or exc.key.startswith(f"{k}[") for k in given):
+            raise ScenarioError(exc.key, exc.detail, "--set") from None
+        raise
 
 
 def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
-    """Apply ``overrides`` in order to a scenario and a controller preset.
+    """Apply ``overrides`` to a scenario and a controller preset: each merged once, then validated once.
 
     Args:
         scenario: A :class:`tenseg_sim.config.scenario.Scenario`.
         controller: A :class:`tenseg_sim.control.controller.Controller`, or ``None`` where there is
             none (``tenseg-sim plan``): controller keys are then refused.
-        overrides: ``(key, value)`` pairs.
+        overrides: ``(key, value)`` pairs; a later one wins over an earlier one of the same key.
 
     Returns:
         ``(scenario, controller)``, changed.
@@ -127,13 +140,21 @@ def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
     Raises:
         ScenarioError: An unknown key or an invalid value.
     """
-    for key, value in overrides:
+    pairs = list(overrides)
+    for key, _ in pairs:
         check_key(key)
-        if is_controller_key(key):
-            if controller is None and not is_scenario_key(key):
-                raise ScenarioError(key, "is a controller field, and this command has no controller; set robot.*, "
-                                         "start.q, goal.position, obstacles, name, render.* or planner.*")
-            controller = controller.override(key, value) if controller is not None else None
-        if is_scenario_key(key):
-            scenario = override_scenario(scenario, key, value)
+        if controller is None and is_controller_key(key) and not is_scenario_key(key):
+            raise ScenarioError(key, "is a controller field, and this command has no controller; set robot.*, "
+                                     "start.q, goal.position, obstacles, name, render.* or planner.*")
+    scenario_pairs = [(k, v) for k, v in pairs if is_scenario_key(k)]
+    if scenario_pairs:
+        scenario = overridden_scenario(scenario, scenario_pairs)
+    controller_pairs = [(k, v) for k, v in pairs if is_controller_key(k)]
+    if controller is not None and controller_pairs:
+        try:
+            controller = controller.overridden(controller_pairs)
+        except ScenarioError as exc:
+            if any(exc.key == k for k, _ in controller_pairs):
+                raise ScenarioError(exc.key, exc.detail, "--set") from None
+            raise
     return scenario, controller

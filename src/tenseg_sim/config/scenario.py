@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from tenseg_sim.config.faults import FaultSettings
-from tenseg_sim.config.settings import PlannerSettings, RenderSettings
+from tenseg_sim.config.settings import PlannerTable, RenderSettings
 from tenseg_sim.config.validation import check_keys, check_number
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.robot import body, geometry, inverse_kinematics, kinematics, segment, statics
@@ -151,7 +151,7 @@ class Scenario:
         goal: Desired end-effector position ``(x, y)`` [m].
         start: Initial joint angles, length n [rad] (default: all zero).
         obstacles: Cylinders, possibly none.
-        planner: The ``[planner]`` table.
+        planner: The ``[planner]`` keys the scenario sets (the rest are the preset's).
         render: The ``[render]`` table.
         faults: The ``[faults]`` table: how the simulated robot differs from the controller's model
             (:mod:`tenseg_sim.config.faults`; none by default).
@@ -163,7 +163,7 @@ class Scenario:
     goal: tuple[float, float]
     start: tuple[float, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
-    planner: PlannerSettings = PlannerSettings()
+    planner: PlannerTable = PlannerTable()
     render: RenderSettings = RenderSettings()
     faults: FaultSettings = FaultSettings()
     source: str | None = field(default=None, compare=False)
@@ -218,7 +218,7 @@ class Scenario:
             return cls._from_dict(data, source)
         except ScenarioError as exc:
             if exc.source is None and source is not None:
-                raise ScenarioError(exc.key, str(exc).split(": ", 1)[1], source) from None
+                raise ScenarioError(exc.key, exc.detail, source) from None
             raise
 
     @classmethod
@@ -264,16 +264,25 @@ class Scenario:
                                 f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
         self._validate_self(q)
         self._validate_obstacles(goal, q)
-        self._validate_goal(goal, q)
         self.faults.check(r)
 
-    def _validate_goal(self, goal: np.ndarray, q: np.ndarray) -> None:
+    def check_reachable(self) -> Scenario:
         """Refuse a goal that no clear configuration within the working limit reaches.
 
-        The closest reachable pose settles most goals at once; otherwise the clearance-penalised
-        inverse kinematics of :mod:`tenseg_sim.robot.inverse_kinematics` looks for one clear configuration.
+        The one check of a scenario that searches (inverse kinematics), so it is not part of
+        construction: :func:`tenseg_sim.sim.resolve.resolve` calls it once. The closest reachable
+        pose settles most goals at once; otherwise the clearance-penalised inverse kinematics of
+        :mod:`tenseg_sim.robot.inverse_kinematics` looks for one clear configuration.
+
+        Returns:
+            The scenario itself.
+
+        Raises:
+            ScenarioError: The goal is out of reach within the working limit, or every
+                configuration found on it touches an obstacle (``goal.position``).
         """
         r = self.robot
+        goal, q = np.asarray(self.goal, dtype=float), np.asarray(self.start, dtype=float)
         lim = r.working_limit
         gap, q_reach = kinematics.closest_reachable(goal, r.segments, r.b, lim)
         if gap > GOAL_REACH_TOL:
@@ -282,11 +291,11 @@ class Scenario:
                                 f"{lim:.4f}] rad (the working limit) puts the end effector there; the closest "
                                 f"reachable point is {gap:.4f} m away")
         if min(body.configuration_clearance(q_reach, r.a, r.b, self.centers, self.radii)) > 0:
-            return
+            return self
         found, tried = inverse_kinematics.clear_configurations(goal, r.segments, r.a, r.b, lim, self.centers,
                                                                self.radii, GOAL_CLEARANCE, 1, [q_reach, q])
         if found:
-            return
+            return self
         raise ScenarioError("goal.position",
                             f"{list(self.goal)} cannot be reached clear: every configuration found within the "
                             f"working limit that reaches it ({len(tried)} tried) touches "
@@ -347,10 +356,7 @@ class Scenario:
         robot = replace(self.robot, **changes)
         start = self.start
         if robot.segments != self.robot.segments:
-            theta = np.concatenate(([0.0], np.cumsum(self.start)))
-            s_old = np.linspace(0.0, 1.0, self.robot.segments + 1)
-            resampled = np.interp(np.linspace(0.0, 1.0, robot.segments + 1), s_old, theta)
-            start = tuple(np.clip(np.diff(resampled), -robot.working_limit, robot.working_limit).tolist())
+            start = resampled_start(self.start, robot.segments, robot.working_limit)
         return replace(self, robot=robot, start=start)
 
     def to_toml(self) -> str:
@@ -363,7 +369,9 @@ class Scenario:
                  f"position = {_toml(list(self.goal))}"]
         for ob in self.obstacles:
             lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]
-        for key in TABLES:
+        if self.planner.values:
+            lines += ["", "[planner]"] + [f"{k} = {_toml(v)}" for k, v in self.planner.values]
+        for key in ("render", "faults"):
             table = getattr(self, key)
             changed = {f.name: getattr(table, f.name) for f in fields(table)
                        if getattr(table, f.name) != f.default}
@@ -384,10 +392,24 @@ def _toml(value: Any) -> str:
     return repr(float(value)) if isinstance(value, float) else repr(value)
 
 
+def resampled_start(start: Any, segments: int, limit: float) -> tuple[float, ...]:
+    """A start pose resampled to ``segments`` joints, keeping its shape (:meth:`Scenario.with_robot`).
+
+    Args:
+        start: Joint angles of the old chain [rad].
+        segments: The new number of joints.
+        limit: The new chain's working limit [rad]; the resampled angles are clipped to it.
+    """
+    theta = np.concatenate(([0.0], np.cumsum(np.asarray(start, dtype=float))))
+    s_old = np.linspace(0.0, 1.0, len(theta))
+    resampled = np.interp(np.linspace(0.0, 1.0, segments + 1), s_old, theta)
+    return tuple(np.clip(np.diff(resampled), -limit, limit).tolist())
+
+
 def shipped() -> list[str]:
     """Names of the scenarios shipped with the package."""
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
 #: Optional tables: key in the file -> settings class (also the Scenario field).
-TABLES: dict[str, Any] = {"planner": PlannerSettings, "render": RenderSettings, "faults": FaultSettings}
+TABLES: dict[str, Any] = {"planner": PlannerTable, "render": RenderSettings, "faults": FaultSettings}

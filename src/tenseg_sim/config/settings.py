@@ -6,7 +6,7 @@ keys and bad values raise :class:`ScenarioError` naming ``table.key``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from tenseg_sim.config.validation import check_keys, check_number
@@ -72,6 +72,38 @@ class PlannerSettings:
     def from_dict(cls, table: Any) -> PlannerSettings:
         """Validate a ``[planner]`` table."""
         return table_from_dict(cls, table, "planner")
+
+
+@dataclass(frozen=True)
+class PlannerTable:
+    """The ``[planner]`` keys a scenario sets explicitly; a key it leaves unset stays the preset's.
+
+    A scenario's table is not a full :class:`PlannerSettings`: ``fallback = true`` in a scenario
+    must win over a preset's ``fallback = false`` although ``true`` is the default, so the table
+    keeps which keys were set, not only their values.
+
+    Attributes:
+        values: ``(key, value)`` pairs, sorted by key; validated as :class:`PlannerSettings` fields.
+    """
+
+    values: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        self.settings()  # validates the keys and values
+
+    @classmethod
+    def from_dict(cls, table: Any) -> PlannerTable:
+        """Validate a ``[planner]`` table of a scenario (only the keys it sets)."""
+        check_keys(table, {f.name for f in fields(PlannerSettings)}, set(), "planner")
+        return cls(tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in table.items())))
+
+    def settings(self, base: PlannerSettings | None = None) -> PlannerSettings:
+        """``base`` (default: the defaults) with the keys this table sets."""
+        return replace(base or PlannerSettings(), **dict(self.values))
+
+    def set(self, key: str, value: Any) -> PlannerTable:
+        """A copy with ``key`` set to ``value`` (validated)."""
+        return PlannerTable.from_dict({**dict(self.values), key: value})
 
 
 @dataclass(frozen=True)

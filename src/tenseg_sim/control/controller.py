@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import os
 import tomllib
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,7 @@ from tenseg_sim.config.settings import (
     LoopSettings,
     MotionPlannerSettings,
     PlannerSettings,
+    PlannerTable,
     StrategySettings,
     TrackingSettings,
     table_from_dict,
@@ -45,7 +47,6 @@ from tenseg_sim.config.settings import (
 from tenseg_sim.config.validation import check_keys
 from tenseg_sim.errors import ScenarioError, UnknownNameError
 from tenseg_sim.redundancy import SOLVERS, Step
-from tenseg_sim.redundancy.limits.base import DistanceLimit, Limit
 
 #: Tables of plain settings, by key.
 TABLES = {"planner": PlannerSettings, "loop": LoopSettings, "tracking": TrackingSettings,
@@ -125,7 +126,7 @@ class Controller:
         try:
             return cls.from_dict(data, str(path))
         except ScenarioError as exc:
-            raise ScenarioError(exc.key, str(exc).split(": ", 1)[1], str(path)) from None
+            raise ScenarioError(exc.key, exc.detail, str(path)) from None
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Controller:
@@ -138,30 +139,37 @@ class Controller:
         return cls(**values, source=source)
 
     def override(self, key: str, value: Any) -> Controller:
-        """A copy with one dotted field changed, validated as in a preset file.
+        """A copy with one dotted field changed (:meth:`overridden`)."""
+        return self.overridden([(key, value)])
+
+    def overridden(self, pairs: Iterable[tuple[str, Any]]) -> Controller:
+        """A copy with dotted fields changed, merged into the preset's tables first and validated once.
 
         ``planner.*``, ``loop.*``, ``tracking.*``, ``strategy.*`` and ``motion.*`` set a settings field;
         ``tasks.<name>.<key>`` and ``limits.<name>.<key>`` set a parameter of a task or limit (adding
-        it if the step has none); ``solver`` picks the solver.
+        it if the step has none); ``solver`` picks the solver. Keys that constrain each other (such as
+        ``loop.slow_error < loop.stop_error``) are checked on the merged table only.
 
         Raises:
             ScenarioError: Unknown table, field, task or limit, or a bad value.
         """
-        head, _, rest = key.partition(".")
-        if head == "solver" and not rest:
-            return replace(self, solver=value)
-        if head in TABLES and rest:
-            table = {f.name: getattr(getattr(self, head), f.name) for f in fields(TABLES[head])}
-            check_keys({rest: value}, set(table), set(), head)
-            return replace(self, **{head: table_from_dict(TABLES[head], {**table, rest: value}, head)})
-        name, _, param = rest.partition(".")
-        if head in ("tasks", "limits") and name and param:
-            tables = self.step.to_dict()
-            tables[head] = {**tables[head], name: {**tables[head].get(name, {}), param: value}}
-            return replace(self, step=Step.from_dict(tables))
-        raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, strategy.*, motion.*, "
-                                 "tasks.<name>.* or "
-                                 "limits.<name>.*")
+        tables = {k: {f.name: getattr(getattr(self, k), f.name) for f in fields(TABLES[k])} for k in TABLES}
+        step, solver = self.step.to_dict(), self.solver
+        for key, value in pairs:
+            head, _, rest = key.partition(".")
+            name, _, param = rest.partition(".")
+            if head == "solver" and not rest:
+                solver = value
+            elif head in TABLES and rest:
+                check_keys({rest: value}, set(tables[head]), set(), head)
+                tables[head][rest] = value
+            elif head in ("tasks", "limits") and name and param:
+                step[head] = {**step[head], name: {**step[head].get(name, {}), param: value}}
+            else:
+                raise ScenarioError(key, "unknown field; set solver, planner.*, loop.*, tracking.*, strategy.*, "
+                                         "motion.*, tasks.<name>.* or limits.<name>.*")
+        settings = {k: table_from_dict(TABLES[k], v, k) for k, v in tables.items()}
+        return replace(self, solver=solver, step=Step.from_dict(step), **settings)
 
     def with_margin(self, extra: float) -> Controller:
         """A copy keeping ``extra`` [m] more clearance: every limit's margin, the planner's and the motion planner's.
@@ -187,27 +195,16 @@ class Controller:
         """
         if factor >= 1.0:
             return self
-        limits = tuple(_slowed(lim, factor) for lim in self.step.limits)
+        limits = tuple(lim.slowed(factor) for lim in self.step.limits)
         return replace(self, step=replace(self.step, limits=limits),
                        loop=replace(self.loop, speed=self.loop.speed * factor))
 
-    def planner_for(self, scenario_planner: PlannerSettings) -> PlannerSettings:
-        """The preset's planner with the fields a scenario set explicitly."""
-        default = PlannerSettings()
-        changed = {f.name: getattr(scenario_planner, f.name) for f in fields(default)
-                   if getattr(scenario_planner, f.name) != getattr(default, f.name)}
-        return replace(self.planner, **changed)
+    def planner_for(self, scenario_planner: PlannerTable) -> PlannerSettings:
+        """The preset's planner with the keys a scenario's ``[planner]`` table sets (even to a default value)."""
+        return scenario_planner.settings(self.planner)
 
     def to_dict(self) -> dict[str, Any]:
         """The preset as plain data (recorded in ``metrics.json``)."""
         return {"name": self.name, "solver": self.solver, "description": self.description,
                 **{k: asdict(getattr(self, k)) for k in TABLES}, **self.step.to_dict()}
 
-
-def _slowed(limit: Limit, factor: float) -> Limit:
-    """``limit`` with its per-step speeds (the step bound, a push-out ``recovery``) scaled by ``factor``."""
-    if limit.name == "step_bound":
-        return replace(limit, dq_max=limit.dq_max * factor, point_step=limit.point_step * factor)
-    if isinstance(limit, DistanceLimit):
-        return replace(limit, recovery=limit.recovery * factor)
-    return limit

@@ -171,7 +171,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Planned
 
     Args:
         scenario: Start pose (its end effector is ``p0``), goal and obstacles.
-        settings: Grid, method, margin, width, fallback; default ``scenario.planner``.
+        settings: Grid, method, margin, width, fallback; default the scenario's ``[planner]`` keys over the defaults.
 
     Returns:
         The optimal :class:`PlannedPath` for ``exact``/``naive`` (among monotone
@@ -184,7 +184,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Planned
             (the visibility planner says which obstacles enclose the goal; with
             ``fallback = false``, which grid column is fully blocked, if one is).
     """
-    s = settings or scenario.planner
+    s = settings or scenario.planner.settings()
     if s.method not in PLANNER_METHODS:
         raise PlanningError(f"unknown planner method {s.method!r}; available: {', '.join(PLANNER_METHODS)}")
     grid = make_grid(scenario, *s.grid, width=s.width)

@@ -112,13 +112,12 @@ def compare(scenario, controllers: Sequence, out: str | Path, video: bool = Fals
     Raises:
         TensegSimError: An invalid scenario or controller, or no rendering backend (``video``).
     """
-    from tenseg_sim.config.scenario import Scenario
-    from tenseg_sim.control.controller import Controller
     from tenseg_sim.outputs import plots, record, render
     from tenseg_sim.sim import simulation
+    from tenseg_sim.sim.resolve import resolve
 
-    sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
-    ctls = [c if isinstance(c, Controller) else Controller.load(c) for c in controllers]
+    resolved = [resolve(scenario, c) for c in controllers]
+    ctls = [ctl for _, ctl in resolved]
     if not ctls:
         raise TensegSimError("compare: give at least one controller")
     if video:
@@ -127,7 +126,7 @@ def compare(scenario, controllers: Sequence, out: str | Path, video: bool = Fals
     out.mkdir(parents=True, exist_ok=True)
     clear(out)
     names = labels(ctls)
-    results = [simulation.run(sc, c) for c in ctls]
+    results = [simulation.run(sc, ctl) for sc, ctl in resolved]
     for name, result in zip(names, results, strict=True):
         record.write_run(result, out / name)
     rows = [row(name, r.metrics) for name, r in zip(names, results, strict=True)]

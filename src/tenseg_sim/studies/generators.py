@@ -78,7 +78,8 @@ class Dense(Generator):
         near = min(m, int(rng.integers(1, 4)))
         placed = [_near_obstacle(rng, robot, start, goal, q_goal) for _ in range(near)]
         placed += [_far_obstacle(rng, robot, start, goal, q_goal) for _ in range(m - near)]
-        return Scenario(f"dense-s{seed}", robot, (float(goal[0]), float(goal[1])), tuple(start), tuple(placed))
+        return Scenario(f"dense-s{seed}", robot, (float(goal[0]), float(goal[1])), tuple(start),
+                        tuple(placed)).check_reachable()
 
 
 def _start_pose(rng: np.random.Generator, robot: Robot, kind: str) -> np.ndarray:

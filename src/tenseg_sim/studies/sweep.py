@@ -205,7 +205,7 @@ def _check_value(key: str, value: Any, presets: list, base, generated: bool) -> 
         for preset in presets:
             preset.override(key, value)
     if overrides.is_scenario_key(key) and not (generated and key.startswith(("robot.", "segments"))):
-        overrides.override_scenario(base, key, value)
+        overrides.override_scenario(base, key, value).check_reachable()
 
 
 def _base_scenario(ep: Episode, params: dict):
@@ -229,13 +229,13 @@ def setup(ep: Episode):
     Raises:
         TensegSimError: A value that is invalid (alone or in this combination).
     """
-    from tenseg_sim.control.controller import Controller
+    from tenseg_sim.sim.resolve import resolve
 
     params = dict(ep.params)
-    ctl = Controller.load(params.pop("controller", "global"))
+    preset = params.pop("controller", "global")
     sc = _base_scenario(ep, params)
     params.pop("seed", None)
-    return overrides.apply(sc, ctl, params.items())
+    return resolve(sc, preset, params.items())
 
 
 def run_episode(ep: Episode) -> dict[str, Any]:

@@ -91,13 +91,11 @@ def tenseg_run(_tenseg_runs: dict):
     ``scenario`` is a :class:`~tenseg_sim.config.scenario.Scenario` or a name or path; ``controller``
     a :class:`~tenseg_sim.control.controller.Controller` or a preset name or path.
     """
-    from tenseg_sim.config.scenario import Scenario
-    from tenseg_sim.control.controller import Controller
     from tenseg_sim.sim import simulation
+    from tenseg_sim.sim.resolve import resolve
 
     def run(scenario, controller="global"):
-        sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
-        ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
+        sc, ctl = resolve(scenario, controller)
         key = (sc.to_toml(), repr(ctl))
         if key not in _tenseg_runs:
             _tenseg_runs[key] = simulation.run(sc, ctl)

@@ -1,0 +1,57 @@
+"""The one configuration step: a scenario, a preset and dotted overrides into validated values.
+
+:func:`resolve` is what the CLI, sweeps, comparisons and the pytest plugin call before a run: it
+reads the files, merges the overrides into their tables, validates each once, merges the two
+``[planner]`` tables into the preset's (the scenario's explicitly set keys win), checks the names
+that only the upper stages know (the strategy), and makes the one searching check of a scenario,
+:meth:`~tenseg_sim.config.scenario.Scenario.check_reachable`, once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from tenseg_sim.config import overrides as dotted
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.motion.strategy import STRATEGIES
+
+
+def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | None = "global",
+            overrides: Iterable[tuple[str, Any]] | Mapping[str, Any] = ()) -> tuple[Scenario, Controller | None]:
+    """Resolve a run's configuration once.
+
+    Args:
+        scenario: A :class:`Scenario`, a scenario file or a shipped scenario's name.
+        preset: A :class:`Controller`, a preset file or a shipped preset's name; ``None`` for
+            commands without a controller (``tenseg-sim plan``: controller keys are refused).
+        overrides: Dotted ``key = value`` pairs (``--set``, a sweep row), applied in order.
+
+    Returns:
+        ``(scenario, controller)``: validated, the controller's planner merged with the
+        scenario's ``[planner]`` keys.
+
+    Raises:
+        ScenarioError: A malformed file, an unknown key, a bad value, an unknown strategy, or a
+            goal that no clear configuration reaches.
+        UnknownNameError: No such shipped scenario or preset.
+    """
+    sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
+    ctl = preset if isinstance(preset, Controller) or preset is None else Controller.load(preset)
+    pairs = list(overrides.items()) if isinstance(overrides, Mapping) else list(overrides)
+    source = sc.source
+    sc, ctl = dotted.apply(sc, ctl, pairs)
+    if ctl is not None:
+        if ctl.strategy.name not in STRATEGIES:
+            raise ScenarioError("strategy.name", f"unknown {ctl.strategy.name!r}; allowed: "
+                                                 f"{', '.join(sorted(STRATEGIES))}", ctl.source)
+        ctl = replace(ctl, planner=ctl.planner_for(sc.planner))
+    try:
+        sc.check_reachable()
+    except ScenarioError as exc:
+        raise ScenarioError(exc.key, exc.detail, source) from None
+    return sc, ctl
