@@ -16,11 +16,13 @@ from tenseg_sim import cli
 from tenseg_sim.config.faults import Actuation, FaultSettings, apply_springs
 from tenseg_sim.config.overrides import override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
-from tenseg_sim.control import estimation
+from tenseg_sim.control import adaptation, estimation
+from tenseg_sim.control.supervisor import Supervisor
 from tenseg_sim.control.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.robot import body, statics
 from tenseg_sim.sim import model, simulation
+from tenseg_sim.sim.plant import Plant
 from tenseg_sim.studies.random_scenario import random_scenario
 from tenseg_sim.studies.sweep import SweepSpec, read_results, sweep
 
@@ -108,7 +110,7 @@ class Spy:
         def command(loop, q, v):
             original(loop, q, v)
             self.seen.append((q.copy(), v.copy()))
-            self.sent.append(loop.command_u.copy())
+            self.sent.append(loop.plant.command_u.copy())
 
         monkeypatch.setattr(simulation._Loop, "command", command)
 
@@ -184,7 +186,7 @@ def test_the_declared_noise_and_delay_raise_every_margin_and_slow_the_reference_
 
 
 def test_without_faults_the_preset_is_kept_and_runs_without_integral_action():
-    ctl, margin = simulation.adapted(simulation.Controller.load("global"), SMALL)
+    ctl, margin = adaptation.adapted(simulation.Controller.load("global"), SMALL)
     assert margin == 0.0 and ctl.tracking.integral_time == 0.0
     assert ctl.loop == simulation.Controller.load("global").loop
 
@@ -219,7 +221,7 @@ def test_a_broken_spring_is_detected_within_0_2_s_and_its_segment_named(segment,
 
 
 def test_a_body_that_never_settles_on_the_start_pose_stops_the_run(monkeypatch):
-    monkeypatch.setattr(simulation._Loop, "settled", lambda loop, seen: False)
+    monkeypatch.setattr(Supervisor, "settled", lambda rules, seen, measurements: False)
     m = simulation.run(faulty(SMALL, sensor_noise=0.001)).metrics
     assert not m["success"]
     assert "the body did not settle on the start pose within 2 s" in m["reason"]
@@ -228,11 +230,11 @@ def test_a_body_that_never_settles_on_the_start_pose_stops_the_run(monkeypatch):
 
 def test_a_broken_spring_really_loses_its_tension():
     sc = faulty(SMALL, tendon_failure={"segment": 2, "side": "right", "time": 1.0})
-    loop = simulation._Loop(sc, simulation.Controller.load("global"), None)
+    loop = Plant(sc, simulation.Controller.load("global").loop.rate)
     index = 2 * (2 - 1) + 1
     assert loop.m.actuator_gainprm[index, 0] > 0
     while loop.d.time < 1.0 + 1e-6:
-        loop.physics(1)
+        loop.step(1)
     assert loop.actuation.failed_at == pytest.approx(1.0, abs=1e-3)
     assert loop.m.actuator_gainprm[index, 0] == 0.0 and loop.d.actuator_force[index] == 0.0
     assert loop.d.actuator_force[index - 1] < 0.0  # its partner still pulls
@@ -240,13 +242,13 @@ def test_a_broken_spring_really_loses_its_tension():
 
 def test_a_stuck_spring_keeps_its_rest_length():
     sc = faulty(SMALL, tendon_failure={"segment": 3, "side": "left", "time": 0.5, "mode": "stuck"})
-    loop = simulation._Loop(sc, simulation.Controller.load("global"), None)
+    loop = Plant(sc, simulation.Controller.load("global").loop.rate)
     index = 2 * (3 - 1)
     while loop.d.time < 0.5 + 1e-6:
-        loop.physics(1)
+        loop.step(1)
     stuck = loop.d.ctrl[index]
     loop.command_u = loop.command_u + 0.005
-    loop.physics(20)
+    loop.step(20)
     assert loop.d.ctrl[index] == stuck and loop.d.ctrl[index + 1] == pytest.approx(loop.command_u[index + 1])
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.config.settings import TrackingSettings
-from tenseg_sim.control import drivers
+from tenseg_sim.control import adaptation, drivers
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.governor import Governor
 from tenseg_sim.control.reference import Reference
@@ -129,7 +129,7 @@ def test_an_authority_outside_zero_one_is_refused_with_its_field(value):
 def test_the_dampers_push_outs_and_step_bound_of_a_slowed_long_chain_scale_with_its_speed():
     sc = Scenario.load(WHIP)
     ctl = Controller.load("global")
-    slow = simulation.held_back(ctl, sc)
+    slow = adaptation.held_back(ctl, sc)
     f = slow.loop.accel / ctl.loop.accel
     assert f < 1.0 and slow.loop.speed == pytest.approx(np.sqrt(f) * ctl.loop.speed)
     for before, after in zip(ctl.step.limits, slow.step.limits, strict=True):
@@ -179,9 +179,9 @@ def test_the_driver_slows_down_while_steps_are_forced_and_speeds_up_after():
 
     pace = 1.0
     for _ in range(100):
-        pace = simulation.pace(pace, Report(True))
-    assert pace == simulation.MIN_PACE
-    assert simulation.pace(0.5, Report(True)) == pytest.approx(0.5 * simulation.SLOW_DOWN)
-    for _ in range(int(1 / simulation.SPEED_UP) + 1):
-        pace = simulation.pace(pace, Report(False))
+        pace = adaptation.pace(pace, Report(True))
+    assert pace == adaptation.MIN_PACE
+    assert adaptation.pace(0.5, Report(True)) == pytest.approx(0.5 * adaptation.SLOW_DOWN)
+    for _ in range(int(1 / adaptation.SPEED_UP) + 1):
+        pace = adaptation.pace(pace, Report(False))
     assert pace == 1.0

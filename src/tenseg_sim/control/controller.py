@@ -183,7 +183,7 @@ class Controller:
         The push-outs are the distance limits' ``recovery`` (per step, a speed too). Used with a
         derated tracking bandwidth (:func:`tenseg_sim.control.tracking.derated_bandwidth`), so that the
         tracking lag, which grows as speed over bandwidth, stays what it was; and for long chains
-        (:func:`tenseg_sim.sim.simulation.held_back`).
+        (:func:`tenseg_sim.control.adaptation.held_back`).
         """
         if factor >= 1.0:
             return self

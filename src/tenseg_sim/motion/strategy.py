@@ -26,6 +26,7 @@ import numpy as np
 from tenseg_sim.control.drivers import Driver, EndEffectorDriver, JointPathDriver, joint_step
 from tenseg_sim.control.governor import Governor
 from tenseg_sim.control.reference import Reference
+from tenseg_sim.control.supervisor import StallWatch
 from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.path import planning
 from tenseg_sim.redundancy import make_solver
@@ -143,7 +144,8 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     """Predict the local method: step a fresh reference along the path kinematically, no physics.
 
     The same step QP, exact check, governor and driver as the run, at full speed (no tracker, so no
-    tracking gate). A stall is ``stall_time`` without progress; the budget is the run's.
+    tracking gate). A stall is ``stall_time`` without progress (:class:`~tenseg_sim.control.supervisor.StallWatch`,
+    counted in steps); the budget is the run's.
 
     Args:
         scenario: The task.
@@ -159,14 +161,13 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     driver = EndEffectorDriver(targets, controller.step, lp, lp.rate)
     goal = np.asarray(scenario.goal, dtype=float)
     steps = int(lp.rate * (lp.time_factor * driver.remaining() / lp.speed + lp.time_margin))
-    best, last, progress = np.inf, 0, 0.0
+    stall = StallWatch(lp.stall_time * lp.rate)  # in steps; any increase of the driver's progress counts
     for k in range(steps):
         dist = float(np.linalg.norm(reference.current.ee - goal))
         if driver.finished(reference) and dist < lp.goal_tolerance:
             return True, f"reached the goal in {k} steps"
-        if driver.progress() > progress or dist < best - 1e-4:
-            best, last, progress = min(best, dist), k, driver.progress()
-        if k - last > lp.stall_time * lp.rate:
+        stall.update(k, driver.progress(), dist)
+        if stall.stalled(k):
             return False, f"stalled after {k} steps, {dist:.4f} m from the goal"
         dp, _ = driver.command(reference, 1.0)
         try:

@@ -237,7 +237,7 @@ def status_lines(tr: dict, metrics: dict, goal: np.ndarray, i: int, label: str |
     the loop ends, then the outcome (success, or why it stopped).
 
     Args:
-        tr: The run's trajectory arrays (:meth:`~tenseg_sim.sim.simulation.Trajectory.arrays`).
+        tr: The run's trajectory arrays (:meth:`~tenseg_sim.sim.recorder.Trajectory.arrays`).
         metrics: Its metrics.
         goal: The goal [m].
         i: Record index.

@@ -1,0 +1,163 @@
+"""The closed loop's rules: when the reference may advance, and when the run must stop.
+
+:class:`Supervisor` holds them for one run: the gate (the reference's speed factor from the
+share of its clearance the tracking error takes), the settling on the start pose, the faults
+(tracking error, a hinge not following), the stall (:class:`StallWatch`) and the time budget.
+:class:`Seen` is one control step's state as the rules read it. The kinematic rollout
+(:func:`tenseg_sim.motion.strategy.rollout`) uses the same :class:`StallWatch`, counted in steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.config.faults import FaultSettings
+from tenseg_sim.config.settings import LoopSettings
+from tenseg_sim.control.drivers import Driver
+from tenseg_sim.control.estimation import K_SIGMA, follow_limit, noise_left
+
+
+class Seen(NamedTuple):
+    """One control step's state: MuJoCo's, what the controller sees of it, and how far off the reference it is.
+
+    ``q, v, ee, true_error, true_dist`` are MuJoCo's; ``y, v_seen`` the angles and velocities the
+    controller uses; ``error, share, link`` the deviation (tracking error, its share of the
+    clearance, the link) and ``dist`` the distance to the goal of the pose it sees [s, rad, rad/s, m].
+    """
+
+    t: float
+    q: NDArray
+    v: NDArray
+    y: NDArray
+    v_seen: NDArray
+    ee: NDArray
+    error: float
+    true_error: float
+    share: float
+    link: int
+    dist: float
+    true_dist: float
+
+
+@dataclass
+class StallWatch:
+    """No progress for longer than ``limit``: neither the driver's progress nor the distance to the goal improved.
+
+    Progress counts when the driver's progress exceeds the best by more than ``tolerance`` or the
+    distance falls 0.1 mm below the best. Time is the caller's clock (seconds, or steps).
+
+    Attributes:
+        limit: Longest time without progress [s or steps].
+        tolerance: Least increase of the driver's progress that counts [m].
+        best: Smallest distance to the goal so far [m].
+        last: When progress was last made [s or steps].
+        progress: Largest driver progress so far [m].
+    """
+
+    limit: float
+    tolerance: float = 0.0
+    best: float = np.inf
+    last: float = 0.0
+    progress: float = 0.0
+
+    def update(self, now: float, progress: float, dist: float, force: bool = False) -> None:
+        """Note the driver's ``progress`` [m] and the distance to the goal ``dist`` [m] at ``now``.
+
+        ``force`` counts it as progress whatever the values (the loop's body not yet settled).
+        """
+        if progress > self.progress + self.tolerance or dist < self.best - 1e-4 or force:
+            self.best, self.last, self.progress = min(self.best, dist), now, max(self.progress, progress)
+
+    def stalled(self, now: float) -> bool:
+        """Whether no progress was made for longer than :attr:`limit` before ``now``."""
+        return now - self.last > self.limit
+
+    def reset(self, now: float) -> None:
+        """Start afresh at ``now`` (a new driver)."""
+        self.best, self.last, self.progress = np.inf, now, 0.0
+
+
+class Supervisor:
+    """The rules of one closed-loop run.
+
+    Args:
+        loop: The loop settings (gate, settling, faults, stall, budget).
+        faults: The scenario's declared faults (the follow limit, the noise's speed floor).
+        rate: Control rate [Hz].
+        velocity_cutoff: Cutoff of the velocity estimate's filter [Hz].
+
+    Attributes:
+        faulty: Whether faults are declared (the settling and follow rules apply).
+        follow_limit: Largest hinge error of a following segment [rad].
+        following: Largest measured hinge error before a tendon failed [rad].
+        limp: The segment found not following (index), made limp for the hold, or ``None``.
+        speed_floor: Speed the velocity estimate's noise adds to ``settle_speed`` [rad/s].
+        stall: The stall rule, in seconds of simulated time.
+        deadline: When the current driver's time budget is spent [s].
+    """
+
+    def __init__(self, loop: LoopSettings, faults: FaultSettings, rate: float, velocity_cutoff: float) -> None:
+        self.loop, self.faulty = loop, faults.active
+        self.follow_limit = follow_limit(faults.sensor_noise, faults.sensor_bias)
+        self.following = 0.0
+        self.limp: int | None = None
+        self.speed_floor = K_SIGMA * noise_left(faults.sensor_noise, rate, velocity_cutoff)[1]
+        self.stall = StallWatch(loop.stall_time, 1e-4)
+        self.deadline = 0.0
+
+    def gate(self, share: float) -> float:
+        """Speed factor from the share ``rho`` of its clearance a link's tracking error takes (1 to 0)."""
+        lp = self.loop
+        return float(np.clip((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0, 1.0))
+
+    def at_rest(self, v: NDArray) -> bool:
+        """Whether every joint seen is slower than ``settle_speed`` (plus the noise's floor)."""
+        return float(np.max(np.abs(v))) < self.loop.settle_speed + self.speed_floor
+
+    def settled(self, seen: Seen, measurements: int) -> bool:
+        """Whether the body has come to rest on the start pose (from the second measurement on)."""
+        return measurements > 1 and seen.share < self.loop.slow_error and self.at_rest(seen.v_seen)
+
+    def budget(self, driver: Driver, t: float) -> None:
+        """Give ``driver``, followed from ``t`` [s], its time budget (capped by ``timeout``)."""
+        lp = self.loop
+        self.deadline = t + lp.time_factor * (driver.remaining() / lp.speed + lp.speed / lp.accel) + lp.time_margin
+        if lp.timeout > 0:
+            self.deadline = min(self.deadline, lp.timeout)
+
+    def fault(self, seen: Seen, settled: bool, q_ref: NDArray, failed: bool) -> str:
+        """Why the run must stop now for a fault, or ``""``.
+
+        Args:
+            seen: The step's state.
+            settled: Whether the body has settled on the start pose.
+            q_ref: The reference's joint angles [rad].
+            failed: Whether a tendon has failed (the largest hinge error is noted only before).
+        """
+        lp, t = self.loop, seen.t
+        if self.faulty and settled:
+            off = np.abs(seen.y - q_ref)
+            j = int(np.argmax(off))
+            if not failed:
+                self.following = max(self.following, float(off[j]))
+            if off[j] > self.follow_limit:
+                self.limp = j
+                return (f"fault: segment {j + 1} is not following its command (tendon failure?) at t = {t:.3f} s: "
+                        f"hinge_{j + 1} is {off[j]:.3f} rad off the reference (limit {self.follow_limit:.3f} rad)")
+        if seen.share > lp.fault_error and settled:
+            return (f"fault at t = {t:.3f} s: link_{seen.link} is off the reference by {seen.share:.0%} of the "
+                    f"clearance it has (tracking error {1e3 * seen.error:.1f} mm)")
+        if not settled and t > lp.stall_time:
+            return (f"fault at t = {t:.3f} s: the body did not settle on the start pose within {lp.stall_time:g} s "
+                    f"(link_{seen.link} is off it by {seen.share:.0%} of its clearance)")
+        return ""
+
+    def timeout(self, t: float, dist: float) -> str:
+        """Why the run must stop at ``t`` [s] for its time budget (goal ``dist`` [m] away), or ``""``."""
+        if t >= self.deadline:
+            return f"timeout: the time budget of {self.deadline:.1f} s is spent (goal {dist:.4f} m away)"
+        return ""

@@ -1,0 +1,110 @@
+"""The simulated robot: MuJoCo's model and state with the declared faults, and its physics.
+
+:class:`Plant` compiles the scenario's model with the faults' springs
+(:func:`~tenseg_sim.config.faults.apply_springs`), passes the rest-length commands through the
+faulty actuation (:class:`~tenseg_sim.config.faults.Actuation`), reads the joint angles through
+the faulty sensor (:class:`~tenseg_sim.config.faults.Sensor`), and steps the physics, counting
+contacts (:class:`~tenseg_sim.sim.monitor.ContactMonitor`) and snap-throughs (a hinge past the
+tension limit, :func:`~tenseg_sim.robot.segment.tension_limit`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.config.faults import Actuation, Sensor, apply_springs
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.robot.segment import tension_limit
+from tenseg_sim.sim import model
+from tenseg_sim.sim.monitor import ContactMonitor
+
+
+class Plant:
+    """MuJoCo's model and state of one run, with the scenario's faults.
+
+    Args:
+        scenario: The task (robot, obstacles, faults).
+        rate: Control rate [Hz]: :meth:`step` advances the physics by one period.
+
+    Attributes:
+        springs: The drawn spring faults (stiffness factors, rest-length offsets).
+        spec: The exact model simulated.
+        m: The compiled model.
+        d: Its state.
+        actuation: The commands' path to the springs (delay, tendon failure).
+        sensor: The joint-angle sensor (noise, bias).
+        monitor: The contact counter.
+        command_u: The rest-length commands in force [m].
+        substeps: Physics steps per control period.
+        before_failure: ``(contacts, self-contacts)`` when a tendon failed, else ``None``.
+        snaps: Physics steps with a hinge past the tension limit.
+        first_snap: ``(time [s], hinge)`` of the first, or ``None``.
+        physics_s: Wall time spent in the physics [s].
+    """
+
+    def __init__(self, scenario: Scenario, rate: float) -> None:
+        faults = scenario.faults
+        self.springs = faults.draw(scenario.robot.segments)
+        self.spec = model.build(scenario)
+        if faults.active:
+            apply_springs(self.spec, scenario.robot.stiffness, self.springs)
+        self.m = self.spec.compile()
+        self.d = mujoco.MjData(self.m)
+        mujoco.mj_resetDataKeyframe(self.m, self.d, self.m.key("home").id)
+        mujoco.mj_forward(self.m, self.d)
+        self.actuation = Actuation(self.m, self.d, faults)
+        self.command_u = self.d.ctrl.copy()
+        self.sensor = Sensor(faults)
+        self.monitor = ContactMonitor(self.m)
+        self.substeps = max(1, round(1.0 / rate / self.m.opt.timestep))
+        self.snap_limit = tension_limit(scenario.robot.a, scenario.robot.b)
+        self.before_failure: tuple[int, int] | None = None
+        self.snaps = 0
+        self.first_snap: tuple[float, str] | None = None
+        self.physics_s = 0.0
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.d.time)
+
+    def measure(self) -> tuple[NDArray, NDArray]:
+        """MuJoCo's joint angles and velocities (copies) [rad, rad/s]."""
+        return self.d.qpos.copy(), self.d.qvel.copy()
+
+    def actuate(self, u: NDArray) -> None:
+        """Command the rest lengths ``u`` [m] (they reach the springs through the actuation)."""
+        self.command_u = u
+
+    def slacken(self, segment: int) -> None:
+        """Make ``segment`` (index) limp: both its rest lengths at the longest."""
+        pair = slice(2 * segment, 2 * segment + 2)
+        self.command_u[pair] = self.m.actuator_ctrlrange[pair, 1]
+
+    def step(self, steps: int | None = None) -> None:
+        """Advance the physics by ``steps`` physics steps (one control period, :attr:`substeps`, by default).
+
+        Counts the contacts and the snap-throughs at every physics step.
+        """
+        t = time.perf_counter()
+        for _ in range(self.substeps if steps is None else steps):
+            self.actuation.apply(self.command_u)
+            if self.actuation.failed_at is not None and self.before_failure is None:
+                self.before_failure = (self.monitor.contacts, self.monitor.self_contacts)
+            mujoco.mj_step(self.m, self.d)
+            self.monitor.count(self.d)
+            beyond = np.abs(self.d.qpos) > self.snap_limit
+            if beyond.any():
+                self.snaps += 1
+                if self.first_snap is None:
+                    self.first_snap = (float(self.d.time), f"hinge_{int(np.argmax(beyond)) + 1}")
+        self.physics_s += time.perf_counter() - t
+
+    def clearances(self, a: float, b: float) -> tuple[float, float]:
+        """MuJoCo's robot-obstacle and robot-robot clearances at the current pose [m] (links ``a``, ``b`` [m])."""
+        mujoco.mj_kinematics(self.m, self.d)  # geom poses of the current qpos (mj_step leaves the previous ones)
+        return self.monitor.clearance(self.d), self.monitor.self_clearance(self.d, a, b)
