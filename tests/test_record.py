@@ -1,11 +1,16 @@
 import csv
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from tenseg_sim import cli
 from tenseg_sim.config.scenario import Robot, Scenario
-from tenseg_sim.outputs import record
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.reference import Reference
+from tenseg_sim.errors import OutputError
+from tenseg_sim.outputs import plots, record
 from tenseg_sim.sim import simulation
 
 
@@ -48,7 +53,64 @@ def test_writing_a_run_removes_the_earlier_runs_outputs_and_nothing_else(small_r
     assert record.clear_run(tmp_path) and [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 
-def test_update_metrics_adds_keys_to_the_document(tmp_path):
-    f = tmp_path / "metrics.json"
-    record.write_metrics({"a": 1}, f)
-    assert record.update_metrics(f, b=2.5) == {"a": 1, "b": 2.5} == json.loads(f.read_text())
+def test_trajectory_csv_has_a_column_for_every_recorded_field(small_run, tmp_path):
+    fields = {f for _, _, f in record.trajectory_columns(4)}
+    assert fields == set(small_run.trajectory.arrays())
+    record.write_run(small_run, tmp_path)
+    with open(tmp_path / "trajectory.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    table = {name: [r[k] for r in rows[1:]] for k, name in enumerate(rows[0])}
+    tr = small_run.trajectory.arrays()
+    assert np.allclose(np.array(table["q_measured_2 [rad]"], float), tr["q_measured"][:, 1], rtol=1e-9, atol=1e-12)
+    assert np.allclose(np.array(table["qdot_estimated_4 [rad/s]"], float), tr["qdot_estimated"][:, 3],
+                       rtol=1e-9, atol=1e-12)
+    assert np.allclose(np.array(table["self_clearance [m]"], float), tr["self_clearance"], rtol=1e-9, atol=1e-12)
+
+
+def test_a_failing_plot_or_video_leaves_the_data_and_names_the_file(small_run, tmp_path):
+    def broken(path):
+        raise RuntimeError("no display\nsecond line")
+
+    media = {"plot.png": broken, "run.mp4": lambda path: path.write_bytes(b"mp4") and {"video_frames": 3}}
+    with pytest.raises(OutputError, match=r"^could not write plot.png \(RuntimeError: no display\)") as err:
+        record.write_run(small_run, tmp_path, media, started=0.0)
+    assert "\n" not in str(err.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json", "run.mp4", "scenario.toml", "scene.xml",
+                                                          "trajectory.csv"]
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["video_frames"] == 3 and m["command_time"] > 0 and m["steps"] == small_run.metrics["steps"]
+
+
+def test_a_metric_json_cannot_hold_fails_metrics_json_alone(small_run, tmp_path):
+    bad = replace(small_run, metrics={**small_run.metrics, "forced_steps": np.int64(2)})
+    with pytest.raises(OutputError, match=r"^could not write metrics.json \(TypeError"):
+        record.write_run(bad, tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml", "scene.xml", "trajectory.csv"]
+
+
+def test_a_failing_plot_in_the_cli_still_leaves_metrics_and_trajectory(monkeypatch, tmp_path):
+    def broken(result, out):
+        raise RuntimeError("plot failed")
+
+    monkeypatch.setattr(plots, "plot_run", broken)
+    out = tmp_path / "run"
+    assert cli.main(["run", "free", "--out", str(out), "--no-video", "--quiet", "--segments", "8",
+                     "--set", "loop.timeout=0.5"]) == 2
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["command_time"] > 0 and (out / "trajectory.csv").stat().st_size > 0 and not (out / "plot.png").exists()
+
+
+def test_a_run_with_forced_steps_writes_metrics_json(monkeypatch, tmp_path):
+    """Issue 30: ``forced_steps`` counted numpy booleans into a numpy integer, and metrics.json failed."""
+    within = Reference._within_authority
+
+    def forced(self, problem, dq, floors):
+        step, share, _ = within(self, problem, dq, floors)
+        return step, share, np.bool_(True)  # what the governor's comparisons return
+
+    monkeypatch.setattr(Reference, "_within_authority", forced)
+    ctl = Controller.load("paper").override("loop.timeout", 0.5)
+    result = simulation.run(Scenario.for_robot(Robot(4, 0.03, 0.05)), ctl)
+    assert result.metrics["forced_steps"] > 0 and type(result.metrics["forced_steps"]) is int
+    record.write_run(result, tmp_path)
+    assert json.loads((tmp_path / "metrics.json").read_text())["forced_steps"] == result.metrics["forced_steps"]

@@ -16,6 +16,7 @@ from tenseg_sim.errors import PlanningError, ScenarioError, UnknownNameError
 from tenseg_sim.outputs import render
 from tenseg_sim.robot import body, statics
 from tenseg_sim.sim import simulation
+from tenseg_sim.sim.recorder import METRICS
 from tenseg_sim.studies.generators import generate
 from tenseg_sim.studies.random_scenario import random_scenario
 
@@ -196,3 +197,22 @@ def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hol
     whipped = simulation.run(sc, replace(ctl, tracking=replace(ctl.tracking, authority=0.0))).metrics
     assert whipped["first_snap_through"][1] == "hinge_1" and whipped["first_snap_through"][0] < 1.0
     assert whipped["contacts"] > 0
+
+
+def _plain(value):
+    """Whether ``value`` is made of JSON's own Python types only (no numpy scalar or array), recursively."""
+    if isinstance(value, dict):
+        return all(type(k) is str and _plain(v) for k, v in value.items())
+    if isinstance(value, list):
+        return all(_plain(v) for v in value)
+    return value is None or type(value) in (bool, int, float, str)
+
+
+@pytest.mark.parametrize("controller", ["daqp", "osqp", "paper", "pinv", "global"])
+def test_every_metric_of_every_preset_is_a_plain_json_value(controller):
+    """Issue 30: ``metrics.json`` failed on a numpy integer; every value is JSON's own type, at every depth."""
+    ctl = Controller.load(controller).override("loop.timeout", 0.5)
+    m = simulation.run(Scenario.load("curl"), ctl).metrics
+    assert list(m) == [metric.name for metric in METRICS]
+    bad = {k: type(v).__name__ for k, v in m.items() if not _plain(v)}
+    assert not bad, bad

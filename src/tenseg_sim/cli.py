@@ -15,6 +15,7 @@ it (see ``reason`` in metrics.json); ``sweep`` exits 1 when an episode raised.
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import time
@@ -215,12 +216,12 @@ def _render_settings(args: argparse.Namespace, sc):
     return replace(sc.render, **changes) if changes else sc.render
 
 
-def _video(result, out: Path, args: argparse.Namespace) -> dict:
+def _video(result, path: Path, args: argparse.Namespace) -> dict:
     from tenseg_sim.outputs.render import render_video
 
     settings = _render_settings(args, result.scenario)
     t = time.perf_counter()
-    frames = render_video(result, out / "run.mp4", settings.width, settings.height, settings.fps,
+    frames = render_video(result, path, settings.width, settings.height, settings.fps,
                           progress=not args.quiet)
     return {"render_time": time.perf_counter() - t, "video_frames": frames}
 
@@ -245,10 +246,11 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if not args.no_video:
         render.check_backend()
     result = simulation.run(sc, ctl)
-    files = record.write_run(result, out)  # written before rendering, so a render failure loses no data
-    plots.plot_run(result, out / "plot.png")
-    extra = {} if args.no_video else _video(result, out, args)
-    m = record.update_metrics(files["metrics.json"], **extra, command_time=time.perf_counter() - _START)
+    media = {"plot.png": lambda path: plots.plot_run(result, path)}
+    if not args.no_video:
+        media["run.mp4"] = lambda path: _video(result, path, args)
+    files = record.write_run(result, out, media, started=_START)  # a failing plot or video loses no data
+    m = json.loads(files["metrics.json"].read_text())
     print(_summary(sc.name, m, out))
     return 0 if m["success"] else 1
 

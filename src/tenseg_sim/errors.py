@@ -61,3 +61,7 @@ class UnknownNameError(TensegSimError, KeyError):
 
 class RenderError(TensegSimError):
     """No offscreen OpenGL backend is usable."""
+
+
+class OutputError(TensegSimError):
+    """An output of a run (a file of its folder) could not be written; the others were."""

@@ -1,7 +1,8 @@
-"""Writing a run's outputs: metrics.json, trajectory.csv, scene.xml and scenario.toml.
+"""Writing a run's outputs: metrics.json, trajectory.csv, scene.xml, scenario.toml, plot and video.
 
 A run folder holds the files of one run only: :func:`write_run` first removes every output
-of an earlier run (:data:`RUN_FILES`), and nothing else.
+of an earlier run (:data:`RUN_FILES`), and nothing else. It writes every output it can: one
+that fails leaves the others, and the error (:class:`~tenseg_sim.errors.OutputError`) names it.
 """
 
 from __future__ import annotations
@@ -11,8 +12,12 @@ import importlib.metadata
 import json
 import math
 import subprocess
+import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from tenseg_sim.errors import OutputError
 
 if TYPE_CHECKING:
     from tenseg_sim.sim.simulation import RunResult
@@ -49,11 +54,12 @@ def provenance() -> dict[str, str]:
 def trajectory_columns(n: int) -> list[tuple[str, str, str]]:
     """Columns of ``trajectory.csv`` as ``(name, unit, Trajectory field)``; the header is ``name [unit]``."""
     per_joint = [(f"{name}_{k}", unit, field) for name, unit, field in
-                 (("q", "rad", "q"), ("qdot", "rad/s", "qdot"), ("q_ref", "rad", "q_ref"))
+                 (("q", "rad", "q"), ("qdot", "rad/s", "qdot"), ("q_ref", "rad", "q_ref"),
+                  ("q_measured", "rad", "q_measured"), ("qdot_estimated", "rad/s", "qdot_estimated"))
                  for k in range(1, n + 1)]
     commands = [(f"u_{k}_{side}", "m", "u") for k in range(1, n + 1) for side in ("left", "right")]
-    scalars = [("tracking_error", "m", "tracking_error"), ("clearance", "m", "clearance"),
-               ("ref_clearance", "m", "ref_clearance"), ("ee_error", "m", "ee_error")]
+    scalars = [(name, "m", name) for name in
+               ("tracking_error", "clearance", "self_clearance", "ref_clearance", "ee_error")]
     return ([("t", "s", "t")] + per_joint + [("ee_x", "m", "ee"), ("ee_y", "m", "ee")] + commands + scalars
             + [("status", "", "status")])
 
@@ -68,17 +74,20 @@ def _cell(value: float) -> str:
 
 
 def write_trajectory(result: RunResult, out: Path) -> None:
-    """One row per control step, measured in MuJoCo unless named ``*_ref``.
+    """One row per control step, measured in MuJoCo unless named ``*_ref``, ``*_measured`` or ``*_estimated``.
 
-    Columns: time [s]; joint angles ``q`` [rad], velocities ``qdot`` [rad/s] and the reference
-    ``q_ref`` [rad]; the end effector [m]; the rest-length commands ``u`` [m]; the tracking error,
-    the clearance MuJoCo measured and the reference body's exact clearance [m] (empty without
-    obstacles); the end-effector residual of the step [m]; the solver status of the step.
+    Columns (:func:`trajectory_columns`, every :class:`~tenseg_sim.sim.recorder.Trajectory` field):
+    time [s]; joint angles ``q`` [rad], velocities ``qdot`` [rad/s], the reference ``q_ref`` [rad],
+    the angles the controller read ``q_measured`` [rad] and the velocities it used
+    ``qdot_estimated`` [rad/s]; the end effector [m]; the rest-length commands ``u`` [m]; the
+    tracking error, the clearances MuJoCo measured (to the obstacles, between non-adjacent links)
+    and the reference body's exact clearance [m] (empty where none); the end-effector residual of
+    the step [m]; the solver status of the step.
     """
     tr = result.trajectory.arrays()
     n = result.scenario.robot.segments
-    columns = [tr["t"][:, None], tr["q"], tr["qdot"], tr["q_ref"], tr["ee"], tr["u"]]
-    columns += [tr[k][:, None] for k in ("tracking_error", "clearance", "ref_clearance", "ee_error")]
+    fields = dict.fromkeys(f for _, _, f in trajectory_columns(n) if f != "status")
+    columns = [tr[f][:, None] if tr[f].ndim == 1 else tr[f] for f in fields]
     with Path(out).open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(trajectory_header(n))
@@ -99,33 +108,69 @@ def clear_run(folder: str | Path) -> list[Path]:
 
 
 def write_metrics(metrics: dict[str, Any], path: str | Path) -> None:
-    """Write a metrics document as indented JSON."""
-    Path(path).write_text(json.dumps(metrics, indent=1) + "\n")
+    """Write a metrics document as indented JSON (nothing is written if it is not JSON)."""
+    text = json.dumps(metrics, indent=1) + "\n"
+    Path(path).write_text(text)
 
 
-def update_metrics(path: str | Path, **values: Any) -> dict[str, Any]:
-    """Add ``values`` to an existing ``metrics.json``; returns the document."""
-    metrics = {**json.loads(Path(path).read_text()), **values}
-    write_metrics(metrics, path)
-    return metrics
+#: A further output of a run: writes the file at the path given, returns metrics to add (or ``None``).
+Output = Callable[[Path], "Mapping[str, Any] | None"]
 
 
-def write_run(result: RunResult, folder: str | Path) -> dict[str, Path]:
-    """Write ``metrics.json``, ``trajectory.csv``, ``scene.xml`` and ``scenario.toml`` into ``folder``.
+def write_run(result: RunResult, folder: str | Path, media: Mapping[str, Output] | None = None,
+              started: float | None = None) -> dict[str, Path]:
+    """Write a run's outputs into ``folder``: its data first, then ``media``, then ``metrics.json``.
 
     The outputs of an earlier run in ``folder`` are removed first (:func:`clear_run`).
-    ``metrics.json`` holds the run's metrics and its :func:`provenance`; ``scene.xml`` is the
-    exact model simulated and ``scenario.toml`` the exact scenario.
+    ``trajectory.csv`` holds the records, ``scene.xml`` the exact model simulated and
+    ``scenario.toml`` the exact scenario; ``media`` (e.g. ``plot.png``, ``run.mp4``) are written
+    next, and ``metrics.json`` last, once: the run's metrics, its :func:`provenance`, what the
+    media add and, with ``started``, ``command_time``. A failing output leaves the others written
+    (``metrics.json`` even when a medium is interrupted).
+
+    Args:
+        result: The run.
+        folder: The run folder (made if missing).
+        media: Further outputs by file name.
+        started: ``time.perf_counter()`` at the start of the command, for ``command_time`` [s].
 
     Returns:
         The paths written, by name.
+
+    Raises:
+        OutputError: An output could not be written (the others were).
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     clear_run(folder)
-    paths = {name: folder / name for name in ("metrics.json", "trajectory.csv", "scene.xml", "scenario.toml")}
-    write_metrics({**result.metrics, **provenance()}, paths["metrics.json"])
-    write_trajectory(result, paths["trajectory.csv"])
-    paths["scene.xml"].write_text(result.spec.to_xml())
-    paths["scenario.toml"].write_text(SCENARIO_HEADER + result.scenario.to_toml())
-    return paths
+    data: dict[str, Output] = {
+        "trajectory.csv": lambda path: write_trajectory(result, path),
+        "scene.xml": lambda path: _write_text(path, result.spec.to_xml()),
+        "scenario.toml": lambda path: _write_text(path, SCENARIO_HEADER + result.scenario.to_toml())}
+    extra: dict[str, Any] = {}
+    failed: list[str] = []
+    try:
+        for name, write in {**data, **(media or {})}.items():
+            extra.update(_attempt(write, folder / name, failed) or {})
+    finally:
+        timing = {} if started is None else {"command_time": time.perf_counter() - started}
+        document = {**result.metrics, **provenance(), **extra, **timing}
+        _attempt(lambda path: write_metrics(document, path), folder / "metrics.json", failed)
+    if failed:
+        raise OutputError(f"could not write {'; '.join(failed)} (the other outputs are in {folder})")
+    return {name: folder / name for name in ("metrics.json", *data, *(media or {}))}
+
+
+def _attempt(write: Output, path: Path, failed: list[str]) -> Mapping[str, Any] | None:
+    """``write(path)``; on an error, ``path``'s name and the error appended to ``failed``, and ``None``."""
+    try:
+        return write(path)
+    except Exception as exc:  # noqa: BLE001 -- any failure of one output must leave the others
+        message = str(exc).splitlines()[0] if str(exc) else ""
+        failed.append(f"{path.name} ({type(exc).__name__}: {message})")
+        path.unlink(missing_ok=True)
+        return None
+
+
+def _write_text(path: Path, text: str) -> None:
+    path.write_text(text)
