@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tenseg_sim.config.scenario import Obstacle, Scenario
-from tenseg_sim.control import tracking
+from tenseg_sim.control import adaptation, tracking
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import PlanningError, ScenarioError, UnknownNameError
 from tenseg_sim.outputs import render
@@ -193,7 +193,7 @@ def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hol
     assert tracking.acceleration_limit(sc.robot, ctl.tracking) < 0.3 * ctl.loop.accel
     m = simulation.run(sc, ctl).metrics
     assert m["snap_throughs"] == 0 and m["contacts"] == 0 and m["self_contacts"] == 0, m["reason"]
-    monkeypatch.setattr(simulation, "acceleration_limit", lambda robot, settings: float("inf"))
+    monkeypatch.setattr(adaptation, "acceleration_limit", lambda robot, settings: float("inf"))
     whipped = simulation.run(sc, replace(ctl, tracking=replace(ctl.tracking, authority=0.0))).metrics
     assert whipped["first_snap_through"][1] == "hinge_1" and whipped["first_snap_through"][0] < 1.0
     assert whipped["contacts"] > 0
