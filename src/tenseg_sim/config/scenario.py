@@ -1,28 +1,11 @@
-"""Scenario files: TOML into a frozen, validated :class:`Scenario`.
+"""Scenario files: TOML into a frozen, validated :class:`Scenario` (the robot, start, goal, obstacles).
 
-A scenario is the robot, its start pose, the goal and the obstacles::
-
-    name = "narrow-gap"
-    [robot]
-    segments = 10          # n >= 1
-    a = 0.03               # triangle half base width [m]
-    b = 0.05               # triangle height [m]
-    stiffness = 2000.0     # [N/m], optional
-    preload = 20.0         # [N], optional
-    damping = 0.05         # hinge damping [N m s/rad], optional
-    damping_ratio = 0.0    # > 0: fraction of critical for the heaviest hinge instead, optional
-    [start]
-    q = [0.0, ...]         # [rad], length n, optional (default straight)
-    [goal]
-    position = [0.6, 0.2]  # [m]
-    [[obstacles]]
-    center = [0.4, 0.1]    # [m]
-    radius = 0.04          # [m]
-    [faults]               # optional: how the simulated robot differs from the model (tenseg_sim.config.faults)
-    sensor_noise = 0.002   # [rad]
-
-Unknown keys are errors. Every check raises :class:`ScenarioError` naming the
-key and the allowed values.
+Main types: :class:`Robot`, :class:`Obstacle`, :class:`Scenario`; optional tables: ``[planner]``
+(:class:`~tenseg_sim.config.settings.PlannerTable`), ``[render]`` and ``[faults]``
+(:mod:`tenseg_sim.config.faults`). The file format, frame and units are in the README's *Your first
+scenario*. Unknown keys are errors; every check raises :class:`ScenarioError` naming the key and the
+allowed values. Construction checks are cheap geometry; the one that searches (a clear configuration
+on the goal) is :meth:`Scenario.check_reachable`, called once by :func:`tenseg_sim.sim.resolve.resolve`.
 """
 
 from __future__ import annotations

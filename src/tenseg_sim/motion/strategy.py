@@ -27,7 +27,7 @@ from tenseg_sim.control.drivers import Driver, EndEffectorDriver, JointPathDrive
 from tenseg_sim.control.governor import Governor
 from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import StallWatch
-from tenseg_sim.errors import PlanningError, SolverError
+from tenseg_sim.errors import PlanningError, ScenarioError, SolverError
 from tenseg_sim.path import planning
 from tenseg_sim.redundancy import make_solver
 
@@ -137,6 +137,17 @@ class Global(Strategy):
 
 #: Registered strategies by name.
 STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in (Local, Global)}
+
+
+def strategy_class(name: str) -> type[Strategy]:
+    """The registered strategy ``name``.
+
+    Raises:
+        ScenarioError: No such strategy (``strategy.name``, listing the registered ones).
+    """
+    if name not in STRATEGIES:
+        raise ScenarioError("strategy.name", f"unknown {name!r}; allowed: {', '.join(sorted(STRATEGIES))}")
+    return STRATEGIES[name]
 
 
 def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,

@@ -18,7 +18,7 @@ from tenseg_sim.config import overrides as dotted
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.motion.strategy import STRATEGIES
+from tenseg_sim.motion.strategy import strategy_class
 
 
 def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | None = "global",
@@ -46,9 +46,10 @@ def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | N
     source = sc.source
     sc, ctl = dotted.apply(sc, ctl, pairs)
     if ctl is not None:
-        if ctl.strategy.name not in STRATEGIES:
-            raise ScenarioError("strategy.name", f"unknown {ctl.strategy.name!r}; allowed: "
-                                                 f"{', '.join(sorted(STRATEGIES))}", ctl.source)
+        try:
+            strategy_class(ctl.strategy.name)
+        except ScenarioError as exc:
+            raise ScenarioError(exc.key, exc.detail, ctl.source) from None
         ctl = replace(ctl, planner=ctl.planner_for(sc.planner))
     try:
         sc.check_reachable()

@@ -75,7 +75,7 @@ from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import Seen, Supervisor
 from tenseg_sim.control.tracking import Tracker
 from tenseg_sim.errors import PlanningError, SolverError
-from tenseg_sim.motion.strategy import STRATEGIES, Strategy
+from tenseg_sim.motion.strategy import Strategy, strategy_class
 from tenseg_sim.path import planning
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.robot import body, kinematics
@@ -164,7 +164,7 @@ class _Loop:
         if ref.solver.safe:
             if self.sc.obstacles:
                 room = np.minimum(room, ref.clearances(ref.q).min(axis=1))
-            if ref.step.limit("self_distance") is not None and r.segments > 1:
+            if any(lim.guards == "links" for lim in ref.step.limits) and r.segments > 1:
                 room = np.minimum(room, body.self_gaps(ref.q, r.a, r.b).min(axis=1))
         share = e / np.maximum(room - self.margin, 1e-12)
         k = int(np.argmax(share))
@@ -367,7 +367,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     wall = time.perf_counter()
     path, targets, why = _plan(scenario, ctl)
     plan_s = time.perf_counter() - wall
-    strategy = STRATEGIES[ctl.strategy.name](scenario, ctl, targets, why)
+    strategy = strategy_class(ctl.strategy.name)(scenario, ctl, targets, why)
     lp = _Loop(scenario, ctl, strategy, margin)
     success, reason = lp.loop()
     diagnosis = None
