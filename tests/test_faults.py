@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tenseg_sim import cli
+from tenseg_sim.cli import commands
 from tenseg_sim.config.faults import Actuation, FaultSettings, apply_springs
 from tenseg_sim.config.overrides import override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
@@ -343,7 +344,7 @@ def test_the_fault_flags_of_the_cli_set_the_faults_table():
                                     "0.001", "--sensor-noise", "0.002", "--sensor-bias", "0.001", "--delay", "0.02",
                                     "--tendon-failure", "3:right:1.5:stuck", "--fault-seed", "4",
                                     "--set", "faults.delay=0.03"])
-    sc, _ = cli._inputs(args, "global")
+    sc, _ = commands._inputs(args, "global")
     f = sc.faults
     assert (f.stiffness_spread, f.rest_length_error, f.sensor_noise, f.sensor_bias, f.seed) == (0.2, 0.001, 0.002,
                                                                                                0.001, 4)

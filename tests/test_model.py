@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tenseg_sim import cli
+from tenseg_sim.cli import commands
 from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
 from tenseg_sim.robot import statics
 from tenseg_sim.sim import model
@@ -36,7 +37,7 @@ def test_model_files_are_not_stale(scene):
     """Each file equals what the command in its header writes today."""
     command = scene.read_text().splitlines()[1].strip()
     argv = shlex.split(command)[1:]
-    sc = cli._scenario_for_model(cli.parser().parse_args(argv))
+    sc = commands._scenario_for_model(cli.parser().parse_args(argv))
     robot_xml, scene_xml = model.scene_xml(sc, command)
     assert scene.read_text() == scene_xml, f"stale; run: make models ({command})"
     assert (scene.parent / model.robot_filename(sc.robot)).read_text() == robot_xml
