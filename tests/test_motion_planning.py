@@ -68,7 +68,7 @@ def test_the_motion_check_fires_on_a_motion_through_an_obstacle_between_valid_st
 
 def test_an_ompl_plan_is_valid_and_ends_on_the_goal():
     sc = Scenario.load(CREEP)
-    settings = replace(Controller.load("global").motion, tip_following=False)
+    settings = replace(Controller.load("global").motion, planners=("rrtconnect",))
     path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
     assert np.allclose(path.waypoints[0], sc.start)
     _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)
@@ -121,7 +121,7 @@ def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_con
     # the first goal configurations lie near the start pose; where the body cannot reach them, one
     # more restart (growth times the last budget) must also aim at new ones, and its plan is returned
     sc = Scenario.load(CREEP)
-    settings = replace(Controller.load("global").motion, tip_following=False, goals=2)
+    settings = replace(Controller.load("global").motion, planners=("rrtconnect",), goals=2)
     calls, real = [], motion_planning._search
 
     def first_fails(space, q_from, goals, budgets, *rest):

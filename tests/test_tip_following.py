@@ -78,7 +78,17 @@ def test_tip_following_stops_when_its_budget_is_spent(narrow):
 
 
 def test_tip_following_settings_are_validated():
-    with pytest.raises(ScenarioError, match="motion.tip_following"):
-        MotionPlannerSettings(tip_following="yes")
+    with pytest.raises(ScenarioError, match="motion.planners: must be a non-empty list"):
+        MotionPlannerSettings(planners=())
     with pytest.raises(ScenarioError, match="motion.tip_time"):
         MotionPlannerSettings(tip_time=-1.0)
+
+
+def test_joint_space_planners_are_one_registry_named_by_the_preset():
+    from tenseg_sim.sim.resolve import resolve
+
+    assert list(motion_planning.PLANNERS) == ["tip-following", "rrtconnect", "bkpiece", "kpiece", "prm", "bitstar"]
+    _, ctl = resolve("free", "global", [("motion.planners", ["bkpiece"])])
+    assert ctl.motion.planners == ("bkpiece",)
+    with pytest.raises(ScenarioError, match=r"^--set: motion.planners: unknown planner 'rrt'; allowed: tip-following"):
+        resolve("free", "global", [("motion.planners", ["tip-following", "rrt"])])

@@ -13,7 +13,6 @@ from tenseg_sim.config.validation import check_keys, check_number
 from tenseg_sim.errors import ScenarioError
 
 PLANNER_METHODS = ("exact", "coarse-to-fine", "naive", "visibility")
-MOTION_PLANNERS = ("rrtconnect", "bkpiece", "kpiece", "prm", "bitstar")
 
 
 def table_from_dict(cls: type, table: Any, name: str) -> Any:
@@ -227,7 +226,12 @@ class MotionPlannerSettings:
     """The joint-space planner of the global strategy (the ``[motion]`` table of a preset).
 
     Attributes:
-        planner: An OMPL planner: one of :data:`MOTION_PLANNERS`.
+        planners: The joint-space planners tried in turn, by registered name
+            (:data:`tenseg_sim.motion.motion_planning.PLANNERS`: ``tip-following`` and the OMPL planners
+            ``rrtconnect``, ``bkpiece``, ``kpiece``, ``prm``, ``bitstar``); the names are checked by
+            :func:`tenseg_sim.sim.resolve.resolve`, which knows the registry. By default tip-following
+            (no sampling: the distal body slides along the tip's own path), and OMPL's RRT-Connect
+            where it fails.
         time: Time budget of the first search [s].
         attempts: Searches towards the first ``goals`` goal configurations, each from fresh
             trees with ``growth`` times the previous one's budget (sampling planners' times have
@@ -239,26 +243,22 @@ class MotionPlannerSettings:
         margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
             checked states [m] (at least half of it in between).
         goals: Goal configurations the first searches head for, and how many more the last one adds.
-        tip_following: Try :func:`tenseg_sim.motion.tip_following.follow_tip` first (no sampling: the
-            distal body slides along the tip's own path), and OMPL only where it fails.
         tip_time: Wall-time budget of tip-following [s].
     """
 
-    planner: str = "rrtconnect"
+    planners: tuple[str, ...] = ("tip-following", "rrtconnect")
     time: float = 2.0
     attempts: int = 3
     growth: float = 3.0
     simplify: float = 0.3
     margin: float = 0.015
     goals: int = 4
-    tip_following: bool = True
     tip_time: float = 10.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.tip_following, bool):
-            raise ScenarioError("motion.tip_following", f"must be true or false, got {self.tip_following!r}")
-        if self.planner not in MOTION_PLANNERS:
-            raise ScenarioError("motion.planner", f"unknown {self.planner!r}; allowed: {', '.join(MOTION_PLANNERS)}")
+        planners = self.planners
+        if not isinstance(planners, tuple) or not planners or not all(isinstance(p, str) for p in planners):
+            raise ScenarioError("motion.planners", f"must be a non-empty list of planner names, got {planners!r}")
         for key in ("time", "simplify", "margin", "tip_time"):
             check_number(getattr(self, key), f"motion.{key}", minimum=0.0)
         check_number(self.goals, "motion.goals", integer=True, minimum=0)

@@ -16,12 +16,12 @@ several goal configurations:
   (within 0.1 mm) and are valid, found by bounded least squares on the end-effector error plus a
   clearance penalty, from several starts (:func:`goal_configurations`,
   :mod:`tenseg_sim.robot.inverse_kinematics`).
-* **Method**: first tip-following (:mod:`tenseg_sim.motion.tip_following`, unless
-  ``settings.tip_following`` is false): no sampling, the distal body slides along the tip's own
-  path, checked by the same motion check; it ends within 5 mm of the goal. Where it fails, OMPL's
-  bidirectional RRT-Connect by default (it grows trees from the start and from
+* **Method**: the planners of ``settings.planners`` in turn (:data:`PLANNERS`, one class each):
+  by default first tip-following (:mod:`tenseg_sim.motion.tip_following`): no sampling, the distal
+  body slides along the tip's own path, checked by the same motion check; it ends within 5 mm of
+  the goal. Where it fails, OMPL's bidirectional RRT-Connect (it grows trees from the start and from
   every goal configuration, which is what gets a long body through a narrow passage where
-  uniform sampling of one tree fails), or any planner of :data:`PLANNERS`; then OMPL's
+  uniform sampling of one tree fails), or another OMPL planner of :data:`PLANNERS`; then OMPL's
   shortcutting, checked by the same motion validator. The searches restart from fresh trees with
   growing budgets; when every one fails, one more restart, ``growth`` times longer, also heads for
   ``settings.goals`` further goal configurations (:func:`_widened`): the first ones start from the
@@ -38,8 +38,10 @@ the safety rows, not the plan, guarantee that nothing is touched (:mod:`tenseg_s
 
 from __future__ import annotations
 
+import abc
 import time
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,7 +51,7 @@ from ompl import util as ou
 
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.config.settings import MotionPlannerSettings
-from tenseg_sim.errors import PlanningError
+from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.motion import feasibility, tip_following
 from tenseg_sim.robot import body, inverse_kinematics, kinematics
 
@@ -59,9 +61,9 @@ ou.RNG.setSeed(1)  # OMPL seeds every sampler of this process from it, once: pla
 #: Rounding by which a pose held at the working limit may exceed it [rad].
 LIMIT_TOLERANCE = 1e-9
 
-#: OMPL planners by name (the names of :data:`tenseg_sim.config.settings.MOTION_PLANNERS`).
-PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
-            "bitstar": og.BITstar}
+#: OMPL's planner classes by name.
+OMPL_PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
+                 "bitstar": og.BITstar}
 
 
 @dataclass(frozen=True)
@@ -160,6 +162,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     """
     t0 = time.perf_counter()
     r = scenario.robot
+    planners = [planner_named(name) for name in settings.planners]
     space = _Space(scenario, settings.margin)
     excess = float(np.abs(q_from).max()) - space.q_max
     if excess > LIMIT_TOLERANCE:
@@ -170,37 +173,105 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
     space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
     stats: dict = {"margin": space.margin}
-    if settings.tip_following:
+    failures: list[tuple[str, str]] = []
+    for planner in planners:
         try:
-            return _path(tip_following.follow_tip(scenario, q_from, space.margin, settings.tip_time), r,
-                         {**stats, "planner": "tip-following"}, t0)
+            return _path(planner.plan(scenario, q_from, space, settings, seed, stats), r, stats, t0)
         except PlanningError as exc:
-            stats["tip_following"] = str(exc)
-    search = goal_configurations(scenario, settings, seed, near=q_from)
-    goals = search.take(settings.goals)
-    stats.update(planner=settings.planner, goal_configurations=len(goals), goal_search_s=time.perf_counter() - t0)
-    if not goals:
-        tried = search.tried
-        raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
-                            f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
-                            f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
-                            f"(searched {stats['goal_search_s']:.2f} s){_tried(stats)}")
-    budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
-    try:
-        path = _search(space, q_from, goals, budgets, settings.planner, settings.simplify, stats)
-    except PlanningError as exc:
-        path, failure = _widened(space, q_from, search, budgets[-1] * settings.growth, settings, stats, str(exc))
-        if path is None:
-            proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
-            if proof is not None and proof.infeasible:
-                failure = f"{proof}: {feasibility.INFEASIBLE} at this margin; {failure}"
-            raise PlanningError(f"{failure}{_tried(stats)}") from None
-    stats.update(states_checked=space.states, motions_checked=space.motions)
-    return _path(path, r, stats, t0)
+            failures.append((planner.name, str(exc)))
+            stats[planner.name.replace("-", "_")] = str(exc)
+    earlier = "".join(f"; {name} first: {why}" for name, why in failures[:-1])
+    raise PlanningError(f"{failures[-1][1]}{earlier}")
+
+
+class JointPlanner(abc.ABC):
+    """A joint-space planner of :data:`PLANNERS`: one way from a pose to the goal, or a :class:`PlanningError`."""
+
+    name: ClassVar[str] = ""
+
+    @abc.abstractmethod
+    def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
+             stats: dict) -> list[NDArray]:
+        """Waypoints from ``q_from`` [rad] whose straight motions pass ``space``'s motion check.
+
+        Args:
+            scenario: Robot, obstacles, goal.
+            q_from: The pose to plan from, within the working limit [rad].
+            space: The validity and motion checks at the plan's margin.
+            settings: Budgets and goal configurations.
+            seed: Seed of any random draw.
+            stats: What the planner did, updated in place (``stats["planner"]`` names the one that planned).
+
+        Raises:
+            PlanningError: No path; the message says what was tried and for how long.
+        """
+
+
+class TipFollowing(JointPlanner):
+    """No sampling: the distal body slides along the tip's own path (:func:`.tip_following.follow_tip`)."""
+
+    name = "tip-following"
+
+    def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
+             stats: dict) -> list[NDArray]:
+        """The tip-following waypoints, within ``settings.tip_time`` [s]."""
+        waypoints = tip_following.follow_tip(scenario, q_from, space.margin, settings.tip_time)
+        stats["planner"] = self.name
+        return waypoints
+
+
+class Ompl(JointPlanner):
+    """An OMPL planner towards goal configurations, restarted with growing budgets (module docstring)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
+             stats: dict) -> list[NDArray]:
+        """OMPL's path to one of the goal configurations, shortcut; an infeasibility proof where it fails."""
+        t0 = time.perf_counter()
+        search = goal_configurations(scenario, settings, seed, near=q_from)
+        goals = search.take(settings.goals)
+        stats.update(planner=self.name, goal_configurations=len(goals), goal_search_s=time.perf_counter() - t0)
+        if not goals:
+            tried = search.tried
+            raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
+                                f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
+                                f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
+                                f"(searched {stats['goal_search_s']:.2f} s)")
+        budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
+        try:
+            path = _search(space, q_from, goals, budgets, self.name, settings.simplify, stats)
+        except PlanningError as exc:
+            path, failure = _widened(space, q_from, search, budgets[-1] * settings.growth, settings, stats, str(exc),
+                                     self.name)
+            if path is None:
+                proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
+                if proof is not None and proof.infeasible:
+                    failure = f"{proof}: {feasibility.INFEASIBLE} at this margin; {failure}"
+                raise PlanningError(failure) from None
+        stats.update(states_checked=space.states, motions_checked=space.motions)
+        return path
+
+
+#: Joint-space planners by name (``motion.planners`` lists those to try, in order).
+PLANNERS: dict[str, JointPlanner] = {p.name: p for p in (TipFollowing(), *(Ompl(name) for name in OMPL_PLANNERS))}
+
+
+def planner_named(name: str) -> JointPlanner:
+    """The registered joint-space planner ``name``.
+
+    Raises:
+        ScenarioError: No such planner (``motion.planners``, listing the registered ones).
+    """
+    if name not in PLANNERS:
+        raise ScenarioError("motion.planners", f"unknown planner {name!r}; allowed: {', '.join(PLANNERS)}")
+    return PLANNERS[name]
 
 
 def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: float,
-             settings: MotionPlannerSettings, stats: dict, failure: str) -> tuple[list[NDArray] | None, str]:
+             settings: MotionPlannerSettings, stats: dict, failure: str,
+             planner: str) -> tuple[list[NDArray] | None, str]:
     """One more restart, ``budget`` long [s], towards ``settings.goals`` further goal configurations too.
 
     The first configurations found start from the current pose and the start pose, so they tend
@@ -217,7 +288,7 @@ def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearCon
         return None, f"{failure}; no further goal configuration found"
     stats["goal_configurations"] += len(more)
     try:
-        return _search(space, q_from, search.found, [budget], settings.planner, settings.simplify, stats), ""
+        return _search(space, q_from, search.found, [budget], planner, settings.simplify, stats), ""
     except PlanningError as exc:
         return None, f"{failure}; then with {len(more)} more: {exc}"
 
@@ -227,11 +298,6 @@ def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> Joi
     array = np.array(waypoints)
     length = float(sum(np.abs(np.diff(array, axis=0)) @ body.levers(robot.segments, robot.a, robot.b)))
     return JointPath(array, length, time.perf_counter() - t0, stats)
-
-
-def _tried(stats: dict) -> str:
-    """What tip-following said, for a failure message."""
-    return f"; tip-following first: {stats['tip_following']}" if "tip_following" in stats else ""
 
 
 def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[float], planner: str,
@@ -259,7 +325,7 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[
             g[i] = q[i]
         goal.addState(g)
     setup.setGoal(goal)
-    setup.setPlanner(PLANNERS[planner](si))
+    setup.setPlanner(OMPL_PLANNERS[planner](si))
     t = time.perf_counter()
     for k, budget in enumerate(budgets):
         if k:

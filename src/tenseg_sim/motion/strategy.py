@@ -51,6 +51,8 @@ class Strategy(abc.ABC):
     """
 
     name: str = ""
+    #: Whether it plans joint-space paths (``motion.planners``, checked by :func:`tenseg_sim.sim.resolve.resolve`).
+    plans_motion: bool = False
 
     def __init__(self, scenario: Scenario, controller: Controller, targets: np.ndarray | None,
                  reason: str = "") -> None:
@@ -90,6 +92,7 @@ class Global(Strategy):
     """The local method where a rollout says it reaches the goal, a joint-space plan where not; replans."""
 
     name = "global"
+    plans_motion = True
 
     def begin(self, reference: Reference) -> Driver | None:
         """The local method if its rollout reaches the goal, else a plan."""

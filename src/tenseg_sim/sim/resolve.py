@@ -3,7 +3,7 @@
 :func:`resolve` is what the CLI, sweeps, comparisons and the pytest plugin call before a run: it
 reads the files, merges the overrides into their tables, validates each once, merges the two
 ``[planner]`` tables into the preset's (the scenario's explicitly set keys win), checks the names
-that only the upper stages know (the strategy), and makes the one searching check of a scenario,
+that only the upper stages know (the strategy, the joint-space planners), and makes the one searching check of a scenario,
 :meth:`~tenseg_sim.config.scenario.Scenario.check_reachable`, once.
 """
 
@@ -47,9 +47,14 @@ def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | N
     sc, ctl = dotted.apply(sc, ctl, pairs)
     if ctl is not None:
         try:
-            strategy_class(ctl.strategy.name)
+            if strategy_class(ctl.strategy.name).plans_motion:
+                from tenseg_sim.motion.motion_planning import planner_named  # OMPL only where it is used
+
+                for name in ctl.motion.planners:
+                    planner_named(name)
         except ScenarioError as exc:
-            raise ScenarioError(exc.key, exc.detail, ctl.source) from None
+            given = exc.key in (key for key, _ in pairs)
+            raise ScenarioError(exc.key, exc.detail, "--set" if given else ctl.source) from None
         ctl = replace(ctl, planner=ctl.planner_for(sc.planner))
     try:
         sc.check_reachable()
