@@ -180,7 +180,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tenseg-sim: error: cannot write the output: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     return int(code or 0)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
