@@ -14,7 +14,7 @@ import pytest
 
 from tenseg_sim import cli
 from tenseg_sim.cli import commands
-from tenseg_sim.config.faults import Actuation, FaultSettings, apply_springs
+from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.overrides import override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.control import adaptation, estimation
@@ -23,6 +23,7 @@ from tenseg_sim.control.tracking import PHASE_MARGIN, derated_bandwidth, phase_m
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.robot import body, statics
 from tenseg_sim.sim import model, simulation
+from tenseg_sim.sim.faults import FAULTS, Fault, SpringMismatch
 from tenseg_sim.sim.plant import Plant
 from tenseg_sim.studies.random_scenario import random_scenario
 from tenseg_sim.studies.sweep import SweepSpec, read_results, sweep
@@ -42,7 +43,7 @@ def faulty(scenario, **faults):
 def settle(scenario, q0, u, seconds=6.0):
     """MuJoCo's settled angles of the scenario's springs (faults applied) under the fixed commands ``u``."""
     spec = model.build(scenario)
-    apply_springs(spec, scenario.robot.stiffness, scenario.faults.draw(scenario.robot.segments))
+    SpringMismatch(scenario.faults, scenario.robot).model(spec)
     m = spec.compile()
     d = mujoco.MjData(m)
     d.qpos[:], d.ctrl[:] = q0, u
@@ -77,19 +78,16 @@ def test_a_uniform_stiffness_scale_leaves_the_settled_angle_where_it_was():
 
 
 def step_response(delay):
-    """Hinge angles at every physics step when the command steps at 0.1 s, through :class:`Actuation`."""
+    """Hinge angles at every physics step when the command steps at 0.1 s, through the :class:`Plant`'s faults."""
     sc = faulty(Scenario.for_robot(Robot(2, A, B, K, P, damping_ratio=1.0)), delay=delay)
-    m = model.compile_model(sc)
-    d = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
-    act = Actuation(m, d, sc.faults)
-    start, step = d.ctrl.copy(), statics.inverse([0.3, -0.2], A, B, K, P).interleaved()
+    plant = Plant(sc, 100.0)
+    start, step = plant.d.ctrl.copy(), statics.inverse([0.3, -0.2], A, B, K, P).interleaved()
     out = []
-    while d.time < 0.6:
-        act.apply(start if d.time < 0.1 - 1e-9 else step)
-        mujoco.mj_step(m, d)
-        out.append(d.qpos.copy())
-    return np.array(out), m.opt.timestep
+    while plant.time < 0.6:
+        plant.actuate(start if plant.time < 0.1 - 1e-9 else step)
+        plant.step(1)
+        out.append(plant.d.qpos.copy())
+    return np.array(out), plant.m.opt.timestep
 
 
 def test_a_delay_shifts_the_response_by_the_delay():
@@ -236,7 +234,7 @@ def test_a_broken_spring_really_loses_its_tension():
     assert loop.m.actuator_gainprm[index, 0] > 0
     while loop.d.time < 1.0 + 1e-6:
         loop.step(1)
-    assert loop.actuation.failed_at == pytest.approx(1.0, abs=1e-3)
+    assert loop.faults["tendon_failure"].struck_at == pytest.approx(1.0, abs=1e-3)
     assert loop.m.actuator_gainprm[index, 0] == 0.0 and loop.d.actuator_force[index] == 0.0
     assert loop.d.actuator_force[index - 1] < 0.0  # its partner still pulls
 
@@ -398,3 +396,45 @@ def test_a_failure_after_the_run_ended_is_recorded_but_no_stop_is_timed():
     assert m["success"], m["reason"]
     assert m["faults"]["failed_at"] == pytest.approx(during_hold, abs=1e-3)
     assert m["faults"]["stopped_after_failure"] is None and m["faults"]["contacts_after_failure"] == 0
+
+
+#: A value of each key of the ``[faults]`` table that activates the fault owning it.
+ONE_FAULT = {"stiffness_scale": 0.9, "stiffness_spread": 0.1, "rest_length_error": 0.0005, "sensor_noise": 0.001,
+             "sensor_bias": 0.001, "delay": 0.01, "tendon_failure": {"segment": 2, "side": "left", "time": 1.0}}
+
+
+def test_the_registered_faults_own_every_key_of_the_faults_table_once():
+    owned = [key for cls in FAULTS.values() for key in cls.keys]
+    assert sorted(owned) == sorted(set(owned)) == sorted(ONE_FAULT)
+    assert set(ONE_FAULT) | {"seed"} == set(FaultSettings().to_dict())
+
+
+@pytest.mark.parametrize("key", sorted(ONE_FAULT))
+def test_a_key_of_the_faults_table_activates_the_fault_that_owns_it_and_no_other(key):
+    plant = Plant(faulty(SMALL, **{key: ONE_FAULT[key]}), 100.0)
+    assert [type(f) for f in plant.acting] == [cls for cls in FAULTS.values() if key in cls.keys]
+    assert list(plant.faults) == list(FAULTS)  # every one reports, active or not
+    assert Plant(SMALL, 100.0).acting == []
+
+
+def test_a_new_fault_is_one_registered_class_and_a_run_picks_it_up(monkeypatch):
+    class Offset(Fault):
+        """A test fault: every measured angle 0.1 mrad high."""
+
+        name = "offset"
+
+        @classmethod
+        def active_in(cls, settings):
+            return True
+
+        def sense(self, q):
+            return q + 1e-4
+
+        def report(self, stopped):
+            return {"offset": 1e-4}
+
+    monkeypatch.setitem(FAULTS, Offset.name, Offset)
+    result = simulation.run(faulty(SMALL, stiffness_scale=0.95))
+    tr = result.trajectory.arrays()
+    assert result.metrics["faults"]["offset"] == 1e-4
+    np.testing.assert_allclose(tr["q_measured"] - tr["q"], 1e-4, atol=1e-12)

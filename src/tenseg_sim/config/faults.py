@@ -12,28 +12,17 @@ The ``[faults]`` table of a scenario (also ``--set faults.<key>=...`` and sweep 
     tendon_failure = {segment = 3, side = "left", time = 2.0, mode = "broken"}
     seed = 0                   # of the per-spring draws and of the noise
 
-The controller keeps its nominal model: the statics and the tracker use the scenario's
-``robot.stiffness`` and the commanded rest lengths, never the drawn values. What it is told is
-what a datasheet would tell it: the noise's standard deviation, a bound of the bias and the delay
-(:func:`tenseg_sim.control.estimation.uncertainty_margin` turns them into clearance it keeps).
-
-The simulated springs (:func:`apply_springs`) are MuJoCo position actuators with gain
-``s_i k`` and a bias ``s_i k e_i`` (force ``s_i k (u_i + e_i - L_i)``, tension only), so spring
-``i`` has stiffness ``s_i k`` and rest length ``u_i + e_i`` for the command ``u_i``. A uniform
-factor (``stiffness_spread = 0``) scales every tension alike and leaves every equilibrium
-angle where it was; a spread or a rest-length error does not (:func:`tenseg_sim.robot.statics.forward`
-predicts by how much). Between the controller and the springs, :class:`Actuation` holds the
-delay line and the tendon failure; between the joints and the controller, :class:`Sensor` adds
-the bias and the noise.
+The controller keeps its nominal model (``robot.stiffness``, the commanded rest lengths) and is
+told only what a datasheet would say (:mod:`tenseg_sim.control.adaptation`). Here are the table
+(:class:`FaultSettings`, :class:`TendonFailure`) and the per-spring draws (:class:`SpringFaults`);
+what each fault does to the simulated robot is :mod:`tenseg_sim.sim.faults`.
 """
 
 from __future__ import annotations
 
-import collections
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -205,71 +194,3 @@ def _check_range(value: Any, key: str, low: float, high: float, unit: str = "", 
         raise ScenarioError(f"faults.{key}", f"must be within [{low:g}, {high:g}{')' if open_high else ']'}{unit}, "
                                              f"got {value!r}")
 
-
-def apply_springs(spec: mujoco.MjSpec, stiffness: float, springs: SpringFaults) -> None:
-    """Give the simulated springs their drawn stiffness and rest-length offsets (before compiling ``spec``).
-
-    Args:
-        spec: A model of :func:`tenseg_sim.sim.model.build`.
-        stiffness: The nominal spring stiffness ``k`` [N/m].
-        springs: The drawn values.
-    """
-    for i in range(springs.stiffness.size):
-        actuator = spec.actuator(f"spring_{i // 2 + 1}_{SIDES[i % 2]}")
-        k = springs.stiffness[i] * stiffness
-        lmax = actuator.ctrlrange[1]
-        actuator.gainprm[0] = k
-        actuator.biasprm[:3] = [k * springs.rest_length[i], -k, 0.0]
-        actuator.forcerange = [-k * lmax, 0.0]
-
-
-class Sensor:
-    """The joint-angle sensors: the true angles plus the bias and white Gaussian noise.
-
-    Args:
-        settings: The faults (``sensor_noise``, ``sensor_bias``, ``seed``).
-    """
-
-    def __init__(self, settings: FaultSettings) -> None:
-        self.noise, self.bias = settings.sensor_noise, settings.sensor_bias
-        self.rng = np.random.default_rng([settings.seed, 2])
-
-    def read(self, q: NDArray) -> NDArray:
-        """The measured angles of the true angles ``q`` [rad]."""
-        return q + self.bias + self.noise * self.rng.standard_normal(q.shape)
-
-
-class Actuation:
-    """Between the controller's commands and the springs: the delay line and the tendon failure.
-
-    Args:
-        model: The simulated model (a broken spring's gain is zeroed in it).
-        data: Its data (``ctrl`` is written).
-        settings: The faults (``delay``, ``tendon_failure``).
-
-    Attributes:
-        steps: The delay in physics steps.
-        failed_at: When the tendon failed [s], or ``None`` (yet).
-    """
-
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, settings: FaultSettings) -> None:
-        self.model, self.data, self.failure = model, data, settings.tendon_failure
-        self.steps = round(settings.delay / model.opt.timestep)
-        self.line = collections.deque([data.ctrl.copy()] * self.steps)
-        self.failed_at: float | None = None
-        self.stuck = 0.0
-
-    def apply(self, command: NDArray) -> None:
-        """Call before every physics step with the command in force: it reaches the springs ``steps`` later."""
-        self.line.append(command.copy())
-        ctrl = self.line.popleft()
-        f = self.failure
-        if f is not None and self.failed_at is None and self.data.time >= f.time - 0.5 * self.model.opt.timestep:
-            self.failed_at = float(self.data.time)
-            self.stuck = float(self.data.ctrl[f.actuator])
-            if f.mode == "broken":
-                self.model.actuator_gainprm[f.actuator, 0] = 0.0
-                self.model.actuator_biasprm[f.actuator, :3] = 0.0
-        if self.failed_at is not None and f.mode == "stuck":
-            ctrl[f.actuator] = self.stuck
-        self.data.ctrl[:] = ctrl

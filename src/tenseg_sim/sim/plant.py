@@ -16,10 +16,10 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim.config.faults import Actuation, Sensor, apply_springs
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.robot.segment import tension_limit
 from tenseg_sim.sim import model
+from tenseg_sim.sim.faults import FAULTS, Fault
 from tenseg_sim.sim.monitor import ContactMonitor
 
 
@@ -31,38 +31,36 @@ class Plant:
         rate: Control rate [Hz]: :meth:`step` advances the physics by one period.
 
     Attributes:
-        springs: The drawn spring faults (stiffness factors, rest-length offsets).
+        faults: Every registered fault by name, active or not (each reports).
+        acting: The active ones, in registry order: their hooks are called.
         spec: The exact model simulated.
         m: The compiled model.
         d: Its state.
-        actuation: The commands' path to the springs (delay, tendon failure).
-        sensor: The joint-angle sensor (noise, bias).
         monitor: The contact counter.
         command_u: The rest-length commands in force [m].
         substeps: Physics steps per control period.
-        before_failure: ``(contacts, self-contacts)`` when a tendon failed, else ``None``.
         snaps: Physics steps with a hinge past the tension limit.
         first_snap: ``(time [s], hinge)`` of the first, or ``None``.
         physics_s: Wall time spent in the physics [s].
     """
 
     def __init__(self, scenario: Scenario, rate: float) -> None:
-        faults = scenario.faults
-        self.springs = faults.draw(scenario.robot.segments)
+        settings = scenario.faults
+        self.faults: dict[str, Fault] = {name: cls(settings, scenario.robot) for name, cls in FAULTS.items()}
+        self.acting = [fault for fault in self.faults.values() if fault.active_in(settings)]
         self.spec = model.build(scenario)
-        if faults.active:
-            apply_springs(self.spec, scenario.robot.stiffness, self.springs)
+        for fault in self.acting:
+            fault.model(self.spec)
         self.m = self.spec.compile()
         self.d = mujoco.MjData(self.m)
         mujoco.mj_resetDataKeyframe(self.m, self.d, self.m.key("home").id)
         mujoco.mj_forward(self.m, self.d)
-        self.actuation = Actuation(self.m, self.d, faults)
         self.command_u = self.d.ctrl.copy()
-        self.sensor = Sensor(faults)
         self.monitor = ContactMonitor(self.m)
+        for fault in self.acting:
+            fault.attach(self.m, self.d, self.monitor)
         self.substeps = max(1, round(1.0 / rate / self.m.opt.timestep))
         self.snap_limit = tension_limit(scenario.robot.a, scenario.robot.b)
-        self.before_failure: tuple[int, int] | None = None
         self.snaps = 0
         self.first_snap: tuple[float, str] | None = None
         self.physics_s = 0.0
@@ -76,8 +74,20 @@ class Plant:
         """MuJoCo's joint angles and velocities (copies) [rad, rad/s]."""
         return self.d.qpos.copy(), self.d.qvel.copy()
 
+    @property
+    def struck(self) -> bool:
+        """Whether a fault that strikes during the run (a tendon failure) has struck."""
+        return any(fault.struck_at is not None for fault in self.acting)
+
+    def sense(self, q: NDArray) -> NDArray:
+        """The joint angles the controller measures of MuJoCo's ``q`` [rad] (through every active fault)."""
+        y = q.copy()
+        for fault in self.acting:
+            y = fault.sense(y)
+        return y
+
     def actuate(self, u: NDArray) -> None:
-        """Command the rest lengths ``u`` [m] (they reach the springs through the actuation)."""
+        """Command the rest lengths ``u`` [m] (they reach the springs through the active faults)."""
         self.command_u = u
 
     def slacken(self, segment: int) -> None:
@@ -92,9 +102,10 @@ class Plant:
         """
         t = time.perf_counter()
         for _ in range(self.substeps if steps is None else steps):
-            self.actuation.apply(self.command_u)
-            if self.actuation.failed_at is not None and self.before_failure is None:
-                self.before_failure = (self.monitor.contacts, self.monitor.self_contacts)
+            ctrl = self.command_u.copy()
+            for fault in self.acting:
+                ctrl = fault.actuate(ctrl)
+            self.d.ctrl[:] = ctrl
             mujoco.mj_step(self.m, self.d)
             self.monitor.count(self.d)
             beyond = np.abs(self.d.qpos) > self.snap_limit

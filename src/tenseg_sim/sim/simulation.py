@@ -30,8 +30,9 @@ It succeeds when the reference has finished the path, the end effector is within
 stops safely -- the reference held, the tracker still on -- on a fault, on no progress for
 ``stall_time``, on an infeasible step, or when the time budget is spent, and says why.
 
-**With faults** (a scenario's ``[faults]`` table, :mod:`tenseg_sim.config.faults`) the springs, the
-sensors and the actuation are not the model's, and the loop reads only the measured angles:
+**With faults** (a scenario's ``[faults]`` table, :mod:`tenseg_sim.config.faults`; each one's effect
+on the robot is a class of :mod:`tenseg_sim.sim.faults`) the springs, the sensors and the actuation
+are not the model's, and the loop reads only the measured angles:
 
 * velocities and the pose the gate and the goal test see come from the measurements
   (:class:`~tenseg_sim.control.estimation.Estimator`: differences through a low-pass filter), never from
@@ -178,7 +179,7 @@ class _Loop:
         """
         if not self.faulty:
             return q, v, q
-        y = self.plant.sensor.read(q)
+        y = self.plant.sense(q)
         v_hat, pose = self.estimator.update(y, self.reference.q)
         return y, v_hat, pose
 
@@ -242,7 +243,7 @@ class _Loop:
                             seen.true_error, status, ee_error)
             t, dist = seen.t, seen.dist
             settled = settled or rules.settled(seen, len(self.rec.traj.t))
-            why = rules.fault(seen, settled, self.reference.q, self.plant.actuation.failed_at is not None)
+            why = rules.fault(seen, settled, self.reference.q, self.plant.struck)
             if why:
                 return False, why
             if self.driver.finished(self.reference):
@@ -310,26 +311,20 @@ class _Loop:
     def fault_report(self, stopped: float) -> dict | None:
         """The faults applied and what they did, for ``metrics.json`` (``None`` without faults).
 
-        ``stopped_after_failure`` is ``None`` unless a tendon failed before the loop ended (a failure
-        during the final hold still counts its contacts).
+        Every registered fault reports its entries (:meth:`~tenseg_sim.sim.faults.Fault.report`), then
+        what the controller was told and saw.
 
         Args:
             stopped: When the loop ended (the hold began) [s].
         """
         if not self.faulty:
             return None
-        plant, rules = self.plant, self.rules
-        act, mon, before = plant.actuation, plant.monitor, plant.before_failure
-        failed = act.failed_at is not None
-        after = (mon.contacts - before[0], mon.self_contacts - before[1]) if failed else (None, None)
-        return {"settings": self.sc.faults.to_dict(), "stiffness_factors": plant.springs.stiffness.tolist(),
-                "rest_length_offsets": plant.springs.rest_length.tolist(), "delay_steps": act.steps,
-                "margin": self.margin, "velocity_cutoff": self.ctl.tracking.velocity_cutoff,
+        rules, report = self.rules, {"settings": self.sc.faults.to_dict()}
+        for fault in self.plant.faults.values():
+            report.update(fault.report(stopped))
+        return {**report, "margin": self.margin, "velocity_cutoff": self.ctl.tracking.velocity_cutoff,
                 "bandwidth": self.tracker.settings.bandwidth, "follow_limit": rules.follow_limit,
-                "max_hinge_error": rules.following, "limp_segment": None if rules.limp is None else rules.limp + 1,
-                "failed_at": act.failed_at,
-                "stopped_after_failure": stopped - act.failed_at if failed and act.failed_at <= stopped else None,
-                "contacts_after_failure": after[0], "self_contacts_after_failure": after[1]}
+                "max_hinge_error": rules.following, "limp_segment": None if rules.limp is None else rules.limp + 1}
 
     def finish(self) -> None:
         """Record the final state, after the hold."""
