@@ -116,7 +116,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("control_step_us", "us", "wall time per reference step"),
     Metric("strategy", "", "what the strategy did (drivers, rollout, plans)"),
     Metric("diagnosis", "", "why a stopped run's last step was blocked, or null"),
-    Metric("faults", "", "the faults applied and what they did, or null without faults"),
+    Metric("faults", "", "the faults applied and what they did (the settings, each registered fault's entries, "
+                         "what the controller was told), or null without faults"),
     Metric("controller", "", "the preset's name"),
     Metric("controller_preset", "", "the preset as run (adapted to the scenario)"),
     Metric("segments", "", "number of segments"),
