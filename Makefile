@@ -4,6 +4,8 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= runs/default
+# Test workers (pytest-xdist): auto = one per core; `make test PYTEST_JOBS=0` runs serially.
+PYTEST_JOBS ?= auto
 
 .PHONY: run test lint bench models presets figures clean
 
@@ -17,7 +19,7 @@ run: $(STAMP)
 	$(VENV)/bin/tenseg-sim run default --out $(OUT)
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(PYTEST_JOBS) --dist loadgroup
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests scripts

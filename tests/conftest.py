@@ -5,8 +5,17 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 from tenseg_sim.config.scenario import Robot, Scenario  # noqa: E402
+
+# hypothesis (tests/test_assembly, geometry, planning, redundancy, reference, simulation, statics): the "ci"
+# profile is derandomised (examples fixed by each test's source, the same on every run, no example database),
+# loaded when CI is set (.ci/run sets CI=true); "dev" draws afresh. HYPOTHESIS_PROFILE picks either explicitly.
+# Tests keep their own max_examples and deadline; a profile only sets what they leave open.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("dev")
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
 
 
 @pytest.fixture

@@ -6,6 +6,7 @@ from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.outputs import plots
 from tenseg_sim.robot import geometry
 from tenseg_sim.sim import simulation
+from tenseg_sim.studies import sweep_plots
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,8 @@ def test_packaged_presets_are_not_stale():
 
 def test_an_install_without_the_repository_finds_the_packaged_presets(monkeypatch, tmp_path):
     monkeypatch.delenv("TENSEG_SIM_CONTROLLERS", raising=False)
-    monkeypatch.setattr(controller, "__file__", str(tmp_path / "site-packages" / "tenseg_sim" / "control" / "controller.py"))
+    fake = tmp_path / "site-packages" / "tenseg_sim" / "control" / "controller.py"
+    monkeypatch.setattr(controller, "__file__", str(fake))
     assert controller.controller_dir() == controller.PACKAGED_PRESETS
     assert controller.available() == ["daqp", "global", "osqp", "paper", "pinv"]
     monkeypatch.undo()
