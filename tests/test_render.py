@@ -2,15 +2,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.errors import RenderError
 from tenseg_sim.outputs import render
-from tenseg_sim.sim import simulation
+
+pytestmark = pytest.mark.xdist_group("narrow_gap_daqp")  # shares conftest's narrow_gap_daqp_run
 
 
 @pytest.fixture(scope="module")
-def gap_run():
-    return simulation.run(Scenario.load("narrow-gap"), "daqp")
+def gap_run(narrow_gap_daqp_run):
+    return narrow_gap_daqp_run
 
 
 def test_the_video_camera_frames_the_whole_body_at_every_instant(gap_run):

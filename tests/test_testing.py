@@ -16,9 +16,12 @@ from tenseg_sim.testing import assert_contact_free, assert_no_snap_through, asse
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
 
 
+pytestmark = pytest.mark.xdist_group("narrow_gap_daqp")  # shares conftest's narrow_gap_daqp_run
+
+
 @pytest.fixture(scope="module")
-def gap_runs():
-    return {c: simulation.run(Scenario.load("narrow-gap"), c) for c in ("daqp", "pinv")}
+def gap_runs(narrow_gap_daqp_run):
+    return {"daqp": narrow_gap_daqp_run, "pinv": simulation.run(Scenario.load("narrow-gap"), "pinv")}
 
 
 def _fake(q, metrics=None, scenario=None):

@@ -17,11 +17,16 @@ MARGIN = 0.015
 
 
 @pytest.fixture(scope="module")
-def narrow():
-    """A corridor narrower than the disk-cover width (success benchmark, corridor seed 8)."""
+def narrow_case():
+    """A corridor narrower than the disk-cover width (success benchmark, corridor seed 8), made once."""
     case = benchmark.CATEGORIES["corridor"].make(8)
     assert case.facts["narrow"] and case.facts["width_ratio"] < 1.0
-    return case.scenario
+    return case
+
+
+@pytest.fixture(scope="module")
+def narrow(narrow_case):
+    return narrow_case.scenario
 
 
 def test_tip_following_threads_a_corridor_the_disk_cover_closes(narrow):
@@ -44,12 +49,12 @@ def test_a_step_that_leaves_the_margin_ends_tip_following(narrow, monkeypatch):
         tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN)
 
 
-def test_the_tip_path_keeps_the_tip_clear_and_runs_along_the_middle(narrow):
+def test_the_tip_path_keeps_the_tip_clear_and_runs_along_the_middle(narrow, narrow_case):
     r = narrow.robot
     path = tip_following.tip_path(narrow, kinematics.forward(narrow.start, r.b)[1], MARGIN)
     gap = (np.linalg.norm(path[:, None] - narrow.centers[None], axis=2) - narrow.radii - r.a).min(axis=1)
     assert gap.min() >= MARGIN - 1e-4
-    half = 0.5 * (benchmark.CATEGORIES["corridor"].make(8).facts["width"] - 2 * r.a)  # free half-width at the tip
+    half = 0.5 * (narrow_case.facts["width"] - 2 * r.a)  # free half-width at the tip
     assert np.median(gap[-200:]) > 0.6 * half  # deep in the corridor it is near the middle, not on a wall
 
 
