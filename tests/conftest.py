@@ -31,9 +31,35 @@ def default_scenario() -> Scenario:
     return Scenario.load("default")
 
 
-# Closed-loop runs that several test files read (never modify a result: it is shared). Session-scoped: one run
-# per xdist worker; the files that share one are put in the same xdist_group (`make test` runs --dist loadgroup).
+# Closed-loop runs that several tests read (never modify a result: it is shared). Session-scoped: one run per
+# xdist worker; files that share one are put in the same xdist_group (`make test` runs --dist loadgroup).
 @pytest.fixture(scope="session")
-def narrow_gap_daqp_run():
+def shipped_run():
+    """``shipped_run(name, controller)``: the run of a shipped scenario under a preset, made once per session."""
+    cache = {}
+
+    def get(name: str, controller: str):
+        if (name, controller) not in cache:
+            cache[name, controller] = simulation.run(Scenario.load(name), controller)
+        return cache[name, controller]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def narrow_gap_daqp_run(shipped_run):
     """``narrow-gap`` under ``daqp``: tests/test_render.py and tests/test_testing.py (group ``narrow_gap_daqp``)."""
-    return simulation.run(Scenario.load("narrow-gap"), "daqp")
+    return shipped_run("narrow-gap", "daqp")
+
+
+def pytest_collection_modifyitems(items):
+    """Keep a module's tests on one xdist worker where they share a module-scoped fixture (made once, not per worker).
+
+    ``--dist loadgroup`` spreads the other tests one by one; an explicit ``xdist_group`` mark wins.
+    """
+    for item in items:
+        if item.get_closest_marker("xdist_group") is not None:
+            continue
+        defs = getattr(item, "_fixtureinfo", None)
+        if defs is not None and any(d.scope == "module" for ds in defs.name2fixturedefs.values() for d in ds):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

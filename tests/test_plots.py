@@ -2,16 +2,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.outputs import plots
 from tenseg_sim.robot import geometry
-from tenseg_sim.sim import simulation
 from tenseg_sim.studies import sweep_plots
 
 
 @pytest.fixture(scope="module")
-def default_run():
-    return simulation.run(Scenario.load("default"), "daqp")
+def default_run(shipped_run):
+    return shipped_run("default", "daqp")  # conftest: shared with any test that runs default under daqp
 
 
 def _every_vertex(result):
@@ -39,8 +37,8 @@ def test_the_run_plot_explains_its_colours_and_dashed_circles(default_run):
     plt.close(fig)
 
 
-def test_the_clearance_panel_says_no_obstacles():
-    fig = plots.run_figure(simulation.run(Scenario.load("free"), "daqp"))
+def test_the_clearance_panel_says_no_obstacles(shipped_run):
+    fig = plots.run_figure(shipped_run("free", "daqp"))
     assert "no obstacles" in [t.get_text() for t in fig.axes[1].texts]
     plt.close(fig)
 
