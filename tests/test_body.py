@@ -25,7 +25,8 @@ def test_polygon_distance_matches_dense_edge_sampling():
             if d == 0.0:
                 continue  # overlaps: checked against MuJoCo in test_model
             sp, sq = _edge_points(P), _edge_points(Q)
-            brute = np.sqrt(((sp[:, None, :] - sq[None, :, :]) ** 2).sum(axis=2)).min()
+            dx, dy = sp[:, None, 0] - sq[None, :, 0], sp[:, None, 1] - sq[None, :, 1]
+            brute = np.sqrt((dx ** 2 + dy ** 2).min())  # bit-identical to the min of the sqrt, 3x less work
             step = 2 * b / 400  # sample spacing bounds the sampling error
             assert brute - step <= d <= brute + 1e-12
             assert abs(np.hypot(px - qx, py - qy) - d) < 1e-12
