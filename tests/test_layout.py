@@ -28,9 +28,6 @@ RANK = {name: rank for rank, names in enumerate(ORDER) for name in names}
 ROOT_IMPORTS = {"tenseg_sim.outputs.render"}
 MAX_ENTRIES = 12
 MAX_LINES = 400
-#: Modules over MAX_LINES whose split is pending elsewhere (issue 23, item 1); strict xfail below, so the entry
-#: must go once the module is split. Any other module over the limit fails.
-PENDING_SPLIT = {"tenseg_sim.sim.simulation", "tenseg_sim.cli"}
 
 
 def modules(package: Path = PACKAGE) -> dict[str, Path]:
@@ -222,11 +219,5 @@ def sizes():
 
 
 def test_no_module_over_the_size_limit(sizes):
-    over = {m: n for m, n in sizes.items() if m not in PENDING_SPLIT and n > MAX_LINES}
+    over = {m: n for m, n in sizes.items() if n > MAX_LINES}
     assert over == {}
-
-
-@pytest.mark.parametrize("module", sorted(PENDING_SPLIT))
-@pytest.mark.xfail(strict=True, reason="split pending (issue 23, item 1): drop it from PENDING_SPLIT once split")
-def test_pending_splits(module, sizes):
-    assert sizes[module] <= MAX_LINES

@@ -250,7 +250,8 @@ def _finish(name: str, robot: Robot, sweep: _Sweep, placed: list[Obstacle], fact
     radii = np.array([o.radius for o in placed], dtype=float)
     witness = _shorten(sweep.q, robot, centers, radii)
     try:
-        sc = Scenario(name, robot, (float(goal[0]), float(goal[1])), tuple(float(v) for v in q0), tuple(placed))
+        sc = Scenario(name, robot, (float(goal[0]), float(goal[1])), tuple(float(v) for v in q0),
+                      tuple(placed)).check_reachable()
     except ScenarioError as exc:
         if _witness_clear(robot, q0, goal, centers, radii, witness):
             raise _Refused(f"the scenario's validation refused a witnessed draw: {exc}") from None
