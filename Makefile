@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= runs/default
 
-.PHONY: run test lint bench models presets figures clean
+.PHONY: run test lint bench models presets figures clean docs
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -36,6 +36,11 @@ presets: $(STAMP)
 
 figures: $(STAMP)
 	$(PY) scripts/fig_narrow_gap.py
+
+# The documentation site from docs/ and mkdocs.yml into site/ (strict: a broken link or reference fails).
+docs: $(STAMP)
+	$(PY) -c 'import mkdocs, material, mkdocstrings_handlers.python' 2>/dev/null || $(PY) -m pip install --quiet -e '.[docs]'
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

@@ -46,6 +46,8 @@ plugins:
           paths: [src]
           options:
             docstring_style: google
+            docstring_options:
+              warn_missing_types: false  # some parameters are typed only in the docstring
             show_source: false
             members_order: source
             show_root_heading: true
