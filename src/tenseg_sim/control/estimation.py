@@ -1,37 +1,20 @@
 """State estimation from noisy joint angles, and the clearance its uncertainty costs.
 
-Without faults the loop reads MuJoCo's exact state. With faults (:mod:`tenseg_sim.config.faults`) it
-reads only the measured angles ``y_k`` at the control rate ``1/h`` and estimates, as a real
-robot would:
-
-* the **velocity** by finite differences through a first-order low-pass filter of cutoff
-  ``f_c`` (``[tracking] velocity_cutoff``, default 5 Hz)::
-
-      v_k = alpha v_{k-1} + (1 - alpha) (y_k - y_{k-1}) / h,    alpha = exp(-2 pi f_c h)
-
-  used by the tracker (its damping and bias terms) and by the settle test;
-* the **pose** the safety gate and the goal test see, ``q_ref + eps_k``, with the tracking error
-  ``y - q_ref`` through the same filter, ``eps_k = alpha eps_{k-1} + (1 - alpha) (y_k - q_ref,k)``.
-  Filtering the error rather than the angles costs no lag while the error is steady (the
-  reference itself is exact), and white noise of standard deviation ``sigma`` leaves
-  ``sigma_eps = sigma sqrt((1 - alpha) / (1 + alpha))`` in it (0.40 sigma at 5 Hz and 100 Hz); the
-  velocity keeps ``sigma_v = sigma (1 - alpha) / h sqrt(2 / (1 + alpha))`` (29 sigma/s).
-
-**The margin** (:func:`uncertainty_margin`). The gate's argument (:mod:`tenseg_sim.sim.simulation`)
-needs the distance of the true body from the reference body, and sees that of the estimated
-pose. A joint-angle error ``dq`` moves a body point ``x`` by ``|sum_s perp(x - p_s) dq_s|``,
-``|x - p_s| <= R_s`` (:func:`tenseg_sim.robot.body.levers`). Independent noise of ``sigma_eps`` per
-joint moves it by ``sigma_eps ||R||_2`` (RMS), and a bias ``b`` of every joint by at most
-``|b| ||R||_1``. A delay ``d`` lets the commands already sent act after the gate stops the
-reference: ``d / h`` reference steps, each moving no body point more than ``point_step``. So the
-true body is within ``e_k + B`` of the reference with
+With faults (:mod:`tenseg_sim.config.faults`) the loop reads only the measured angles ``y_k``, through
+an :class:`Estimator`.
+The velocity is a finite difference through a first-order low-pass filter of cutoff ``f_c``
+(``[tracking] velocity_cutoff``), ``v_k = alpha v_{k-1} + (1 - alpha) (y_k - y_{k-1}) / h`` with
+``alpha = exp(-2 pi f_c h)``; the pose the gate and the goal test see is ``q_ref`` plus the
+tracking error through the same filter. :func:`uncertainty_margin` is the clearance the true body
+may lack on top of the tracking error::
 
     B = K_SIGMA sigma_eps ||R||_2 + |b| ||R||_1 + (d / h) point_step
 
-(``K_SIGMA = 3``: 99.7 % of the samples of a one-dimensional error, more of a planar one). The
-loop keeps ``B`` more clearance (every margin of the step, the planner's and the joint-space
-planner's are raised by ``B``) and gives the gate the clearance less ``B``, so that the reference
-moves as freely as without faults while the true body keeps its share of the nominal margin.
+(filtered noise, bias, delay; ``R`` the levers of :func:`tenseg_sim.robot.body.levers`), by which
+every margin is raised. :func:`follow_limit` is the hinge error beyond which a segment is taken
+not to follow its command.
+
+More: the documentation's *Faults* page (``docs/faults.md``).
 """
 
 from __future__ import annotations

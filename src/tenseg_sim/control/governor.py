@@ -1,38 +1,18 @@
 """The acceleration governor: reference steps whose accelerations every hinge's springs can follow.
 
-Near the tension limit a hinge's springs can drive it further out with ease but hardly pull it
-back (:func:`tenseg_sim.robot.statics.restoring_torque`; :mod:`tenseg_sim.control.tracking`, *Authority*). The
-loop's ``accel`` bounds the reference's acceleration along a smooth path
-(:func:`~tenseg_sim.control.tracking.acceleration_limit`), but the step QP's increment ``dq`` can change
-from one control period to the next by far more: an active set changing (a row, a joint reaching
-its limit), the exact check halving a step, the gate stopping the reference. The tracker turns a
-jump of the reference velocity into a torque at every hinge that carries the accelerated links,
-and a hinge held near its limit cannot exert it back. Measured on the benchmark's ``long-016``
-(48 segments, hinge 1 held at the working limit, ``global``): at t = 27.39 s every joint's
-increment grew by 40 % in one step; the tracker asked 0.15 N m of hinge 1, whose springs exert at
-most 0.069 N m back; hinge 1 ran away and passed the tension limit 0.11 s later, and the body hit
-an obstacle. ``long-023`` (one step changing by 70 %, 0.22 N m asked of 0.096 N m) did the same.
-
-The governor bounds the change ``D = dq - dq_prev`` of the reference's increment so that the
-torque to accelerate the body along it stays within a share of what each hinge can exert back::
+The step QP's increment ``dq`` can jump from one control period to the next (an active set
+changing, a halved step), and a hinge held near its tension limit cannot exert back the torque
+the tracker then asks. :class:`Governor` bounds the change ``D = dq - dq_prev`` so that::
 
     |(M(q) D)_i| <= share * R(|q_i|) * h^2        for every hinge i
 
-(``M`` the mass matrix from MuJoCo, ``R`` the restoring torque, ``h`` the control period): the
-step taken is ``dq_prev + s D`` with the largest ``s`` in [0, 1] that satisfies it. ``R`` is the
-smaller of the two directions' capacities, so the bound holds whichever way the hinge is pushed.
-The share left over covers the tracker's feedback and the velocity-dependent forces.
+(``M`` the mass matrix, ``R`` the restoring torque, ``h`` the control period), taking
+``dq_prev + s D`` with the largest admissible ``s`` in [0, 1]. Safety beats dynamics: the governed
+step must pass the reference's exact check (:mod:`tenseg_sim.control.reference`), else ``s`` is
+raised towards 1; where none passes the step is *forced* (the admissible candidate with the least
+torque demand).
 
-Safety beats dynamics: the governed step is clipped to the step's box (the working limit, the
-step bound) and must pass the same exact check as the solver's own (no distance below its floor,
-:mod:`tenseg_sim.control.reference`). Where it does not, ``s`` is raised towards 1 (four times halving
-the distance). If none passes, the step is *forced* (``metrics.json``: ``forced_steps``): of the
-solver's checked step and the governed step shortened (by half, a quarter, or to no step, which
-every check admits), the admissible one with the smallest torque demand is taken. The solver's
-step alone, which an earlier version took, can demand far more: on the benchmark's ``long-001``
-(44 segments, ``paper``, hinge 22 held 0.01 rad from its working limit and the body pressing on
-three obstacles' disks), the exact check corrected almost every step at the slowest pace, the
-solver's steps demanded up to 90 times what hinge 22 could exert back, and it snapped through.
+More: the documentation's *The closed loop* page, *Long chains* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

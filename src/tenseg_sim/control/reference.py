@@ -1,46 +1,16 @@
 """The kinematic reference: the paper's method, stepped at the reference pose and checked exactly.
 
-The paper's controller is kinematic: each step solves the QP of Section 4 at the current
-configuration and moves the configuration by ``dq``. :class:`Reference` does exactly that
-for a configuration of its own, the *reference* ``q_ref``, which the joint-level tracker
-(:mod:`tenseg_sim.control.tracking`) makes the physical body follow. Solving at the reference rather
-than at the measured pose keeps the method's guarantee honest: the rows constrain the motion
-of the configuration they are written for, not a command to a body that lags it.
+:class:`Reference` solves the step QP of Section 4 at a configuration of its own, ``q_ref``, which
+the tracker (:mod:`tenseg_sim.control.tracking`) makes the body follow: the rows constrain the
+configuration they are written for, not a command to a body that lags it. Each step is scaled so
+that no body point moves more than ``point_step``, then checked with exact distances at
+``q_ref + dq``: every linearised limit's exact gap (:meth:`~tenseg_sim.redundancy.limits.Limit.gaps`)
+and every link's clearance (:func:`tenseg_sim.robot.body.obstacle_gaps`) must stay at or above its
+floor. A short row is tightened and the step solved again (at most :data:`CORRECTIONS` times), else
+the step is halved or not taken. With a :class:`~tenseg_sim.control.governor.Governor` the step's
+change is bounded too, or the step is forced. :class:`StepReport` says what a step did.
 
-**Smooth enough to track.** A step whose exact motion moves some body point by more than
-``point_step`` (:func:`tenseg_sim.robot.body.displacements`) is scaled down until none does: the
-QP can jump (a row becoming active, a push-out), the body cannot.
-
-**Exact check of every step.** The rows are linearised; the distances they bound are not
-linear. After each solve two sets of exact distances at ``q_ref + dq`` are compared with
-their floors:
-
-* the method's own rows, the exact values of every limit that linearises a distance
-  (:meth:`~tenseg_sim.redundancy.limits.Limit.gaps`; for the disks ``d_ij - d0_j``): a row clear
-  at ``q_ref`` must stay clear (``gap >= 0``), a row already violated must not get worse
-  (``gap >= gap(q_ref)``);
-* the body itself, the clearance of every link to every obstacle
-  (:func:`tenseg_sim.robot.body.obstacle_gaps`, the exact triangles): at least the margin, or,
-  where it is below the margin at ``q_ref``, no less than there. The disks cover the body,
-  but a disk already violated holds only its centre's distance, and a link can turn about
-  its joint towards the obstacle; this floor is what closes that gap.
-
-A row short of its floor by ``delta`` is tightened by ``1.5 delta`` and the step solved again
-(at most :data:`CORRECTIONS` times); if that does not succeed, or the body is short of its
-floor, the step is shortened, ``alpha dq`` with ``alpha`` halved down to ``2**-10``, and
-otherwise not taken. So no reference pose ever has a distance below its floor, in exact
-arithmetic of the distances: the reference cannot creep into an obstacle, and it never
-touches one (a start pose that touches is refused by :class:`~tenseg_sim.config.scenario.Scenario`).
-The ``pinv`` baseline, which has no safety rows, gets neither check.
-
-**Accelerations the hinges can follow.** With a :class:`~tenseg_sim.control.governor.Governor` the increment
-changes from one step to the next by no more than the springs can exert back; the governed step is
-clipped to the step's box and passes the same exact check, or is brought nearer the solver's until
-it does; failing that, the step is *forced*: the solver's step or the governed one shortened (down
-to no step), whichever passes the check with the least torque demand. Holding still stays a stop at
-once: the tracking gate's argument needs a reference that stands (a governed deceleration let the
-body of a 20-segment chain, lagging a push-out at the start, drift 2.7 mm further into an obstacle's
-margin and touch it: dense seed 721).
+The safety argument in full: the documentation's *The closed loop* page (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

@@ -1,54 +1,17 @@
 """Joint-level tracking: make the body follow the kinematic reference, whatever its damping.
 
-The springs are the only actuators, but they set every hinge torque independently: at the
-measured angles ``q`` the rest lengths of :func:`tenseg_sim.robot.statics.torque_commands` make the
-two springs of a segment exert any torque ``tau`` (within the cable limits), at a fixed tension
-level. So the chain is fully actuated, and the tracker is a computed-torque controller built from
-the controller's model of the robot (mass matrix and bias forces from MuJoCo, joint stiffness and
-damping from statics)::
+The springs set every hinge torque (:func:`tenseg_sim.robot.statics.torque_commands`), so the chain
+is fully actuated and :class:`Tracker` is a computed-torque controller built from the model::
 
     tau = M(q) (a_ref + 2 w (v_ref - v) + w^2 (q_ref - q)) + C(q, v) + c v_ref + K(q) (q_ref - q) + tau_I
 
-``w`` is the closed-loop bandwidth [rad/s]. The first term places the error dynamics of the
-heavy (proximal, slow) modes at a critically damped ``w``; the last term is the springs' own
-stiffness ``K`` about the reference, which dominates for the light distal hinges whose modes are
-far faster than the control rate (there the springs themselves servo to the reference and the
-hinge damping, far above critical for a light hinge, settles them).
+with bandwidth ``w``, the hinge damping ``c`` fed forward along the reference velocity only, and
+``tau_I`` integral action for a robot that is not its model (``integral_time``; used with faults).
+:func:`derated_bandwidth` keeps the phase margin with an estimated velocity and a delay;
+:func:`acceleration_limit` bounds a long chain's acceleration to what its springs can pull back
+at the working limit (``M L A / 3`` within half the restoring torque).
 
-``q_ref`` is the reference at the current time and ``v_ref`` its velocity over the coming control
-period, so that the body arrives where the reference will be at the end of it (aiming at the end
-pose instead makes the body lead the reference by one period: 10.4 mm against 5.0 mm of error
-for 20 segments on a smooth 3 s motion). The hinge damping ``c`` is
-fed forward along the reference velocity only: cancelling it with the measured velocity would
-leave the light hinges undamped. No term depends on the damping being uniform or critical,
-which is what lets one controller drive lightly damped and overdamped robots alike.
-
-``tau_I`` is integral action for a robot that is not its model (:mod:`tenseg_sim.config.faults`): a
-spring stiffer than the model or a rest length off by a millimetre exerts a torque the statics do
-not know, which the stiffness terms alone leave as a steady error (0.15 rad on the shipped ``free``
-with 2 mm and +-30 %; 1.4 mrad with the integral action). With an
-``integral_time`` ``T_i > 0`` the stiffness feedback is integrated,
-``tau_I += (h / T_i) (w^2 M(q) + K(q)) (q_ref - q)`` every control period ``h``, except on joints
-whose command was clamped (no wind-up); ``T_i = 0`` leaves it out. The loop
-(:mod:`tenseg_sim.sim.simulation`) uses it only with faults, and then also derates ``w`` to keep its
-phase margin with the estimated velocity and the declared delay (:func:`derated_bandwidth`).
-
-**Authority.** Near the tension limit a hinge can be driven further out with ease but hardly
-pulled back (:func:`tenseg_sim.robot.statics.restoring_torque`: 0.07 N m at the working limit for
-a = 0.025, b = 0.05, against 1.45 N m at ``q = 0``), while accelerating a long chain about its
-base takes a torque that grows with ``M L``. When the torque demand exceeds what the springs can
-exert back, the hinge runs away past the tension limit within tens of milliseconds, faster than
-any stop. :func:`acceleration_limit` therefore bounds the acceleration of the body so that the
-torque to accelerate the chain about its base hinge, ``M L A / 3`` (the chain as a uniform rod of
-mass ``M`` and length ``L = 2 b n`` whose far end accelerates at ``A``), stays within half the
-restoring torque at the working limit. The run scales the loop's ``accel`` by ``f`` = limit /
-``accel`` and its ``speed`` by ``sqrt(f)`` where ``f < 1``: the reference's accelerations come from
-both (``A`` along the path, ``v^2`` times its curvature), so each then scales by ``f``. It binds
-from about 28 segments on (``f`` = 0.32 at n = 40 for a = 0.025, b = 0.05: 0.065 m/s^2 and
-0.057 m/s instead of 0.2 and 0.1). Measured on a 45-segment chain starting with hinge 1 at
-0.95 of the working limit: at the default 0.2 m/s^2 and 0.1 m/s hinge 1 ran away at 0.84 s
-(417 obstacle contacts after the stop); at 0.05 m/s^2 alone it still ran away at 1.56 s; at
-0.05 m/s^2 and 0.05 m/s it reached the goal without contact.
+Derivation and measurements: the documentation's *The closed loop* page (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations
