@@ -1,18 +1,15 @@
 """State estimation from noisy joint angles, and the clearance its uncertainty costs.
 
-With faults (:mod:`tenseg_sim.config.faults`) the loop reads only the measured angles ``y_k``, through
-an :class:`Estimator`.
-The velocity is a finite difference through a first-order low-pass filter of cutoff ``f_c``
-(``[tracking] velocity_cutoff``), ``v_k = alpha v_{k-1} + (1 - alpha) (y_k - y_{k-1}) / h`` with
-``alpha = exp(-2 pi f_c h)``; the pose the gate and the goal test see is ``q_ref`` plus the
-tracking error through the same filter. :func:`uncertainty_margin` is the clearance the true body
-may lack on top of the tracking error::
+With faults (:mod:`tenseg_sim.config.faults`) the loop reads only the measured angles ``y_k``,
+through an :class:`Estimator`: the velocity is a finite difference through a first-order low-pass
+filter of cutoff ``f_c`` (``[tracking] velocity_cutoff``), ``alpha = exp(-2 pi f_c h)``; the pose
+the gate sees is ``q_ref`` plus the filtered tracking error. :func:`uncertainty_margin` is the
+clearance the true body may lack on top of the tracking error::
 
     B = K_SIGMA sigma_eps ||R||_2 + |b| ||R||_1 + (d / h) point_step
 
-(filtered noise, bias, delay; ``R`` the levers of :func:`tenseg_sim.robot.body.levers`), by which
-every margin is raised. :func:`follow_limit` is the hinge error beyond which a segment is taken
-not to follow its command.
+(noise, bias, delay; ``R`` from :func:`tenseg_sim.robot.body.levers`); every margin is raised by it.
+:func:`follow_limit`: the hinge error beyond which a segment is not following its command.
 
 More: the documentation's *Faults* page (``docs/faults.md``).
 """
