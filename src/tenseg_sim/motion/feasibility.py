@@ -1,25 +1,16 @@
 """Feasibility of short chains: a proof that no motion keeping a margin exists, where none does.
 
 A sampling planner that finds no path says nothing about whether one exists. For a chain of at
-most :data:`MAX_SEGMENTS` segments the joint box ``[-q_max, q_max]^n`` is small enough to cover
-with ``N^n`` cells (:data:`CELLS`), and :func:`certify` answers soundly (with a finer cover
-where a coarse one proves nothing):
+most :data:`MAX_SEGMENTS` segments :func:`certify` covers the joint box ``[-q_max, q_max]^n``
+with ``N^n`` cells (:data:`CELLS`; a finer cover where a coarse one proves nothing). Within a cell
+of side ``h`` no body point is farther than ``D = sum_s (h / 2) R_s`` from where it is at the
+centre (:func:`tenseg_sim.robot.body.levers`), so a cell whose centre comes closer than
+``margin - D`` to an obstacle (or whose non-adjacent links come closer than ``margin - 2 D``) is
+*blocked*. If no open cell that may hold a goal configuration lies in the start's connected
+component of open cells, no motion keeping the margin reaches the goal: the task is infeasible,
+proven up to rounding. The converse does not hold ("not ruled out").
 
-* Within a cell (side ``h``) no body point is farther than ``D = sum_s (h / 2) R_s`` from where
-  it is at the cell's centre (``R_s`` the lever of joint ``s``, :func:`tenseg_sim.robot.body.levers`),
-  and two links are within ``2 D`` of their distance there. A cell whose centre comes closer than
-  ``margin - D`` to an obstacle, or whose non-adjacent links come closer than ``margin - 2 D``,
-  holds no configuration that keeps the margin: it is *blocked*. Every other cell is *open*.
-* A motion keeping the margin is a continuous curve through configurations that keep it, so it
-  passes through a chain of open cells, each touching the next (at a face, an edge or a corner).
-* The goal region holds every configuration whose end effector is within ``tolerance`` of the
-  goal; it can only meet the open cells whose centre's end effector is within
-  ``tolerance + D_ee`` of the goal (``D_ee`` the same bound for the end effector).
-
-So if no such goal cell lies in the connected component of open cells that holds the start, no
-motion from the start to the goal keeps the margin: the task is infeasible, proven up to
-floating-point rounding. The converse does not hold (open cells can be partly blocked), and the
-answer is then "not ruled out".
+More: the documentation's *The global layer* page, *Infeasible tasks* (``docs/global-layer.md``).
 """
 
 from __future__ import annotations

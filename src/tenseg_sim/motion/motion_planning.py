@@ -1,39 +1,18 @@
-"""Whole-body motion planning in joint space with OMPL: the global layer over the paper's local method.
+"""Whole-body motion planning in joint space: the global layer over the paper's local method.
 
-:func:`plan_motion` searches a collision-free joint-space path from a configuration to one of
-several goal configurations:
+:func:`plan_motion` searches a joint-space path from a configuration to one of several goal
+configurations (:func:`goal_configurations`, by :mod:`tenseg_sim.robot.inverse_kinematics`) with the
+registered planners that ``settings.planners`` names, in order (:data:`PLANNERS`, one class each:
+``"tip-following"``, :mod:`tenseg_sim.motion.tip_following`, and the OMPL planners ``"rrtconnect"``,
+``"bkpiece"``, ``"kpiece"``, ``"prm"``, ``"bitstar"``). A configuration is valid when every link
+keeps ``margin`` from every obstacle and non-adjacent links keep it from each other (exact link
+shapes); a motion between two is checked by conservative advancement
+(:func:`tenseg_sim.robot.body.motion_clear`), so a valid edge keeps at least ``margin / 2``
+throughout. OMPL searches restart with growing budgets and, last, towards further goal
+configurations; for short chains :func:`tenseg_sim.motion.feasibility.certify` may prove the task
+infeasible. A plan is never executed open-loop: the closed loop tracks it with the safety rows on.
 
-* **Validity** of a configuration: every joint within the working limit, every link at least
-  ``margin`` from every obstacle and non-adjacent links at least ``margin`` apart, with the exact
-  link shapes (:func:`tenseg_sim.robot.body.configuration_clearance`, compiled).
-* **Motions** between two configurations are checked by conservative advancement
-  (:func:`tenseg_sim.robot.body.motion_clear`): along a straight joint-space motion no body point moves
-  farther than ``D = sum_s |dq_s| R_s`` (``R_s`` a bound of the distance from joint ``s`` to any
-  point it moves), so checking states ``(c - margin / 2) / D`` apart, each with the full margin,
-  bounds every state in between: **a valid edge keeps every link at least ``margin / 2`` from the
-  obstacles and non-adjacent links at least ``margin / 2`` apart**, between its checked states too.
-* **Goal**: configurations within the working limit that put the end effector on the goal
-  (within 0.1 mm) and are valid, found by bounded least squares on the end-effector error plus a
-  clearance penalty, from several starts (:func:`goal_configurations`,
-  :mod:`tenseg_sim.robot.inverse_kinematics`).
-* **Method**: the planners of ``settings.planners`` in turn (:data:`PLANNERS`, one class each):
-  by default first tip-following (:mod:`tenseg_sim.motion.tip_following`): no sampling, the distal
-  body slides along the tip's own path, checked by the same motion check; it ends within 5 mm of
-  the goal. Where it fails, OMPL's bidirectional RRT-Connect (it grows trees from the start and from
-  every goal configuration, which is what gets a long body through a narrow passage where
-  uniform sampling of one tree fails), or another OMPL planner of :data:`PLANNERS`; then OMPL's
-  shortcutting, checked by the same motion validator. The searches restart from fresh trees with
-  growing budgets; when every one fails, one more restart, ``growth`` times longer, also heads for
-  ``settings.goals`` further goal configurations (:func:`_widened`): the first ones start from the
-  current and the start pose and tend to lie where the body is now, which may be a way round the
-  obstacles that the body cannot take.
-* **Infeasible tasks**: where OMPL finds no path for a chain of at most
-  :data:`tenseg_sim.motion.feasibility.MAX_SEGMENTS` segments, a cover of the joint box
-  (:func:`tenseg_sim.motion.feasibility.certify`) may prove that no motion keeping the margin reaches
-  the goal; the error then says so, instead of only that the search failed.
-
-The plan is never executed open-loop: the closed loop tracks it with the joint-target task, and
-the safety rows, not the plan, guarantee that nothing is touched (:mod:`tenseg_sim.motion.strategy`).
+More: the documentation's *The global layer* page (``docs/global-layer.md``).
 """
 
 from __future__ import annotations

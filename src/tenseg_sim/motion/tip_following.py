@@ -1,33 +1,17 @@
 """Tip-following: a joint-space path on which the distal body slides along its end effector's own path.
 
 A fixed-base snake gets through a narrow, curved passage the way its links follow its tip, which
-uniform sampling in joint space almost never finds (OMPL's RRT-Connect found no path in 26 s
-through 5 to 7 of the success benchmark's 8 narrow corridors, although one exists). :func:`follow_tip`:
+uniform sampling in joint space almost never finds. :func:`follow_tip`: (1) plans the tip's path
+(:func:`tip_path`: the shortest path among the obstacles inflated by ``a + margin``, inflated
+further as far as a path exists, so that it runs along a passage's middle); (2) advances the tip
+``STEP`` at a time, solving bounded least squares that put the end effector and the joint
+centres behind it on the path already passed, with clearance rows that outweigh the path;
+(3) checks every motion with :func:`tenseg_sim.robot.body.motion_clear`, halving the advance up to
+``HALVINGS`` times before giving up with a :class:`~tenseg_sim.errors.PlanningError` (likewise when
+the wall-time budget is spent); (4) thins the configurations while the motions stay valid.
+Registered in :data:`tenseg_sim.motion.motion_planning.PLANNERS` as ``"tip-following"``.
 
-1. **Tip path**: the shortest path (:func:`tenseg_sim.path.visibility.shortest_path`) from the end
-   effector to the goal among the obstacles inflated by ``a + margin`` (the half base width of
-   the last triangle, whose base carries the end effector, instead of the paper's cover
-   ``sqrt(a^2 + b^2)``) and the base disk, inflated further as far as a path still exists, so that
-   it runs along the middle of a passage (:func:`tip_path`).
-2. **Following**: the tip advances along that path ``STEP`` at a time; at each, bounded least squares
-   (within the working limit) puts the end effector on the path and every joint centre whose chord
-   distance behind the tip (``b`` for the last joint, ``2b`` between joints) falls on the part of the
-   path already passed on it, the weights ramping in over ``2b`` of arc and only where the path runs
-   within ``TIGHT b`` of an obstacle (:func:`_tightness`), regularised towards the previous
-   configuration, so the joints not yet on the path (the ``FREE`` proximal ones never are) move
-   least; clearance rows outweigh the path (:func:`_solve`).
-3. **Check**: every motion between consecutive configurations must pass
-   :func:`tenseg_sim.robot.body.motion_clear` with the planner's margins, as OMPL's edges do; where one
-   does not, the advance is halved (a joint entering the path can swing the chain), up to
-   ``HALVINGS`` times, and then the attempt ends with a :class:`~tenseg_sim.errors.PlanningError`
-   saying where; likewise when the wall-time budget is spent.
-4. **Thinning**: consecutive configurations are merged while the straight motion from the last
-   one kept stays valid by the same check.
-
-The result is checked like any plan and, like any plan, tracked by the closed loop with the safety
-rows on (:mod:`tenseg_sim.motion.strategy`). The success benchmark's corridor witnesses are made the same way
-along the corridor's true centreline (:mod:`tenseg_sim.studies.benchmark`); this planner does not know it:
-it follows the path it plans itself.
+More: the documentation's *The global layer* page (``docs/global-layer.md``).
 """
 
 from __future__ import annotations

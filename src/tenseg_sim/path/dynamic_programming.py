@@ -1,29 +1,16 @@
 """Dynamic-programming kernels of the path planner (paper eqs. 6-8), compiled with numba.
 
-All kernels solve the same problem on the same graph: nodes ``L(i, j)`` of a
-:class:`~tenseg_sim.path.grid.Grid`, a node usable when it is free, an edge
-``L(i, j) -> L(i', j+1)`` usable when the straight segment between the nodes
-clears every inflated circle (distance > radius), cost eq. (6)
-``w(i' - i) = sqrt(dv^2 (i' - i)^2 + du^2)``. The paper checks nodes only,
-which lets a steep edge cut through an obstacle; we check every edge.
+All kernels solve the same problem on the nodes ``L(i, j)`` of a :class:`~tenseg_sim.path.grid.Grid`:
+a node usable when free, an edge ``L(i, j) -> L(i', j+1)`` usable when its straight segment clears
+every inflated circle (the paper checks nodes only), cost eq. (6)
+``w(i' - i) = sqrt(dv^2 (i' - i)^2 + du^2)``. :func:`naive` is the plain recursion (8),
+``O(cols rows^2)``, the reference. :func:`exact` returns the same optimum faster: ``w`` is convex,
+so ``d_j(i) + w(i' - i)`` is a Monge matrix and all row minima follow by divide and conquer in
+``O(rows log rows)``; where the minimising edge is invalid the kernel scans the valid sources,
+pruned exactly by prefix and suffix minima. Both accept per-column row bounds ``lo, hi``
+(coarse-to-fine and the exact planner's pruning use them).
 
-* :func:`naive` is the plain recursion (8): every source for every target,
-  ``O(cols rows^2)``. It is the reference.
-* :func:`exact` returns the same optimum much faster. Because ``w`` is convex
-  in the row change, the matrix ``A[i', i] = d_j(i) + w(i' - i)`` is Monge,
-  so the leftmost minimiser of each row is non-decreasing in ``i'`` and all
-  row minima follow by divide and conquer in ``O(rows log rows)``. That
-  minimum ignores edge validity; where the minimising edge is valid it is
-  also the constrained optimum (a relaxation's optimum that is feasible is
-  optimal), and where it is not, the kernel scans the valid sources outward
-  from ``i'``, pruned exactly with prefix/suffix minima of ``d_j``.
-
-Nodes are generated on the fly (no rows x cols arrays besides the
-back-pointers), and each column only looks at circles whose ``u``-extent
-overlaps its strip. Both kernels accept per-column row bounds ``lo, hi``
-(inclusive) and only touch rows inside them: coarse-to-fine uses them to
-restrict the fine search, the exact planner to prune rows that provably
-cannot lie on an optimal path.
+More: the documentation's *End-effector path* page (``docs/path-planning.md``).
 """
 
 from __future__ import annotations

@@ -1,30 +1,16 @@
 """Collision-free end-effector path planning (paper Section 3).
 
-:func:`plan` lays a :class:`~tenseg_sim.path.grid.Grid` from the start end
-effector to the goal, solves the shortest-path problem (7) by dynamic
-programming (8) with one of three methods, and returns a :class:`PlannedPath`:
+:func:`plan` lays a :class:`~tenseg_sim.path.grid.Grid` from the start end effector to the goal,
+solves the shortest-path problem (7) by dynamic programming (8) and returns a :class:`PlannedPath`.
+Methods: ``exact`` (default; the optimum, the search pruned to the ellipse that a coarse-to-fine
+incumbent bounds), ``naive`` (the plain recursion, the reference), ``coarse-to-fine`` (the
+paper's speed-up, Fig. 4; never shorter than ``exact``) and ``visibility`` (the exact shortest path
+in any direction, :mod:`tenseg_sim.path.visibility`; no grid). The grid methods' paths are
+monotone along the start-goal direction, like the paper's; where no monotone path exists they
+fall back to ``visibility`` unless ``planner.fallback`` is false, and
+:attr:`PlannedPath.fallback` says why. :func:`resample` resamples a path at a fixed arc length.
 
-* ``exact`` (default): the optimum of (7) on the edge-checked grid graph.
-  It first finds an incumbent path by coarse-to-fine (length ``U``), then
-  runs :func:`tenseg_sim.path.dynamic_programming.exact` only on nodes ``x`` with
-  ``|x - p0| + |x - pg| <= U`` (an ellipse): any path through another node is
-  longer than ``U`` (triangle inequality), so the pruning never changes the
-  optimum;
-* ``naive``: the plain ``O(cols rows^2)`` recursion, the reference;
-* ``coarse-to-fine``: the paper's two-step speed-up (Fig. 4). An exact DP
-  on a coarse grid (big areas ``S(u, v)``) gives a coarse path; the fine DP
-  then searches only rows within ``band`` coarse cells of it. The result is a
-  valid path of the fine graph, never shorter than the exact optimum; if the
-  band holds no path it is doubled until one is found (at worst the full
-  grid), so it never fails where ``exact`` succeeds;
-* ``visibility``: the exact shortest path among the inflated circles in any
-  direction, from the tangent-visibility graph (:mod:`tenseg_sim.path.visibility`);
-  no grid.
-
-Like the paper, the grid methods' paths are monotone along the start-goal
-direction (one node per column). Where no monotone path exists (the way
-curves back), they fall back to ``visibility`` unless ``planner.fallback`` is
-false; the returned path says so in :attr:`PlannedPath.fallback`.
+More: the documentation's *End-effector path* page (``docs/path-planning.md``).
 """
 
 from __future__ import annotations

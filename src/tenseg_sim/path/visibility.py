@@ -1,26 +1,16 @@
 """Exact shortest end-effector path among circles: the tangent-visibility graph.
 
-The planner's free space is the workspace disk ``|p| <= R`` less the inflated circles of
-:func:`tenseg_sim.path.grid.inflated_circles`. A shortest path in it is straight wherever it does
-not touch a circle, and it can only bend by wrapping a circle's boundary: it is made of
-segments tangent to the circles (from the start or the goal to a circle, and the outer and
-inner bitangents of two circles) joined by arcs along them. Two other kinds of boundary point
-are never used: where two circles cross, and where a circle crosses the workspace edge, the
-free space has a corner narrower than 180 deg, which a shortest path does not touch; and a
-segment between two points of the workspace disk stays in it (the disk is convex).
+The free space is the workspace disk less the inflated circles of
+:func:`tenseg_sim.path.grid.inflated_circles`. A shortest path in it is made of segments tangent to
+the circles joined by arcs along them, so :func:`shortest_path` builds a graph whose nodes are the
+start, the goal and every tangent point, and whose edges are the clear tangent segments and the
+arcs between consecutive tangent points of a circle that enter no other circle and stay in the
+workspace; Dijkstra (``scipy.sparse.csgraph``) gives the exact shortest path as a :class:`Route`,
+not only among monotone paths (about 2 ms for 15 obstacles). Arcs become vertices of a
+circumscribed polygon, so the polyline never cuts a circle; they lie at most
+:data:`ARC_TOLERANCE` from the arc.
 
-The graph has the start, the goal and every tangent point (on a circle, inside the workspace,
-outside every other circle) as nodes; a tangent segment that clears every circle is an edge,
-and so is the arc between two consecutive tangent points of a circle, in both directions
-(length ``r dtheta``), unless it enters another circle or leaves the workspace. Dijkstra's
-algorithm (``scipy.sparse.csgraph``) on it gives the exact shortest path, not only among the
-monotone paths of the grid DP. With ``m`` circles there are ``O(m^2)`` nodes and edges, each
-checked against every circle in ``O(m)``, all vectorised: about 2 ms for 15 obstacles.
-
-Arcs become polyline vertices *outside* their circle (a circumscribed polygon whose every
-side touches the circle), so that the returned polyline never cuts a circle; the vertices lie
-at most :data:`ARC_TOLERANCE` from the arc, and less where the arc passes near another circle
-or the workspace edge.
+More: the documentation's *End-effector path* page (``docs/path-planning.md``).
 """
 
 from __future__ import annotations
