@@ -1,21 +1,16 @@
 """Geometry of one dual-triangle tensegrity segment.
 
-A segment is two rigid isosceles triangles (half base width ``a``, height
-``b``) that touch apex to apex at a passive hinge. The *lower* triangle's base
-lies a distance ``b`` behind the hinge, the *upper* one's a distance ``b``
-ahead of it, rotated by the joint angle ``q``. Two springs join the left base
-vertices and the right base vertices ("left" is +y when ``q = 0``).
-
-With the hinge at the origin and the lower triangle fixed, the left vertices
-are ``(-b, a)`` and ``R(q) (b, a)``; expanding the distance and using the
-half-angle identities gives the closed forms
+A segment is two rigid isosceles triangles (half base width ``a``, height ``b``) that touch apex
+to apex at a passive hinge; two springs join the left base vertices and the right ones ("left" is
++y at ``q = 0``). The spring lengths in closed form::
 
     L_left(q)  = 2 (b cos(q/2) - a sin(q/2))
     L_right(q) = 2 (b cos(q/2) + a sin(q/2))
 
-both equal to ``2b`` at ``q = 0``. A positive ``q`` (counter-clockwise)
-shortens the left spring; it reaches zero length, and the triangles touch, at
-``|q| = 2 atan(b/a)`` (the geometric limit).
+both ``2b`` at ``q = 0``. A positive ``q`` (counter-clockwise) shortens the left spring, which
+reaches zero length, the triangles touching, at ``|q| = 2 atan(b/a)`` (the geometric limit).
+
+More: the documentation's *Conventions* page (``docs/conventions.md``).
 """
 
 from __future__ import annotations

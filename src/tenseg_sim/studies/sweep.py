@@ -1,27 +1,16 @@
 """Parameter sweeps: a spec expands to episodes, run on a process pool or a Dask cluster.
 
-A spec (TOML)::
+:class:`SweepSpec` (TOML: a ``[base]`` scenario or generator with ``obstacles`` and ``seeds``, and a
+``[vary]`` table whose cartesian product gives the episodes: ``segments``, ``controller`` or any
+key ``--set`` takes) is checked whole before anything runs (:meth:`SweepSpec.check`).
+:func:`sweep` runs the episodes without video and appends one row per episode to ``results.csv``
+as it finishes (every ``metrics.json`` field, the parameters, the seed, the git revision and the
+package versions); an episode that raises becomes a failed row (:func:`failed`).
+:func:`read_results` reads the rows back. Re-running the same sweep skips finished episodes, so
+a killed sweep resumes losing nothing; the same spec gives the same rows apart from
+:data:`TIMING_COLUMNS`.
 
-    [base]
-    scenario = "random"     # a generator (tenseg_sim.studies.generators: random, dense), a shipped name, or a path
-    obstacles = 5           # generators only (default: the generator's own)
-    seeds = "0:9"           # generators only; "A:B" includes both ends, or a list
-    [vary]                  # every combination is one episode (cartesian product)
-    segments = "3:30"
-    controller = ["paper", "osqp", "pinv"]
-    "limits.obstacle_distance.margin" = [0.01, 0.02]   # any controller field (Controller.override)
-    "robot.stiffness" = [2000.0]      # any scenario field (tenseg_sim.config.overrides)
-
-The whole spec is checked before anything runs (:meth:`SweepSpec.check`): an
-unknown scenario, controller or key, or a value invalid alone, is refused.
-Each episode runs without video; its row holds every ``metrics.json`` field
-(nested ones as JSON), the parameters, the seed, the git revision and the
-package versions. Rows are appended to ``results.csv`` as episodes finish;
-an episode that raises (values valid alone but not together) becomes a
-failed row carrying the error (:func:`failed`). Re-running
-the same sweep skips episodes already in ``results.csv``, so a sweep killed
-mid-way resumes losing nothing. The same spec gives the same rows apart from
-the timing columns (:data:`TIMING_COLUMNS`).
+More: the documentation's *Sweeps and studies* page (``docs/sweeps.md``).
 """
 
 from __future__ import annotations

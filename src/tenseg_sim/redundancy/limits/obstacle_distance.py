@@ -1,36 +1,17 @@
-"""Obstacle distances of the joint-centre disks (paper eqs. 12-14, corrected).
+"""Obstacle distances of the joint-centre disks (paper eqs. 12-14, corrected): :class:`ObstacleDistance`.
 
 For every joint centre ``i = 2 .. n`` and the end effector, and every obstacle ``j``::
 
     e_ij^T J_i dq >= d0_j - d_ij,    d0_j = r_j + sqrt(a^2 + b^2) + margin
 
-with ``d_ij = |p_i - c_j|`` and ``e_ij = (p_i - c_j) / d_ij``. The disks of radius
-``sqrt(a^2 + b^2)`` about the joint centres cover the whole body (:mod:`tenseg_sim.robot.geometry`),
-so a clear disk means a clear body. Joint 1 cannot move and has no rows.
+with ``d_ij = |p_i - c_j|``, ``e_ij = (p_i - c_j) / d_ij``; the disks cover the body
+(:mod:`tenseg_sim.robot.geometry`). Eq. (14) as printed omits the current distance ``d_ij``. A row
+violated at the current pose asks for at most ``recovery`` of push-out per step; with ``gain < 1``
+a clear row is a velocity damper, ``e^T J_i dq >= -gain (d_ij - d0_j)``; a row that cannot become
+active within the box is left out, which never changes the solution. Rows are keyed
+``(i - 1) m + j`` and grouped by point (the paper's step 3 picks one row per point).
 
-**Correction of eq. (14).** The paper writes ``e^T J_i dq - d0_j >= 0``, which omits the current
-distance: linearising ``d_ij(q + dq) >= d0_j`` gives ``d_ij + e^T J_i dq >= d0_j``.
-
-**Rows violated at the current pose.** The disks are conservative, so a pose whose body clears an
-obstacle can have ``d_ij < d0_j`` (start poses do). Such a row asks for at most ``recovery``
-metres of push-out per step, ``e^T J_i dq >= min(d0_j - d_ij, recovery)``; if such push-outs
-conflict, the solvers retry with none (:meth:`~tenseg_sim.redundancy.QP.without_recovery`), which
-only forbids further approach and which ``dq = 0`` satisfies.
-
-**Approach as a damper.** With ``gain < 1`` a clear row reads ``e^T J_i dq >= -gain (d_ij - d0_j)``:
-one step closes at most that fraction of the gap, so the approach slows down as the gap closes
-(the velocity damper of mink's collision avoidance) instead of stopping dead at the boundary
-within one step, a deceleration the hinges of a long chain cannot exert
-(:mod:`tenseg_sim.control.governor`). ``gain = 1`` is the paper's row. The rows of the exact link
-clearance and of self-distance take the same gain.
-
-**Row activation.** Inside the box, ``|e^T J_i dq| <= sum_s |e^T J_i|_s max(|lb_s|, |ub_s|)``; a
-row whose gap ``d_ij - d0_j`` times the gain exceeds that cannot be active for any admissible ``dq`` and is left
-out, which never changes the solution.
-
-Rows are keyed ``(i - 1) m + j`` for point ``i = 1 .. n`` (the joint centres ``p_2 .. p_n``,
-then the end effector) and obstacle ``j``, and grouped by point (the paper's step 3 picks the
-most violated row of each point).
+More: the documentation's *The step QP* page (``docs/step-qp.md``).
 """
 
 from __future__ import annotations
@@ -110,7 +91,7 @@ class ObstacleDistance(DistanceLimit):
     guards = "obstacles"
 
     def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
-        """Row ``key`` keeps joint centre ``key // m + 2`` (the end effector past ``n + 1``) off obstacle ``key % m``."""
+        """Row ``key``: joint centre ``key // m + 2`` (past ``n + 1``: the end effector) off obstacle ``key % m``."""
         point = key // m + 2
         return f"obstacles[{key % m}]", "end effector" if point > n else f"joint centre {point}"
 

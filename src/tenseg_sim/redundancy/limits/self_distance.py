@@ -1,28 +1,18 @@
-"""Distances between non-adjacent links: the body must not pass through itself.
+"""Distances between non-adjacent links, so the body cannot pass through itself: :class:`SelfDistance`.
 
-For links ``k < l`` that do not share a hinge (``l >= k + 2``), with ``p`` on link ``k`` and ``p'``
-on link ``l`` the closest pair (:func:`tenseg_sim.robot.body.polygon_polygon`, the exact link shapes),
-``d = |p - p'|`` and ``e = (p - p') / d``::
+For links ``k < l`` with ``l >= k + 2``, ``p`` on link ``k`` and ``p'`` on link ``l`` the closest pair
+(:func:`tenseg_sim.robot.body.polygon_polygon`, exact link shapes), ``d = |p - p'|``,
+``e = (p - p') / d``::
 
     sum_{s = k+1}^{l} -e . perp(p' - p_s) dq_s >= margin - d
 
-Joints up to ``k`` move both points rigidly and do not change ``d``; joint ``s`` in ``(k, l]``
-moves ``p'`` by ``perp(p' - p_s) dq_s`` (each point's Jacobian, their difference). The rules of the
-obstacle rows apply: a row violated now asks for at most ``recovery`` of push-out, rows that
-cannot become active within the box are left out (first by a bound from the links' bounding
-circles, then exactly), and the reference checks the exact distances (:meth:`SelfDistance.gaps`).
+Joints up to ``k`` move both points rigidly; those in ``(k, l]`` move ``p'`` only. The obstacle
+rows' rules apply (recovery, damper gain, exact activation after a bounding-circle test), and the
+reference checks the exact distances (:meth:`SelfDistance.gaps`). A row belongs to joint ``l``,
+the last joint that changes it; adjacent links get none, and links a few apart, which cannot
+meet within the working limit, are left out by the activation test. Rows are keyed ``k (n + 1) + l``.
 
-**Grouping** (the paper's step 3, one row per joint): a self row belongs to joint ``l``, the
-last joint that changes it, as an obstacle row belongs to the last joint that moves its point.
-
-**Pairs left out.** Adjacent links touch at their hinge by design and get no row (the model
-excludes them from collisions too). Links a few apart can never meet within the working
-limit: the smallest distance between links ``k`` and ``k + j`` over every pose of the joints
-between them (multi-start optimisation) is 2b for ``j = 2`` and at least 120 mm for ``j <= 4``
-(a = 0.03, b = 0.05), or 43 mm for ``j <= 5`` (a = 0.02, b = 0.04 and a = 0.025, b = 0.05), so
-their rows are always left out by the activation test; ``j = 6`` and more can overlap.
-
-Rows are keyed ``k (n + 1) + l``.
+More: the documentation's *The step QP* page (``docs/step-qp.md``).
 """
 
 from __future__ import annotations
