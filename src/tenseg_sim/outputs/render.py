@@ -1,20 +1,15 @@
 """Offscreen rendering of recorded runs to MP4 (after the run, so video never slows control).
 
-Backend: unless the user set ``MUJOCO_GL``, :func:`select_backend` (called on
-``import tenseg_sim``) picks ``egl`` when libEGL is installed, else ``osmesa``
-when libOSMesa is. Where ``MUJOCO_GL`` names a backend whose library is
-missing, it sets ``MUJOCO_GL=disable`` instead, so that importing mujoco does
-not fail (everything but rendering works), and rendering raises
-:class:`RenderError` naming the packages to install (:func:`check_backend`).
-MuJoCo reads ``MUJOCO_GL`` when it is imported, so a script must import
-tenseg_sim before mujoco (or set the variable itself); otherwise rendering
-raises :class:`RenderError` saying so.
+:func:`render_video` draws a recorded run; the camera looks straight down on everything that
+appears during the run (:func:`scene_extent`), and each frame carries an overlay with the time,
+the distance to the goal and the status. Shadows, reflections and multisampling are off (about
+5x faster on a software renderer). Backend: unless ``MUJOCO_GL`` is set, :func:`select_backend`
+(called on ``import tenseg_sim``) picks ``egl`` when libEGL is installed, else ``osmesa``; where
+the named backend's library is missing it sets ``MUJOCO_GL=disable``, so everything but rendering
+works, and rendering raises :class:`RenderError` naming the packages to install
+(:func:`check_backend`). MuJoCo reads ``MUJOCO_GL`` on import: import tenseg_sim before mujoco.
 
-Shadows, reflections, the skybox and multisampling are off and round shapes
-are tessellated more coarsely (together about 5x faster on a software
-renderer such as Mesa's llvmpipe). The camera looks straight down on
-everything that appears during the run (:func:`scene_extent`), and each frame
-carries an overlay with the time, the distance to the goal and the run's status.
+More: the documentation's *Running scenarios* page (``docs/running.md``).
 """
 
 from __future__ import annotations

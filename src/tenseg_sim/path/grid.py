@@ -1,19 +1,14 @@
-"""Task-space grid of the path planner (paper eq. 4) and its occupancy B.
+"""Task-space grid of the path planner (paper eq. 4) and its occupancy B: :class:`Grid`, :class:`Circles`.
 
-The grid is laid in a frame aligned with the start ``p0`` and the goal ``pg``:
-``u`` runs along ``p0 -> pg`` and ``v`` across it, so any start/goal pair
-works. Column ``j`` sits at ``u_j = j D / (cols - 1)`` (``D = |pg - p0|``), row
-``i`` at ``v_i = (i - i0) dv`` with ``i0 = (rows - 1) // 2``, so ``L(i0, 0) =
-p0`` and ``L(i0, cols-1) = pg``. Rows span ``[-W, W]`` across the line.
+The grid is laid in a frame aligned with the start ``p0`` and the goal ``pg``: ``u`` along
+``p0 -> pg``, ``v`` across it. Column ``j`` sits at ``u_j = j D / (cols - 1)``, row ``i`` at
+``v_i = (i - i0) dv`` with ``i0 = (rows - 1) // 2``, so ``L(i0, 0) = p0`` and ``L(i0, cols-1) = pg``.
+A node is blocked (``B = 1``) inside an obstacle inflated by ``sqrt(a^2 + b^2)`` plus the margin
+(:func:`inflated_circles`, the paper's inflation), inside the inflated base disk, or farther from
+the base than the reach ``2bn`` less :data:`REACH_MARGIN` (or than the start end effector or the
+goal, if farther; the start node is always usable).
 
-A node is blocked (``B = 1``) when it lies inside an obstacle inflated by
-``sqrt(a^2 + b^2)`` plus the clearance margin (the paper's inflation: it
-covers the last triangle around the end-effector point), inside the fixed base
-disk (radius ``sqrt(a^2+b^2)`` about joint 1, inflated the same way), or
-farther from the base than the reach ``2bn`` less :data:`REACH_MARGIN`, or
-than the start end effector or the goal if that is farther (a straight start
-pose puts it at the full reach, and a goal may lie as far as some clear
-configuration reaches; the start node itself is always usable).
+More: the documentation's *End-effector path* page (``docs/path-planning.md``).
 """
 
 from __future__ import annotations

@@ -2,18 +2,16 @@
 
 1. Solve with no inequality rows: ``dq = J_e^T (J_e J_e^T)^-1 dp`` (eq. 11).
 2. Check every row; if none is violated, stop.
-3. For each joint, turn its most violated row into an equality (rows once made equalities stay
-   so: the paper never releases them).
-4. Solve the equality-constrained problem (eq. 16) by the pseudo-inverse of ``A = [J_e; J_a]``,
-   ``dq = A^+ [dp; d_a]``, and go to step 2.
+3. For each joint (the row's group, :attr:`~tenseg_sim.redundancy.QP.groups`), turn its most
+   violated row into an equality; the paper never releases them.
+4. Solve eq. (16) by the pseudo-inverse of ``A = [J_e; J_a]`` and go to step 2.
 
-"For each joint" is the row's group (:attr:`~tenseg_sim.redundancy.QP.groups`: an obstacle row
-belongs to its joint centre); the bounds of the box are rows too, each its own group. Because
-rows are never released, the method can stop at a feasible point that is not optimal (a negative
-multiplier), or collect inconsistent equalities (infeasible); it is reported, not hidden:
-``not_optimal`` keeps the paper's feasible step, while an infeasible or stalled run falls back
-to the exact solver, DAQP, on the exact or relaxed problem (status ``fallback``), so no step ever
-violates a row. The method is defined for the paper's objective only (eq. 9).
+Because rows are never released, the method can stop feasible but not optimal (``not_optimal``,
+reported) or collect inconsistent equalities; an infeasible or stalled step falls back to DAQP on
+the exact or relaxed problem (``fallback``), so no step violates a row. Defined for the paper's
+objective only (eq. 9).
+
+More: the documentation's *The step QP* page (``docs/step-qp.md``).
 """
 
 from __future__ import annotations

@@ -1,19 +1,16 @@
 """Segment statics: joint targets to spring rest-length commands and back.
 
-Each spring is a cable in series with a linear spring of stiffness ``k``:
-its tension is ``T = k (L - u)`` when ``L > u`` and zero otherwise, where ``u``
-is the commanded rest length. The spring energy ``V = k/2 (L - u)^2`` gives the
-hinge torque ``tau(q) = -(T_l L_l' + T_r L_r')`` and the joint stiffness
+Each spring is a cable in series with a linear spring of stiffness ``k``: ``T = k (L - u)`` for
+``L > u``, else 0, with ``u`` the commanded rest length. The hinge torque is
+``tau(q) = -(T_l L_l' + T_r L_r')`` and the joint stiffness
 
-    K(q) = -dtau/dq = k (L_l'^2 + L_r'^2) + T_l L_l'' + T_r L_r''
-         = k (L_l'^2 + L_r'^2) - (T_l L_l + T_r L_r) / 4
+    K(q) = k (L_l'^2 + L_r'^2) - (T_l L_l + T_r L_r) / 4
 
-(using ``L'' = -L/4`` from the closed forms in :mod:`tenseg_sim.robot.segment`).
+(``L'' = -L/4`` from :mod:`tenseg_sim.robot.segment`). Torque balance fixes only the tensions'
+ratio; we fix their sum, ``T_l + T_r = 2 P`` (the preload), so
+``T_l,r = P (1 -+ (b/a) tan(q/2))``, positive inside the tension limit.
 
-**Choice of tension level.** Torque balance fixes only the ratio of the two
-tensions; we fix their sum to twice the preload, ``T_l + T_r = 2 P``, which
-gives ``T_l = P (1 - (b/a) tan(q/2))`` and ``T_r = P (1 + (b/a) tan(q/2))``:
-both equal ``P`` at ``q = 0`` and stay positive inside the tension limit.
+More: the documentation's *Conventions* page (``docs/conventions.md``).
 """
 
 from __future__ import annotations
