@@ -3,8 +3,8 @@
 :func:`resolve` is what the CLI, sweeps, comparisons and the pytest plugin call before a run: it
 reads the files, merges the overrides into their tables, validates each once, merges the two
 ``[planner]`` tables into the preset's (the scenario's explicitly set keys win), checks the names
-that only the upper stages know (the strategy, the joint-space planners), and makes the one searching check of a scenario,
-:meth:`~tenseg_sim.config.scenario.Scenario.check_reachable`, once.
+that only the upper stages know (the strategy, the joint-space planners), and makes the one
+searching check of a scenario, :meth:`~tenseg_sim.config.scenario.Scenario.check_reachable`, once.
 """
 
 from __future__ import annotations

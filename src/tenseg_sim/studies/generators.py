@@ -33,7 +33,7 @@ class Generator(abc.ABC):
 
 
 class RandomClutter(Generator):
-    """:func:`~tenseg_sim.studies.random_scenario.random_scenario`: a curl among a few obstacles (default n = 10, m = 5)."""
+    """:func:`~tenseg_sim.studies.random_scenario.random_scenario`: a curl among obstacles (default n = 10, m = 5)."""
 
     name = "random"
 

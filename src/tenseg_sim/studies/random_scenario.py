@@ -64,7 +64,8 @@ def random_scenario(
     for _ in range(LAYOUTS):
         placed = _obstacles(rng, obstacles, start, goal, robot)
         try:
-            return Scenario(name, robot, (float(goal[0]), float(goal[1])), tuple(start), tuple(placed)).check_reachable()
+            scenario = Scenario(name, robot, (float(goal[0]), float(goal[1])), tuple(start), tuple(placed))
+            return scenario.check_reachable()
         except ScenarioError as exc:
             if exc.key != "goal.position":
                 raise
