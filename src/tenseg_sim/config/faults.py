@@ -1,21 +1,11 @@
-"""Faults and model mismatch: the robot the controller drives is not the robot it models.
+"""The ``[faults]`` table of a scenario: how the simulated robot differs from the one the controller models.
 
-The ``[faults]`` table of a scenario (also ``--set faults.<key>=...`` and sweep keys)::
-
-    [faults]
-    stiffness_scale = 1.0      # every simulated spring's stiffness is this times the nominal one
-    stiffness_spread = 0.2     # and each spring's also a factor drawn uniformly in [1 - s, 1 + s]
-    rest_length_error = 0.001  # each spring's rest length is off by an offset drawn uniformly in [-e, e] [m]
-    sensor_noise = 0.002       # standard deviation of the white Gaussian noise of every measured angle [rad]
-    sensor_bias = 0.0          # constant offset of every measured angle [rad]
-    delay = 0.02               # the springs take each command this late [s] (rounded to physics steps)
-    tendon_failure = {segment = 3, side = "left", time = 2.0, mode = "broken"}
-    seed = 0                   # of the per-spring draws and of the noise
-
-The controller keeps its nominal model (``robot.stiffness``, the commanded rest lengths) and is
-told only what a datasheet would say (:mod:`tenseg_sim.control.adaptation`). Here are the table
-(:class:`FaultSettings`, :class:`TendonFailure`) and the per-spring draws (:class:`SpringFaults`);
-what each fault does to the simulated robot is :mod:`tenseg_sim.sim.faults`.
+Main types: :class:`FaultSettings` (``stiffness_scale``, ``stiffness_spread``, ``rest_length_error``,
+``sensor_noise``, ``sensor_bias``, ``delay``, ``tendon_failure``, ``seed``), :class:`TendonFailure`
+and the per-spring draws :class:`SpringFaults`. The controller keeps its nominal model and is told
+only what a datasheet would say (:mod:`tenseg_sim.control.adaptation`); what each fault does to the
+simulated robot is :mod:`tenseg_sim.sim.faults`. The table and the fault benchmark: the
+documentation's *Faults* page (``docs/faults.md``).
 """
 
 from __future__ import annotations

@@ -1,29 +1,12 @@
-"""Controller presets: named TOML files that fix planner, step solver and loop.
+"""Controller presets: named TOML files that fix the planner, the step's tasks, limits and solver, and the loop.
 
-A preset (``controllers/<name>.toml``)::
-
-    name = "paper"
-    description = "DP path + the paper's active-set method"
-    solver = "paper"             # a registered solver: paper | osqp | daqp | pinv
-    [planner]                    # PlannerSettings fields (method, grid, margin, ...)
-    method = "exact"
-    grid = [201, 201]
-    [tasks.end_effector]         # tasks and limits of the step (tenseg_sim.redundancy.Step)
-    relax_weight = 1e6
-    [limits.obstacle_distance]
-    margin = 0.01
-    [loop]                       # LoopSettings fields (rate, speed, lookahead, ...)
-    rate = 100.0
-    [tracking]                   # TrackingSettings fields (bandwidth, min_tension, max_tension)
-    bandwidth = 12.0
-
-Without ``[tasks]`` and ``[limits]`` tables the step is the paper's (see
-:meth:`tenseg_sim.redundancy.Step.from_tables`).
-
-``--controller NAME|FILE`` takes a shipped name or a path. Shipped presets
-are looked up in ``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's
-``controllers/`` folder (a source checkout), else in the copy inside the
-package (``tenseg_sim/control/presets/``, made by ``make presets``; an installed wheel).
+Main type: :class:`Controller` (tables of :mod:`tenseg_sim.config.settings` and a
+:class:`~tenseg_sim.redundancy.Step`). Without ``[tasks]`` and ``[limits]`` tables the step is the
+paper's. ``--controller NAME|FILE`` takes a shipped name or a path; shipped presets are looked up in
+``$TENSEG_SIM_CONTROLLERS`` if set, else in the repository's ``controllers/`` folder (a source
+checkout), else in the copy inside the package (``tenseg_sim/control/presets/``, made by ``make
+presets``). The format and the shipped presets: the documentation's *Controllers* page
+(``docs/controllers.md``).
 """
 
 from __future__ import annotations

@@ -1,31 +1,10 @@
-"""MJCF generator: robot and scene built with :class:`mujoco.MjSpec`.
+"""MJCF generator: the robot and the scene built with :class:`mujoco.MjSpec` (Menagerie conventions).
 
-Conventions (MuJoCo Menagerie): the robot (``tenseg_<n>.xml``) and the scene
-(``scene.xml``, which includes the robot and adds obstacles, floor, lights and
-a camera) are separate files; ``compiler angle="radian" autolimits="true"``;
-``option integrator="implicitfast"``; SI units; a robot-named default class
-``tenseg`` with ``visual`` (group 2, no collision) and ``collision`` (group 3)
-sub-classes.
-
-Bodies: ``link_0`` is the fixed base carrying the lower triangle of segment 1;
-``link_k`` (k = 1..n) hangs on ``hinge_k`` at joint centre k and carries the
-upper triangle of segment k and, for k < n, the lower triangle of segment
-k + 1 (together a rhombus of length 2b). Sites ``vertex_k_left/right`` sit at
-the shared base vertices; tendon ``spring_k_left`` runs from
-``vertex_{k-1}_left`` to ``vertex_k_left`` and actuator ``spring_k_left``
-sets its rest length (a ``position`` actuator with ``kp`` = stiffness whose
-force is clamped to ``[-k L_max, 0]``, i.e. tension only). The end-effector
-site ``end_effector`` is the base centre of the last upper triangle.
-
-The body is one physical object: robot collision geoms have ``contype=1,
-conaffinity=1`` and so collide with each other, except the links that touch at a
-hinge by design, which each ``<exclude>`` pair ``link_k``/``link_{k+1}`` names
-explicitly (MuJoCo would also filter those parent-child pairs). Obstacles are
-static bodies ``obstacle_j`` holding one cylinder each (``contype=0,
-conaffinity=1``: they collide with every link, not with each other); the floor
-collides with nothing.
-Gravity is along -z, perpendicular to the plane of motion: it loads the
-hinges' axes and does no work on the planar motion.
+Main functions: :func:`build` (the scene's spec), :func:`compile_model`, :func:`scene_xml` and
+:func:`robot_filename` (the files ``tenseg-sim model`` writes). Bodies ``link_k`` on ``hinge_k``,
+tendons and actuators ``spring_k_left``/``spring_k_right``, site ``end_effector``, keyframe
+``home``; non-adjacent links collide, obstacles are static cylinders. The naming and collision
+rules in full: the documentation's *Conventions* page (``docs/conventions.md``, *The MJCF model*).
 """
 
 from __future__ import annotations

@@ -1,59 +1,15 @@
-"""The closed loop in MuJoCo: a kinematic reference, a tracker, and the physics.
+"""The closed loop in MuJoCo: :func:`run` plans, then drives the simulated robot along a kinematic reference.
 
-:func:`run` plans the end-effector path once, then at the control rate
-
-1. measures the joint angles and velocities in MuJoCo,
-2. measures the tracking error of every link, ``e_k``: the largest distance of a point of
-   link ``k`` from where the reference puts it (:func:`tenseg_sim.robot.body.displacements`, exact
-   for rigid links), and relates it to the clearance the reference leaves that link,
-   ``rho = max_k e_k / min(margin, c_k)`` (``c_k`` the reference link's exact clearance),
-3. advances the reference (:class:`~tenseg_sim.control.reference.Reference`) by one QP step towards a
-   point ``lookahead`` ahead on the path, at a speed that ramps up to ``speed`` and brakes
-   before the goal, and slows down (to a stop) as ``rho`` grows from ``slow_error`` to
-   ``stop_error``,
-4. sets the rest lengths that make the body track the reference
-   (:class:`~tenseg_sim.control.tracking.Tracker`),
-5. advances the physics, counting robot-obstacle and robot-robot contacts at every physics
-   step (:class:`~tenseg_sim.sim.monitor.ContactMonitor`).
-
-**Why the body cannot touch an obstacle.** Every reference pose keeps every link at least the
-margin from every obstacle, or, where the start was closer, no closer than at the start
-(:mod:`tenseg_sim.control.reference`). Link ``k`` of the real body is never farther than ``e_k`` from
-the reference link, so it clears by ``c_k - e_k >= (1 - rho) c_k``. The reference stops
-advancing at ``rho = stop_error`` and the run stops (a fault) at ``rho = fault_error < 1``;
-while the reference stands still, the tracker pulls the body back onto it, i.e. away from the
-obstacle. Between two control steps (10 ms) the body moves by its speed times the period,
-which the slack ``1 - fault_error`` has to cover.
-
-It succeeds when the reference has finished the path, the end effector is within
-``goal_tolerance`` of the goal and every joint is slower than ``settle_speed``; otherwise it
-stops safely -- the reference held, the tracker still on -- on a fault, on no progress for
-``stall_time``, on an infeasible step, or when the time budget is spent, and says why.
-
-**With faults** (a scenario's ``[faults]`` table, :mod:`tenseg_sim.config.faults`; each one's effect
-on the robot is a class of :mod:`tenseg_sim.sim.faults`) the springs, the sensors and the actuation
-are not the model's, and the loop reads only the measured angles:
-
-* velocities and the pose the gate and the goal test see come from the measurements
-  (:class:`~tenseg_sim.control.estimation.Estimator`: differences through a low-pass filter), never from
-  MuJoCo's ``qvel``;
-* every margin (the step's limits, the planners') is raised by the clearance the declared noise,
-  bias and delay cost (:func:`~tenseg_sim.control.estimation.uncertainty_margin`), and the gate measures
-  the tracking error against the clearance less it;
-* the tracker's bandwidth is derated to keep its phase margin with the velocity estimate and the
-  declared delay (:func:`~tenseg_sim.control.tracking.derated_bandwidth`), the reference slowed by the
-  same factor, with integral action for the springs' mismatch (:func:`~tenseg_sim.control.adaptation.adapted`);
-* the reference waits until the body has settled on the start pose (within ``stall_time``);
-* a hinge whose measured angle is farther than
-  :func:`~tenseg_sim.control.estimation.follow_limit` from its reference stops the run, naming the
-  segment (a failed tendon); for the hold that segment is made limp (both rest lengths at the
-  longest), so the spring left to it cannot swing the distal body into an obstacle;
-* success is judged on MuJoCo's state: an end effector that only looks within
-  ``goal_tolerance`` fails the run as a sensor error.
-
-``metrics.json`` records the faults applied (``faults``: the table, the drawn factors and offsets,
-the margin, the derated bandwidth, the follow limit, when a tendon failed, how long the stop took
-and the contacts after it).
+Main types: :func:`run` and its :class:`RunResult`; the loop wires the plant (:mod:`.plant`), the
+supervisor's rules (:mod:`tenseg_sim.control.supervisor`), the recorder (:mod:`.recorder`), the
+reference (:mod:`tenseg_sim.control.reference`), the tracker and the strategy's drivers. At the
+control rate it measures the joints, measures each link's tracking error against the clearance
+the reference leaves it, advances the reference by one QP step (slowed, then held, as that share
+grows), sets the rest lengths that track it, and steps the physics, counting contacts. It
+succeeds when the reference has finished, the end effector is within ``goal_tolerance`` and the
+joints have settled; otherwise it stops safely and says why. Why the body cannot touch an
+obstacle: the documentation's *The closed loop* page
+(``docs/closed-loop.md``); what changes with faults: *Faults* (``docs/faults.md``).
 """
 
 from __future__ import annotations

@@ -1,20 +1,12 @@
-"""Pytest fixtures for testing controllers on the shipped scenarios and presets.
+"""Pytest fixtures for testing controllers on the shipped scenarios and presets (the ``tenseg_sim`` plugin).
 
-Registered as the ``tenseg_sim`` plugin (a ``pytest11`` entry point), so they are available in
-any test suite of an environment where tenseg-sim is installed:
-
-- ``tenseg_scenario``: each shipped scenario (:func:`tenseg_sim.config.scenario.shipped`) in turn;
-- ``tenseg_controller``: each shipped controller preset (:func:`tenseg_sim.control.controller.available`);
-- ``tenseg_safe_controller``: each preset whose solver keeps obstacle rows (all but ``pinv``);
-- ``tenseg_run``: ``tenseg_run(scenario, controller)`` runs the closed loop once per session for
-  each pair (later calls return the same :class:`~tenseg_sim.sim.simulation.RunResult`).
-
-A test picks some of them with indirect parametrisation::
-
-    @pytest.mark.parametrize("tenseg_scenario", ["free", "narrow-gap"], indirect=True)
-    def test_mine(tenseg_scenario, tenseg_run): ...
-
-Nothing is imported until a test asks for a fixture.
+Registered as a ``pytest11`` entry point, so every test suite of an environment where tenseg-sim is
+installed has them: ``tenseg_scenario`` (each shipped scenario), ``tenseg_controller`` (each
+shipped preset), ``tenseg_safe_controller`` (each preset with obstacle rows: all but ``pinv``) and
+``tenseg_run(scenario, controller)`` (the closed loop once per session for each pair). Pick some
+with indirect parametrisation (``@pytest.mark.parametrize("tenseg_scenario", ["free"],
+indirect=True)``). Nothing is imported until a test asks for a fixture. Usage: the documentation's
+*Testing* page (``docs/testing.md``).
 """
 
 from __future__ import annotations
