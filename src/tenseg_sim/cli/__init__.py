@@ -10,6 +10,8 @@ Errors from the project's hierarchy (and unwritable outputs) are printed on
 one line (``tenseg-sim: error: ...``) with exit code 2. ``run`` exits 0 when
 the goal was reached without contact, 1 when the run stopped safely short of
 it (see ``reason`` in metrics.json); ``sweep`` exits 1 when an episode raised.
+
+Documentation: *Running* (``docs/running.md``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""``python -m tenseg_sim.cli``: the command line."""
+"""``python -m tenseg_sim.cli``: the command line.
+
+Documentation: *Running* (``docs/running.md``).
+"""
 
 import sys
 

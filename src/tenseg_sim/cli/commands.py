@@ -1,4 +1,7 @@
-"""The sub-commands of the CLI: each one call of the Python API, its arguments parsed by :mod:`tenseg_sim.cli`."""
+"""The sub-commands of the CLI: each one call of the Python API, its arguments parsed by :mod:`tenseg_sim.cli`.
+
+Documentation: *Running* (``docs/running.md``).
+"""
 
 from __future__ import annotations
 

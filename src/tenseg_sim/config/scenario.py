@@ -6,6 +6,8 @@ Main types: :class:`Robot`, :class:`Obstacle`, :class:`Scenario`; optional table
 scenario*. Unknown keys are errors; every check raises :class:`ScenarioError` naming the key and the
 allowed values. Construction checks are cheap geometry; the one that searches (a clear configuration
 on the goal) is :meth:`Scenario.check_reachable`, called once by :func:`tenseg_sim.sim.resolve.resolve`.
+
+Documentation: *Scenarios* (``docs/scenarios.md``).
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 Each table is a frozen dataclass whose fields are the allowed keys; unknown
 keys and bad values raise :class:`ScenarioError` naming ``table.key``.
+
+Documentation: *Controllers* (``docs/controllers.md``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
 """Checks shared by every file format (scenarios, their optional tables, controller presets).
 
 Each raises :class:`ScenarioError` naming the offending key and the allowed values.
+
+Documentation: *Scenarios* (``docs/scenarios.md``).
 """
 
 from __future__ import annotations

@@ -3,4 +3,6 @@
 Main types: :class:`~.controller.Controller` (a preset), :class:`~.reference.Reference`,
 :class:`~.drivers.Driver` and its subclasses, :class:`~.governor.Governor`, :class:`~.tracking.Tracker`,
 :class:`~.estimation.Estimator`; :func:`.diagnosis.diagnose` says what held a stopped run back.
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """

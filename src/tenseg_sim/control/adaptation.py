@@ -4,6 +4,8 @@
 :func:`held_back`; the declared faults' derated bandwidth and raised margins); :func:`pace` slows
 the reference down while it needs steps the hinges cannot follow (:data:`SLOW_DOWN`,
 :data:`SPEED_UP`, :data:`MIN_PACE`).
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

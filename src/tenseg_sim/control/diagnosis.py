@@ -4,6 +4,8 @@
 working limit, which obstacles (and which pairs of links) held the reference back through active
 rows, what share of the steps were relaxed (the end effector could not follow its path), and what
 the global planner tried and for how long.
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

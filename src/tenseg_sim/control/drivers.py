@@ -4,6 +4,8 @@ A driver turns the reference's pose into the targets of its next step -- a desir
 displacement, or a joint target -- and says how far along it is. The loop
 (:mod:`tenseg_sim.sim.simulation`) and the rollout of the global strategy
 (:mod:`tenseg_sim.motion.strategy`) advance the reference with the driver's :attr:`Driver.step`.
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

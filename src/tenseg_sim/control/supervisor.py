@@ -5,6 +5,8 @@ share of its clearance the tracking error takes), the settling on the start pose
 (tracking error, a hinge not following), the stall (:class:`StallWatch`) and the time budget.
 :class:`Seen` is one control step's state as the rules read it. The kinematic rollout
 (:func:`tenseg_sim.motion.strategy.rollout`) uses the same :class:`StallWatch`, counted in steps.
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

@@ -2,4 +2,6 @@
 
 Main types: :class:`~.strategy.Strategy` (registered in :data:`.strategy.STRATEGIES`),
 :func:`.motion_planning.plan_motion`, :func:`.tip_following.follow_tip`, :func:`.feasibility.certify`.
+
+Documentation: *The global layer* (``docs/global-layer.md``).
 """

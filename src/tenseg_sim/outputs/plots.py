@@ -1,4 +1,7 @@
-"""Figures: planned paths (like the paper's Fig. 3) and run summaries."""
+"""Figures: planned paths (like the paper's Fig. 3) and run summaries.
+
+Documentation: *Running* (``docs/running.md``).
+"""
 
 from __future__ import annotations
 

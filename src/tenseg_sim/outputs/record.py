@@ -3,6 +3,8 @@
 A run folder holds the files of one run only: :func:`write_run` first removes every output
 of an earlier run (:data:`RUN_FILES`), and nothing else. It writes every output it can: one
 that fails leaves the others, and the error (:class:`~tenseg_sim.errors.OutputError`) names it.
+
+Documentation: *Running* (``docs/running.md``).
 """
 
 from __future__ import annotations

@@ -6,6 +6,8 @@
 
 A new solver is a subclass of :class:`Solver` registered with :func:`register_solver`; presets
 then select it by name.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from tenseg_sim.errors import UnknownNameError

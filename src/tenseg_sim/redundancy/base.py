@@ -1,4 +1,7 @@
-"""Common interface of the redundancy-resolution solvers: the relaxed problem, the retry, the check."""
+"""Common interface of the redundancy-resolution solvers: the relaxed problem, the retry, the check.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

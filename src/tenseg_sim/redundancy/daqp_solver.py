@@ -3,6 +3,8 @@
 Chosen over a hand-written primal active set and over quadprog by ``scripts/bench_qp.py``:
 DAQP solves the n = 20, m = 10 step in a few microseconds and its Python call costs about
 7 us, a third of quadprog's.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from __future__ import annotations

@@ -7,6 +7,8 @@ row cost ADMM a dense row each iteration: in a dense field at n = 25, the 1,028 
 iteration cost 131 us against 10 us for the 49 rows present). A workspace is kept per shape
 ``(variables, equalities, rows)`` and updated with the step's values; it is warm-started from the
 last solution, its row multipliers carried over by slot. Polishing makes the active rows hold to round-off.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from __future__ import annotations

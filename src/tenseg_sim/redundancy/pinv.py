@@ -1,4 +1,7 @@
-"""Baseline: the pseudo-inverse of eq. (11), no rows. It collides."""
+"""Baseline: the pseudo-inverse of eq. (11), no rows. It collides.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

@@ -11,6 +11,8 @@ Every inequality row has a stable identity, its *slot*: the slot offset of the l
 it plus the limit's own key (for obstacle rows ``(i - 1) m + j``). Slots are the same from one
 step to the next for a given problem shape, so solvers warm-start by slot (DAQP's active rows,
 OSQP's multipliers), and :meth:`QP.row` names the limit and key of a row.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""The per-step state every task and limit reads: evaluated once, in one compiled call."""
+"""The per-step state every task and limit reads: evaluated once, in one compiled call.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

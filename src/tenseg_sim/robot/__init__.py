@@ -5,4 +5,6 @@ Modules: :mod:`.segment` (one dual-triangle segment: limits, spring lengths, mas
 :mod:`.geometry` (disk covers and triangle primitives), :mod:`.statics` (joint angle <-> rest lengths),
 :mod:`.inverse_kinematics` (clear configurations on a goal). Imports nothing of the package but
 :mod:`tenseg_sim.errors`.
+
+Documentation: *Conventions* (``docs/conventions.md``).
 """

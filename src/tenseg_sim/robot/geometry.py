@@ -8,6 +8,8 @@ lies inside the disk of radius ``sqrt(a^2 + b^2)`` about its apex joint (the
 farthest point is a base vertex), and so do both springs of the segment (the
 disk is convex and holds both spring ends): the disks about the joint
 centres cover the whole body, which is what the controller's rows rely on.
+
+Documentation: *Conventions* (``docs/conventions.md``).
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ Bounded least squares (``scipy.optimize.least_squares``) on ``[(ee - goal) / 1 m
 where the penalty grows as any link comes closer than ``want`` to an obstacle or to a
 non-adjacent link (exact shapes, :func:`tenseg_sim.robot.body.configuration_clearance`), from several
 starts: a given configuration, the start pose, uniform curls either way and random poses.
+
+Documentation: *Conventions* (``docs/conventions.md``).
 """
 
 from __future__ import annotations

@@ -11,6 +11,8 @@ so ``dp_i/dq_s = 2b sum_{k=s}^{i-1} (-sin theta_k, cos theta_k)`` for
 ``s < i`` and zero otherwise. This is what eq. (2) means; the summation bounds
 printed in the paper are garbled (the inner index reuses ``i`` and the column
 ``s`` lower bound runs past the upper one), so we derive from the geometry.
+
+Documentation: *Conventions* (``docs/conventions.md``).
 """
 
 from __future__ import annotations

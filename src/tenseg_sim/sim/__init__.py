@@ -2,4 +2,6 @@
 
 Main types: :func:`.model.build` (MJCF via ``MjSpec``), :class:`~.monitor.ContactMonitor`,
 :func:`.simulation.run` and its :class:`~.simulation.RunResult`.
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """

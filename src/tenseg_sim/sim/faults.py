@@ -11,6 +11,8 @@ registered in :data:`FAULTS` in the order they act: :class:`SpringMismatch`, :cl
 its keys added to ``FaultSettings``. What the controller is told of the faults (raised margins,
 derated bandwidth, follow limit) stays with :mod:`tenseg_sim.control.adaptation` and
 :mod:`tenseg_sim.control.supervisor`.
+
+Documentation: *Faults* (``docs/faults.md``).
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ the ``link_k`` bodies are the robot, the geoms of the ``obstacle_j`` bodies the 
 contact MuJoCo detects (geom margin 0: touching or penetrating) is counted at every physics
 step, as robot-obstacle or as robot-robot (a self-contact: adjacent links are excluded in the
 model, so any robot-robot contact is one between links that must not meet).
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

@@ -6,6 +6,8 @@ faulty actuation (:class:`~tenseg_sim.config.faults.Actuation`), reads the joint
 the faulty sensor (:class:`~tenseg_sim.config.faults.Sensor`), and steps the physics, counting
 contacts (:class:`~tenseg_sim.sim.monitor.ContactMonitor`) and snap-throughs (a hinge past the
 tension limit, :func:`~tenseg_sim.robot.segment.tension_limit`).
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@
 largest tracking error and the time to the goal. :data:`METRICS` is the schema of
 ``metrics.json`` (:class:`Metric`: name, unit, meaning); :func:`document` builds the document
 from it, every value a plain JSON value (:func:`plain`).
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

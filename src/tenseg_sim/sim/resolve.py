@@ -5,6 +5,8 @@ reads the files, merges the overrides into their tables, validates each once, me
 ``[planner]`` tables into the preset's (the scenario's explicitly set keys win), checks the names
 that only the upper stages know (the strategy, the joint-space planners), and makes the one
 searching check of a scenario, :meth:`~tenseg_sim.config.scenario.Scenario.check_reachable`, once.
+
+Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
 
 from __future__ import annotations

@@ -2,4 +2,6 @@
 
 Modules: :mod:`.sweep`, :mod:`.sweep_plots`, :mod:`.compare`, :mod:`.benchmark`, :mod:`.random_scenario`,
 :mod:`.generators`, :mod:`.stats`.
+
+Documentation: *Sweeps and studies* (``docs/sweeps.md``).
 """

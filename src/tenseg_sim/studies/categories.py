@@ -2,6 +2,8 @@
 
 See :mod:`tenseg_sim.studies.benchmark` for the witnesses and the registry; :mod:`~tenseg_sim.studies.corridor`
 holds the corridor category.
+
+Documentation: *Benchmarks* (``docs/benchmarks.md``).
 """
 
 from __future__ import annotations

@@ -9,6 +9,8 @@
   ``scenario.toml`` (:func:`tenseg_sim.outputs.record.write_run`).
 
 The outputs of an earlier comparison in ``out`` are removed first; nothing else is.
+
+Documentation: *Sweeps and studies* (``docs/sweeps.md``).
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 See :mod:`tenseg_sim.studies.benchmark`. The tip following here is the benchmark's own (along the true
 centreline, fixed weights); :mod:`tenseg_sim.motion.tip_following` is the planner's, which differs.
+
+Documentation: *Benchmarks* (``docs/benchmarks.md``).
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ A generator is one class with a ``name`` and a :meth:`Generator.make` method, re
 in :data:`GENERATORS`; ``tenseg-sim sweep`` accepts any registered name as its base scenario
 (``[base] scenario = "dense"``), and the benchmarks draw their scenario sets from here. Every
 generator is deterministic in its seed and returns a validated :class:`Scenario`.
+
+Documentation: *Sweeps and studies* (``docs/sweeps.md``).
 """
 
 from __future__ import annotations

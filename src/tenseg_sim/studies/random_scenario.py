@@ -1,4 +1,7 @@
-"""Random scenarios: valid by construction, deterministic per seed."""
+"""Random scenarios: valid by construction, deterministic per seed.
+
+Documentation: *Sweeps and studies* (``docs/sweeps.md``).
+"""
 
 from __future__ import annotations
 

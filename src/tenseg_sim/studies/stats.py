@@ -1,4 +1,7 @@
-"""Success rates with confidence intervals."""
+"""Success rates with confidence intervals.
+
+Documentation: *Sweeps and studies* (``docs/sweeps.md``).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Summary figures of a sweep against the number of segments, one line per controller."""
+"""Summary figures of a sweep against the number of segments, one line per controller.
+
+Documentation: *Sweeps and studies* (``docs/sweeps.md``).
+"""
 
 from __future__ import annotations
 

@@ -5,6 +5,8 @@ witness; :class:`_Sweep` holds a witness's densely sampled states and the room t
 draws, obstacle placement (:func:`_place`, :func:`_fill`), the greedy shortcut (:func:`_shorten`) and
 :func:`_finish`, which makes a draw's scenario. The underscored names are shared with
 :mod:`~tenseg_sim.studies.categories` and :mod:`~tenseg_sim.studies.corridor` only; no API.
+
+Documentation: *Benchmarks* (``docs/benchmarks.md``).
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 A new limit is one new class (a frozen dataclass subclassing :class:`Limit`) passed to
 :func:`register_limit`; presets then name it in a ``[limits.<name>]`` table.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from tenseg_sim.errors import UnknownNameError

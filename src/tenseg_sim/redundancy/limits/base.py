@@ -1,4 +1,7 @@
-"""Common interface of the constraints (limits) of the step QP."""
+"""Common interface of the constraints (limits) of the step QP.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

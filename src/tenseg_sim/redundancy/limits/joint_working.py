@@ -1,4 +1,7 @@
-"""The joint working limit on ``q + dq``."""
+"""The joint working limit on ``q + dq``.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""The per-step bound: how far one step may move a joint, and any body point through it."""
+"""The per-step bound: how far one step may move a joint, and any body point through it.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

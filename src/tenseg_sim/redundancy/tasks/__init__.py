@@ -2,6 +2,8 @@
 
 A new task is one new class (a frozen dataclass subclassing :class:`Task`) passed to
 :func:`register_task`; presets then name it in a ``[tasks.<name>]`` table.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from tenseg_sim.errors import UnknownNameError

@@ -1,4 +1,7 @@
-"""Common interface of the objective terms (tasks) of the step QP."""
+"""Common interface of the objective terms (tasks) of the step QP.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""The end-effector displacement, eq. (10): the equality of the paper's step."""
+"""The end-effector displacement, eq. (10): the equality of the paper's step.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Track a joint configuration (``StepState.q_target``), e.g. the waypoints of a joint-space plan."""
+"""Track a joint configuration (``StepState.q_target``), e.g. the waypoints of a joint-space plan.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

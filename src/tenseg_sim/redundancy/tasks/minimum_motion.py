@@ -1,4 +1,7 @@
-"""The paper's objective: minimum joint motion, eq. (9)."""
+"""The paper's objective: minimum joint motion, eq. (9).
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 

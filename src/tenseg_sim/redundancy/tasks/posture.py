@@ -1,4 +1,7 @@
-"""A posture (mid-range) term: keeps the joints near a reference configuration."""
+"""A posture (mid-range) term: keeps the joints near a reference configuration.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
 
 from __future__ import annotations
 
