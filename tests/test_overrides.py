@@ -101,3 +101,12 @@ def test_interacting_keys_are_validated_together():
     assert (ctl.loop.slow_error, ctl.loop.stop_error) == (0.6, 0.7)
     with pytest.raises(ScenarioError, match=r"^--set: solver: unknown 'gurobi'"):
         overrides.apply(Scenario.load("free"), Controller.load("daqp"), [("solver", "gurobi")])
+
+
+@pytest.mark.parametrize("segments", [9, 12, 20])
+def test_a_segments_override_resamples_the_start_as_with_robot_does(segments):
+    """Merged into the tables, ``segments`` gives what ``Scenario.with_robot`` gives (no resampling at the same n)."""
+    sc0 = Scenario.load("curl")  # 12 segments: the same n must keep the start exactly
+    sc, _ = overrides.apply(sc0, None, [("segments", segments)])
+    assert sc == sc0.with_robot(segments=segments)
+    assert segments != 12 or sc.start == sc0.start

@@ -107,7 +107,8 @@ def overridden_scenario(scenario, pairs: Iterable[tuple[str, Any]]):
         check_key(key)
         if key in ("segments", "robot.segments"):
             robot = Robot(**{**data["robot"], "segments": value})
-            data["start"]["q"] = list(resampled_start(data["start"]["q"], robot.segments, robot.working_limit))
+            if robot.segments != data["robot"]["segments"]:  # the start keeps its shape (Scenario.with_robot)
+                data["start"]["q"] = list(resampled_start(data["start"]["q"], robot.segments, robot.working_limit))
             key = "robot.segments"
         *tables, last = key.split(".")
         table = data
