@@ -42,11 +42,17 @@ def problems():
         yield k, slice(q_at[k], q_at[k + 1]), int(m[k]), Step(DEFAULT_TASKS, PAPER_LIMITS).build(state)
 
 
+@pytest.fixture(scope="module")
+def frozen_problems():
+    """The 1,000 problems, built once for the four solvers (a solver reads a problem, never changes it)."""
+    return tuple(problems())
+
+
 @pytest.mark.parametrize("solver", ["daqp", "paper", "pinv", "osqp"])
-def test_every_solver_reproduces_the_frozen_steps_with_the_same_status_and_active_set(solver):
+def test_every_solver_reproduces_the_frozen_steps_with_the_same_status_and_active_set(solver, frozen_problems):
     active_at = np.concatenate(([0], np.cumsum(DATA[f"{solver}_active_n"])))
     worst, unconverged, now_solved = 0.0, 0, 0
-    for k, at, m, qp in problems():
+    for k, at, m, qp in frozen_problems:
         r = make_solver(solver).solve(qp)
         if solver == "osqp" and DATA["osqp_status"][k] == "held" and r.status != "held":
             now_solved += 1
