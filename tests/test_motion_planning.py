@@ -92,8 +92,9 @@ def test_no_clear_goal_configuration_is_a_planning_error_naming_the_obstacle():
         motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
 
 
-def test_the_global_strategy_plans_where_the_rollout_predicts_a_stall_and_reaches_the_goal():
-    m = simulation.run(Scenario.load(CREEP), "global").metrics
+@pytest.mark.xdist_group("shipped_runs")  # the run tests/test_simulation.py's creep test under global reads too
+def test_the_global_strategy_plans_where_the_rollout_predicts_a_stall_and_reaches_the_goal(shipped_run):
+    m = shipped_run(CREEP, "global").metrics
     strategy = m["strategy"]
     assert strategy["rollout"]["reached"] is False and "stalled" in strategy["rollout"]["outcome"]
     assert "joint_path" in strategy["drivers"] and strategy["plans"][0]["time_s"] > 0

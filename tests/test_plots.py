@@ -6,6 +6,8 @@ from tenseg_sim.outputs import plots
 from tenseg_sim.robot import geometry
 from tenseg_sim.studies import sweep_plots
 
+pytestmark = pytest.mark.xdist_group("shipped_runs")  # shares conftest's shipped_run with tests/test_simulation.py
+
 
 @pytest.fixture(scope="module")
 def default_run(shipped_run):

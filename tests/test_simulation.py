@@ -33,13 +33,19 @@ def _admitted(name, n):
         pytest.skip(f"{name} does not admit n = {n}: {exc}")
 
 
+# Tests that read conftest's session-scoped ``shipped_run`` (the run of a shipped scenario under a preset, made once
+# per worker): one xdist group, so that each such run is made once; tests/test_plots.py is in it too.
+SHIPPED_GROUP = pytest.mark.xdist_group("shipped_runs")
+
+
 @pytest.mark.parametrize("controller", ["paper", "osqp"])
-@pytest.mark.parametrize("n", [None, 4, 8, 16], ids=lambda n: f"n{n or 'file'}")
+@pytest.mark.parametrize("n", [pytest.param(None, marks=SHIPPED_GROUP), 4, 8, 16], ids=lambda n: f"n{n or 'file'}")
 @pytest.mark.parametrize("name", SHIPPED)
-def test_shipped_scenarios_succeed_without_contact(name, n, controller):
+def test_shipped_scenarios_succeed_without_contact(name, n, controller, shipped_run):
     sc = _admitted(name, n)
     try:
-        m = simulation.run(sc, controller).metrics
+        # the file scenario's run is shared (test_no_pose_of_a_safe_run_has_non_adjacent_links_touching reads it too)
+        m = (shipped_run(name, controller) if n is None else simulation.run(sc, controller)).metrics
     except PlanningError as exc:
         pytest.skip(f"{name} with n = {n} has no end-effector path: {exc}")
     assert m["contacts"] == 0, m["first_contact"]
@@ -50,11 +56,12 @@ def test_shipped_scenarios_succeed_without_contact(name, n, controller):
     assert m["final_error"] < Controller.load(controller).loop.goal_tolerance + 1e-3
 
 
+@SHIPPED_GROUP
 @pytest.mark.parametrize("controller", ["paper", "osqp", "daqp"])
 @pytest.mark.parametrize("name", SHIPPED)
-def test_no_pose_of_a_safe_run_has_non_adjacent_links_touching(name, controller):
+def test_no_pose_of_a_safe_run_has_non_adjacent_links_touching(name, controller, shipped_run):
     """Issue 11: every recorded pose keeps its non-adjacent links apart (analytic distance), and MuJoCo agrees."""
-    r = simulation.run(Scenario.load(name), controller)
+    r = shipped_run(name, controller)
     rb = r.scenario.robot
     analytic = [body.self_clearance(q, rb.a, rb.b) for q in r.trajectory.arrays()["q"]]
     assert min(analytic) > 0 and r.metrics["self_contacts"] == 0 and r.metrics["min_self_clearance"] > 0
@@ -68,9 +75,11 @@ def test_without_the_self_rows_the_curl_folds_into_itself_and_the_monitor_says_s
     assert m["first_self_contact"] is not None and m["min_self_clearance"] < 0
 
 
-@pytest.mark.parametrize("name", ["default", "narrow-gap"])
-def test_pinv_baseline_collides_and_the_contact_check_reports_it(name):
-    m = simulation.run(Scenario.load(name), "pinv").metrics
+# narrow-gap: conftest's shipped_run, shared with tests/test_testing.py's colliding run (group narrow_gap_daqp)
+@pytest.mark.parametrize("name", ["default",
+                                  pytest.param("narrow-gap", marks=pytest.mark.xdist_group("narrow_gap_daqp"))])
+def test_pinv_baseline_collides_and_the_contact_check_reports_it(name, shipped_run):
+    m = shipped_run(name, "pinv").metrics
     assert m["contacts"] > 0 and m["first_contact"] is not None
     assert m["min_clearance"] <= 0
     assert not m["success"] and "contacts" in m["reason"]
@@ -94,8 +103,9 @@ def test_run_stuck_behind_a_gap_stops_safely_without_contact():
     assert m["contacts"] == 0 and m["min_clearance"] > 0
 
 
-def test_trajectory_is_measured_in_mujoco():
-    r = simulation.run(Scenario.load("free"), "daqp")
+@SHIPPED_GROUP
+def test_trajectory_is_measured_in_mujoco(shipped_run):
+    r = shipped_run("free", "daqp")
     tr = r.trajectory.arrays()
     n = r.scenario.robot.segments
     assert tr["q"].shape[1] == n and tr["u"].shape[1] == 2 * n
@@ -104,8 +114,9 @@ def test_trajectory_is_measured_in_mujoco():
     assert r.metrics["max_tracking_error"] > 0  # the robot lags its commands, and that is measured
 
 
-def test_mp4_decodes_with_expected_frames_and_size(tmp_path):
-    r = simulation.run(Scenario.load("free"), "daqp")
+@SHIPPED_GROUP
+def test_mp4_decodes_with_expected_frames_and_size(tmp_path, shipped_run):
+    r = shipped_run("free", "daqp")
     out = tmp_path / "run.mp4"
     frames = render.render_video(r, out, width=320, height=240, fps=10, progress=False)
     video = iio.imread(out)
@@ -122,10 +133,12 @@ def test_unknown_controller_lists_the_presets():
 CREEP = Path(__file__).parent / "data" / "creep-20.toml"
 
 
-@pytest.mark.parametrize("controller", ["paper", "osqp", "daqp", "global"])
-def test_the_creep_fixture_has_no_contacts_with_any_safe_preset(controller):
+# under global: the run tests/test_motion_planning.py's global-strategy test reads too (shipped_run, one group)
+@pytest.mark.parametrize("controller", ["paper", "osqp", "daqp", pytest.param("global", marks=SHIPPED_GROUP)])
+def test_the_creep_fixture_has_no_contacts_with_any_safe_preset(controller, shipped_run):
     """Issue 9: this start lies inside the disk rows' margin; every safe preset crept into obstacle_5 before."""
-    m = simulation.run(Scenario.load(CREEP), controller).metrics
+    m = (shipped_run(CREEP, controller) if controller == "global" else
+         simulation.run(Scenario.load(CREEP), controller)).metrics
     assert m["contacts"] == 0, m["first_contact"]
     assert m["min_clearance"] > 0 and m["min_reference_clearance"] > 0
 

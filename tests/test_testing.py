@@ -10,7 +10,6 @@ import pytest
 
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.robot import segment
-from tenseg_sim.sim import simulation
 from tenseg_sim.testing import assert_contact_free, assert_no_snap_through, assert_reaches_goal
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
@@ -20,8 +19,9 @@ pytestmark = pytest.mark.xdist_group("narrow_gap_daqp")  # shares conftest's nar
 
 
 @pytest.fixture(scope="module")
-def gap_runs(narrow_gap_daqp_run):
-    return {"daqp": narrow_gap_daqp_run, "pinv": simulation.run(Scenario.load("narrow-gap"), "pinv")}
+def gap_runs(narrow_gap_daqp_run, shipped_run):
+    # pinv: the run tests/test_simulation.py's pinv-baseline test reads too (same group)
+    return {"daqp": narrow_gap_daqp_run, "pinv": shipped_run("narrow-gap", "pinv")}
 
 
 def _fake(q, metrics=None, scenario=None):
