@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tenseg_sim.config import overrides
 from tenseg_sim.config.scenario import Obstacle, Scenario
 from tenseg_sim.control import adaptation, tracking
 from tenseg_sim.control.controller import Controller
@@ -221,11 +222,26 @@ def _plain(value):
     return value is None or type(value) in (bool, int, float, str)
 
 
+def _short_scene(kind: str, seed: int) -> Scenario:
+    """A scene of a short run: the shipped curl, a random scene, or the default scene with every fault."""
+    if kind == "random":
+        return random_scenario(6 + seed % 5, 3, seed)
+    if kind == "faults":
+        sc, _ = overrides.apply(Scenario.load("default"), None, [
+            ("faults.sensor_noise", 0.002), ("faults.delay", 0.02), ("faults.stiffness_spread", 0.2),
+            ("faults.rest_length_error", 0.001),
+            ("faults.tendon_failure", {"segment": 2, "side": "left", "time": 0.3})])
+        return sc
+    return Scenario.load("curl")
+
+
+@pytest.mark.parametrize("kind", ["curl", "random", "faults"])
 @pytest.mark.parametrize("controller", ["daqp", "osqp", "paper", "pinv", "global"])
-def test_every_metric_of_every_preset_is_a_plain_json_value(controller):
+def test_every_metric_of_every_preset_is_a_plain_json_value(controller, kind):
     """Issue 30: ``metrics.json`` failed on a numpy integer; every value is JSON's own type, at every depth."""
     ctl = Controller.load(controller).override("loop.timeout", 0.5)
-    m = simulation.run(Scenario.load("curl"), ctl).metrics
+    seed = ["daqp", "osqp", "paper", "pinv", "global"].index(controller)
+    m = simulation.run(_short_scene(kind, seed), ctl).metrics
     assert list(m) == [metric.name for metric in METRICS]
     bad = {k: type(v).__name__ for k, v in m.items() if not _plain(v)}
     assert not bad, bad
