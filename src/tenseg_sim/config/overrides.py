@@ -85,6 +85,23 @@ def _robot_fields() -> set[str]:
     return {f.name for f in fields(Robot)}
 
 
+def blamed(exc: ScenarioError, keys: Iterable[str], source: str | None = None) -> ScenarioError:
+    """``exc`` with the source a user can act on.
+
+    Args:
+        exc: An error of a merged table.
+        keys: The override keys that went into it.
+        source: The file of the table, if ``exc`` does not name one.
+
+    Returns:
+        The same error from ``--set`` where an override set the field it names (or an element of
+        it), else from ``source`` (else its own).
+    """
+    keys = set(keys)
+    given = exc.key in keys or any(exc.key.startswith(f"{k}[") for k in keys)
+    return ScenarioError(exc.key, exc.detail, "--set" if given else source or exc.source)
+
+
 def override_scenario(scenario, key: str, value: Any):
     """A copy of ``scenario`` with one field changed (:func:`overridden_scenario`)."""
     return overridden_scenario(scenario, [(key, value)])
@@ -103,27 +120,27 @@ def overridden_scenario(scenario, pairs: Iterable[tuple[str, Any]]):
     from tenseg_sim.config.scenario import Robot, Scenario, resampled_start
 
     data, given = tomllib.loads(scenario.to_toml()), set()
-    for key, value in pairs:
-        check_key(key)
-        if key in ("segments", "robot.segments"):
-            robot = Robot(**{**data["robot"], "segments": value})
-            if robot.segments != data["robot"]["segments"]:  # the start keeps its shape (Scenario.with_robot)
-                data["start"]["q"] = list(resampled_start(data["start"]["q"], robot.segments, robot.working_limit))
-            key = "robot.segments"
-        *tables, last = key.split(".")
-        table = data
-        for name in tables:  # faults.tendon_failure.time: a field of a nested table
-            table = table.setdefault(name, {})
-            if not isinstance(table, dict):
-                raise ScenarioError(key, f"{name} is not a table")
-        table[last] = value
-        given.add(key)
     try:
+        for key, value in pairs:
+            check_key(key)
+            if key in ("segments", "robot.segments"):
+                key = "robot.segments"
+                given.add(key)
+                robot = Robot(**{**data["robot"], "segments": value})
+                if robot.segments != data["robot"]["segments"]:  # the start keeps its shape (Scenario.with_robot)
+                    data["start"]["q"] = list(resampled_start(data["start"]["q"], robot.segments,
+                                                              robot.working_limit))
+            *tables, last = key.split(".")
+            table = data
+            for name in tables:  # faults.tendon_failure.time: a field of a nested table
+                table = table.setdefault(name, {})
+                if not isinstance(table, dict):
+                    raise ScenarioError(key, f"{name} is not a table")
+            table[last] = value
+            given.add(key)
         return Scenario.from_dict(data)
     except ScenarioError as exc:
-        if any(exc.key == k or exc.key.startswith(f"{k}[") for k in given):
-            raise ScenarioError(exc.key, exc.detail, "--set") from None
-        raise
+        raise blamed(exc, given) from None
 
 
 def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
@@ -155,7 +172,5 @@ def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
         try:
             controller = controller.overridden(controller_pairs)
         except ScenarioError as exc:
-            if any(exc.key == k for k, _ in controller_pairs):
-                raise ScenarioError(exc.key, exc.detail, "--set") from None
-            raise
+            raise blamed(exc, (k for k, _ in controller_pairs)) from None
     return scenario, controller

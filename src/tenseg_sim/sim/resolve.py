@@ -55,8 +55,7 @@ def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | N
                 for name in ctl.motion.planners:
                     planner_named(name)
         except ScenarioError as exc:
-            given = exc.key in (key for key, _ in pairs)
-            raise ScenarioError(exc.key, exc.detail, "--set" if given else ctl.source) from None
+            raise dotted.blamed(exc, (key for key, _ in pairs), ctl.source) from None
         ctl = replace(ctl, planner=ctl.planner_for(sc.planner))
     try:
         sc.check_reachable()
