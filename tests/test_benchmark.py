@@ -9,8 +9,9 @@ from tenseg_sim.robot import body, geometry, kinematics
 from tenseg_sim.studies import benchmark
 from tenseg_sim.studies.benchmark import WITNESS_CLEARANCE, WITNESS_SELF, witness_ok
 
-#: Seeds generated per category (few: corridors and long chains take seconds each; corridor seed 2 is narrow).
-SEEDS = {"clutter": range(3), "blocking": range(2), "corridor": range(3), "curled": range(2), "far-goal": range(2),
+#: Seeds generated per category (few: corridors and long chains take seconds each; corridor seed 1 is wide, 2 narrow,
+#: and seed 0, the slowest to generate, adds no kind).
+SEEDS = {"clutter": range(3), "blocking": range(2), "corridor": range(1, 3), "curled": range(2), "far-goal": range(2),
          "long": range(1)}
 
 
