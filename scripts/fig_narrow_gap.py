@@ -15,7 +15,7 @@ import numpy as np
 
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.outputs import plots
-from tenseg_sim.outputs.render import scene_extent
+from tenseg_sim.outputs.camera import scene_extent
 from tenseg_sim.sim import simulation
 
 
@@ -26,11 +26,11 @@ def main():
     args = ap.parse_args()
     result = simulation.run(Scenario.load("narrow-gap"), args.controller)
     sc, tr, m = result.scenario, result.trajectory.arrays(), result.metrics
-    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(13, 6), dpi=110, gridspec_kw={"width_ratios": [1.25, 1]})
+    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(13, 6), dpi=110, layout="constrained",
+                                   gridspec_kw={"width_ratios": [1.25, 1]})
     for a in (ax, zoom):
         plots.draw_scene(a, sc, result.path)
-        a.plot(*result.path.waypoints.T, "--", lw=1.5, color="tab:orange", label="planned path", zorder=4)
-        a.plot(*tr["ee"].T, "-", lw=1.2, color="tab:red", label="executed path", zorder=4)
+        plots.draw_paths(a, result)
     plots.draw_snapshots(ax, result, 8)
     plots.set_extent(ax, *scene_extent([result]))
     cmap = plt.get_cmap("viridis")

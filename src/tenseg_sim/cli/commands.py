@@ -198,7 +198,7 @@ def _video(result, path: Path, args: argparse.Namespace) -> dict:
     settings = _render_settings(args, result.scenario)
     t = time.perf_counter()
     frames = render_video(result, path, settings.width, settings.height, settings.fps,
-                          progress=not args.quiet)
+                          progress=not args.quiet, view=args.view)
     return {"render_time": time.perf_counter() - t, "video_frames": frames}
 
 
@@ -241,7 +241,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     sc = pairs[0][0]
     settings = _render_settings(args, sc)
     rows = compare.compare(sc, [ctl for _, ctl in pairs], out, args.video, settings.width, settings.height,
-                           settings.fps, progress=not args.quiet)
+                           settings.fps, progress=not args.quiet, view=args.view)
     print(compare.format_table(rows))
     print(f"wrote {out / 'compare.csv'}, {out / 'compare.png'}" + (f", {out / 'compare.mp4'}" if args.video else "")
           + f" and a run folder per controller in {out}")

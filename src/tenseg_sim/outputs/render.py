@@ -1,8 +1,9 @@
 """Offscreen rendering of recorded runs to MP4 (after the run, so video never slows control).
 
-:func:`render_video` draws a recorded run; the camera looks straight down on everything that
-appears during the run (:func:`scene_extent`), and each frame carries an overlay with the time,
-the distance to the goal and the status. Shadows, reflections and multisampling are off (about
+:func:`render_video` draws a recorded run; the camera frames everything that appears during the
+run (:mod:`tenseg_sim.outputs.camera`; by default straight down, orthographic), the plan the run
+followed is drawn in black, the executed end-effector trail in red, and each frame carries an
+overlay with the time, the distance to the goal and the status. Shadows, reflections and multisampling are off (about
 5x faster on a software renderer). Backend: unless ``MUJOCO_GL`` is set, :func:`select_backend`
 (called on ``import tenseg_sim``) picks ``egl`` when libEGL is installed, else ``osmesa``; where
 the named backend's library is missing it sets ``MUJOCO_GL=disable``, so everything but rendering
@@ -24,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from tenseg_sim.errors import RenderError
-from tenseg_sim.robot import geometry
+from tenseg_sim.outputs.camera import check_view, frame_camera, scene_extent
+from tenseg_sim.outputs.summary import followed_plan, outcome
 
 #: Offscreen backends: MUJOCO_GL value -> (library name for ctypes.util.find_library, Debian packages).
 BACKENDS = {"egl": ("EGL", "libegl1 libegl-mesa0"), "osmesa": ("OSMesa", "libosmesa6")}
@@ -32,10 +34,9 @@ INSTALL_HINT = ("install EGL (Debian: apt-get install libegl1 libegl-mesa0) or O
                 "(apt-get install libosmesa6, then MUJOCO_GL=osmesa)")
 #: Why rendering cannot work in this process (set by :func:`select_backend`), or ``None``.
 _backend_problem: str | None = None
-#: Extra margin around the scene in the video and plots, as a fraction of its size.
-FRAME_PAD = 0.06
-#: Vertical field of view of the video camera [deg].
-FOVY = 45.0
+#: Colours of the drawn-in paths: the plan the reference followed, and the executed end-effector trail
+#: (RGBA; the springs are orange, the body blue).
+PLAN_RGBA, TRAIL_RGBA = (0.1, 0.1, 0.1, 1.0), (0.85, 0.1, 0.1, 1.0)
 
 
 def select_backend() -> str | None:
@@ -91,48 +92,8 @@ def _renderer(model, width: int, height: int):
     return renderer
 
 
-def scene_extent(results: Sequence) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding box of everything that appears during the runs.
-
-    That is the base, every body triangle at every recorded step, the obstacles, the planned
-    paths and the goal.
-
-    Args:
-        results: :class:`~tenseg_sim.sim.simulation.RunResult` objects (of one scenario or several).
-
-    Returns:
-        ``(lo, hi)``: corners of the box in the plane [m], padded by :data:`FRAME_PAD` of its size.
-    """
-    points = [np.zeros((1, 2))]
-    for result in results:
-        sc, r = result.scenario, result.scenario.robot
-        points += [geometry.triangles(q, r.a, r.b).reshape(-1, 2) for q in result.trajectory.arrays()["q"]]
-        points += [result.planned, np.atleast_2d(sc.goal)]
-        points += [np.asarray(ob.center) + ob.radius * np.array([[1.0, 1.0], [-1.0, -1.0]]) for ob in sc.obstacles]
-    pts = np.vstack(points)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    pad = FRAME_PAD * float(np.max(hi - lo)) + 0.01
-    return lo - pad, hi + pad
-
-
-def frame_camera(model, lo: np.ndarray, hi: np.ndarray, aspect: float) -> None:
-    """Place the model's top-down camera ``top`` so that the box ``lo``-``hi`` [m] fills the frame.
-
-    Args:
-        model: Compiled model (changed in place).
-        lo: Lower-left corner of the box [m].
-        hi: Upper-right corner [m].
-        aspect: Frame width over height.
-    """
-    cam = model.camera("top").id
-    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    height = max(half[1], half[0] / aspect) / np.tan(np.radians(FOVY) / 2)
-    model.cam_pos[cam] = [centre[0], centre[1], height]
-    model.cam_fovy[cam] = FOVY
-
-
 def _decorate(scene, path: np.ndarray, goal: np.ndarray, trail: np.ndarray) -> None:
-    """Planned path (orange), executed end-effector trail (red) and goal (red sphere)."""
+    """The plan (:data:`PLAN_RGBA`), the executed end-effector trail (:data:`TRAIL_RGBA`) and the goal (red sphere)."""
     import mujoco
 
     def add(kind, size, pos, rgba):
@@ -151,9 +112,9 @@ def _decorate(scene, path: np.ndarray, goal: np.ndarray, trail: np.ndarray) -> N
             if g is not None:
                 mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, np.append(a, 0.006), np.append(b, 0.006))
 
-    polyline(path, 3.0, [1.0, 0.55, 0.0, 1.0])
+    polyline(path, 2.0, PLAN_RGBA)
     if len(trail) > 1:
-        polyline(trail, 2.0, [0.85, 0.1, 0.1, 1.0])
+        polyline(trail, 2.0, TRAIL_RGBA)
     add(mujoco.mjtGeom.mjGEOM_SPHERE, [0.015, 0, 0], goal, [0.9, 0.1, 0.1, 1.0])
 
 
@@ -217,14 +178,6 @@ class Overlay:
         return frame
 
 
-def _outcome(metrics: dict) -> str:
-    if metrics["success"]:
-        return "success: reached the goal"
-    short = metrics["reason"].split(":")[0].split(" (")[0].split(";")[0]
-    contacts = f", {metrics['contacts']} contacts" if metrics["contacts"] else ""
-    return f"stopped: {short}{contacts}"
-
-
 def status_lines(tr: dict, metrics: dict, goal: np.ndarray, i: int, label: str | None = None) -> list[str]:
     """Overlay text of record ``i`` of a run: time, distance to the goal, status.
 
@@ -240,7 +193,7 @@ def status_lines(tr: dict, metrics: dict, goal: np.ndarray, i: int, label: str |
     """
     dist = float(np.linalg.norm(tr["ee"][i] - goal))
     if i >= len(tr["t"]) - 2:
-        status = _outcome(metrics)
+        status = outcome(metrics)
     else:
         status = "in contact" if tr["clearance"][i] <= 0 else "running"
     head = f"{label}: " if label else ""
@@ -271,7 +224,8 @@ class _Panel:
     def __init__(self, result, label: str | None) -> None:
         self.result, self.label = result, label
         self.tr = result.trajectory.arrays()
-        self.path = result.planned[:: max(1, len(result.planned) // 60)]
+        plan = followed_plan(result)[0]
+        self.path = plan[:: max(1, len(plan) // 60)]
         self.goal = np.asarray(result.scenario.goal)
 
     def index(self, t: float) -> int:
@@ -290,7 +244,7 @@ class _Panel:
 
 
 def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None = None, width: int = 640,
-                height: int = 480, fps: int = 30, progress: bool = True) -> int:
+                height: int = 480, fps: int = 30, progress: bool = True, view: str = "top") -> int:
     """Render runs of one scenario side by side into one MP4 (each panel ``width`` x ``height``).
 
     Args:
@@ -301,19 +255,23 @@ def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None
         height: Frame height [px] (even).
         fps: Frames per second.
         progress: Show a progress bar.
+        view: The camera (:data:`~tenseg_sim.outputs.camera.VIEWS`): ``top`` looks straight down
+            (orthographic), ``oblique`` at an angle (perspective).
 
     Returns:
         Number of frames written.
 
     Raises:
         RenderError: No offscreen OpenGL backend works.
+        UnknownNameError: An unknown ``view``.
     """
     import imageio.v2 as imageio
     import mujoco
     from tqdm import tqdm
 
+    check_view(view)
     model = render_model(results[0].spec)
-    frame_camera(model, *scene_extent(results), width / height)
+    frame_camera(model, *scene_extent(results), width / height, view)
     data = mujoco.MjData(model)
     renderer = _renderer(model, width, height)
     panels = [_Panel(r, None if labels is None else labels[k]) for k, r in enumerate(results)]
@@ -336,7 +294,7 @@ def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None
 
 
 def render_video(result, out: str | Path, width: int = 640, height: int = 480, fps: int = 30,
-                 progress: bool = True) -> int:
+                 progress: bool = True, view: str = "top") -> int:
     """Render a :class:`~tenseg_sim.sim.simulation.RunResult` to an MP4 from its recorded trajectory.
 
     Args:
@@ -346,11 +304,13 @@ def render_video(result, out: str | Path, width: int = 640, height: int = 480, f
         height: Frame height [px] (even).
         fps: Frames per second.
         progress: Show a progress bar.
+        view: The camera: ``top`` (orthographic, straight down) or ``oblique`` (see :func:`render_runs`).
 
     Returns:
         Number of frames written.
 
     Raises:
         RenderError: No offscreen OpenGL backend works.
+        UnknownNameError: An unknown ``view``.
     """
-    return render_runs([result], out, None, width, height, fps, progress)
+    return render_runs([result], out, None, width, height, fps, progress, view)

@@ -5,8 +5,9 @@
 - ``compare.csv``: one row per controller (:data:`COLUMNS`, units in the header);
 - ``compare.png``: every executed end-effector path overlaid, and each run's clearance;
 - ``compare.mp4`` (``video=True``): the runs side by side, each with its overlay;
-- ``<controller>/``: each run's ``metrics.json``, ``trajectory.csv``, ``scene.xml`` and
-  ``scenario.toml`` (:func:`tenseg_sim.outputs.record.write_run`).
+- ``<controller>/``: each run's ``metrics.json``, ``trajectory.csv``, ``scene.xml``,
+  ``scenario.toml`` (:func:`tenseg_sim.outputs.record.write_run`) and ``plot.png``
+  (:func:`tenseg_sim.outputs.plots.plot_run`), as ``tenseg-sim run`` writes them.
 
 The outputs of an earlier comparison in ``out`` are removed first; nothing else is.
 
@@ -95,7 +96,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 
 def compare(scenario, controllers: Sequence, out: str | Path, video: bool = False, width: int = 480,
-            height: int = 360, fps: int = 30, progress: bool = False) -> list[dict[str, Any]]:
+            height: int = 360, fps: int = 30, progress: bool = False, view: str = "top") -> list[dict[str, Any]]:
     """Run each controller on ``scenario`` and write the comparison (see the module docstring).
 
     Args:
@@ -107,14 +108,17 @@ def compare(scenario, controllers: Sequence, out: str | Path, video: bool = Fals
         height: Video height [px] (even).
         fps: Video frame rate [1/s].
         progress: Show the video's progress bar.
+        view: The video's camera (:data:`tenseg_sim.outputs.camera.VIEWS`).
 
     Returns:
         One row per controller (:data:`COLUMNS`, SI units), in the order given.
 
     Raises:
-        TensegSimError: An invalid scenario or controller, or no rendering backend (``video``).
+        TensegSimError: An invalid scenario or controller, an unknown ``view``, or no rendering
+            backend (``video``).
     """
     from tenseg_sim.outputs import plots, record, render
+    from tenseg_sim.outputs.camera import check_view
     from tenseg_sim.sim import simulation
     from tenseg_sim.sim.resolve import resolve
 
@@ -124,16 +128,17 @@ def compare(scenario, controllers: Sequence, out: str | Path, video: bool = Fals
         raise TensegSimError("compare: give at least one controller")
     if video:
         render.check_backend()
+        check_view(view)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     clear(out)
     names = labels(ctls)
     results = [simulation.run(sc, ctl) for sc, ctl in resolved]
     for name, result in zip(names, results, strict=True):
-        record.write_run(result, out / name)
+        record.write_run(result, out / name, {"plot.png": lambda path, result=result: plots.plot_run(result, path)})
     rows = [row(name, r.metrics) for name, r in zip(names, results, strict=True)]
     write_csv(rows, out / "compare.csv")
     plots.plot_comparison(results, names, out / "compare.png")
     if video:
-        render.render_runs(results, out / "compare.mp4", names, width, height, fps, progress)
+        render.render_runs(results, out / "compare.mp4", names, width, height, fps, progress, view)
     return rows
