@@ -9,7 +9,7 @@ from tenseg_sim.studies import compare
 
 def test_compare_command_writes_table_plot_video_and_a_run_per_controller(tmp_path, capsys):
     argv = ["compare", "free", "--controllers", "daqp,pinv", "--out", str(tmp_path), "--video", "--width", "160",
-            "--height", "120", "--fps", "2", "--quiet", "--segments", "8"]
+            "--height", "120", "--fps", "2", "--quiet", "--segments", "8", "--view", "oblique"]
     assert cli.main(argv) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].split()[:3] == ["controller", "success", "contacts"]
@@ -20,9 +20,10 @@ def test_compare_command_writes_table_plot_video_and_a_run_per_controller(tmp_pa
     assert {"min_clearance [m]", "sim_time [s]", "joint_motion [rad^2]", "contacts"} <= set(rows[0])
     assert (tmp_path / "compare.png").stat().st_size > 10_000
     assert iio.imread(tmp_path / "compare.mp4").shape[1:] == (120, 320, 3)  # two panels side by side
-    for name in ("daqp", "pinv"):
+    for name in ("daqp", "pinv"):  # as `run` writes them (issue 25: the run folders had no plot.png)
         assert {p.name for p in (tmp_path / name).iterdir()} == {"metrics.json", "trajectory.csv", "scene.xml",
-                                                                 "scenario.toml"}
+                                                                 "scenario.toml", "plot.png"}
+        assert iio.imread(tmp_path / name / "plot.png").shape[:2] == (726, 1408)
 
 
 def test_compare_returns_rows_and_replaces_only_an_earlier_comparison(tmp_path):

@@ -2,8 +2,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim.errors import RenderError
-from tenseg_sim.outputs import render
+from tenseg_sim.errors import RenderError, UnknownNameError
+from tenseg_sim.outputs import camera, render
 
 pytestmark = pytest.mark.xdist_group("narrow_gap_daqp")  # shares conftest's narrow_gap_daqp_run
 
@@ -13,27 +13,67 @@ def gap_run(narrow_gap_daqp_run):
     return narrow_gap_daqp_run
 
 
-def test_the_video_camera_frames_the_whole_body_at_every_instant(gap_run):
-    """Bug: the last frame of the narrow-gap video showed half the body out of frame."""
-    model = render.render_model(gap_run.spec)
-    render.frame_camera(model, *render.scene_extent([gap_run]), 160 / 120)
-    renderer = render._renderer(model, 160, 120)
+def _segmentation(run, view, width=160, height=120):
+    """The geom id seen at every pixel of each of 13 instants of ``run`` (-1: none), and the robot's geoms."""
+    model = render.render_model(run.spec)
+    camera.frame_camera(model, *camera.scene_extent([run]), width / height, view)
+    renderer = render._renderer(model, width, height)
     renderer.enable_segmentation_rendering()
     data = mujoco.MjData(model)
     robot = {i for i in range(model.ngeom) if model.geom(i).name.endswith("_visual")}
-    qs = gap_run.trajectory.arrays()["q"]
+    qs = run.trajectory.arrays()["q"]
+    images = []
     try:
         for q in qs[:: max(1, len(qs) // 12)].tolist() + [qs[-1]]:
             data.qpos[:] = q
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera="top")
             seg = renderer.render()
-            ids = np.where(seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM, seg[..., 0], -1)
-            border = np.concatenate((ids[0], ids[-1], ids[:, 0], ids[:, -1]))
-            assert robot <= set(ids.ravel().tolist()), "a link is out of frame"
-            assert not robot & set(border.tolist()), "a link touches the edge of the frame"
+            images.append(np.where(seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM, seg[..., 0], -1))
     finally:
         renderer.close()
+    return images, robot, model
+
+
+@pytest.mark.parametrize("view", camera.VIEWS)
+def test_the_video_camera_frames_the_whole_body_at_every_instant_clear_of_the_edges(gap_run, view):
+    """Bugs: the last frame of the narrow-gap video showed half the body out of frame; the start tip touched the top."""
+    images, robot, _ = _segmentation(gap_run, view)
+    for ids in images:
+        assert robot <= set(ids.ravel().tolist()), "a link is out of frame"
+        rows, cols = np.nonzero(np.isin(ids, list(robot)))
+        h, w = ids.shape
+        assert rows.min() >= 0.03 * h and rows.max() < 0.97 * h, "a link comes within 3 % of the top or bottom"
+        assert cols.min() >= 0.03 * w and cols.max() < 0.97 * w, "a link comes within 3 % of a side"
+
+
+def test_the_default_view_looks_straight_down_so_an_obstacle_is_its_disk(gap_run):
+    """Bug: the perspective view showed the cylinders' sides, so the body seemed to overlap an obstacle 10 mm away."""
+    images, _, model = _segmentation(gap_run, "top")
+    lo, hi = camera.scene_extent([gap_run])
+    scale = 120 / model.cam_fovy[model.camera("top").id]  # px per m
+    assert scale * (hi - lo).max() <= 160 and scale * (hi - lo)[1] <= 120 + 1e-9
+    for j, ob in enumerate(gap_run.scenario.obstacles):
+        area = (images[0] == model.geom(f"obstacle_{j}").id).sum()
+        assert area == pytest.approx(np.pi * (ob.radius * scale) ** 2, rel=0.15)
+
+
+def test_the_oblique_view_is_a_tilted_perspective_and_an_unknown_view_is_refused(gap_run):
+    model = render.render_model(gap_run.spec)
+    cam = model.camera("top").id
+    camera.frame_camera(model, *camera.scene_extent([gap_run]), 4 / 3, "oblique")
+    assert model.cam_projection[cam] == mujoco.mjtProjection.mjPROJ_PERSPECTIVE and model.cam_quat[cam][1] > 0.2
+    camera.frame_camera(model, *camera.scene_extent([gap_run]), 4 / 3)
+    assert model.cam_projection[cam] == mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC
+    with pytest.raises(UnknownNameError, match="unknown view 'side'; available: oblique, top"):
+        render.render_video(gap_run, "never.mp4", view="side")
+
+
+def test_the_drawn_plan_is_not_the_springs_orange(gap_run):
+    """Bug: springs and planned path shared one orange."""
+    model = render.render_model(gap_run.spec)
+    springs = {tuple(np.round(model.tendon_rgba[k][:3], 2)) for k in range(model.ntendon)}
+    assert springs and all(np.abs(np.subtract(render.PLAN_RGBA[:3], rgb)).max() > 0.4 for rgb in springs)
 
 
 def test_the_overlay_says_time_distance_to_goal_and_status(gap_run):

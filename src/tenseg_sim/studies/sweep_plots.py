@@ -16,7 +16,7 @@ from tenseg_sim.studies.stats import wilson
 
 #: Panels of the sweep summary: file stem, axis label, statistic of a group of rows.
 SWEEP_PANELS = {
-    "success_rate": ("success rate (95 % Wilson band)", lambda rs: np.mean([_true(r["success"]) for r in rs])),
+    "success_rate": ("success rate (95 % Wilson interval)", lambda rs: np.mean([_true(r["success"]) for r in rs])),
     "speed": ("end-effector speed to the goal [m/s] (mean)", lambda rs: _mean(rs, "speed")),
     "min_clearance": ("min clearance [mm] (median)", lambda rs: _median(rs, "min_clearance", 1e3)),
     "control_step_time": ("control step [us] (median)", lambda rs: _median(rs, "control_step_us", 1.0)),
@@ -24,6 +24,10 @@ SWEEP_PANELS = {
 }
 #: Fewest episodes of one controller in a bin of n: narrower bins make every point 0, 1/2 or 1.
 SWEEP_BIN_EPISODES = 20
+#: Fewest points a line keeps when binning (as many as there are values of n, if fewer).
+SWEEP_MIN_POINTS = 4
+#: Most values of n that each get a tick of their own.
+SWEEP_MAX_TICKS = 12
 _STYLES = (("o", "-"), ("s", "--"), ("^", ":"), ("D", "-."), ("v", (0, (5, 1))))
 
 
@@ -34,11 +38,14 @@ def _true(value) -> bool:
 def sweep_bins(ns: list[int], per_n: int) -> list[tuple[int, int]]:
     """Consecutive bins ``(lo, hi)`` of the values of n, wide enough to hold :data:`SWEEP_BIN_EPISODES` episodes.
 
+    A bin never takes so many values that fewer than :data:`SWEEP_MIN_POINTS` bins remain (a sweep
+    of two values of n keeps both; their intervals then say how little each rests on).
+
     Args:
         ns: The distinct values of n, sorted.
         per_n: Episodes of one controller per value of n.
     """
-    width = max(1, -(-SWEEP_BIN_EPISODES // max(1, per_n)))
+    width = max(1, min(-(-SWEEP_BIN_EPISODES // max(1, per_n)), len(ns) // SWEEP_MIN_POINTS))
     return [(ns[k], ns[min(k + width, len(ns)) - 1]) for k in range(0, len(ns), width)]
 
 
@@ -47,10 +54,13 @@ def sweep_figure(rows: list[dict], panel: str) -> plt.Figure:
 
     Values of n are binned (:func:`sweep_bins`) so that each point rests on enough episodes; a
     point sits at the mean n of its bin. Each controller has its own marker and dash pattern,
-    offset slightly along n so that equal lines stay visible; success has its Wilson band.
+    offset slightly along n so that equal lines stay visible; success has its Wilson interval, a
+    band along a line of three points or more, error bars on fewer. The axis spans at least one
+    unit of n about the values swept, with a tick at each value (integer ticks beyond
+    :data:`SWEEP_MAX_TICKS` values).
     """
     label, stat = SWEEP_PANELS[panel]
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110, layout="constrained")
     controllers = sorted({str(r.get("controller", "global")) for r in rows})
     binned = False
     for k, c in enumerate(controllers):
@@ -66,14 +76,33 @@ def sweep_figure(rows: list[dict], panel: str) -> plt.Figure:
         marker, dash = _STYLES[k % len(_STYLES)]
         ax.plot(x, [stat(g) for g in groups], marker=marker, ls=dash, ms=4, color=f"C{k}", label=c)
         if panel == "success_rate":
-            band = np.array([wilson(sum(_true(r["success"]) for r in g), len(g)) for g in groups])
-            ax.fill_between(x, band[:, 0], band[:, 1], color=f"C{k}", alpha=0.15, lw=0)
+            _interval(ax, x, [stat(g) for g in groups], groups, f"C{k}")
     ax.set_xlabel(f"segments n (bins of >= {SWEEP_BIN_EPISODES} episodes)" if binned else "segments n")
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    _n_axis(ax, sorted({int(r["segments"]) for r in rows if r.get("segments") is not None}))
     ax.set_ylabel(label)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def _interval(ax: plt.Axes, x: np.ndarray, rate: list[float], groups: list[list[dict]], color: str) -> None:
+    """The 95 % Wilson interval of each point: a band along three points or more, else error bars."""
+    band = np.array([wilson(sum(_true(r["success"]) for r in g), len(g)) for g in groups])
+    if len(x) >= 3:
+        ax.fill_between(x, band[:, 0], band[:, 1], color=color, alpha=0.15, lw=0)
+    else:
+        ax.errorbar(x, rate, yerr=np.abs(band.T - rate), fmt="none", ecolor=color, capsize=4, lw=1.2)
+
+
+def _n_axis(ax: plt.Axes, ns: list[int]) -> None:
+    """At least one unit of n about ``ns``; a tick at each value, or integer ticks where there are many."""
+    if not ns:
+        return
+    ax.set_xlim(ns[0] - 0.5, ns[-1] + 0.5)
+    if len(ns) <= SWEEP_MAX_TICKS:
+        ax.set_xticks(ns)
+    else:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def plot_sweep(rows: list[dict], out: str | Path) -> list[Path]:
