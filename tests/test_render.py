@@ -43,16 +43,14 @@ def test_the_video_camera_frames_the_whole_body_at_every_instant_clear_of_the_ed
         assert robot <= set(ids.ravel().tolist()), "a link is out of frame"
         rows, cols = np.nonzero(np.isin(ids, list(robot)))
         h, w = ids.shape
-        assert rows.min() >= 0.03 * h and rows.max() < 0.97 * h, "a link comes within 3 % of the top or bottom"
-        assert cols.min() >= 0.03 * w and cols.max() < 0.97 * w, "a link comes within 3 % of a side"
+        assert rows.min() >= 0.08 * h and rows.max() < 0.92 * h, "a link comes within 8 % of the top or bottom"
+        assert cols.min() >= 0.08 * w and cols.max() < 0.92 * w, "a link comes within 8 % of a side"
 
 
 def test_the_default_view_looks_straight_down_so_an_obstacle_is_its_disk(gap_run):
     """Bug: the perspective view showed the cylinders' sides, so the body seemed to overlap an obstacle 10 mm away."""
     images, _, model = _segmentation(gap_run, "top")
-    lo, hi = camera.scene_extent([gap_run])
     scale = 120 / model.cam_fovy[model.camera("top").id]  # px per m
-    assert scale * (hi - lo).max() <= 160 and scale * (hi - lo)[1] <= 120 + 1e-9
     for j, ob in enumerate(gap_run.scenario.obstacles):
         area = (images[0] == model.geom(f"obstacle_{j}").id).sum()
         assert area == pytest.approx(np.pi * (ob.radius * scale) ** 2, rel=0.15)

@@ -22,6 +22,9 @@ from tenseg_sim.robot import geometry
 
 #: Extra margin around the scene in the video and plots, as a fraction of its size.
 FRAME_PAD = 0.06
+#: Further margin of the video on each side, as a fraction of the box's larger side: with
+#: :data:`FRAME_PAD`, about a tenth of the frame, clear of the overlay in the top left corner.
+VIDEO_MARGIN = 0.06
 #: Camera views of the video.
 VIEWS = ("top", "oblique")
 #: Vertical field of view of the ``oblique`` camera [deg].
@@ -73,6 +76,8 @@ def check_view(view: str) -> None:
 def frame_camera(model, lo: np.ndarray, hi: np.ndarray, aspect: float, view: str = "top") -> None:
     """Place the model's camera ``top`` so that the box ``lo``-``hi`` [m] fills the frame.
 
+    The box is widened by :data:`VIDEO_MARGIN` first.
+
     Args:
         model: Compiled model (changed in place).
         lo: Lower-left corner of the box [m].
@@ -89,6 +94,8 @@ def frame_camera(model, lo: np.ndarray, hi: np.ndarray, aspect: float, view: str
 
     check_view(view)
     cam = model.camera("top").id
+    grow = VIDEO_MARGIN * float(np.max(hi - lo))
+    lo, hi = lo - grow, hi + grow
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     if view == "top":
         model.cam_projection[cam] = mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC
