@@ -212,18 +212,20 @@ def plot_run(result, out: str | Path, snapshots: int = 6) -> None:
     save(run_figure(result, snapshots), out)
 
 
-def draw_paths(ax: plt.Axes, result, color: str = "k", label: str | None = None) -> None:
+def draw_paths(ax: plt.Axes, result, color: str | None = None, label: str | None = None) -> None:
     """The executed end-effector path (solid, wide, pale) under the plan the run followed (dashed, on top).
 
-    Where they coincide both stay visible. ``label`` names the executed path in the legend; the
-    plan keeps its own label (:func:`~tenseg_sim.outputs.summary.followed_plan`) unless ``label`` is given.
+    Where they coincide both stay visible. Without ``color``: the executed path red, the plan black,
+    each with its own label (the plan's from :func:`~tenseg_sim.outputs.summary.followed_plan`);
+    with it (several runs on one axes), both in ``color``, the executed path paler, labelled ``label``.
     """
     plan, plan_label = followed_plan(result)
     executed = result.trajectory.arrays()["ee"]
-    ax.plot(*executed.T, "-", lw=2.6, alpha=0.75, color="tab:red" if label is None else color, zorder=4,
+    ax.plot(*executed.T, "-", lw=2.6, alpha=0.75 if color is None else 0.4, color=color or "tab:red", zorder=4,
             solid_capstyle="round", label=label or "executed end-effector path")
     if len(plan):
-        ax.plot(*plan.T, ls=(0, (4, 2)), lw=1.1, color=color, zorder=5, label=None if label else plan_label)
+        ax.plot(*plan.T, ls=(0, (4, 2)), lw=1.1, color=color or "k", zorder=5,
+                label=plan_label if color is None else None)
 
 
 def run_figure(result, snapshots: int = 6) -> plt.Figure:
@@ -304,7 +306,7 @@ def plot_comparison(results, labels, out: str | Path) -> None:
         if np.isfinite(tr["clearance"]).any():
             ax2.plot(tr["t"], tr["clearance"] * 1e3, color=color, label=label)
     set_extent(ax, *frame)
-    ax.set_title(f"{sc.name}: executed end-effector paths (dashed: the plan each followed)", fontsize=10)
+    fig.suptitle(f"{sc.name}: executed end-effector paths (dashed: the plan each followed)", fontsize=11)
     legend_below(ax)
     if sc.obstacles:
         ax2.axhline(0.0, color="k", lw=0.8)
