@@ -1,4 +1,8 @@
-"""Figures: planned paths (like the paper's Fig. 3) and run summaries.
+"""Figures: planned paths (like the paper's Fig. 3), run summaries and comparisons.
+
+The run summary (``plot.png``, :func:`run_figure`) and the comparison have a fixed size
+(:data:`RUN_FIGSIZE`), whatever the run: the title is a short status of at most two lines, and the
+legend sits under the figure (``layout="constrained"``).
 
 Documentation: *Running* (``docs/running.md``).
 """
