@@ -15,6 +15,23 @@ from tenseg_sim.config.validation import check_keys, check_number
 from tenseg_sim.errors import ScenarioError
 
 PLANNER_METHODS = ("exact", "coarse-to-fine", "naive", "visibility")
+#: What the goal test allows for rounding [m]: far above the rounding of a distance through the forward
+#: kinematics (about ``2n`` terms of at most ``2bn`` in double precision: 1e-14 m for 50 segments of 0.1 m)
+#: and far below anything physical (MuJoCo's contact margin, a sensor's noise).
+GOAL_ROUNDING = 1e-9
+
+
+def within(distance: float, tolerance: float) -> bool:
+    """Whether a distance lies within a tolerance: the closed ball, ``distance <= tolerance + GOAL_ROUNDING``.
+
+    A goal exactly at ``goal_tolerance`` counts as reached whatever the last bit of its computed
+    distance (0.0050000000000000044 m against 0.005 m).
+
+    Args:
+        distance: The distance [m].
+        tolerance: The tolerance [m].
+    """
+    return distance <= tolerance + GOAL_ROUNDING
 
 
 def table_from_dict(cls: type, table: Any, name: str) -> Any:
@@ -165,6 +182,10 @@ class LoopSettings:
         if not self.slow_error < self.stop_error < self.fault_error < 1.0:
             raise ScenarioError("loop.slow_error", "must satisfy slow_error < stop_error < fault_error < 1, got "
                                 f"{self.slow_error:g}, {self.stop_error:g}, {self.fault_error:g}")
+
+    def within_goal(self, distance: float) -> bool:
+        """Whether an end effector ``distance`` [m] from the goal is within ``goal_tolerance`` (:func:`within`)."""
+        return within(distance, self.goal_tolerance)
 
 
 @dataclass(frozen=True)

@@ -178,7 +178,7 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     stall = StallWatch(lp.stall_time * lp.rate)  # in steps; any increase of the driver's progress counts
     for k in range(steps):
         dist = float(np.linalg.norm(reference.current.ee - goal))
-        if driver.finished(reference) and dist < lp.goal_tolerance:
+        if driver.finished(reference) and lp.within_goal(dist):
             return True, f"reached the goal in {k} steps"
         stall.update(k, driver.progress(), dist)
         if stall.stalled(k):

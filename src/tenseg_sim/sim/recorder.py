@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.settings import LoopSettings
 from tenseg_sim.control.reference import StepReport
 from tenseg_sim.robot import body
 from tenseg_sim.sim.plant import Plant
@@ -211,10 +212,10 @@ class Recorder:
         tr.status.append(status)
         tr.ee_error.append(ee_error)
 
-    def observed(self, t: float, true_error: float, true_dist: float, tolerance: float) -> None:
-        """Note the true tracking error [m] and distance to the goal [m] at ``t`` [s] (goal ``tolerance`` [m])."""
+    def observed(self, t: float, true_error: float, true_dist: float, loop: LoopSettings) -> None:
+        """Note the true tracking error [m] and distance to the goal [m] at ``t`` [s] (``loop.within_goal``)."""
         self.tracking = max(self.tracking, true_error)
-        if self.time_to_goal is None and true_dist < tolerance:
+        if self.time_to_goal is None and loop.within_goal(true_dist):
             self.time_to_goal = t
 
     def count(self, report: StepReport) -> None:

@@ -150,7 +150,7 @@ class _Loop:
         true_dist = float(np.linalg.norm(ee - goal))
         dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
         seen = Seen(self.plant.time, q, v, y, v_seen, ee, error, true_error, share, link, dist, true_dist)
-        self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop.goal_tolerance)
+        self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop)
         return seen
 
     def step(self, share: float, q: NDArray, v: NDArray) -> tuple[str, float]:
@@ -205,8 +205,8 @@ class _Loop:
             if self.driver.finished(self.reference):
                 if self.follow(self.strategy.next(self.reference, self.driver)):
                     stall.reset(t)
-                elif dist < lp.goal_tolerance and rules.at_rest(seen.v_seen):
-                    if seen.true_dist >= lp.goal_tolerance:
+                elif lp.within_goal(dist) and rules.at_rest(seen.v_seen):
+                    if not lp.within_goal(seen.true_dist):
                         return False, (f"the end effector looks {1e3 * dist:.1f} mm from the goal but is "
                                        f"{1e3 * seen.true_dist:.1f} mm from it (sensor error)")
                     return True, "reached the goal"
@@ -233,7 +233,9 @@ class _Loop:
         """
         lp, driver = self.ctl.loop, self.driver
         while driver is not None and driver.speed > 0.0 and not driver.finished(self.reference):
-            y, v_seen, pose = self.sense(*self.plant.measure())
+            q, v = self.plant.measure()
+            y, v_seen, pose = self.sense(q, v)
+            self.note(q, v, (y, v_seen))
             scale = min(self.rules.gate(self.deviation(pose)[1]),
                         max(0.0, driver.speed - lp.accel * self.h) / lp.speed)
             if scale <= 0.0:
@@ -247,7 +249,7 @@ class _Loop:
             self.plant.step()
 
     def hold(self) -> None:
-        """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts.
+        """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts and recording.
 
         A segment found not following its command (:meth:`Supervisor.fault`) is made limp instead:
         both its rest lengths at the longest (no tension), so that the spring left to it cannot swing
@@ -258,7 +260,9 @@ class _Loop:
             self.brake()
         self.reference.hold()
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
-            y, v_seen, _ = self.sense(*self.plant.measure())
+            q, v = self.plant.measure()
+            y, v_seen, _ = self.sense(q, v)
+            self.note(q, v, (y, v_seen))
             self.command(y, v_seen)
             if limp is not None:
                 self.plant.slacken(limp)
@@ -282,11 +286,19 @@ class _Loop:
                 "bandwidth": self.tracker.settings.bandwidth, "follow_limit": rules.follow_limit,
                 "max_hinge_error": rules.following, "limp_segment": None if rules.limp is None else rules.limp + 1}
 
+    def note(self, q: NDArray, v: NDArray, seen: tuple[NDArray, NDArray]) -> None:
+        """Record MuJoCo's ``(q, v)`` and what the controller ``seen`` in the braking and the hold, once a time.
+
+        No reference step is counted there (status ""); the loop's last row already holds the time the hold began.
+        """
+        if not self.rec.traj.t or self.plant.time > self.rec.traj.t[-1]:
+            self.rec.record(self.plant, self.reference.q, q, v, seen, kinematics.forward(q, self.sc.robot.b)[1],
+                            self.deviation(q)[0])
+
     def finish(self) -> None:
         """Record the final state, after the hold."""
         q, v = self.plant.measure()
-        ee = kinematics.forward(q, self.sc.robot.b)[1]
-        self.rec.record(self.plant, self.reference.q, q, v, self.sense(q, v)[:2], ee, self.deviation(q)[0])
+        self.note(q, v, self.sense(q, v)[:2])
 
 
 def _plan(scenario: Scenario, ctl: Controller) -> tuple[planning.PlannedPath | None, NDArray | None, str]:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tenseg_sim.config.settings import within
 from tenseg_sim.robot import body, segment
 
 
@@ -101,7 +102,7 @@ def assert_contact_free(result, min_clearance: float = 0.0, min_self_clearance: 
 
 
 def assert_reaches_goal(result, tolerance: float | None = None) -> None:
-    """Assert that the end effector ended within ``tolerance`` of the goal.
+    """Assert that the end effector ended within ``tolerance`` of the goal (:func:`~tenseg_sim.config.settings.within`).
 
     Args:
         result: The run.
@@ -112,7 +113,7 @@ def assert_reaches_goal(result, tolerance: float | None = None) -> None:
     """
     tol = result.controller.loop.goal_tolerance if tolerance is None else tolerance
     error = float(result.metrics["final_error"])
-    if error <= tol:
+    if within(error, tol):
         return
     tr = result.trajectory.arrays()
     dist = np.linalg.norm(tr["ee"] - np.asarray(result.scenario.goal), axis=1)

@@ -1,0 +1,42 @@
+"""What a run records and reports: the hold in the trajectory, the goal tolerance, the diagnosis of a stop."""
+
+import numpy as np
+
+from tenseg_sim.sim import simulation
+from tenseg_sim.sim.resolve import resolve
+
+
+def test_the_braking_and_the_hold_are_recorded_one_row_a_control_period():
+    """Bug: trajectory.csv jumped from the stop to the end of the hold (6.58 s to 7.08 s), so the video froze."""
+    # stopped mid-motion: it brakes, then holds
+    sc, ctl = resolve("free", "daqp", {"segments": 6, "goal.position": [0.45, -0.2], "loop.timeout": 0.6})
+    result = simulation.run(sc, ctl)
+    tr, h = result.trajectory.arrays(), 1.0 / ctl.loop.rate
+    assert result.metrics["reason"].startswith("timeout")
+    assert np.allclose(np.diff(tr["t"]), h) and np.isclose(tr["t"][-1], result.metrics["sim_time"])
+    held = tr["t"] > 0.6 + 1e-9
+    assert held.sum() >= round(ctl.loop.hold_time / h) and set(tr["status"][held]) == {""}
+    assert np.abs(np.diff(tr["q"][held], axis=0)).max() > 0  # the body moves while it brakes and settles
+
+
+def test_a_distance_at_the_tolerance_is_within_it_whatever_its_last_bit():
+    """Bug: final_error 0.0050000000000000044 against goal_tolerance 0.005 failed the goal test."""
+    from tenseg_sim.config.settings import LoopSettings, within
+
+    loop = LoopSettings(goal_tolerance=0.005)
+    assert loop.within_goal(0.0050000000000000044) and loop.within_goal(0.005) and within(0.3 - 0.1, 0.2)
+    assert not loop.within_goal(0.005 + 1e-6) and not within(0.2 + 1e-8, 0.2)
+
+
+def test_time_to_goal_and_assert_reaches_goal_use_the_same_closed_tolerance():
+    from tenseg_sim.config.scenario import Robot, Scenario
+    from tenseg_sim.config.settings import LoopSettings
+    from tenseg_sim.sim.recorder import Recorder
+    from tenseg_sim.testing import assert_reaches_goal
+
+    rec = Recorder(Scenario.for_robot(Robot(3, 0.03, 0.05)))
+    rec.observed(1.0, 0.0, 0.0050000000000000044, LoopSettings(goal_tolerance=0.005))
+    assert rec.time_to_goal == 1.0
+    result = simulation.run(*resolve("free", "daqp", {"segments": 4, "goal.position": [0.3, 0.2]}))
+    error = result.metrics["final_error"]
+    assert_reaches_goal(result, tolerance=float(np.nextafter(error, 0.0)))  # one ulp below: rounding
