@@ -176,6 +176,7 @@ def test_zero_and_negative_values_on_the_command_line_are_validation_errors(tmp_
     ("robot.stifness=3", "robot.stifness: unknown key in robot; allowed: a, b, damping, damping_ratio, preload"),
     ("step.margin=0.02", "step.margin: unknown field; allowed: robot.*"),
     ("limits.obstacle_distance.margn=0.02", "limits.obstacle_distance.margn: unknown key"),
+    ("limits.obstacle_distance.margin=0.02", "the preset 'global' switches limits.obstacle_distance off"),
     ("goal.position=[5.0, 5.0]", "goal.position: [5.0, 5.0] is beyond the reach"),
     ("loop.rate", "--set: expected KEY=VALUE, got 'loop.rate'"),
 ])

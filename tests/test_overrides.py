@@ -110,3 +110,21 @@ def test_a_segments_override_resamples_the_start_as_with_robot_does(segments):
     sc, _ = overrides.apply(sc0, None, [("segments", segments)])
     assert sc == sc0.with_robot(segments=segments)
     assert segments != 12 or sc.start == sc0.start
+
+
+def test_a_field_of_a_limit_the_preset_switches_off_is_refused_naming_the_preset_and_the_way_on():
+    """Bug: --set limits.obstacle_distance.margin=0.02 under global silently added the disk rows back with gain 1."""
+    sc = Scenario.load("default")
+    with pytest.raises(ScenarioError, match=r"--set: limits.obstacle_distance.margin: the preset 'global' switches "
+                                            r"limits.obstacle_distance off .*--set 'limits.obstacle_distance=\{"):
+        overrides.apply(sc, Controller.load("global"), [("limits.obstacle_distance.margin", 0.02)])
+    _, ctl = overrides.apply(sc, Controller.load("global"),
+                             [("limits.obstacle_distance", {"margin": 0.02, "gain": 0.02})])
+    rows = ctl.step.limit("obstacle_distance")
+    assert (rows.margin, rows.gain) == (0.02, 0.02) and ctl.step.limit("obstacle_clearance") is not None
+    _, ctl = overrides.apply(sc, Controller.load("paper"), [("limits.obstacle_distance.margin", 0.02)])
+    assert ctl.step.limit("obstacle_distance").margin == 0.02  # paper has the limit: one field is fine
+    with pytest.raises(ScenarioError, match="limits.obstacle_distance.margn: unknown key"):
+        overrides.apply(sc, Controller.load("global"), [("limits.obstacle_distance.margn", 0.02)])
+    with pytest.raises(ScenarioError, match="limits.obstacle_distance: must be an inline table"):
+        overrides.apply(sc, Controller.load("global"), [("limits.obstacle_distance", 0.02)])

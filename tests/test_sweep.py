@@ -124,7 +124,36 @@ def test_a_different_sweep_into_the_same_folder_is_refused(tmp_path):
     spec = SweepSpec("random", 2, (0,), (("segments", (5,)),))
     sweep(spec, tmp_path, progress=False)
     before = (tmp_path / "results.csv").read_text()
-    other = SweepSpec("random", 2, (0,), (("segments", (5,)), ("limits.obstacle_distance.margin", (0.02,))))
+    other = SweepSpec("random", 2, (0,), (("segments", (5,)), ("limits.obstacle_clearance.margin", (0.02,))))
     with pytest.raises(TensegSimError, match="different sweep"):
         sweep(other, tmp_path, progress=False)
     assert (tmp_path / "results.csv").read_text() == before
+
+
+def test_interacting_keys_are_checked_per_combination_and_only_the_invalid_rows_fail(tmp_path):
+    """Bug: slow_error [0.3, 0.6] x stop_error [0.5, 0.7] was refused though (0.6, 0.7) is valid."""
+    spec = SweepSpec("random", 1, (0,), (("segments", (3,)), ("controller", ("pinv",)),
+                                         ("loop.slow_error", (0.3, 0.6)), ("loop.stop_error", (0.5, 0.7))))
+    spec.check()  # 0.6 fails with the preset's stop_error 0.5 alone, but not with 0.7
+    rows = read_results(sweep(spec, tmp_path, progress=False))
+    bad = failed(rows)
+    assert len(rows) == 4 and [(r["loop.slow_error"], r["loop.stop_error"]) for r in bad] == [(0.6, 0.5)]
+    assert "slow_error < stop_error" in bad[0]["error"] and bad[0]["success"] is False
+    with pytest.raises(ScenarioError, match="loop.stop_error: must be > 0"):
+        SweepSpec("random", 1, (0,), (("loop.slow_error", (0.3, 0.6)), ("loop.stop_error", (-1.0, 0.7)))).check()
+
+
+def test_results_hold_every_metric_nested_ones_as_json(tmp_path):
+    """Bug: results.csv lacked strategy, diagnosis, planner, governed_steps, forced_steps, first_snap_through and
+    controller_preset, though the docs say it holds every metrics.json field."""
+    from tenseg_sim.sim.recorder import METRICS
+
+    spec = SweepSpec("random", 1, (0,), (("segments", (3,)), ("controller", ("pinv",))))
+    results = sweep(spec, tmp_path, progress=False)
+    with open(results, newline="") as f:
+        header = next(csv.reader(f))
+    names = {m.name for m in METRICS} - {"scenario"} | {"scenario_name"}
+    assert names <= set(header) and len(header) == len(set(header))
+    (row,) = read_results(results)
+    assert row["controller_preset"]["solver"] == "pinv" and row["strategy"]["strategy"] == "local"
+    assert row["scenario"] == "random" and row["scenario_name"] and isinstance(row["forced_steps"], int)

@@ -7,7 +7,9 @@ Every key is validated as the TOML files are:
   ``name``, ``render.<field>`` and ``faults.<field>`` (``faults.tendon_failure`` takes an inline
   table, ``faults.tendon_failure.<field>`` one of its fields) change the scenario;
 - ``solver``, ``loop.*``, ``tracking.*``, ``tasks.<name>.*`` and ``limits.<name>.*`` change
-  the controller (:meth:`tenseg_sim.control.controller.Controller.override`);
+  the controller (:meth:`tenseg_sim.control.controller.Controller.override`); ``tasks.<name>`` and
+  ``limits.<name>`` take an inline table of parameters, the only way to switch on an item the
+  preset switches off (:func:`overridden_controller`);
 - ``planner.<field>`` changes both the scenario's ``[planner]`` table and the preset's, so it
   wins over either.
 
@@ -169,8 +171,75 @@ def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
         scenario = overridden_scenario(scenario, scenario_pairs)
     controller_pairs = [(k, v) for k, v in pairs if is_controller_key(k)]
     if controller is not None and controller_pairs:
-        try:
-            controller = controller.overridden(controller_pairs)
-        except ScenarioError as exc:
-            raise blamed(exc, (k for k, _ in controller_pairs)) from None
+        controller = overridden_controller(controller, controller_pairs)
     return scenario, controller
+
+
+def overridden_controller(controller, pairs: Iterable[tuple[str, Any]]):
+    """A copy of a preset with dotted fields changed (:meth:`~tenseg_sim.control.controller.Controller.overridden`).
+
+    ``tasks.<name>.<key>`` and ``limits.<name>.<key>`` set one parameter of a task or limit, but not
+    of one the preset switches off (a default item it lacks, e.g. ``obstacle_distance = false`` in
+    ``global``'s ``[limits]``): added back with its other parameters at their defaults, it would
+    change the method unseen. ``tasks.<name> = {table}`` and ``limits.<name> = {table}`` set the
+    parameters the table gives, switching the item on where the preset switches it off (the others
+    take their defaults there, else keep the preset's values).
+
+    Args:
+        controller: A :class:`tenseg_sim.control.controller.Controller`.
+        pairs: ``(key, value)`` pairs, applied in order.
+
+    Raises:
+        ScenarioError: An unknown key, a bad value, or a field of an item the preset switches off
+            (naming the preset and how to switch it on); its source is ``--set``.
+    """
+    pairs = list(pairs)
+    tables = {key for key, _ in pairs if _is_item(key)}
+    for key, value in pairs:
+        item = key.rpartition(".")[0]
+        if _is_item(item) and item not in tables and _switched_off(controller, item, key, value):
+            raise ScenarioError(key, f"the preset {controller.name!r} switches {item} off ({item} = false), and "
+                                     f"this field alone would add it back with its other parameters at their "
+                                     f"defaults; to switch it on, give it as a table: --set "
+                                     f"'{item}={{{key.rpartition('.')[2]} = {value!r}}}' (add the parameters "
+                                     "you mean to set)", "--set")
+    try:
+        return controller.overridden([item for key, value in pairs for item in _expanded(key, value)])
+    except ScenarioError as exc:
+        raise blamed(exc, (k for k, _ in pairs)) from None
+
+
+def _is_item(key: str) -> bool:
+    """Whether ``key`` names a task or a limit of the step: ``tasks.<name>`` or ``limits.<name>``."""
+    kind, _, name = key.partition(".")
+    return kind in ("tasks", "limits") and bool(name) and "." not in name
+
+
+def _switched_off(controller, item: str, key: str, value: Any) -> bool:
+    """Whether ``item`` (``limits.<name>``) is a default task or limit that ``controller``'s step lacks.
+
+    Raises:
+        ScenarioError: ``key`` is not a parameter of the item, or ``value`` not a valid one (checked first).
+    """
+    kind, _, name = item.partition(".")
+    step = type(controller.step)
+    try:
+        step.from_tables(**{kind: {name: {key.rpartition(".")[2]: value}}})
+    except ScenarioError as exc:
+        raise blamed(exc, [key]) from None
+    default = {i.name for i in getattr(step.from_tables(), kind)}
+    return name in default and name not in {i.name for i in getattr(controller.step, kind)}
+
+
+def _expanded(key: str, value: Any) -> list[tuple[str, Any]]:
+    """``tasks.<name> = {table}`` (or ``limits.``) as one pair per parameter; any other pair as it is.
+
+    Raises:
+        ScenarioError: ``tasks.<name>`` or ``limits.<name>`` set to anything but a non-empty table.
+    """
+    if not _is_item(key):
+        return [(key, value)]
+    if not isinstance(value, dict) or not value:
+        raise ScenarioError(key, f"must be an inline table of its parameters, e.g. {key}={{margin = 0.02}}, "
+                                 f"got {value!r}", "--set")
+    return [(f"{key}.{param}", v) for param, v in value.items()]

@@ -8,7 +8,7 @@ as it finishes (every ``metrics.json`` field, the parameters, the seed, the git 
 package versions); an episode that raises becomes a failed row (:func:`failed`).
 :func:`read_results` reads the rows back. Re-running the same sweep skips finished episodes, so
 a killed sweep resumes losing nothing; the same spec gives the same rows apart from
-:data:`TIMING_COLUMNS`.
+:data:`TIMING_COLUMNS` (and :data:`NESTED_TIMING`).
 
 More: the documentation's *Sweeps and studies* page (``docs/sweeps.md``).
 """
@@ -29,16 +29,17 @@ from tenseg_sim.config import overrides
 from tenseg_sim.config.validation import check_number
 from tenseg_sim.errors import ScenarioError, TensegSimError
 from tenseg_sim.outputs.record import PACKAGES, provenance
+from tenseg_sim.sim.recorder import METRICS as RUN_METRICS
 
 #: Columns that measure time and so differ between identical runs.
 TIMING_COLUMNS = ("wall_time", "plan_time", "control_time", "physics_time", "control_step_us")
-#: Metrics columns of every row (missing ones stay empty in failed rows).
-METRICS = ("success", "reason", "contacts", "self_contacts", "min_clearance", "min_self_clearance",
-           "min_reference_clearance", "final_error", "path_length",
-           "planned_length", "joint_motion", "max_tracking_error", "max_ee_step_error", "steps", "step_status",
-           "corrected_steps", "shortened_steps", "saturated_steps", "sim_time", "wall_time", "plan_time",
-           "control_time", "physics_time", "control_step_us", "first_contact", "first_self_contact",
-           "snap_throughs", "time_to_goal", "speed", "faults")
+#: Keys of the nested columns (``strategy``, ``diagnosis``) that measure time likewise.
+NESTED_TIMING = ("time_s", "planning_time")
+#: Metrics columns of every row, every ``metrics.json`` field in its order (nested ones as JSON; missing ones
+#: stay empty in failed rows). The metric ``scenario`` (the scenario's name) is the column ``scenario_name``:
+#: ``scenario`` is the episode's base (a generator, a shipped name or a path); ``controller`` stays the varied
+#: value where the controller is varied.
+METRICS = tuple("scenario_name" if m.name == "scenario" else m.name for m in RUN_METRICS if m.name != "segments")
 
 
 #: Varied keys whose values are integers.
@@ -152,14 +153,18 @@ class SweepSpec:
                 for combo in itertools.product(*(v for _, v in axes))]
 
     def check(self) -> None:
-        """Refuse the spec before anything runs: an unknown scenario, controller or key, or a bad value.
+        """Refuse the spec before anything runs: an unknown scenario, controller or key, or a value no row accepts.
 
-        Each varied value is checked alone, against every varied preset and the base scenario (the
-        first seed's, for generators; their robot fields are only checked by name). Values valid
-        alone but not together fail their rows instead.
+        Every combination of the varied values is tried: the controller keys on its preset, the
+        scenario keys on the base scenario (the first seed's, for generators; their robot fields are
+        only checked by name). A value is refused where it fails on its own (on a varied preset and
+        the base scenario) and in every combination it is part of; any other combination that
+        fails runs as a failed row (``loop.slow_error`` 0.6 with ``loop.stop_error`` 0.5, where 0.7
+        takes it; 0.45 with 0.4, each valid on its own).
 
         Raises:
-            TensegSimError: The first problem found, naming the key.
+            TensegSimError: The first value refused (the one its error names, where there is one),
+                naming the key.
         """
         from tenseg_sim.control.controller import Controller
 
@@ -168,16 +173,24 @@ class SweepSpec:
             _check_vary_key(key)
         if self.obstacles is not None:
             check_number(self.obstacles, "base.obstacles", integer=True, minimum=0, strict=False)
-        presets = [Controller.load(name) for name in vary.get("controller", ("global",))]
+        presets = {name: Controller.load(name) for name in vary.get("controller", ("global",))}
         base = _base_scenario(Episode(self.scenario, (), self.obstacles), {"seed": self.seeds[0]})
-        for key, values in vary.items():
-            for value in values:
-                try:
-                    _check_value(key, value, presets, base, self.generated)
-                except ScenarioError as exc:
-                    if exc.key == key:
-                        raise
-                    raise ScenarioError(f"vary.{key} = {value!r}", str(exc)) from None
+        failing: dict[tuple[str, str], ScenarioError] = {}
+        passing: set[tuple[str, str]] = set()
+        scenarios: dict[str, ScenarioError | None] = {}
+        for combo in itertools.product(*vary.values()):
+            values = dict(zip(vary, combo, strict=True))
+            error = _combination_error(values, presets, base, self.generated, scenarios)
+            for slot in ((key, repr(value)) for key, value in values.items()):
+                if error is None:
+                    passing.add(slot)
+                else:
+                    failing.setdefault(slot, error)
+        refused = [(slot, exc) for slot, exc in failing.items() if slot not in passing
+                   and _fails_alone(slot, vary, presets, base, self.generated, scenarios)]
+        if refused:
+            (key, value), exc = next((r for r in refused if r[1].key == r[0][0]), refused[0])
+            raise exc if exc.key == key else ScenarioError(f"vary.{key} = {value}", str(exc)) from None
 
 
 def _check_vary_key(key: str) -> None:
@@ -187,14 +200,35 @@ def _check_vary_key(key: str) -> None:
         overrides.check_key(key)
 
 
-def _check_value(key: str, value: Any, presets: list, base, generated: bool) -> None:
-    if key in INTEGER_KEYS:
-        check_number(value, f"vary.{key}", integer=True, minimum=1, strict=False)
-    if overrides.is_controller_key(key):
-        for preset in presets:
-            preset.override(key, value)
-    if overrides.is_scenario_key(key) and not (generated and key.startswith(("robot.", "segments"))):
-        overrides.override_scenario(base, key, value).check_reachable()
+def _fails_alone(slot: tuple[str, str], vary: dict, presets: dict, base, generated: bool,
+                 scenarios: dict[str, ScenarioError | None]) -> bool:
+    """Whether the varied value of ``slot`` (``(key, repr(value))``) fails on its own on some varied preset."""
+    key, text = slot
+    value = next(v for v in vary[key] if repr(v) == text)
+    alone = [{key: value}] if key == "controller" else [{"controller": name, key: value} for name in presets]
+    return any(_combination_error(values, presets, base, generated, scenarios) for values in alone)
+
+
+def _combination_error(values: dict[str, Any], presets: dict, base, generated: bool,
+                       scenarios: dict[str, ScenarioError | None]) -> ScenarioError | None:
+    """Why one combination of varied values is invalid, or ``None``; ``scenarios`` caches the scenario checks."""
+    try:
+        for key in INTEGER_KEYS:
+            if key in values:
+                check_number(values[key], f"vary.{key}", integer=True, minimum=1, strict=False)
+        controller = [(k, v) for k, v in values.items() if overrides.is_controller_key(k)]
+        overrides.overridden_controller(presets[values.get("controller", "global")], controller)
+    except ScenarioError as exc:
+        return exc
+    scenario = [(k, v) for k, v in values.items() if overrides.is_scenario_key(k)
+                and not (generated and k.startswith(("robot.", "segments")))]
+    if repr(scenario) not in scenarios:
+        try:
+            overrides.overridden_scenario(base, scenario).check_reachable()
+            scenarios[repr(scenario)] = None
+        except ScenarioError as exc:
+            scenarios[repr(scenario)] = exc
+    return scenarios[repr(scenario)]
 
 
 def _base_scenario(ep: Episode, params: dict):
@@ -233,9 +267,9 @@ def run_episode(ep: Episode) -> dict[str, Any]:
 
     row: dict[str, Any] = {"episode": ep.id, "scenario": ep.scenario, **dict(ep.params), "error": ""}
     try:
-        result = simulation.run(*setup(ep))
-        row.update({k: result.metrics.get(k) for k in METRICS})
-        row["segments"] = result.metrics["segments"]
+        metrics = simulation.run(*setup(ep)).metrics
+        row.update({k: metrics["scenario" if k == "scenario_name" else k] for k in METRICS if k not in row})
+        row["segments"] = metrics["segments"]
     except (TensegSimError, TypeError, ValueError) as exc:  # values valid alone but not together, a failed plan
         row.update({"success": False, "reason": f"error: {exc}", "error": f"{type(exc).__name__}: {exc}"})
     return row
@@ -244,7 +278,7 @@ def run_episode(ep: Episode) -> dict[str, Any]:
 def _columns(spec: SweepSpec) -> list[str]:
     varied = [k for k, _ in spec.vary] + (["seed"] if spec.generated else [])
     base = ["episode", "scenario"] + [k for k in varied if k != "segments"] + ["segments"]
-    return base + list(METRICS) + ["error", "git_revision"] + [f"version_{p}" for p in PACKAGES]
+    return base + [k for k in METRICS if k not in base] + ["error", "git_revision"] + [f"version_{p}" for p in PACKAGES]
 
 
 def finished(results: Path) -> set[str]:
@@ -347,9 +381,18 @@ def failed(rows: Iterable[dict]) -> list[dict]:
 
 
 def comparable(rows: Iterable[dict]) -> list[dict]:
-    """Rows without timing and provenance columns, sorted by episode (for determinism checks)."""
+    """Rows without timing and provenance columns, nor nested timings, sorted by episode (for determinism checks)."""
     drop = set(TIMING_COLUMNS) | {"git_revision"} | {f"version_{p}" for p in PACKAGES}
-    return sorted(({k: v for k, v in r.items() if k not in drop} for r in rows), key=lambda r: r["episode"])
+    return sorted(({k: _untimed(v) for k, v in r.items() if k not in drop} for r in rows), key=lambda r: r["episode"])
+
+
+def _untimed(value: Any) -> Any:
+    """``value`` without the keys of :data:`NESTED_TIMING`, at any depth."""
+    if isinstance(value, dict):
+        return {k: _untimed(v) for k, v in value.items() if k not in NESTED_TIMING}
+    if isinstance(value, list):
+        return [_untimed(v) for v in value]
+    return value
 
 
 __all__ = ["Episode", "SweepSpec", "sweep", "run_episode", "read_results", "comparable", "failed", "parse_range",
