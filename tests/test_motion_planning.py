@@ -88,8 +88,9 @@ def test_no_clear_goal_configuration_is_a_planning_error_naming_the_obstacle():
                              "obstacles": [{"center": [0.5, 0.36], "radius": 0.04}]})
     settings = MotionPlannerSettings(margin=0.025)
     with pytest.raises(PlanningError, match=r"with 25 mm of clearance: the best of \d+ attempts comes too close "
-                                            r"to obstacles\[0\]"):
+                                            r"to obstacles\[0\]") as raised:
         motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+    assert str(raised.value).startswith("tip-following: ") and "; then rrtconnect: " in str(raised.value)  # in order
 
 
 @pytest.mark.xdist_group("shipped_runs")  # the run tests/test_simulation.py's creep test under global reads too

@@ -40,3 +40,33 @@ def test_time_to_goal_and_assert_reaches_goal_use_the_same_closed_tolerance():
     result = simulation.run(*resolve("free", "daqp", {"segments": 4, "goal.position": [0.3, 0.2]}))
     error = result.metrics["final_error"]
     assert_reaches_goal(result, tolerance=float(np.nextafter(error, 0.0)))  # one ulp below: rounding
+
+
+def test_pinv_is_not_said_to_be_held_back_by_rows_it_does_not_enforce(shipped_run):
+    """Bug: pinv's diagnosis said "held back by obstacles[1]", though pinv enforces no obstacle rows."""
+    m = shipped_run("narrow-gap", "pinv").metrics
+    assert not m["success"] and "held back" not in m["reason"] and "the pinv solver enforces no rows" in m["reason"]
+    assert m["diagnosis"]["active_rows"] == {} and m["diagnosis"]["chronology"][-1].startswith("stopped: no progress")
+
+
+def test_a_failed_global_run_gives_one_line_and_the_attempts_in_order_in_the_diagnosis():
+    """Bug: the reason was about 700 characters, the planners' attempts in reverse order."""
+    from tenseg_sim.control.controller import Controller
+    from tenseg_sim.control.diagnosis import diagnose
+    from tenseg_sim.control.reference import Reference
+    from tenseg_sim.redundancy import make_solver
+
+    sc, ctl = resolve("default", Controller.load("global"))
+    tip = "tip-following: tip-following left the margin 15.0 mm 0.638 m along the 0.973 m tip path"
+    ompl = ("rrtconnect: OMPL rrtconnect found no joint-space path in 26 s (3 searches of 2, 6, 18 s; 105499 states "
+            "and 146955 motions checked, 4 goal configurations, margin 15.0 mm)")
+    stats = {"strategy": "global", "drivers": [], "plans": [{"error": f"{tip}; then {ompl}", "time_s": 27.5}],
+             "rollout": {"reached": False, "outcome": "stalled after 1198 steps, 0.2937 m from the goal",
+                         "time_s": 1.2}}
+    doc, reason = diagnose(f"the joint-space planner failed: {tip}; then {ompl}",
+                           Reference(sc, ctl.step, make_solver(ctl.solver)), None, {}, stats)
+    assert reason == ("the joint-space planner failed: 1 joint-space plan(s), the attempts in order in "
+                      "diagnosis.chronology")
+    rollout, plan, stopped = doc["chronology"]
+    assert rollout.startswith("rollout of the local method (1.20 s): stalled after 1198 steps")
+    assert plan.index("tip-following left") < plan.index("OMPL rrtconnect") and stopped.startswith("stopped: the joint")

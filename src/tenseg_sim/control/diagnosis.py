@@ -3,7 +3,7 @@
 :func:`diagnose` reads the reference's last step and the run's counts: which hinges sat at their
 working limit, which obstacles (and which pairs of links) held the reference back through active
 rows, what share of the steps were relaxed (the end effector could not follow its path), and what
-the global planner tried and for how long.
+the strategy tried, in order (``chronology``), and for how long; the reason it gives is one line.
 
 Documentation: *The closed loop* (``docs/closed-loop.md``).
 """
@@ -32,32 +32,39 @@ def _active(reference: Reference, report: StepReport | None, n: int, m: int) -> 
             for limit, items in held.items()}
 
 
-def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str, int],
+def diagnose(reason: str, reference: Reference, report: StepReport | None, statuses: dict[str, int],
              strategy: dict) -> tuple[dict, str]:
-    """A stopped run's diagnosis.
+    """A stopped run's diagnosis, and its reason on one line.
 
     Args:
+        reason: Why the loop stopped.
         reference: The reference where it stopped.
         report: Its last step (``None`` if it never took one).
         statuses: Solver statuses of every step, counted.
         strategy: The strategy's record (rollout, plans).
 
     Returns:
-        ``(diagnosis, summary)``: the ``metrics.json`` document and one line for the reason.
+        ``(diagnosis, reason)``: the ``metrics.json`` document, its ``chronology`` what the strategy
+        tried in order and how the loop stopped; and ``reason`` on one line, with what held the
+        reference back (without the last plan's error, which the chronology holds).
     """
     sc = reference.scenario
     n, m, lim = sc.robot.segments, len(sc.obstacles), sc.robot.working_limit
     at_limit = [f"hinge_{s + 1}" for s in np.flatnonzero(np.abs(reference.q) >= lim - AT_LIMIT)]
-    active = _active(reference, report, n, m)
+    safe = reference.solver.safe  # pinv's rows are assembled but not enforced: none holds it back
+    active = _active(reference, report, n, m) if safe else {}
     guarding = {lim.name: lim.guards for lim in reference.step.limits}
     steps = sum(statuses.values())
     relaxed = (statuses.get("relaxed", 0) + statuses.get("held", 0)) / steps if steps else 0.0
     plans = strategy.get("plans", [])
     doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed,
-           "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans))}
+           "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans)),
+           "chronology": chronology(strategy, reason)}
     parts = []
     blockers = [row for name, rows in active.items() if guarding.get(name) == "obstacles" for row in rows]
     links = [row for name, rows in active.items() if guarding.get(name) == "links" for row in rows]
+    if not safe:
+        parts.append(f"the {reference.solver.name} solver enforces no rows")
     if blockers:
         parts.append(f"held back by {', '.join(blockers[:4])}")
     if links:
@@ -66,8 +73,23 @@ def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str
         parts.append(f"{', '.join(at_limit[:6])} at the working limit")
     if steps:
         parts.append(f"{relaxed:.0%} of the steps could not follow the path (relaxed)")
-    if "rollout" in strategy:
-        parts.append(f"the local method's rollout {strategy['rollout']['outcome']}")
     if plans:
-        parts.append(f"{len(plans)} joint-space plan(s) in {doc['planning_time']:.2f} s")
-    return doc, "; ".join(parts)
+        parts.append(f"{len(plans)} joint-space plan(s), the attempts in order in diagnosis.chronology")
+    failure = plans[-1].get("error") if plans else None
+    head = reason.replace(f": {failure}", "") if failure else reason
+    return doc, f"{head}: {'; '.join(parts)}" if parts else head
+
+
+def chronology(strategy: dict, reason: str) -> list[str]:
+    """What the strategy tried, in order, and how the loop stopped (``reason``), one line each."""
+    events = []
+    if "rollout" in strategy:
+        rollout = strategy["rollout"]
+        events.append(f"rollout of the local method ({rollout['time_s']:.2f} s): {rollout['outcome']}")
+    for k, plan in enumerate(strategy.get("plans", []), 1):
+        if "error" in plan:
+            events.append(f"joint-space plan {k} failed ({plan['time_s']:.2f} s): {plan['error']}")
+        else:
+            events.append(f"joint-space plan {k} ({plan['time_s']:.2f} s): {plan.get('planner', 'a')} path of "
+                          f"{plan['waypoints']} waypoints, {plan['length']:.3f} rad")
+    return [*events, f"stopped: {reason}"]

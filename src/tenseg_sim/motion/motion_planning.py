@@ -159,8 +159,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
         except PlanningError as exc:
             failures.append((planner.name, str(exc)))
             stats[planner.name.replace("-", "_")] = str(exc)
-    earlier = "".join(f"; {name} first: {why}" for name, why in failures[:-1])
-    raise PlanningError(f"{failures[-1][1]}{earlier}")
+    raise PlanningError("; then ".join(f"{name}: {why}" for name, why in failures))  # in the order tried
 
 
 class JointPlanner(abc.ABC):

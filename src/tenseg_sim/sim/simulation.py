@@ -335,8 +335,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     success, reason = lp.loop()
     diagnosis = None
     if not success:
-        diagnosis, summary = diagnose(lp.reference, lp.last_report, lp.rec.statuses, strategy.stats)
-        reason = f"{reason}: {summary}" if summary else reason
+        diagnosis, reason = diagnose(reason, lp.reference, lp.last_report, lp.rec.statuses, strategy.stats)
     stopped = lp.plant.time
     lp.hold()
     lp.finish()
