@@ -120,7 +120,7 @@ def test_readme_metrics_table_lists_every_metrics_key(free_run):
     assert keys - documented == set()
 
 
-def test_no_video_into_an_earlier_run_leaves_no_stale_output_and_keeps_user_files(tmp_path):
+def test_no_video_into_an_earlier_run_leaves_no_stale_output_and_keeps_user_files(tmp_path, capsys):
     out = tmp_path / "run"
     out.mkdir()
     for name in ("metrics.json", "run.mp4", "plot.png", "scenario.toml"):
@@ -131,6 +131,17 @@ def test_no_video_into_an_earlier_run_leaves_no_stale_output_and_keeps_user_file
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "notes.txt", "plot.png", "scenario.toml",
                                                      "scene.xml", "trajectory.csv"]
     assert Scenario.load(out / "scenario.toml").robot.segments == 12
+    assert "for the whole command (start-up, outputs); wrote" in capsys.readouterr().out  # no video: not "video"
+
+
+def test_the_summary_counts_the_video_in_the_whole_command_only_where_there_is_one(free_run):
+    import json
+
+    from tenseg_sim.cli.commands import _summary
+
+    _, out = free_run
+    m = json.loads((out / "metrics.json").read_text())
+    assert "(start-up, outputs, video)" in _summary("free", m, out)
 
 
 @pytest.mark.parametrize("argv", [["run", "free", "--no-video"], ["plan", "free"], ["sweep", "--segments", "3"],

@@ -157,7 +157,7 @@ def test_goal_inside_an_inflated_circle_is_planned_to_and_the_circle_shrinks_onl
     gap = r + np.hypot(0.03, 0.05) + 0.005  # passes validation, inside the planner's extra margin
     sc = _scenario((0.3 + gap, 0.4), [((0.3, 0.4), r)])
     path = planning.plan(sc, PlannerSettings(method=method, margin=0.01))
-    assert path.method == method and not path.fallback
+    assert path.method == method and path.fallback is None  # None, not "" (issue 25, item 11)
     assert path.circles.radii[0] == pytest.approx(0.999 * gap)
     np.testing.assert_allclose(path.waypoints[-1], sc.goal, atol=1e-12)
     assert_path_clears(path)

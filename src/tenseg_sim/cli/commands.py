@@ -207,7 +207,8 @@ def _summary(name: str, m: dict, out: Path) -> str:
     return (f"{name} / {m['controller']}: {'success' if m['success'] else 'stopped'} ({m['reason']}); "
             f"contacts {m['contacts']}, min clearance {clearance}, final error {m['final_error']:.4f} m; "
             f"{m['sim_time']:.2f} s simulated, {m['wall_time']:.2f} s wall time to plan and run it, "
-            f"{m['command_time']:.2f} s for the whole command (start-up, outputs, video); wrote {out}")
+            f"{m['command_time']:.2f} s for the whole command (start-up, outputs{', video' * ('video_frames' in m)}); "
+            f"wrote {out}")
 
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:

@@ -56,7 +56,7 @@ class PlannedPath:
             loading of :func:`warm_up`; after a fallback, of both searches.
         coarse: For coarse-to-fine, the coarse path (else ``None``).
         fallback: Why ``visibility`` replaced the requested grid method (the
-            grid search's no-path message), or ``""`` if it did not.
+            grid search's no-path message), or ``None`` if it did not.
     """
 
     waypoints: NDArray
@@ -67,7 +67,7 @@ class PlannedPath:
     circles: Circles
     time_s: float
     coarse: PlannedPath | None = None
-    fallback: str = ""
+    fallback: str | None = None
 
     def to_json(self) -> dict:
         """The ``path.json`` document (metres, seconds).
@@ -77,7 +77,7 @@ class PlannedPath:
         grid = None if self.method == "visibility" else [self.grid.rows, self.grid.cols]
         doc = {"waypoints": self.waypoints.tolist(), "length": self.length, "method": self.method, "grid": grid,
                "time_s": self.time_s}
-        return {**doc, "fallback": self.fallback} if self.fallback else doc
+        return doc if self.fallback is None else {**doc, "fallback": self.fallback}
 
 
 def _geometry(grid: Grid, circles: Circles, max_radius: float) -> tuple[NDArray, NDArray]:
@@ -196,7 +196,7 @@ def plan(scenario: Scenario, settings: PlannerSettings | None = None) -> Planned
     return _visibility(grid, circles, rmax, t0, fallback=f"{s.method}: {no_path}")
 
 
-def _visibility(grid: Grid, circles: Circles, rmax: float, t0: float, fallback: str = "") -> PlannedPath:
+def _visibility(grid: Grid, circles: Circles, rmax: float, t0: float, fallback: str | None = None) -> PlannedPath:
     route = visibility.shortest_path(grid.start, grid.goal, circles, rmax)
     return PlannedPath(route.waypoints, np.empty(0, np.int64), route.length, "visibility", grid, circles,
                        time.perf_counter() - t0, fallback=fallback)

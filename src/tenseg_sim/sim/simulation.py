@@ -348,7 +348,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
         "success": bool(success and not touched),
         "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
         "planned_length": None if path is None else path.length,
-        "planner": None if path is None else {"method": path.method, "fallback": path.fallback or None},
+        "planner": None if path is None else {"method": path.method, "fallback": path.fallback},
         "wall_time": time.perf_counter() - wall, "plan_time": plan_s,
         "strategy": strategy.stats, "diagnosis": diagnosis, "faults": lp.fault_report(stopped),
         "controller": ctl.name, "controller_preset": ctl.to_dict(),
