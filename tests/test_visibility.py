@@ -196,7 +196,7 @@ def test_no_monotone_path_is_solved_by_the_visibility_fallback(method):
     assert path.fallback.startswith(f"{method}: ") and "monotone" in path.fallback
     assert path.to_json()["fallback"] == path.fallback
     direct = planning.plan(sc, PlannerSettings(method="visibility"))
-    assert direct.fallback == "" and direct.length == pytest.approx(path.length, rel=1e-12)
+    assert direct.fallback is None and direct.length == pytest.approx(path.length, rel=1e-12)
     u = (path.waypoints - path.grid.start) @ path.grid.axes[0]
     assert u.max() > path.grid.length + 0.05, "the path should pass the goal and come back"
     assert_clears(path.waypoints, path.circles, np.inf)
