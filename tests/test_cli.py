@@ -190,6 +190,7 @@ def test_zero_and_negative_values_on_the_command_line_are_validation_errors(tmp_
     ("limits.obstacle_distance.margin=0.02", "the preset 'global' switches limits.obstacle_distance off"),
     ("goal.position=[5.0, 5.0]", "goal.position: [5.0, 5.0] is beyond the reach"),
     ("loop.rate", "--set: expected KEY=VALUE, got 'loop.rate'"),
+    ("solver=gurobi", "--set: solver: unknown 'gurobi'; allowed: daqp, osqp, paper, pinv"),  # not the preset file
 ])
 def test_bad_set_overrides_are_one_line_errors(tmp_path, capsys, key, message):
     assert cli.main(["run", "free", "--out", str(tmp_path / "o"), "--no-video", "--set", key]) == 2
@@ -258,3 +259,13 @@ def test_view_without_display_says_so(monkeypatch, capsys):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert cli.main(["view", "default"]) == 2
     assert "needs a display" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["run"], ["scenario", "check"]])
+def test_a_folder_given_as_the_scenario_is_named_as_the_input(tmp_path, capsys, command):
+    """Bug: it said "cannot write the output: scen: Is a directory"."""
+    (tmp_path / "scen").mkdir()
+    out = ["--out", str(tmp_path / "o"), "--no-video"] if command == ["run"] else []
+    assert cli.main([*command, str(tmp_path / "scen"), *out]) == 2
+    err = capsys.readouterr().err
+    assert "file: " in err and "scen' is a folder; give a scenario file" in err and "output" not in err

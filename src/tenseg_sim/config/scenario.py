@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 import tomllib
-from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +22,7 @@ import numpy as np
 
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.settings import PlannerTable, RenderSettings
+from tenseg_sim.config.toml_values import toml_value
 from tenseg_sim.config.validation import check_keys, check_number
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.robot import body, geometry, inverse_kinematics, kinematics, segment, statics
@@ -167,7 +168,7 @@ class Scenario:
             path: A TOML file, or the name of a file in the shipped folder.
 
         Raises:
-            ScenarioError: The file is missing, malformed or invalid.
+            ScenarioError: The file is missing, a folder, malformed or invalid.
         """
         p = Path(path)
         if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
@@ -176,6 +177,9 @@ class Scenario:
             data = tomllib.loads(p.read_text())
         except FileNotFoundError:
             raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
+        except IsADirectoryError:
+            raise ScenarioError("file", f"{str(p)!r} is a folder; give a scenario file (TOML) or a shipped name: "
+                                        f"{', '.join(shipped())}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
         return cls.from_dict(data, source=str(p))
@@ -347,34 +351,22 @@ class Scenario:
     def to_toml(self) -> str:
         """Serialise to the TOML file format (optional tables included)."""
         r = self.robot
-        lines = [f"name = {_toml(self.name)}", "", "[robot]", f"segments = {r.segments}",
+        lines = [f"name = {toml_value(self.name)}", "", "[robot]", f"segments = {r.segments}",
                  f"a = {r.a!r}", f"b = {r.b!r}", f"stiffness = {r.stiffness!r}", f"preload = {r.preload!r}",
                  f"damping = {r.damping!r}", f"damping_ratio = {r.damping_ratio!r}", "", "[start]",
-                 f"q = {_toml(list(self.start))}", "", "[goal]",
-                 f"position = {_toml(list(self.goal))}"]
+                 f"q = {toml_value(list(self.start))}", "", "[goal]",
+                 f"position = {toml_value(list(self.goal))}"]
         for ob in self.obstacles:
-            lines += ["", "[[obstacles]]", f"center = {_toml(list(ob.center))}", f"radius = {ob.radius!r}"]
+            lines += ["", "[[obstacles]]", f"center = {toml_value(list(ob.center))}", f"radius = {ob.radius!r}"]
         if self.planner.values:
-            lines += ["", "[planner]"] + [f"{k} = {_toml(v)}" for k, v in self.planner.values]
+            lines += ["", "[planner]"] + [f"{k} = {toml_value(v)}" for k, v in self.planner.values]
         for key in ("render", "faults"):
             table = getattr(self, key)
             changed = {f.name: getattr(table, f.name) for f in fields(table)
                        if getattr(table, f.name) != f.default}
             if changed:
-                lines += ["", f"[{key}]"] + [f"{k} = {_toml(v)}" for k, v in changed.items()]
+                lines += ["", f"[{key}]"] + [f"{k} = {toml_value(v)}" for k, v in changed.items()]
         return "\n".join(lines) + "\n"
-
-
-def _toml(value: Any) -> str:
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    if is_dataclass(value):
-        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in asdict(value).items()) + "}"
-    return repr(float(value)) if isinstance(value, float) else repr(value)
 
 
 def resampled_start(start: Any, segments: int, limit: float) -> tuple[float, ...]:
