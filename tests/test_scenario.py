@@ -160,3 +160,34 @@ def test_construction_runs_no_search_and_resolve_checks_the_goal_once(tmp_path, 
     with pytest.raises(ScenarioError, match=r"slot.toml: goal.position: \[0.5, 0.3\] cannot be reached clear"):
         resolve(f, "daqp", [("robot.stiffness", 2500.0), ("loop.speed", 0.05)])
     assert calls == [1]
+
+
+@pytest.mark.parametrize("distance", [0.08, 0.055])
+def test_a_goal_outside_an_obstacle_is_accepted_where_a_clear_configuration_reaches_it(distance):
+    """Issue 25: the docs said a goal must be r + sqrt(a^2 + b^2) (108 mm here) from an obstacle's centre.
+
+    The end effector is the midpoint of the last triangle's base edge, and the triangle lies behind it: with
+    the last link pointing at the centre, the body's point nearest the centre is the end effector itself, so
+    a contact-free configuration reaches any goal outside the obstacle that the rest of the chain can get to.
+    """
+    centre = np.array([0.5, 0.3]) + [0.0, distance]
+    sc = Scenario.from_dict(_ten((0.5, 0.3), [(centre, 0.05)])).check_reachable()
+    found, _ = inverse_kinematics.clear_configurations(np.array(sc.goal), 10, 0.03, 0.05, sc.robot.working_limit,
+                                                       sc.centers, sc.radii, 1e-4, 1, [])
+    assert found and geometry.body_clearance(found[0], 0.03, 0.05, sc.centers, sc.radii).min() > 0
+    with pytest.raises(ScenarioError, match=r"is inside obstacles\[0\]: it must be > radius"):
+        Scenario.from_dict(_ten((0.5, 0.3), [(np.array([0.5, 0.3]) + [0.0, 0.0499], 0.05)]))
+
+
+def test_the_documented_goal_rules_are_the_ones_validation_applies():
+    """Issue 25: a goal at 99.2 % of 2bn was accepted though the docs allowed 98 %; both now say what the code does."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    Scenario.from_dict(_ten((0.992 * math.cos(0.05), 0.992 * math.sin(0.05)))).check_reachable()
+    with pytest.raises(ScenarioError, match="is out of reach"):  # within 2bn, but not within the working limit
+        Scenario.from_dict(_ten((0.0, 0.95))).check_reachable()
+    page = " ".join((root / "docs" / "scenarios.md").read_text().split())
+    assert "98 %" not in page and "within `r + sqrt(a²+b²)` of an obstacle centre" not in page
+    assert "inside an obstacle (`|goal − c| ≤ r`)" in page and "no pose within the working limit" in page
+    assert "within 98 % of the reach" not in (root / "README.md").read_text()
