@@ -87,7 +87,7 @@ def test_run_command_writes_every_output(free_run):
     with open(out / "trajectory.csv") as f:
         rows = list(csv.reader(f))
     assert rows[0][:3] == ["t [s]", "q_1 [rad]", "q_2 [rad]"] and "qdot_10 [rad/s]" in rows[0]
-    assert "u_10_right [m]" in rows[0] and rows[0][-1] == "status"
+    assert "u_10_right [m]" in rows[0] and rows[0][-2:] == ["status", "phase"]
     hold = round(m["controller_preset"]["loop"]["hold_time"] * m["controller_preset"]["loop"]["rate"])
     assert len(rows) - 1 == m["steps"] + 1 + hold  # a row a step, the goal's, one a control period of the hold
     assert mujoco.MjModel.from_xml_path(str(out / "scene.xml")).njnt == 10

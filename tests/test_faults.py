@@ -134,9 +134,9 @@ def test_sensor_noise_and_bias_reach_the_controller_and_velocities_come_from_the
     error = tr["q_measured"] - tr["q"]
     assert np.mean(error) == pytest.approx(0.001, abs=2e-4)
     assert np.std(error) == pytest.approx(0.002, rel=0.1)
-    # the loop commands from what it measured and estimated, not from MuJoCo's state; the last two rows
-    # are the loop's last (the run ended, nothing commanded) and the state after the hold
-    rows = len(tr["t"]) - 1
+    # the loop commands from what it measured and estimated, not from MuJoCo's state; its last row commands
+    # nothing (the run ended), and the hold's rows follow (phase "hold")
+    rows = int(np.count_nonzero(tr["phase"] == "loop"))
     np.testing.assert_array_equal(np.array([s[0] for s in spy.seen[:rows - 1]]), tr["q_measured"][:rows - 1])
     np.testing.assert_array_equal(np.array([s[1] for s in spy.seen[:rows - 1]]), tr["qdot_estimated"][:rows - 1])
     # the velocity is the documented filter of the measured angles' differences ...

@@ -17,6 +17,13 @@ def test_the_braking_and_the_hold_are_recorded_one_row_a_control_period():
     held = tr["t"] > 0.6 + 1e-9
     assert held.sum() >= round(ctl.loop.hold_time / h) and set(tr["status"][held]) == {""}
     assert np.abs(np.diff(tr["q"][held], axis=0)).max() > 0  # the body moves while it brakes and settles
+    assert (tr["phase"] == np.where(held, "hold", "loop")).all()
+    from tenseg_sim.outputs import render  # the video's overlay gives the outcome through the hold
+
+    goal, first = np.asarray(sc.goal), int(np.argmax(held))
+    assert render.status_lines(tr, result.metrics, goal, first - 2)[1] == "running"
+    assert all(render.status_lines(tr, result.metrics, goal, i)[1].startswith("stopped: timeout")
+               for i in (first - 1, first, len(held) - 1))
 
 
 def test_a_distance_at_the_tolerance_is_within_it_whatever_its_last_bit():

@@ -111,7 +111,8 @@ def test_trajectory_is_measured_in_mujoco(shipped_run):
     n = r.scenario.robot.segments
     assert tr["q"].shape[1] == n and tr["u"].shape[1] == 2 * n
     assert np.all(np.diff(tr["t"]) > 0)
-    assert r.metrics["steps"] == len(tr["t"]) - 2  # first record precedes a step; the last follows the hold
+    loop = tr["phase"] == "loop"  # a row precedes each step, and one ends the loop; the hold follows
+    assert r.metrics["steps"] == loop.sum() - 1 and loop[:loop.sum()].all() and set(tr["phase"]) == {"loop", "hold"}
     assert r.metrics["max_tracking_error"] > 0  # the robot lags its commands, and that is measured
 
 

@@ -229,7 +229,7 @@ def status_lines(tr: dict, metrics: dict, goal: np.ndarray, i: int, label: str |
     """Overlay text of record ``i`` of a run: time, distance to the goal, status.
 
     The status is ``running`` (``in contact`` while MuJoCo measures a negative clearance) until
-    the loop ends, then the outcome (success, or why it stopped).
+    the loop ends, then, through the hold, the outcome (success, or why it stopped).
 
     Args:
         tr: The run's trajectory arrays (:meth:`~tenseg_sim.sim.recorder.Trajectory.arrays`).
@@ -239,7 +239,7 @@ def status_lines(tr: dict, metrics: dict, goal: np.ndarray, i: int, label: str |
         label: Name shown first (side-by-side videos), or ``None``.
     """
     dist = float(np.linalg.norm(tr["ee"][i] - goal))
-    if i >= len(tr["t"]) - 2:
+    if i >= int(np.count_nonzero(tr["phase"] == "loop")) - 1:  # from the loop's last row on: the hold
         status = _outcome(metrics)
     else:
         status = "in contact" if tr["clearance"][i] <= 0 else "running"

@@ -45,6 +45,8 @@ class Trajectory:
         tracking_error: Largest distance of a body point from the reference body [m].
         status: Solver status of the reference step taken at that time ("" if none).
         ee_error: End-effector residual of that step [m].
+        phase: ``loop`` while the closed loop runs (a row before each step, and the row where it
+            ends), ``hold`` after it: braking, holding the reference for ``hold_time``, the final state.
     """
 
     t: list[float] = field(default_factory=list)
@@ -61,6 +63,7 @@ class Trajectory:
     tracking_error: list[float] = field(default_factory=list)
     status: list[str] = field(default_factory=list)
     ee_error: list[float] = field(default_factory=list)
+    phase: list[str] = field(default_factory=list)
 
     def arrays(self) -> dict[str, NDArray]:
         """The records as numpy arrays."""
@@ -179,7 +182,7 @@ class Recorder:
         self.time_to_goal: float | None = None
 
     def record(self, plant: Plant, q_ref: NDArray, q: NDArray, v: NDArray, seen: tuple[NDArray, NDArray],
-               ee: NDArray, error: float, status: str = "", ee_error: float = 0.0) -> None:
+               ee: NDArray, error: float, status: str = "", ee_error: float = 0.0, phase: str = "loop") -> None:
         """Append one row of the records.
 
         Args:
@@ -192,6 +195,7 @@ class Recorder:
             error: The tracking error [m].
             status: The step's solver status ("" if none).
             ee_error: The step's end-effector residual [m].
+            phase: ``loop`` or ``hold`` (:class:`Trajectory`).
         """
         tr, r = self.traj, self.sc.robot
         if tr.q:
@@ -211,6 +215,7 @@ class Recorder:
         tr.tracking_error.append(error)
         tr.status.append(status)
         tr.ee_error.append(ee_error)
+        tr.phase.append(phase)
 
     def observed(self, t: float, true_error: float, true_dist: float, loop: LoopSettings) -> None:
         """Note the true tracking error [m] and distance to the goal [m] at ``t`` [s] (``loop.within_goal``)."""

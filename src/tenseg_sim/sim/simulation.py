@@ -289,11 +289,11 @@ class _Loop:
     def note(self, q: NDArray, v: NDArray, seen: tuple[NDArray, NDArray]) -> None:
         """Record MuJoCo's ``(q, v)`` and what the controller ``seen`` in the braking and the hold, once a time.
 
-        No reference step is counted there (status ""); the loop's last row already holds the time the hold began.
+        Phase ``hold``, no reference step counted (status ""); the loop's last row holds the time the hold began.
         """
         if not self.rec.traj.t or self.plant.time > self.rec.traj.t[-1]:
             self.rec.record(self.plant, self.reference.q, q, v, seen, kinematics.forward(q, self.sc.robot.b)[1],
-                            self.deviation(q)[0])
+                            self.deviation(q)[0], phase="hold")
 
     def finish(self) -> None:
         """Record the final state, after the hold."""
