@@ -53,7 +53,8 @@ def test_pinv_is_not_said_to_be_held_back_by_rows_it_does_not_enforce(shipped_ru
     """Bug: pinv's diagnosis said "held back by obstacles[1]", though pinv enforces no obstacle rows."""
     m = shipped_run("narrow-gap", "pinv").metrics
     assert not m["success"] and "held back" not in m["reason"] and "the pinv solver enforces no rows" in m["reason"]
-    assert m["diagnosis"]["active_rows"] == {} and m["diagnosis"]["chronology"][-1].startswith("stopped: no progress")
+    diagnosis = m["diagnosis"]
+    assert diagnosis["active_rows"] == {} and diagnosis["chronology"][-1]["event"].startswith("stopped: no progress")
 
 
 def test_a_failed_global_run_gives_one_line_and_the_attempts_in_order_in_the_diagnosis():
@@ -75,5 +76,8 @@ def test_a_failed_global_run_gives_one_line_and_the_attempts_in_order_in_the_dia
     assert reason == ("the joint-space planner failed: 1 joint-space plan(s), the attempts in order in "
                       "diagnosis.chronology")
     rollout, plan, stopped = doc["chronology"]
-    assert rollout.startswith("rollout of the local method (1.20 s): stalled after 1198 steps")
-    assert plan.index("tip-following left") < plan.index("OMPL rrtconnect") and stopped.startswith("stopped: the joint")
+    assert rollout == {"event": "rollout of the local method: stalled after 1198 steps, 0.2937 m from the goal",
+                       "time_s": 1.2}
+    assert plan["time_s"] == 27.5 and plan["event"].startswith("joint-space plan 1 failed: tip-following: ")
+    assert plan["event"].index("tip-following left") < plan["event"].index("OMPL rrtconnect")
+    assert stopped == {"event": "stopped: the joint-space planner failed"}  # the error once, in the plan's event

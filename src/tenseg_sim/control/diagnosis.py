@@ -57,9 +57,11 @@ def diagnose(reason: str, reference: Reference, report: StepReport | None, statu
     steps = sum(statuses.values())
     relaxed = (statuses.get("relaxed", 0) + statuses.get("held", 0)) / steps if steps else 0.0
     plans = strategy.get("plans", [])
+    failure = plans[-1].get("error") if plans else None
+    head = reason.replace(f": {failure}", "") if failure else reason
     doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed,
            "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans)),
-           "chronology": chronology(strategy, reason)}
+           "chronology": chronology(strategy, head)}
     parts = []
     blockers = [row for name, rows in active.items() if guarding.get(name) == "obstacles" for row in rows]
     links = [row for name, rows in active.items() if guarding.get(name) == "links" for row in rows]
@@ -75,21 +77,21 @@ def diagnose(reason: str, reference: Reference, report: StepReport | None, statu
         parts.append(f"{relaxed:.0%} of the steps could not follow the path (relaxed)")
     if plans:
         parts.append(f"{len(plans)} joint-space plan(s), the attempts in order in diagnosis.chronology")
-    failure = plans[-1].get("error") if plans else None
-    head = reason.replace(f": {failure}", "") if failure else reason
     return doc, f"{head}: {'; '.join(parts)}" if parts else head
 
 
-def chronology(strategy: dict, reason: str) -> list[str]:
-    """What the strategy tried, in order, and how the loop stopped (``reason``), one line each."""
+def chronology(strategy: dict, reason: str) -> list[dict]:
+    """What the strategy tried, in order, and how the loop stopped (``reason``): ``{"event", "time_s"}`` each.
+
+    ``time_s`` is the wall time of the attempt [s] (none on the stop), kept out of the text so that
+    identical runs give identical events.
+    """
     events = []
     if "rollout" in strategy:
         rollout = strategy["rollout"]
-        events.append(f"rollout of the local method ({rollout['time_s']:.2f} s): {rollout['outcome']}")
+        events.append({"event": f"rollout of the local method: {rollout['outcome']}", "time_s": rollout["time_s"]})
     for k, plan in enumerate(strategy.get("plans", []), 1):
-        if "error" in plan:
-            events.append(f"joint-space plan {k} failed ({plan['time_s']:.2f} s): {plan['error']}")
-        else:
-            events.append(f"joint-space plan {k} ({plan['time_s']:.2f} s): {plan.get('planner', 'a')} path of "
-                          f"{plan['waypoints']} waypoints, {plan['length']:.3f} rad")
-    return [*events, f"stopped: {reason}"]
+        what = (f"failed: {plan['error']}" if "error" in plan else
+                f"{plan.get('planner', 'a')} path of {plan['waypoints']} waypoints, {plan['length']:.3f} rad")
+        events.append({"event": f"joint-space plan {k} {what}", "time_s": plan["time_s"]})
+    return [*events, {"event": f"stopped: {reason}"}]
