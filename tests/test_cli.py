@@ -87,8 +87,9 @@ def test_run_command_writes_every_output(free_run):
     with open(out / "trajectory.csv") as f:
         rows = list(csv.reader(f))
     assert rows[0][:3] == ["t [s]", "q_1 [rad]", "q_2 [rad]"] and "qdot_10 [rad/s]" in rows[0]
-    assert "u_10_right [m]" in rows[0] and rows[0][-1] == "status"
-    assert len(rows) - 1 == m["steps"] + 2
+    assert "u_10_right [m]" in rows[0] and rows[0][-2:] == ["status", "phase"]
+    hold = round(m["controller_preset"]["loop"]["hold_time"] * m["controller_preset"]["loop"]["rate"])
+    assert len(rows) - 1 == m["steps"] + 1 + hold  # a row a step, the goal's, one a control period of the hold
     assert mujoco.MjModel.from_xml_path(str(out / "scene.xml")).njnt == 10
     assert iio.imread(out / "run.mp4").shape[1:] == (120, 160, 3)
     assert (out / "plot.png").exists()
@@ -119,7 +120,7 @@ def test_readme_metrics_table_lists_every_metrics_key(free_run):
     assert keys - documented == set()
 
 
-def test_no_video_into_an_earlier_run_leaves_no_stale_output_and_keeps_user_files(tmp_path):
+def test_no_video_into_an_earlier_run_leaves_no_stale_output_and_keeps_user_files(tmp_path, capsys):
     out = tmp_path / "run"
     out.mkdir()
     for name in ("metrics.json", "run.mp4", "plot.png", "scenario.toml"):
@@ -130,6 +131,17 @@ def test_no_video_into_an_earlier_run_leaves_no_stale_output_and_keeps_user_file
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "notes.txt", "plot.png", "scenario.toml",
                                                      "scene.xml", "trajectory.csv"]
     assert Scenario.load(out / "scenario.toml").robot.segments == 12
+    assert "for the whole command (start-up, outputs); wrote" in capsys.readouterr().out  # no video: not "video"
+
+
+def test_the_summary_counts_the_video_in_the_whole_command_only_where_there_is_one(free_run):
+    import json
+
+    from tenseg_sim.cli.commands import _summary
+
+    _, out = free_run
+    m = json.loads((out / "metrics.json").read_text())
+    assert "(start-up, outputs, video)" in _summary("free", m, out)
 
 
 @pytest.mark.parametrize("argv", [["run", "free", "--no-video"], ["plan", "free"], ["sweep", "--segments", "3"],
@@ -175,8 +187,10 @@ def test_zero_and_negative_values_on_the_command_line_are_validation_errors(tmp_
     ("robot.stifness=3", "robot.stifness: unknown key in robot; allowed: a, b, damping, damping_ratio, preload"),
     ("step.margin=0.02", "step.margin: unknown field; allowed: robot.*"),
     ("limits.obstacle_distance.margn=0.02", "limits.obstacle_distance.margn: unknown key"),
+    ("limits.obstacle_distance.margin=0.02", "the preset 'global' switches limits.obstacle_distance off"),
     ("goal.position=[5.0, 5.0]", "goal.position: [5.0, 5.0] is beyond the reach"),
     ("loop.rate", "--set: expected KEY=VALUE, got 'loop.rate'"),
+    ("solver=gurobi", "--set: solver: unknown 'gurobi'; allowed: daqp, osqp, paper, pinv"),  # not the preset file
 ])
 def test_bad_set_overrides_are_one_line_errors(tmp_path, capsys, key, message):
     assert cli.main(["run", "free", "--out", str(tmp_path / "o"), "--no-video", "--set", key]) == 2
@@ -245,3 +259,13 @@ def test_view_without_display_says_so(monkeypatch, capsys):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert cli.main(["view", "default"]) == 2
     assert "needs a display" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["run"], ["scenario", "check"]])
+def test_a_folder_given_as_the_scenario_is_named_as_the_input(tmp_path, capsys, command):
+    """Bug: it said "cannot write the output: scen: Is a directory"."""
+    (tmp_path / "scen").mkdir()
+    out = ["--out", str(tmp_path / "o"), "--no-video"] if command == ["run"] else []
+    assert cli.main([*command, str(tmp_path / "scen"), *out]) == 2
+    err = capsys.readouterr().err
+    assert "file: " in err and "scen' is a folder; give a scenario file" in err and "output" not in err
