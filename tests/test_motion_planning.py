@@ -112,10 +112,12 @@ def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tri
     # n = 3, seed 2: no collision-free motion reaches the goal (tenseg_sim.motion.feasibility proves it
     # with no margin at all), so every search must fail
     sc = random_scenario(3, 12, 2)
-    settings = MotionPlannerSettings(time=0.05, attempts=3, growth=2.0)
-    with pytest.raises(PlanningError, match=r"no joint-space path in 0\.35 s \(3 searches of 0\.05, 0\.1, 0\.2 s;"
+    settings = MotionPlannerSettings(planners=("rrtconnect",), motions=50, attempts=3, growth=2.0)
+    stats = {}
+    with pytest.raises(PlanningError, match=r"no joint-space path in 350 motions checked \(3 searches of 50, 100, 200;"
                                             r".*; no further goal configuration found"):  # one goal pose exists
-        motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
+        motion_planning.plan_motion(sc, np.asarray(sc.start), settings, stats=stats)
+    assert stats["searches"] == 3 and stats["wall_capped"] == ""  # the budget ended them, not the cap
 
 
 def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_configurations(monkeypatch):
@@ -125,18 +127,19 @@ def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_con
     settings = replace(Controller.load("global").motion, planners=("rrtconnect",), goals=2)
     calls, real = [], motion_planning._search
 
-    def first_fails(space, q_from, goals, budgets, *rest):
+    def first_fails(run, q_from, goals, budgets, *rest):
         calls.append(([g.copy() for g in goals], list(budgets)))
         if len(calls) == 1:
             raise PlanningError("OMPL rrtconnect found no joint-space path (stand-in)")
-        return real(space, q_from, goals, budgets, *rest)
+        return real(run, q_from, goals, budgets, *rest)
 
     monkeypatch.setattr(motion_planning, "_search", first_fails)
     path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
     (first, budgets), (widened, last) = calls
-    assert len(first) == 2 and budgets == [2.0, 6.0, 18.0]
+    m = settings.motions
+    assert len(first) == 2 and budgets == [m, 3 * m, 9 * m]
     assert len(widened) == 4 and all(np.array_equal(a, b) for a, b in zip(first, widened[:2], strict=True))
-    assert last == [54.0] and path.stats["goal_configurations"] == 4
+    assert last == [27 * m] and path.stats["goal_configurations"] == 4
     _, ee = kinematics.forward(path.waypoints[-1], sc.robot.b)
     assert np.linalg.norm(ee - sc.goal) < 1e-4
 
@@ -155,6 +158,12 @@ def test_search_settings_are_validated():
         MotionPlannerSettings(attempts=0)
     with pytest.raises(ScenarioError, match="motion.growth"):
         MotionPlannerSettings(growth=0.5)
+    with pytest.raises(ScenarioError, match=r"motion.motions: must be an integer, got float 2.0"):
+        MotionPlannerSettings(motions=2.0)  # a budget of work, not of seconds
+    with pytest.raises(ScenarioError, match=r"motion.seed: must be >= 0"):
+        MotionPlannerSettings(seed=-1)
+    with pytest.raises(ScenarioError, match=r"motion.wall_cap: must be > 0"):
+        MotionPlannerSettings(wall_cap=0.0)
 
 
 def test_a_pose_held_at_the_working_limit_plans_and_one_beyond_it_is_refused():

@@ -14,6 +14,7 @@ from tenseg_sim.sim import simulation
 from tenseg_sim.studies import benchmark
 
 MARGIN = 0.015
+STEPS = MotionPlannerSettings().tip_steps
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def narrow(narrow_case):
 def test_tip_following_threads_a_corridor_the_disk_cover_closes(narrow):
     with pytest.raises(PlanningError):  # no end-effector path among the paper's inflated circles
         planning.plan(narrow)
-    waypoints = tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN)
+    waypoints = tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN, STEPS)
     r = narrow.robot
     assert np.allclose(waypoints[0], narrow.start)
     assert np.abs(waypoints).max() <= r.working_limit
@@ -46,7 +47,7 @@ def test_a_step_that_leaves_the_margin_ends_tip_following(narrow, monkeypatch):
     flipped = -np.asarray(narrow.start, dtype=float)  # the body swung to the other side: through the walls
     monkeypatch.setattr(tip_following, "_solve", lambda *args: flipped)
     with pytest.raises(PlanningError, match=r"tip-following left the margin 15\.0 mm 0\.000 m along"):
-        tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN)
+        tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN, STEPS)
 
 
 def test_the_tip_path_keeps_the_tip_clear_and_runs_along_the_middle(narrow, narrow_case):
@@ -77,16 +78,18 @@ def test_the_global_preset_reaches_the_goal_through_the_narrow_corridor_without_
     assert m["success"] and m["contacts"] == 0 and m["self_contacts"] == 0 and m["snap_throughs"] == 0
 
 
-def test_tip_following_stops_when_its_budget_is_spent(narrow):
-    with pytest.raises(PlanningError, match=r"tip-following spent its 0 s 0\.000 m along the"):
-        tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN, budget=0.0)
+def test_tip_following_stops_when_its_budget_of_advances_is_spent(narrow):
+    stats = {}
+    with pytest.raises(PlanningError, match=r"tip-following spent its budget of 3 advances 0\.0\d\d m along the"):
+        tip_following.follow_tip(narrow, np.asarray(narrow.start, dtype=float), MARGIN, 3, stats=stats)
+    assert stats["tip_advances"] == 3
 
 
 def test_tip_following_settings_are_validated():
     with pytest.raises(ScenarioError, match="motion.planners: must be a non-empty list"):
         MotionPlannerSettings(planners=())
-    with pytest.raises(ScenarioError, match="motion.tip_time"):
-        MotionPlannerSettings(tip_time=-1.0)
+    with pytest.raises(ScenarioError, match="motion.tip_steps"):
+        MotionPlannerSettings(tip_steps=0)
 
 
 def test_joint_space_planners_are_one_registry_named_by_the_preset():

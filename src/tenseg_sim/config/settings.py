@@ -227,6 +227,9 @@ class StrategySettings:
 class MotionPlannerSettings:
     """The joint-space planner of the global strategy (the ``[motion]`` table of a preset).
 
+    Every budget counts work, so that a plan's outcome is a function of the scenario, the preset and
+    ``seed`` (:mod:`tenseg_sim.motion.budget`); wall time enters only as ``wall_cap``.
+
     Attributes:
         planners: The joint-space planners tried in turn, by registered name
             (:data:`tenseg_sim.motion.motion_planning.PLANNERS`: ``tip-following`` and the OMPL planners
@@ -234,36 +237,47 @@ class MotionPlannerSettings:
             :func:`tenseg_sim.sim.resolve.resolve`, which knows the registry. By default tip-following
             (no sampling: the distal body slides along the tip's own path), and OMPL's RRT-Connect
             where it fails.
-        time: Time budget of the first search [s].
+        motions: Work budget of the first OMPL search: motions checked [-].
         attempts: Searches towards the first ``goals`` goal configurations, each from fresh
-            trees with ``growth`` times the previous one's budget (sampling planners' times have
+            trees with ``growth`` times the previous one's budget (sampling planners' work has
             heavy tails: a restart from fresh trees can succeed where the first search got
-            stuck); when all fail, one more restart, ``growth`` times longer again, also heads
+            stuck); when all fail, one more restart, ``growth`` times larger again, also heads
             for ``goals`` further configurations (:mod:`tenseg_sim.motion.motion_planning`).
         growth: Budget factor from one search to the next.
-        simplify: Time budget of the shortcutting [s].
+        simplify: Work budget of OMPL's shortcutting: motions checked [-].
         margin: Clearance the plan keeps from obstacles and between non-adjacent links at its
             checked states [m] (at least half of it in between).
         goals: Goal configurations the first searches head for, and how many more the last one adds.
-        tip_time: Wall-time budget of tip-following [s].
+        tip_steps: Work budget of tip-following: advances of the tip (one least-squares solve each,
+            halved advances included) [-].
+        wall_cap: Outer wall-time cap of one plan, all its planners together [s]: a guard against a
+            stuck machine, far above what the budgets take; when it ends a search the error says so.
+        seed: Seed of the plan's random draws (OMPL's sampler and shortcutting, the goal
+            configurations' random starts), combined with the scenario, the preset and the plan's
+            index (:func:`tenseg_sim.motion.budget.plan_seed`); an integer >= 0.
     """
 
     planners: tuple[str, ...] = ("tip-following", "rrtconnect")
-    time: float = 2.0
+    motions: int = 2000
     attempts: int = 3
     growth: float = 3.0
-    simplify: float = 0.3
+    simplify: int = 400
     margin: float = 0.015
     goals: int = 4
-    tip_time: float = 10.0
+    tip_steps: int = 600
+    wall_cap: float = 600.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         planners = self.planners
         if not isinstance(planners, tuple) or not planners or not all(isinstance(p, str) for p in planners):
             raise ScenarioError("motion.planners", f"must be a non-empty list of planner names, got {planners!r}")
-        for key in ("time", "simplify", "margin", "tip_time"):
+        for key in ("margin", "wall_cap"):
             check_number(getattr(self, key), f"motion.{key}", minimum=0.0)
-        check_number(self.goals, "motion.goals", integer=True, minimum=0)
+        for key in ("motions", "goals", "tip_steps"):
+            check_number(getattr(self, key), f"motion.{key}", integer=True, minimum=0)
+        for key in ("simplify", "seed"):
+            check_number(getattr(self, key), f"motion.{key}", integer=True, minimum=0, strict=False)
         check_number(self.attempts, "motion.attempts", integer=True, minimum=1, strict=False)
         check_number(self.growth, "motion.growth", minimum=1.0, strict=False)
 

@@ -12,6 +12,12 @@ throughout. OMPL searches restart with growing budgets and, last, towards furthe
 configurations; for short chains :func:`tenseg_sim.motion.feasibility.certify` may prove the task
 infeasible. A plan is never executed open-loop: the closed loop tracks it with the safety rows on.
 
+Budgets count work (motions checked, tip advances) and the wall-time cap only guards
+(:mod:`tenseg_sim.motion.budget`). OMPL draws every seed of its samplers and shortcutting from one
+process-wide generator; :func:`_search` restarts that generator from the plan's seed just before it
+makes the planner, so a plan repeats in any process, after any other run (single-threaded
+planners: PRM checks for a solution in a second thread, so its plans may vary).
+
 More: the documentation's *The global layer* page (``docs/global-layer.md``).
 """
 
@@ -32,10 +38,10 @@ from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.motion import feasibility, tip_following
+from tenseg_sim.motion.budget import WallCap
 from tenseg_sim.robot import body, inverse_kinematics, kinematics
 
 ou.setLogLevel(ou.LOG_WARN)
-ou.RNG.setSeed(1)  # OMPL seeds every sampler of this process from it, once: plans repeat run after run
 
 #: Rounding by which a pose held at the working limit may exceed it [rad].
 LIMIT_TOLERANCE = 1e-9
@@ -53,7 +59,8 @@ class JointPath:
         waypoints: Configurations, shape (k, n) [rad]; straight motions in between.
         length: Largest travel of a body point along it, ``sum_s |dq_s| R_s`` summed [m].
         time_s: Wall time of the search and the shortcutting [s].
-        stats: What the planner did (states and motions checked, goal configurations, ...).
+        stats: What the planner did (seed, states and motions checked, tip advances, goal
+            configurations, what the wall-time cap ended, ...).
     """
 
     waypoints: NDArray
@@ -121,7 +128,8 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
                                                   settings.margin, first, seed)
 
 
-def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0) -> JointPath:
+def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0,
+                stats: dict | None = None) -> JointPath:
     """A valid joint-space path from ``q_from`` to the goal (see the module docstring).
 
     The path ends on the goal (within 0.1 mm) when OMPL planned it, within
@@ -131,15 +139,18 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
         scenario: Robot, obstacles, goal.
         q_from: The configuration to plan from [rad] (its margin may be violated: it is the
             current pose; the first motion must still leave it validly).
-        settings: Planner, budgets, margin, goal configurations.
-        seed: Seed of OMPL's sampler and of the goal search.
+        settings: Planner, budgets, margin, goal configurations, wall-time cap.
+        seed: Seed of OMPL's sampler and shortcutting and of the goal search
+            (:func:`tenseg_sim.motion.budget.plan_seed`).
+        stats: Filled in place with what the planners did, also when they fail (``JointPath.stats``).
 
     Raises:
         PlanningError: Tip-following failed and OMPL found no goal configuration, or no path
-            within the time budget; the message says what was tried and for how long, and
-            whether the task is proven infeasible (:mod:`tenseg_sim.motion.feasibility`).
+            within its work budget or the wall-time cap; the message says what was tried, what
+            ended it, and whether the task is proven infeasible (:mod:`tenseg_sim.motion.feasibility`).
     """
     t0 = time.perf_counter()
+    cap = WallCap(settings.wall_cap)
     r = scenario.robot
     planners = [planner_named(name) for name in settings.planners]
     space = _Space(scenario, settings.margin)
@@ -151,14 +162,17 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     # the current pose may lie inside the plan's margin: plan with the margin it has, at most the setting's
     obstacle, itself = body.configuration_clearance(q_from, r.a, r.b, scenario.centers, scenario.radii, np.inf)
     space.margin = max(1e-4, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
-    stats: dict = {"margin": space.margin}
+    stats = {} if stats is None else stats
+    stats.update(margin=space.margin, seed=seed, wall_capped="")
     failures: list[tuple[str, str]] = []
     for planner in planners:
         try:
-            return _path(planner.plan(scenario, q_from, space, settings, seed, stats), r, stats, t0)
+            return _path(planner.plan(scenario, q_from, space, settings, seed, stats, cap), r, stats, t0)
         except PlanningError as exc:
             failures.append((planner.name, str(exc)))
             stats[planner.name.replace("-", "_")] = str(exc)
+        finally:
+            stats["wall_capped"] = cap.ended
     earlier = "".join(f"; {name} first: {why}" for name, why in failures[:-1])
     raise PlanningError(f"{failures[-1][1]}{earlier}")
 
@@ -170,7 +184,7 @@ class JointPlanner(abc.ABC):
 
     @abc.abstractmethod
     def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
-             stats: dict) -> list[NDArray]:
+             stats: dict, cap: WallCap) -> list[NDArray]:
         """Waypoints from ``q_from`` [rad] whose straight motions pass ``space``'s motion check.
 
         Args:
@@ -180,9 +194,10 @@ class JointPlanner(abc.ABC):
             settings: Budgets and goal configurations.
             seed: Seed of any random draw.
             stats: What the planner did, updated in place (``stats["planner"]`` names the one that planned).
+            cap: The plan's wall-time cap.
 
         Raises:
-            PlanningError: No path; the message says what was tried and for how long.
+            PlanningError: No path; the message says what was tried and what ended it.
         """
 
 
@@ -192,9 +207,9 @@ class TipFollowing(JointPlanner):
     name = "tip-following"
 
     def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
-             stats: dict) -> list[NDArray]:
-        """The tip-following waypoints, within ``settings.tip_time`` [s]."""
-        waypoints = tip_following.follow_tip(scenario, q_from, space.margin, settings.tip_time)
+             stats: dict, cap: WallCap) -> list[NDArray]:
+        """The tip-following waypoints, within ``settings.tip_steps`` advances."""
+        waypoints = tip_following.follow_tip(scenario, q_from, space.margin, settings.tip_steps, cap, stats)
         stats["planner"] = self.name
         return waypoints
 
@@ -206,7 +221,7 @@ class Ompl(JointPlanner):
         self.name = name
 
     def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
-             stats: dict) -> list[NDArray]:
+             stats: dict, cap: WallCap) -> list[NDArray]:
         """OMPL's path to one of the goal configurations, shortcut; an infeasibility proof where it fails."""
         t0 = time.perf_counter()
         search = goal_configurations(scenario, settings, seed, near=q_from)
@@ -218,12 +233,13 @@ class Ompl(JointPlanner):
                                 f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
                                 f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                                 f"(searched {stats['goal_search_s']:.2f} s)")
-        budgets = [settings.time * settings.growth**k for k in range(settings.attempts)]
+        budgets = [round(settings.motions * settings.growth**k) for k in range(settings.attempts)]
+        run = _Run(space, self.name, settings.simplify, stats, cap)
         try:
-            path = _search(space, q_from, goals, budgets, self.name, settings.simplify, stats)
+            path = _search(run, q_from, goals, budgets, seed)
         except PlanningError as exc:
-            path, failure = _widened(space, q_from, search, budgets[-1] * settings.growth, settings, stats, str(exc),
-                                     self.name)
+            path, failure = _widened(run, q_from, search, round(budgets[-1] * settings.growth), settings, str(exc),
+                                     seed + 1)
             if path is None:
                 proof = feasibility.certify(scenario, q_from, space.margin, tip_following.ARRIVAL)
                 if proof is not None and proof.infeasible:
@@ -248,10 +264,34 @@ def planner_named(name: str) -> JointPlanner:
     return PLANNERS[name]
 
 
-def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: float,
-             settings: MotionPlannerSettings, stats: dict, failure: str,
-             planner: str) -> tuple[list[NDArray] | None, str]:
-    """One more restart, ``budget`` long [s], towards ``settings.goals`` further goal configurations too.
+@dataclass
+class _Run:
+    """What the OMPL searches of one plan share.
+
+    The checks, the planner (:data:`OMPL_PLANNERS`), the shortcutting's budget (motions checked), the
+    plan's record and its wall-time cap.
+    """
+
+    space: _Space
+    planner: str
+    simplify: int
+    stats: dict
+    cap: WallCap
+
+    def until(self, motions: int) -> tuple[ob.PlannerTerminationCondition, list[bool]]:
+        """OMPL's termination: ``motions`` more motions checked (the budget) or the cap; whether the cap ended it."""
+        limit, capped = self.space.motions + motions, [False]
+
+        def done() -> bool:
+            capped[0] = self.space.motions < limit and self.cap.passed()
+            return self.space.motions >= limit or capped[0]
+
+        return ob.PlannerTerminationCondition(done), capped
+
+
+def _widened(run: _Run, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: int,
+             settings: MotionPlannerSettings, failure: str, seed: int) -> tuple[list[NDArray] | None, str]:
+    """One more restart, ``budget`` motions checked, towards ``settings.goals`` further goal configurations too.
 
     The first configurations found start from the current pose and the start pose, so they tend
     to lie in one homotopy class of the body among the obstacles, which may be one the body cannot
@@ -262,12 +302,12 @@ def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearCon
     """
     t = time.perf_counter()
     more = search.take(settings.goals)
-    stats["goal_search_s"] += time.perf_counter() - t
+    run.stats["goal_search_s"] += time.perf_counter() - t
     if not more:
         return None, f"{failure}; no further goal configuration found"
-    stats["goal_configurations"] += len(more)
+    run.stats["goal_configurations"] += len(more)
     try:
-        return _search(space, q_from, search.found, [budget], planner, settings.simplify, stats), ""
+        return _search(run, q_from, search.found, [budget], seed), ""
     except PlanningError as exc:
         return None, f"{failure}; then with {len(more)} more: {exc}"
 
@@ -279,9 +319,16 @@ def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> Joi
     return JointPath(array, length, time.perf_counter() - t0, stats)
 
 
-def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[float], planner: str,
-            simplify: float, stats: dict) -> list[NDArray]:
-    """OMPL's searches, each from fresh trees with its budget [s], then shortcutting; the waypoints."""
+def _seed_ompl(seed: int) -> None:
+    """Restart OMPL's seed generator from ``seed`` (module docstring); OMPL's error that it restarts is muted."""
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed % (2**31 - 1) + 1)  # 0 would be ignored
+    ou.setLogLevel(level)
+
+
+def _setup(space: _Space, q_from: NDArray, goals: list[NDArray], planner: str) -> tuple[og.SimpleSetup, _Validator]:
+    """OMPL's problem: the joint box, the checks, the start and the goal configurations, and the planner."""
     n = space.n
     states = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
@@ -305,30 +352,48 @@ def _search(space: _Space, q_from: NDArray, goals: list[NDArray], budgets: list[
         goal.addState(g)
     setup.setGoal(goal)
     setup.setPlanner(OMPL_PLANNERS[planner](si))
+    return setup, validator
+
+
+def _search(run: _Run, q_from: NDArray, goals: list[NDArray], budgets: list[int], seed: int) -> list[NDArray]:
+    """OMPL's searches, each from fresh trees with its budget (motions checked), then shortcutting; the waypoints."""
+    space, stats = run.space, run.stats
+    _seed_ompl(seed)  # before the planner, its sampler and the shortcutting exist
+    setup, _validator = _setup(space, q_from, goals, run.planner)  # the validator is kept alive here
     t = time.perf_counter()
     for k, budget in enumerate(budgets):
         if k:
             setup.clear()  # fresh trees: the start and goals stay
-        setup.solve(budget)
-        if setup.haveExactSolutionPath():
+        until, capped = run.until(budget)
+        setup.solve(until)
+        if setup.haveExactSolutionPath() or capped[0]:
             break
     stats["search_s"] = stats.get("search_s", 0.0) + time.perf_counter() - t
     stats["searches"] = stats.get("searches", 0) + k + 1
     if not setup.haveExactSolutionPath():
-        nearest = ""
-        if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
-            approximate = setup.getSolutionPath()
-            last = _vector(approximate.getState(approximate.getStateCount() - 1), n)
-            gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
-            nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
-        tries = ", ".join(f"{b:g}" for b in budgets)
-        searches = f"{len(budgets)} searches" if len(budgets) > 1 else "1 search"
-        raise PlanningError(f"OMPL {planner} found no joint-space path in {sum(budgets):g} s "
-                            f"({searches} of {tries} s; {space.states} states and {space.motions} "
-                            f"motions checked, {len(goals)} goal configurations, margin {1e3 * space.margin:.1f} mm)"
-                            f"{nearest}")
+        raise PlanningError(_no_path(run, setup, budgets, k + 1, len(goals), capped[0]))
     t = time.perf_counter()
-    setup.simplifySolution(simplify)
+    until, capped = run.until(run.simplify)
+    setup.simplifySolution(until)
+    if capped[0]:
+        run.cap.end("shortcutting")
     stats["simplify_s"] = time.perf_counter() - t
     result = setup.getSolutionPath()
-    return [_vector(result.getState(k), n) for k in range(result.getStateCount())]
+    return [_vector(result.getState(k), space.n) for k in range(result.getStateCount())]
+
+
+def _no_path(run: _Run, setup: og.SimpleSetup, budgets: list[int], searched: int, goals: int, capped: bool) -> str:
+    """What a failed series of searches says: budgets, work done, what ended it, the nearest explored state."""
+    space = run.space
+    nearest = ""
+    if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
+        approximate = setup.getSolutionPath()
+        last = _vector(approximate.getState(approximate.getStateCount() - 1), space.n)
+        gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
+        nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
+    tries = ", ".join(f"{b:d}" for b in budgets)
+    searches = f"{len(budgets)} searches" if len(budgets) > 1 else "1 search"
+    ended = f", {run.cap.end(f'{run.planner} search')} in search {searched}" if capped else ""
+    return (f"OMPL {run.planner} found no joint-space path in {sum(budgets):d} motions checked ({searches} of "
+            f"{tries}{ended}; {space.states} states and {space.motions} motions checked in all, {goals} goal "
+            f"configurations, margin {1e3 * space.margin:.1f} mm){nearest}")

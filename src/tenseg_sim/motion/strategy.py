@@ -28,6 +28,7 @@ from tenseg_sim.control.governor import Governor
 from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import StallWatch
 from tenseg_sim.errors import PlanningError, ScenarioError, SolverError
+from tenseg_sim.motion.budget import plan_seed
 from tenseg_sim.path import planning
 from tenseg_sim.redundancy import make_solver
 
@@ -110,11 +111,12 @@ class Global(Strategy):
 
         ctl = self.controller
         plans = self.stats.setdefault("plans", [])
-        t = time.perf_counter()
+        t, tried = time.perf_counter(), {}
+        seed = plan_seed(self.scenario, ctl.name, ctl.motion.seed, len(plans))
         try:
-            path = plan_motion(self.scenario, reference.q, ctl.motion, seed=len(plans))
+            path = plan_motion(self.scenario, reference.q, ctl.motion, seed, tried)
         except PlanningError as exc:
-            plans.append({"error": str(exc), "time_s": time.perf_counter() - t})
+            plans.append({"error": str(exc), "time_s": time.perf_counter() - t, **tried})
             self.reason = f"the joint-space planner failed: {exc}"
             return None
         plans.append({"time_s": path.time_s, "waypoints": len(path.waypoints), "length": path.length, **path.stats})

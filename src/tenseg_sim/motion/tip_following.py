@@ -8,7 +8,8 @@ further as far as a path exists, so that it runs along a passage's middle); (2) 
 centres behind it on the path already passed, with clearance rows that outweigh the path;
 (3) checks every motion with :func:`tenseg_sim.robot.body.motion_clear`, halving the advance up to
 ``HALVINGS`` times before giving up with a :class:`~tenseg_sim.errors.PlanningError` (likewise when
-the wall-time budget is spent); (4) thins the configurations while the motions stay valid.
+its budget of advances is spent, or the plan's wall-time cap passes); (4) thins the configurations
+while the motions stay valid.
 Registered in :data:`tenseg_sim.motion.motion_planning.PLANNERS` as ``"tip-following"``.
 
 More: the documentation's *The global layer* page (``docs/global-layer.md``).
@@ -16,14 +17,13 @@ More: the documentation's *The global layer* page (``docs/global-layer.md``).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.errors import PlanningError
+from tenseg_sim.motion.budget import WallCap
 from tenseg_sim.path import planning, visibility
 from tenseg_sim.path.grid import Circles, workspace_radius
 from tenseg_sim.robot import body, kinematics
@@ -174,32 +174,40 @@ def _solve(q: NDArray, index: NDArray, goal: NDArray, weight: NDArray, scenario:
                          ftol=1e-8, gtol=1e-8, max_nfev=40).x
 
 
-def follow_tip(scenario: Scenario, q_from: NDArray, margin: float, budget: float = np.inf) -> list[NDArray]:
+def follow_tip(scenario: Scenario, q_from: NDArray, margin: float, steps: int, cap: WallCap | None = None,
+               stats: dict | None = None) -> list[NDArray]:
     """Configurations from ``q_from`` sliding the distal body along the tip's path to the goal.
 
     Args:
         scenario: Robot, obstacles, goal.
         q_from: The configuration to start from [rad], within the working limit.
         margin: Clearance every motion keeps at its checked states, half of it in between [m].
-        budget: Wall time after which the attempt ends [s].
+        steps: The work budget: advances of the tip (least-squares solves, halved ones included).
+        cap: The plan's wall-time cap, or ``None`` for none.
+        stats: Updated in place with ``tip_advances``, the advances made.
 
     Returns:
         The thinned waypoints, the first ``q_from`` and the last with the end effector on the goal.
 
     Raises:
-        PlanningError: No tip path, a motion along it that is not clear, or the budget spent
-            (with the arc length reached).
+        PlanningError: No tip path, a motion along it that is not clear, the budget spent or the
+            cap passed (with the arc length reached).
     """
-    t0 = time.perf_counter()
+    stats = {} if stats is None else stats
     r = scenario.robot
     n, a, b = r.segments, r.a, r.b
     path = tip_path(scenario, kinematics.forward(q_from, b)[1], margin)
     s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))))
     tight = _tightness(path, scenario)
     states, sigma, step = [np.asarray(q_from, dtype=float)], 0.0, STEP
+    stats["tip_advances"] = 0
     while sigma < s[-1]:
-        if time.perf_counter() - t0 > budget:
-            raise PlanningError(f"tip-following spent its {budget:g} s {sigma:.3f} m along the {s[-1]:.3f} m tip path")
+        where = f"{sigma:.3f} m along the {s[-1]:.3f} m tip path"
+        if stats["tip_advances"] >= steps:
+            raise PlanningError(f"tip-following spent its budget of {steps} advances {where}")
+        if cap is not None and cap.passed():
+            raise PlanningError(f"tip-following {cap.end('tip-following')} {where}")
+        stats["tip_advances"] += 1
         ahead = min(sigma + step, s[-1])
         q = _solve(states[-1], *_targets(path, s, tight, ahead, n, b), scenario, margin + CUSHION)
         if body.motion_clear(states[-1], q, a, b, scenario.centers, scenario.radii, margin, margin):
