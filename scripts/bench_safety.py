@@ -13,9 +13,9 @@ contacts (required: 0) and the episodes with any, the self-contacts, the episode
 snap-through, the smallest clearance MuJoCo measured, the smallest exact clearance of
 any commanded (reference) pose, the tracking error, the success rate (not the point of this
 benchmark: short episodes in dense fields) and the stop reasons. ``--set`` fixes a field in every
-episode as ``tenseg-sim sweep --set`` does, e.g. ``--set motion.attempts=1`` (one 2 s joint-space
-search: the global preset's planning budget decides how often it reaches the goal, not whether
-it touches anything, and failed 26 s searches would dominate the benchmark's time).
+episode as ``tenseg-sim sweep --set`` does, e.g. ``--set motion.attempts=1`` (one joint-space
+search of 2,000 motions checked: the global preset's planning budget decides how often it reaches the
+goal, not whether it touches anything, and failed series of 26,000 would dominate the benchmark's time).
 """
 
 import argparse

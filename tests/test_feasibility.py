@@ -71,7 +71,7 @@ def test_a_short_chain_that_cannot_reach_its_goal_is_proven_infeasible_by_the_pl
     scenario = random_scenario(3, 12, 3)  # of the 3-50 sweep: OMPL failed in 26 s with 262,369 states
     start = np.asarray(scenario.start, dtype=float)
     assert feasibility.certify(scenario, start, 0.0, TOLERANCE).infeasible  # not even touching allowed
-    settings = MotionPlannerSettings(planners=("rrtconnect",), time=0.2, attempts=1)
+    settings = MotionPlannerSettings(planners=("rrtconnect",), motions=500, attempts=1)
     with pytest.raises(PlanningError, match=r"^no motion keeping 15\.0 mm of clearance .* the task is infeasible "
                                             r"at this margin; OMPL rrtconnect found no joint-space path"):
         motion_planning.plan_motion(scenario, start, settings)

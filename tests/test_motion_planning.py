@@ -114,8 +114,9 @@ def test_a_search_that_fails_restarts_with_growing_budgets_then_says_what_it_tri
     sc = random_scenario(3, 12, 2)
     settings = MotionPlannerSettings(planners=("rrtconnect",), motions=50, attempts=3, growth=2.0)
     stats = {}
-    with pytest.raises(PlanningError, match=r"no joint-space path in 350 motions checked \(3 searches of 50, 100, 200;"
-                                            r".*; no further goal configuration found"):  # one goal pose exists
+    with pytest.raises(PlanningError, match=r"no joint-space path in 3 searches of 50, 100, 200 motions checked \("
+                                            r"\d+ states and \d+ motions checked in all.*; no further goal "
+                                            r"configuration found"):  # one goal pose exists
         motion_planning.plan_motion(sc, np.asarray(sc.start), settings, stats=stats)
     assert stats["searches"] == 3 and stats["wall_capped"] == ""  # the budget ended them, not the cap
 
@@ -220,3 +221,17 @@ def test_the_joint_path_target_moves_at_the_loop_speed_not_a_sample_per_step():
     assert moved[-50:].mean() == pytest.approx(ctl.loop.speed * h, rel=0.05)  # at full speed after the ramp
     assert driver.progress() == pytest.approx(400 * ctl.loop.speed * h - ctl.loop.speed ** 2 / (2 * ctl.loop.accel),
                                               rel=0.05)
+
+
+def test_the_wall_time_cap_ends_tip_following_and_the_searches_and_says_so():
+    sc = random_scenario(5, 6, 3)  # OMPL plans it within its budget (tests/test_determinism.py)
+    settings = MotionPlannerSettings(wall_cap=1e-9)
+    stats = {}
+    with pytest.raises(PlanningError) as caught:
+        motion_planning.plan_motion(sc, np.asarray(sc.start), settings, stats=stats)
+    said = str(caught.value)
+    cap = "stopped by the wall-time cap of 1e-09 s (motion.wall_cap), not by its work budget"
+    assert f"OMPL rrtconnect found no joint-space path in 1 of 3 searches of 2000, 6000, 18000 motions checked, " \
+           f"{cap}" in said
+    assert f"tip-following first: tip-following {cap}" in said
+    assert stats["wall_capped"] == "tip-following" and stats["tip_advances"] == 0

@@ -261,10 +261,10 @@ class MotionPlannerSettings:
     motions: int = 2000
     attempts: int = 3
     growth: float = 3.0
-    simplify: int = 400
+    simplify: int = 500
     margin: float = 0.015
     goals: int = 4
-    tip_steps: int = 600
+    tip_steps: int = 500
     wall_cap: float = 600.0
     seed: int = 0
 

@@ -393,7 +393,8 @@ def _no_path(run: _Run, setup: og.SimpleSetup, budgets: list[int], searched: int
         nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
     tries = ", ".join(f"{b:d}" for b in budgets)
     searches = f"{len(budgets)} searches" if len(budgets) > 1 else "1 search"
-    ended = f", {run.cap.end(f'{run.planner} search')} in search {searched}" if capped else ""
-    return (f"OMPL {run.planner} found no joint-space path in {sum(budgets):d} motions checked ({searches} of "
-            f"{tries}{ended}; {space.states} states and {space.motions} motions checked in all, {goals} goal "
-            f"configurations, margin {1e3 * space.margin:.1f} mm){nearest}")
+    searches = f"{searched} of {searches}" if capped else searches
+    ended = f", {run.cap.end(f'{run.planner} search')}" if capped else ""
+    return (f"OMPL {run.planner} found no joint-space path in {searches} of {tries} motions checked{ended} "
+            f"({space.states} states and {space.motions} motions checked in all, {goals} goal configurations, "
+            f"margin {1e3 * space.margin:.1f} mm){nearest}")
