@@ -10,10 +10,13 @@ import os
 import subprocess
 import sys
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 
+from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.settings import RenderSettings
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.motion import budget, motion_planning
 from tenseg_sim.sim import simulation
@@ -66,10 +69,12 @@ def test_an_ompl_planned_run_repeats_in_a_fresh_process_and_after_other_plans_be
     assert len(again.waypoints) == fresh["plans"][0]["waypoints"]
 
 
-def test_a_plans_seed_depends_on_the_scenario_the_preset_the_seed_field_and_the_plan_only():
+def test_a_plans_seed_depends_on_the_task_the_preset_the_seed_field_and_the_plan_only():
     sc, other = Scenario.load("default"), Scenario.load("free")
     seeds = {budget.plan_seed(sc, "global", 0, 0), budget.plan_seed(other, "global", 0, 0),
              budget.plan_seed(sc, "mine", 0, 0), budget.plan_seed(sc, "global", 1, 0),
              budget.plan_seed(sc, "global", 0, 1)}
     assert len(seeds) == 5
-    assert budget.plan_seed(sc, "global", 0, 0) == budget.plan_seed(Scenario.load("default"), "global", 0, 0)
+    same_task = replace(sc, name="renamed", render=RenderSettings(width=320, height=240),
+                        faults=FaultSettings(stiffness_scale=0.8))
+    assert budget.plan_seed(same_task, "global", 0, 0) == budget.plan_seed(sc, "global", 0, 0)

@@ -2,7 +2,7 @@
 
 A joint-space plan's outcome is a function of its inputs: every budget counts work (tip-following's
 advances, OMPL's motions checked), never seconds, and every random draw comes from :func:`plan_seed`
-(the scenario, the preset, ``motion.seed`` and the plan's index). Wall time enters only as
+(the task, the preset, ``motion.seed`` and the plan's index). Wall time enters only as
 :class:`WallCap`, an outer cap per plan (``motion.wall_cap``) far above what the budgets take; when
 it ends a search, the error and ``stats["wall_capped"]`` say so, since that outcome depends on the
 machine's speed.
@@ -25,7 +25,8 @@ def plan_seed(scenario: Scenario, preset: str, seed: int, plan: int) -> int:
     """The seed of a plan, the same in any process and after any other run.
 
     Args:
-        scenario: The task (its TOML text, :meth:`~tenseg_sim.config.scenario.Scenario.to_toml`).
+        scenario: The task: its robot, start, goal and obstacles (not its name, video or faults, so
+            that a faulty run plans as its fault-free pair does).
         preset: The preset's name.
         seed: ``motion.seed``.
         plan: The plan's index within the run (0 first, then each replan).
@@ -33,7 +34,8 @@ def plan_seed(scenario: Scenario, preset: str, seed: int, plan: int) -> int:
     Returns:
         A seed in ``[0, 2^32)``.
     """
-    words = [zlib.crc32(scenario.to_toml().encode()), zlib.crc32(preset.encode()), seed, plan]
+    task = repr((scenario.robot, scenario.start, scenario.goal, scenario.obstacles))  # exact float reprs
+    words = [zlib.crc32(task.encode()), zlib.crc32(preset.encode()), seed, plan]
     return int(np.random.SeedSequence(words).generate_state(1)[0])
 
 
