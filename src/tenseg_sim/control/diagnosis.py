@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from tenseg_sim.control.reference import Reference, StepReport
+from tenseg_sim.redundancy.tasks.singularity import THRESHOLD, alignment
 
 #: A hinge this close to its working limit counts as at the limit [rad].
 AT_LIMIT = 1e-3
@@ -30,6 +31,27 @@ def _active(reference: Reference, report: StepReport | None, n: int, m: int) -> 
         held.setdefault(limit, {}).setdefault(what, []).append(part)
     return {limit: [f"{what} ({', '.join(parts)})" if parts[0] else what for what, parts in items.items()]
             for limit, items in held.items()}
+
+
+def _singular(reference: Reference, report: StepReport | None) -> str:
+    """The singular pose the reference stopped at, in words with its figures, or ``""``.
+
+    Singular: the end effector's share along the last step's direction, ``|J_e^T u| / |J_e|_F``
+    (:func:`~tenseg_sim.redundancy.tasks.singularity.alignment`), is below
+    :data:`~tenseg_sim.redundancy.tasks.singularity.THRESHOLD`.
+    """
+    if report is None or report.problem.b.size < 2:
+        return ""
+    state, dp = reference.current, report.problem.b[:2]
+    share = alignment(state.ee_jacobian, dp)
+    if share >= THRESHOLD:
+        return ""
+    bent = float(np.abs(reference.q).max())
+    pose = "straight" if bent < AT_LIMIT else f"nearly straight, largest |q| {bent:.3f} rad"
+    along = float(np.linalg.norm(state.ee_jacobian.T @ dp) / np.linalg.norm(dp))
+    return (f"the arm is at a singular pose ({pose}): the end-effector step has no component along the needed "
+            f"direction ({1e3 * along:.2f} mm/rad of {1e3 * np.linalg.norm(state.ee_jacobian):.0f} mm/rad, "
+            f"{share:.1%}; the last step missed {1e3 * report.ee_error:.2f} of {1e3 * np.linalg.norm(dp):.2f} mm)")
 
 
 def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str, int],
@@ -55,7 +77,7 @@ def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str
     plans = strategy.get("plans", [])
     doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed,
            "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans))}
-    parts = []
+    parts = [singular] if (singular := _singular(reference, report)) else []
     blockers = [row for name, rows in active.items() if guarding.get(name) == "obstacles" for row in rows]
     links = [row for name, rows in active.items() if guarding.get(name) == "links" for row in rows]
     if blockers:
@@ -66,6 +88,9 @@ def diagnose(reference: Reference, report: StepReport | None, statuses: dict[str
         parts.append(f"{', '.join(at_limit[:6])} at the working limit")
     if steps:
         parts.append(f"{relaxed:.0%} of the steps could not follow the path (relaxed)")
+    if statuses.get("fallback", 0):
+        parts.append(f"{statuses['fallback'] / steps:.0%} of the steps fell back from the paper's method to DAQP "
+                     f"(fallback)")
     if "rollout" in strategy:
         parts.append(f"the local method's rollout {strategy['rollout']['outcome']}")
     if plans:

@@ -46,6 +46,7 @@ from tenseg_sim.redundancy.state import StepState
 from tenseg_sim.redundancy.tasks import EndEffector, MinimumMotion, Task, task_class
 from tenseg_sim.redundancy.tasks.base import IDENTITY, STATE_TARGET, identity_kernel, missing_target
 from tenseg_sim.redundancy.tasks.end_effector import END_EFFECTOR
+from tenseg_sim.redundancy.tasks.singularity import SINGULARITY, escape_kernel
 
 #: The paper's step: minimum motion (eq. 9), the end effector (eq. 10), the box, the disk rows (eqs. 12-14).
 DEFAULT_TASKS: tuple[Task, ...] = (MinimumMotion(), EndEffector())
@@ -253,6 +254,8 @@ def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, 
         p = params[starts[i]:starts[i + 1]]
         if codes[i] == IDENTITY:
             identity_kernel(p, q, q_target, H, c)
+        elif codes[i] == SINGULARITY:
+            escape_kernel(p, ee_jac, dp, c)
         elif codes[i] == END_EFFECTOR:
             A[e:e + 2] = ee_jac
             b[e:e + 2] = dp

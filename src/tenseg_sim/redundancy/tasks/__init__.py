@@ -12,6 +12,7 @@ from tenseg_sim.redundancy.tasks.end_effector import EndEffector as EndEffector
 from tenseg_sim.redundancy.tasks.joint_target import JointTarget as JointTarget
 from tenseg_sim.redundancy.tasks.minimum_motion import MinimumMotion as MinimumMotion
 from tenseg_sim.redundancy.tasks.posture import Posture as Posture
+from tenseg_sim.redundancy.tasks.singularity import SingularityEscape as SingularityEscape
 
 #: Registered tasks by name.
 TASKS: dict[str, type[Task]] = {}
@@ -34,5 +35,5 @@ def task_class(name: str) -> type[Task]:
     return TASKS[name]
 
 
-for _cls in (MinimumMotion, EndEffector, Posture, JointTarget):
+for _cls in (MinimumMotion, EndEffector, Posture, JointTarget, SingularityEscape):
     register_task(_cls)
