@@ -34,13 +34,13 @@ def test_the_straight_pose_has_no_first_order_step_inward_and_the_curl_gives_one
     assert abs(state.ee_jacobian[1] @ curled.dq) < 1e-6  # in the null space: the tip does not swing sideways
     moved = kinematics.forward(curled.dq, ROBOT.b)[1] - state.ee
     assert moved[0] < -1e-7  # the curl moves the end effector inward (second order)
-    q, solver = curled.dq, make_solver("daqp")
-    for k in range(1, 30):  # a few steps on, the pose is no longer singular and the task is off
-        bent = StepState.evaluate(q, ROBOT, np.empty((0, 2)), np.empty(0), dp=(-0.001, 0.0))
-        if alignment(bent.ee_jacobian, bent.dp) >= 0.01:
-            break
-        q = q + solver.solve(ESCAPE.build(bent)).dq
-    assert k < 29 and np.array_equal(ESCAPE.build(bent).c, Step().build(bent).c)
+    solver, steps = make_solver("daqp"), 1
+    bent = StepState.evaluate(curled.dq, ROBOT, np.empty((0, 2)), np.empty(0), dp=(-0.001, 0.0))
+    while alignment(bent.ee_jacobian, bent.dp) < 0.01 and steps < 30:  # a few steps on, the pose is not singular
+        bent = StepState.evaluate(bent.q + solver.solve(ESCAPE.build(bent)).dq, ROBOT, np.empty((0, 2)), np.empty(0),
+                                  dp=(-0.001, 0.0))
+        steps += 1
+    assert steps < 30 and np.array_equal(ESCAPE.build(bent).c, Step().build(bent).c)  # and the task is off
 
 
 @pytest.mark.parametrize("q, dp", [(np.full(6, 0.2), (0.001, 0.0005)), (np.zeros(6), (0.0, 0.001)),
