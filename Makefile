@@ -1,8 +1,11 @@
 # tenseg-sim: `make run` runs the default scenario, `make test` the test suite.
-# Both create the virtual environment .venv on first use.
+# Both create the virtual environment .venv on first use and fill numba's cache (tenseg-sim warmup).
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+# numba's on-disk cache warmed (tenseg-sim warmup): after installing, and after a file with kernels changed.
+WARM   := $(VENV)/.warm-stamp
+KERNELS := $(shell grep -rl --include='*.py' 'numba.njit' src 2>/dev/null)
 OUT    ?= runs/default
 # Test workers (pytest-xdist): auto = one per core; `make test PYTEST_JOBS=0` runs serially.
 PYTEST_JOBS ?= auto
@@ -15,10 +18,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-run: $(STAMP)
+$(WARM): $(STAMP) $(KERNELS)
+	$(VENV)/bin/tenseg-sim warmup
+	touch $(WARM)
+
+run: $(WARM)
 	$(VENV)/bin/tenseg-sim run default --out $(OUT)
 
-test: $(STAMP)
+test: $(WARM)
 	$(PY) -m pytest -n $(PYTEST_JOBS) --dist loadgroup
 
 lint: $(STAMP)

@@ -31,6 +31,7 @@ from tenseg_sim.cli.commands import (
     cmd_scenario_random,
     cmd_sweep,
     cmd_view,
+    cmd_warmup,
 )
 from tenseg_sim.config.settings import PLANNER_METHODS
 from tenseg_sim.errors import TensegSimError
@@ -165,6 +166,10 @@ def parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_view)
     _add_plan(sub)
     _add_scenario(sub)
+    w = sub.add_parser("warmup", help="compile the numba kernels into numba's on-disk cache (make's set-up runs "
+                                      "it), so that the first run does not")
+    w.add_argument("--quiet", action="store_true", help="no progress line")
+    w.set_defaults(func=cmd_warmup)
     return p
 
 

@@ -212,7 +212,7 @@ def _summary(name: str, m: dict, out: Path) -> str:
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the closed loop and write the outputs; exit 1 on a safe stop."""
-    from tenseg_sim.outputs import plots, record, render
+    from tenseg_sim.outputs import plots, progress, record, render
     from tenseg_sim.sim import simulation
 
     out = Path(args.out)
@@ -221,7 +221,11 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _render_settings(args, sc)  # validated before the run
     if not args.no_video:
         render.check_backend()
-    result = simulation.run(sc, ctl)
+    if args.quiet:
+        result = simulation.run(sc, ctl)
+    else:
+        with progress.StageReporter(sys.stderr, live=sys.stderr.isatty()) as report:
+            result = simulation.run(sc, ctl, report)
     media = {"plot.png": lambda path: plots.plot_run(result, path)}
     if not args.no_video:
         media["run.mp4"] = lambda path: _video(result, path, args)
@@ -229,6 +233,21 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     m = json.loads(files["metrics.json"].read_text())
     print(_summary(sc.name, m, out))
     return 0 if m["success"] else 1
+
+
+def cmd_warmup(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Compile every numba kernel into numba's cache (make's set-up runs it after installing)."""
+    from tenseg_sim.sim.warmup import warm_up
+
+    if args.quiet:
+        seconds = warm_up()
+    else:
+        from tenseg_sim.outputs.progress import StageReporter
+
+        with StageReporter(sys.stderr, live=sys.stderr.isatty()) as report:
+            report("warm-up")
+            seconds = warm_up()
+    print(f"numba kernels compiled and cached in {seconds:.1f} s; later runs load them")
 
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:

@@ -248,6 +248,17 @@ def planner_named(name: str) -> JointPlanner:
     return PLANNERS[name]
 
 
+def time_budget(settings: MotionPlannerSettings) -> float:
+    """The longest wall time :func:`plan_motion` searches with ``settings`` [s].
+
+    Tip-following's ``tip_time``, and for each OMPL planner its searches (``attempts`` growing
+    budgets, then the widened one) and the shortcutting; the goal-configuration searches and the
+    infeasibility cover come on top.
+    """
+    ompl = sum(settings.time * settings.growth**k for k in range(settings.attempts + 1)) + settings.simplify
+    return sum(settings.tip_time if name == TipFollowing.name else ompl for name in settings.planners)
+
+
 def _widened(space: _Space, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: float,
              settings: MotionPlannerSettings, stats: dict, failure: str,
              planner: str) -> tuple[list[NDArray] | None, str]:

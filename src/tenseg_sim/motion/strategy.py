@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import abc
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -35,6 +36,16 @@ if TYPE_CHECKING:
     from tenseg_sim.config.scenario import Scenario
     from tenseg_sim.control.controller import Controller
 
+#: A progress reporter: ``progress(stage, done, total, unit)`` while a stage goes on (the stages and their
+#: units: :mod:`tenseg_sim.outputs.progress`; the library itself prints nothing).
+Progress = Callable[[str, float, float, str], None]
+#: Steps of the rollout between two progress reports.
+REPORT_STEPS = 20
+
+
+def quiet(stage: str, done: float = 0.0, total: float = 0.0, unit: str = "") -> None:
+    """The progress reporter that reports nothing (the default)."""
+
 
 class Strategy(abc.ABC):
     """Chooses the drivers of a run.
@@ -44,6 +55,7 @@ class Strategy(abc.ABC):
         controller: The preset (step, loop, motion planner settings).
         targets: The resampled end-effector path, or ``None`` if the planner found none.
         reason: Why there is no end-effector path (with ``targets=None``).
+        progress: Told of the rollout and of each joint-space plan (:data:`Progress`).
 
     Attributes:
         stats: What the strategy did, for ``metrics.json``.
@@ -55,8 +67,9 @@ class Strategy(abc.ABC):
     plans_motion: bool = False
 
     def __init__(self, scenario: Scenario, controller: Controller, targets: np.ndarray | None,
-                 reason: str = "") -> None:
+                 reason: str = "", progress: Progress = quiet) -> None:
         self.scenario, self.controller, self.targets, self.reason = scenario, controller, targets, reason
+        self.progress = progress
         self.stats: dict = {"strategy": self.name, "drivers": []}
 
     def end_effector(self, targets: np.ndarray) -> Driver:
@@ -98,7 +111,7 @@ class Global(Strategy):
         """The local method if its rollout reaches the goal, else a plan."""
         if self.targets is not None:
             t = time.perf_counter()
-            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor)
+            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor, self.progress)
             self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": time.perf_counter() - t}
             if reached:
                 return self.end_effector(self.targets)
@@ -106,10 +119,11 @@ class Global(Strategy):
 
     def plan(self, reference: Reference) -> Driver | None:
         """A joint-space plan from the reference's pose, tracked with the joint-target task."""
-        from tenseg_sim.motion.motion_planning import plan_motion  # OMPL only where it is used
+        from tenseg_sim.motion.motion_planning import plan_motion, time_budget  # OMPL only where it is used
 
         ctl = self.controller
         plans = self.stats.setdefault("plans", [])
+        self.progress("motion plan", 0.0, time_budget(ctl.motion), "s")
         t = time.perf_counter()
         try:
             path = plan_motion(self.scenario, reference.q, ctl.motion, seed=len(plans))
@@ -154,7 +168,7 @@ def strategy_class(name: str) -> type[Strategy]:
 
 
 def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
-            governor: Governor | None = None) -> tuple[bool, str]:
+            governor: Governor | None = None, progress: Progress = quiet) -> tuple[bool, str]:
     """Predict the local method: step a fresh reference along the path kinematically, no physics.
 
     The same step QP, exact check, governor and driver as the run, at full speed (no tracker, so no
@@ -166,6 +180,7 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
         controller: The preset.
         targets: The resampled end-effector path [m].
         governor: The run's governor (its reference's), or ``None`` for none.
+        progress: Told of the steps taken every :data:`REPORT_STEPS` steps (stage ``"rollout"``).
 
     Returns:
         ``(reached, outcome)``: whether the reference reached the goal, and how it ended.
@@ -177,6 +192,8 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     steps = int(lp.rate * (lp.time_factor * driver.remaining() / lp.speed + lp.time_margin))
     stall = StallWatch(lp.stall_time * lp.rate)  # in steps; any increase of the driver's progress counts
     for k in range(steps):
+        if k % REPORT_STEPS == 0:
+            progress("rollout", k, steps, "steps")
         dist = float(np.linalg.norm(reference.current.ee - goal))
         if driver.finished(reference) and dist < lp.goal_tolerance:
             return True, f"reached the goal in {k} steps"

@@ -32,7 +32,7 @@ from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import Seen, Supervisor
 from tenseg_sim.control.tracking import Tracker
 from tenseg_sim.errors import PlanningError, SolverError
-from tenseg_sim.motion.strategy import Strategy, strategy_class
+from tenseg_sim.motion.strategy import Progress, Strategy, quiet, strategy_class
 from tenseg_sim.path import planning
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.robot import body, kinematics
@@ -41,6 +41,8 @@ from tenseg_sim.sim.recorder import Recorder, Trajectory, document
 
 __all__ = ["RunResult", "Trajectory", "run"]
 
+#: Control steps between two progress reports of the loop (stage ``"run"``).
+REPORT_STEPS = 10
 #: The margin the gate measures against where the step has no obstacle rows (``step.margin`` 0),
 #: the default obstacle-distance margin of the step [m]; it is not raised by the faults' clearance.
 DEFAULT_MARGIN = 0.01
@@ -83,10 +85,12 @@ class _Loop:
         controller: The preset, as :func:`~tenseg_sim.control.adaptation.adapted` makes it.
         strategy: Chooses the drivers.
         margin: The clearance ``B`` the declared faults cost [m].
+        progress: Told of the simulated time against its budget (stage ``"run"``).
     """
 
-    def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy, margin: float = 0.0) -> None:
-        self.sc, self.ctl, self.strategy, self.margin = scenario, controller, strategy, margin
+    def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy, margin: float = 0.0,
+                 progress: Progress = quiet) -> None:
+        self.sc, self.ctl, self.strategy, self.margin, self.progress = scenario, controller, strategy, margin, progress
         lp, tracking = controller.loop, controller.tracking
         self.plant = Plant(scenario, lp.rate)
         self.faulty = scenario.faults.active
@@ -198,6 +202,8 @@ class _Loop:
             self.rec.record(self.plant, self.reference.q, seen.q, seen.v, (seen.y, seen.v_seen), seen.ee,
                             seen.true_error, status, ee_error)
             t, dist = seen.t, seen.dist
+            if len(self.rec.traj.t) % REPORT_STEPS == 1:
+                self.progress("run", t, rules.deadline, "s simulated")
             settled = settled or rules.settled(seen, len(self.rec.traj.t))
             why = rules.fault(seen, settled, self.reference.q, self.plant.struck)
             if why:
@@ -300,12 +306,15 @@ def _plan(scenario: Scenario, ctl: Controller) -> tuple[planning.PlannedPath | N
     return path, planning.resample(path.waypoints, ctl.loop.ee_step)[1:], ""
 
 
-def run(scenario: Scenario, controller: Controller | str = "global") -> RunResult:
+def run(scenario: Scenario, controller: Controller | str = "global", progress: Progress = quiet) -> RunResult:
     """Plan the end-effector path, then drive the simulated robot along it.
 
     Args:
         scenario: The task.
         controller: A :class:`Controller` or the name/path of a preset.
+        progress: Called as ``progress(stage, done, total, unit)`` while each stage goes on (``"plan"``,
+            ``"rollout"``, ``"motion plan"``, ``"run"``; :mod:`tenseg_sim.outputs.progress` lists
+            them and prints them on a terminal); by default nothing is reported.
 
     Returns:
         The :class:`RunResult` (``metrics`` says whether it succeeded, why it
@@ -316,10 +325,11 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     """
     ctl, margin = adapted(controller if isinstance(controller, Controller) else Controller.load(controller), scenario)
     wall = time.perf_counter()
+    progress("plan", 0.0, 0.0, "")
     path, targets, why = _plan(scenario, ctl)
     plan_s = time.perf_counter() - wall
-    strategy = strategy_class(ctl.strategy.name)(scenario, ctl, targets, why)
-    lp = _Loop(scenario, ctl, strategy, margin)
+    strategy = strategy_class(ctl.strategy.name)(scenario, ctl, targets, why, progress)
+    lp = _Loop(scenario, ctl, strategy, margin, progress)
     success, reason = lp.loop()
     diagnosis = None
     if not success:

@@ -1,0 +1,76 @@
+"""Fill numba's on-disk cache before the first run: every kernel compiled by running tiny problems.
+
+Every kernel of the package is ``@numba.njit(cache=True)``: the first process that calls one with
+a new argument type compiles it (seconds each; about 20 s for a ``global`` run on an idle 2-core
+machine) and saves it; later processes load it (well under a second for all). :func:`warm_up`
+runs the code paths a run can take on a three-segment scenario, the same calls with the same
+argument types as a real run: the end-effector planner (every grid method), a short closed-loop
+run with every shipped preset (the rollout, the step rows, every QP solver), and the joint-space
+planners and the infeasibility cover of the global layer. ``make``'s set-up runs it
+(``tenseg-sim warmup``) right after installing, so the first ``make run`` compiles nothing.
+
+Where the cache lives (numba's rules): next to each source file (``__pycache__``) where that is
+writable, else in the user's cache folder (``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``), or in
+``$NUMBA_CACHE_DIR`` if set. An install into a read-only ``site-packages`` therefore needs one
+``tenseg-sim warmup`` by each user (or the same ``NUMBA_CACHE_DIR`` for all); an entry is
+reused only by the same source file (path, size and time stamp), Python, numba and CPU.
+
+Documentation: *Running* (``docs/running.md``, *Cold start*).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.settings import PLANNER_METHODS
+from tenseg_sim.control.controller import Controller, available
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.motion import feasibility, motion_planning, tip_following
+from tenseg_sim.path import planning
+from tenseg_sim.sim import simulation
+
+#: The tiny task: three segments curving past one obstacle (a short run, a small planning problem).
+TINY = {"name": "warmup", "robot": {"segments": 3, "a": 0.03, "b": 0.05},
+        "start": {"q": [0.1, 0.1, 0.1]}, "goal": {"position": [0.25, 0.1]},
+        "obstacles": [{"center": [0.2, -0.06], "radius": 0.02}]}
+#: Time budgets of the warm-up's joint-space searches [s]: enough to compile, not to search long.
+SEARCH_TIME = 0.05
+
+
+def warm_up() -> float:
+    """Run every kernel once on :data:`TINY`, so that numba compiles (or loads) and caches it.
+
+    Returns:
+        The wall time it took [s] (about a second when the cache was already full).
+    """
+    t0 = time.perf_counter()
+    scenario = Scenario.from_dict(TINY)
+    for method in PLANNER_METHODS:
+        planning.plan(scenario, replace(scenario.planner.settings(), method=method, grid=(21, 21)))
+    for name in available():
+        simulation.run(scenario, _short(Controller.load(name)))
+    _joint_space(scenario, Controller.load("global"))
+    return time.perf_counter() - t0
+
+
+def _short(controller: Controller) -> Controller:
+    """The preset with a small grid and a time budget of one simulated second."""
+    return replace(controller, planner=replace(controller.planner, grid=(21, 21)),
+                   loop=replace(controller.loop, timeout=1.0))
+
+
+def _joint_space(scenario: Scenario, controller: Controller) -> None:
+    """Each joint-space planner, and the infeasibility cover, from the start pose."""
+    q = np.asarray(scenario.start, dtype=float)
+    for name in motion_planning.PLANNERS:
+        settings = replace(controller.motion, planners=(name,), time=SEARCH_TIME, attempts=1, simplify=SEARCH_TIME,
+                           tip_time=SEARCH_TIME)
+        try:
+            motion_planning.plan_motion(scenario, q, settings)
+        except PlanningError:
+            pass  # a failed search has compiled its kernels too
+    feasibility.certify(scenario, q, controller.motion.margin, tip_following.ARRIVAL)
