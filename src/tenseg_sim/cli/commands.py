@@ -237,17 +237,15 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def cmd_warmup(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Compile every numba kernel into numba's cache (make's set-up runs it after installing)."""
+    from tenseg_sim.outputs.progress import StageReporter
     from tenseg_sim.sim.warmup import warm_up
 
     if args.quiet:
-        seconds = warm_up()
-    else:
-        from tenseg_sim.outputs.progress import StageReporter
-
-        with StageReporter(sys.stderr, live=sys.stderr.isatty()) as report:
-            report("warm-up")
-            seconds = warm_up()
-    print(f"numba kernels compiled and cached in {seconds:.1f} s; later runs load them")
+        warm_up()
+        return
+    with StageReporter(sys.stderr, live=sys.stderr.isatty()) as report:  # its line: the time, and how much compiling
+        report("warm-up")
+        warm_up()
 
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:

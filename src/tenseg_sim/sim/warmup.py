@@ -37,7 +37,11 @@ from tenseg_sim.sim import simulation
 TINY = {"name": "warmup", "robot": {"segments": 3, "a": 0.03, "b": 0.05},
         "start": {"q": [0.1, 0.1, 0.1]}, "goal": {"position": [0.25, 0.1]},
         "obstacles": [{"center": [0.2, -0.06], "radius": 0.02}]}
-#: Time budgets of the warm-up's joint-space searches [s]: enough to compile, not to search long.
+#: One segment for the infeasibility cover (the cheapest cover; the same kernel as for two to four).
+ONE = {"name": "warmup-1", "robot": {"segments": 1, "a": 0.03, "b": 0.05}, "goal": {"position": [0.0, 0.09]},
+       "obstacles": [{"center": [0.1, 0.1], "radius": 0.02}]}
+#: Time budget of the warm-up's OMPL searches [s]: enough to compile, not to search long (tip-following, which
+#: needs no search, keeps its own).
 SEARCH_TIME = 0.05
 
 
@@ -64,13 +68,16 @@ def _short(controller: Controller) -> Controller:
 
 
 def _joint_space(scenario: Scenario, controller: Controller) -> None:
-    """Each joint-space planner, and the infeasibility cover, from the start pose."""
+    """The preset's joint-space planners one by one from the start pose, and the infeasibility cover (on :data:`ONE`).
+
+    The OMPL planners share their kernels (the validity and motion checks), so the preset's one compiles them for
+    all (OMPL's PRM, moreover, calls the checks from a thread of its own, which waits for the interpreter forever).
+    """
     q = np.asarray(scenario.start, dtype=float)
-    for name in motion_planning.PLANNERS:
-        settings = replace(controller.motion, planners=(name,), time=SEARCH_TIME, attempts=1, simplify=SEARCH_TIME,
-                           tip_time=SEARCH_TIME)
+    for name in controller.motion.planners:
+        settings = replace(controller.motion, planners=(name,), time=SEARCH_TIME, attempts=1, simplify=SEARCH_TIME)
         try:
             motion_planning.plan_motion(scenario, q, settings)
         except PlanningError:
             pass  # a failed search has compiled its kernels too
-    feasibility.certify(scenario, q, controller.motion.margin, tip_following.ARRIVAL)
+    feasibility.certify(Scenario.from_dict(ONE), np.zeros(1), controller.motion.margin, tip_following.ARRIVAL)
