@@ -39,8 +39,6 @@ if TYPE_CHECKING:
 #: A progress reporter: ``progress(stage, done, total, unit)`` while a stage goes on (the stages and their
 #: units: :mod:`tenseg_sim.outputs.progress`; the library itself prints nothing).
 Progress = Callable[[str, float, float, str], None]
-#: Steps of the rollout between two progress reports.
-REPORT_STEPS = 20
 
 
 def quiet(stage: str, done: float = 0.0, total: float = 0.0, unit: str = "") -> None:
@@ -180,7 +178,7 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
         controller: The preset.
         targets: The resampled end-effector path [m].
         governor: The run's governor (its reference's), or ``None`` for none.
-        progress: Told of the steps taken every :data:`REPORT_STEPS` steps (stage ``"rollout"``).
+        progress: Told of the steps taken, each step (stage ``"rollout"``).
 
     Returns:
         ``(reached, outcome)``: whether the reference reached the goal, and how it ended.
@@ -192,8 +190,7 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     steps = int(lp.rate * (lp.time_factor * driver.remaining() / lp.speed + lp.time_margin))
     stall = StallWatch(lp.stall_time * lp.rate)  # in steps; any increase of the driver's progress counts
     for k in range(steps):
-        if k % REPORT_STEPS == 0:
-            progress("rollout", k, steps, "steps")
+        progress("rollout", k, steps, "steps")
         dist = float(np.linalg.norm(reference.current.ee - goal))
         if driver.finished(reference) and dist < lp.goal_tolerance:
             return True, f"reached the goal in {k} steps"

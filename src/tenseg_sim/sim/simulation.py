@@ -41,8 +41,6 @@ from tenseg_sim.sim.recorder import Recorder, Trajectory, document
 
 __all__ = ["RunResult", "Trajectory", "run"]
 
-#: Control steps between two progress reports of the loop (stage ``"run"``).
-REPORT_STEPS = 10
 #: The margin the gate measures against where the step has no obstacle rows (``step.margin`` 0),
 #: the default obstacle-distance margin of the step [m]; it is not raised by the faults' clearance.
 DEFAULT_MARGIN = 0.01
@@ -85,7 +83,7 @@ class _Loop:
         controller: The preset, as :func:`~tenseg_sim.control.adaptation.adapted` makes it.
         strategy: Chooses the drivers.
         margin: The clearance ``B`` the declared faults cost [m].
-        progress: Told of the simulated time against its budget (stage ``"run"``).
+        progress: Told of the simulated time against its budget, each control step (stage ``"run"``).
     """
 
     def __init__(self, scenario: Scenario, controller: Controller, strategy: Strategy, margin: float = 0.0,
@@ -202,8 +200,7 @@ class _Loop:
             self.rec.record(self.plant, self.reference.q, seen.q, seen.v, (seen.y, seen.v_seen), seen.ee,
                             seen.true_error, status, ee_error)
             t, dist = seen.t, seen.dist
-            if len(self.rec.traj.t) % REPORT_STEPS == 1:
-                self.progress("run", t, rules.deadline, "s simulated")
+            self.progress("run", t, rules.deadline, "s simulated")
             settled = settled or rules.settled(seen, len(self.rec.traj.t))
             why = rules.fault(seen, settled, self.reference.q, self.plant.struck)
             if why:
