@@ -4,15 +4,12 @@ The library prints nothing. :func:`tenseg_sim.sim.simulation.run` takes an optio
 callable and calls it as ``progress(stage, done, total, unit)`` while a stage goes on
 (:data:`tenseg_sim.motion.strategy.Progress`):
 
-========================  ===================================  ===========================================
-stage                     reported by                          ``done`` / ``total`` ``unit``
-========================  ===================================  ===========================================
-``"plan"``                the end-effector planner             ``0`` / ``0`` (no budget)
-``"rollout"``             the global strategy's rollout        steps taken / its step budget, ``"steps"``
-``"motion plan"``         the global strategy's OMPL search    ``0`` / its wall-time budget [s], ``"s"``
-``"run"``                 the closed loop                      simulated time / its time budget [s],
-                                                               ``"s simulated"``
-========================  ===================================  ===========================================
+| stage | reported by | ``done`` / ``total``, ``unit`` |
+| --- | --- | --- |
+| ``"plan"`` | the end-effector planner | ``0`` / ``0`` (no budget) |
+| ``"rollout"`` | the global strategy's rollout | steps taken / its step budget, ``"steps"`` |
+| ``"motion plan"`` | the global strategy's joint-space planner | ``0`` / its wall-time budget [s], ``"s"`` |
+| ``"run"`` | the closed loop | simulated time / its time budget [s], ``"s simulated"`` |
 
 A stage ends when another begins (``"motion plan"`` and ``"run"`` recur after a replan). Any
 callable of that signature will do; :class:`StageReporter` is the command line's: on a terminal a
