@@ -39,23 +39,34 @@ class Governor:
     def __init__(self, model: mujoco.MjModel, robot: Robot, settings: TrackingSettings, period: float) -> None:
         self.model, self.robot, self.settings, self.period = model, robot, settings, period
         self.data = mujoco.MjData(model)
+        self._at: bytes | None = None  # the pose of the cached mass matrix and capacity
         self._mass = np.empty((model.nv, model.nv))
+        self._capacity = np.empty(model.nv)
 
-    def mass(self, q: NDArray) -> NDArray:
-        """The joint-space mass matrix at ``q`` [kg m^2]."""
-        m, d = self.model, self.data
+    def _evaluate(self, q: NDArray) -> None:
+        """Compute the mass matrix and the capacity at ``q``, unless they are those of ``q`` already."""
+        key = np.asarray(q, dtype=float).tobytes()
+        if key == self._at:
+            return
+        m, d, r, s = self.model, self.data, self.robot, self.settings
         d.qpos[:] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_crb(m, d)
         mujoco.mj_fullM(m, d, self._mass)
+        back = statics.restoring_torque(q, r.a, r.b, r.stiffness, r.preload, s.min_tension, s.max_tension)
+        self._capacity = s.authority * np.maximum(back, 0.0)
+        self._at = key
+
+    def mass(self, q: NDArray) -> NDArray:
+        """The joint-space mass matrix at ``q`` [kg m^2] (computed once per pose; do not modify it)."""
+        self._evaluate(q)
         return self._mass
 
     def capacity(self, q: NDArray) -> NDArray:
-        """The torque the reference's accelerations may demand of each hinge at ``q`` [N m]."""
-        r, s = self.robot, self.settings
-        back = statics.restoring_torque(q, r.a, r.b, r.stiffness, r.preload, s.min_tension, s.max_tension)
-        return s.authority * np.maximum(back, 0.0)
+        """The torque the reference's accelerations may demand of each hinge at ``q`` [N m] (once per pose)."""
+        self._evaluate(q)
+        return self._capacity
 
     def excess(self, q: NDArray, change: NDArray) -> float | NDArray:
         """The largest ratio ``|(M(q) change)_i| / (capacity_i(q) h^2)`` over the hinges (0 for no change).

@@ -15,7 +15,9 @@ The safety argument in full: the documentation's *The closed loop* page (``docs/
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,6 +80,7 @@ class Reference:
     def __init__(self, scenario: Scenario, step: Step, solver: Solver, governor: Governor | None = None) -> None:
         self.scenario, self.step, self.solver, self.governor = scenario, step, solver, governor
         self.dq = np.zeros(scenario.robot.segments)
+        self._memo: dict[bytes, dict] = {}  # exact values by pose and kind (:meth:`_once`)
         self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
                          if solver.safe and limit.gaps(self.current) is not None]
@@ -87,15 +90,26 @@ class Reference:
         """The reference configuration [rad]."""
         return self.current.q
 
+    def _once(self, kind: tuple, q: NDArray, make: Callable[[NDArray], Any]) -> Any:
+        """``make(q)``, computed once per pose ``q`` and ``kind`` (the values are pure functions of both).
+
+        A step's exact check evaluates the pose it admits again in :meth:`_admissible`, and the next
+        step's floors and the tracking gate evaluate it once more: each is computed once. Only the
+        values at the reference outlive a step (:meth:`advance`). Callers must not modify them.
+        """
+        entry = self._memo.setdefault(q.tobytes(), {})
+        if kind not in entry:
+            entry[kind] = make(q)
+        return entry[kind]
+
     def state(self, q: NDArray) -> StepState:
         """The :class:`~tenseg_sim.redundancy.StepState` of ``q`` in this scene (no targets)."""
         sc = self.scenario
-        return StepState.evaluate(q, sc.robot, sc.centers, sc.radii)
+        return self._once(("state",), q, lambda x: StepState.evaluate(x, sc.robot, sc.centers, sc.radii))
 
     def gaps(self, q: NDArray) -> list[NDArray]:
         """Exact values of the checked limits at ``q``, by key (one array per limit) [m]."""
-        state = self.state(q)
-        return [limit.gaps(state) for _, limit in self._checked]
+        return self._once(("gaps",), q, lambda x: [limit.gaps(self.state(x)) for _, limit in self._checked])
 
     def clearances(self, q: NDArray) -> NDArray:
         """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m].
@@ -103,9 +117,9 @@ class Reference:
         Pairs farther than twice the margin get a lower bound of their clearance instead (all the
         body floors need of them, which are at most the margin).
         """
-        r, sc = self.scenario.robot, self.scenario
-        return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii,
-                                  2.0 * self.step.margin)
+        r, sc, cap = self.scenario.robot, self.scenario, 2.0 * self.step.margin
+        return self._once(("clearances", cap), np.ascontiguousarray(q, dtype=float),
+                          lambda x: body.obstacle_gaps(x, r.a, r.b, sc.centers, sc.radii, cap))
 
     def advance(self, dp: NDArray, q_target: NDArray | None = None, pace: float = 1.0) -> StepReport:
         """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
@@ -133,6 +147,8 @@ class Reference:
             dq, governed, forced = self._within_authority(problem, dq, floors)
         self.dq = dq
         self.current = self.state(self.q + dq)
+        key = self.q.tobytes()
+        self._memo = {key: self._memo[key]}  # only the values at the reference serve again
         ee_error = float(np.linalg.norm(problem.A @ dq - problem.b)) if problem.b.size else 0.0
         return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active, governed, forced)
 

@@ -48,6 +48,8 @@ class Strategy(abc.ABC):
     Attributes:
         stats: What the strategy did, for ``metrics.json``.
         reason: Why it gave up, when it returns no driver.
+        rollout_s: Wall time of the rollout [s].
+        motion_plan_s: Wall time of the joint-space planning, every plan and replan together [s].
     """
 
     name: str = ""
@@ -58,6 +60,7 @@ class Strategy(abc.ABC):
                  reason: str = "") -> None:
         self.scenario, self.controller, self.targets, self.reason = scenario, controller, targets, reason
         self.stats: dict = {"strategy": self.name, "drivers": []}
+        self.rollout_s = self.motion_plan_s = 0.0
 
     def end_effector(self, targets: np.ndarray) -> Driver:
         """A driver along an end-effector path."""
@@ -99,7 +102,8 @@ class Global(Strategy):
         if self.targets is not None:
             t = time.perf_counter()
             reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor)
-            self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": time.perf_counter() - t}
+            self.rollout_s = time.perf_counter() - t
+            self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": self.rollout_s}
             if reached:
                 return self.end_effector(self.targets)
         return self.plan(reference)
@@ -117,6 +121,8 @@ class Global(Strategy):
             plans.append({"error": str(exc), "time_s": time.perf_counter() - t})
             self.reason = f"the joint-space planner failed: {exc}"
             return None
+        finally:
+            self.motion_plan_s += time.perf_counter() - t
         plans.append({"time_s": path.time_s, "waypoints": len(path.waypoints), "length": path.length, **path.stats})
         self.stats["drivers"].append("joint_path")
         return JointPathDriver(path.waypoints, self.scenario.robot, joint_step(ctl.step), ctl.loop, ctl.loop.rate)

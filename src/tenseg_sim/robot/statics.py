@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
@@ -134,24 +135,42 @@ def torque_commands(
         stiffness at ``q``) and a boolean mask of the clamped joints.
     """
     q = np.atleast_1d(np.asarray(q, dtype=float))
-    tau = np.broadcast_to(np.asarray(tau, dtype=float), q.shape)
-    h = 0.5 * q
-    c, s = np.cos(h), np.sin(h)
-    arm_l, arm_r = b * s + a * c, a * c - b * s
-    ll, lr = spring_lengths(q, a, b)
+    tau = np.ascontiguousarray(np.broadcast_to(np.asarray(tau, dtype=float), q.shape)).reshape(-1)
+    h = 0.5 * q.reshape(-1)
+    out, saturated = _tensions(np.cos(h), np.sin(h), tau, a, b, k, preload, min_tension, max_tension)
+    return Commands(*(x.reshape(q.shape) for x in out)), saturated.reshape(q.shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def _tensions(c: NDArray, s: NDArray, tau: NDArray, a: float, b: float, k: float, preload: float,
+              min_tension: float, max_tension: float) -> tuple[NDArray, NDArray]:
+    """:func:`torque_commands` at the half angles' cosines ``c`` and sines ``s``, one hinge at a time.
+
+    Returns:
+        ``(rows, saturated)``: the rest lengths, tensions and stiffness, shape (5, n), and the mask.
+    """
+    n = c.size
+    out = np.empty((5, n))
+    saturated = np.zeros(n, dtype=np.bool_)
     low = min_tension * preload
-    t_l = (2.0 * preload * arm_r + tau) / (2.0 * a * c)
-    t_r = 2.0 * preload - t_l
-    spring = 3.0 * k * (arm_l**2 + arm_r**2)  # 4 x (3/4 of the spring part): the stiffness floor
-    push_l, push_r = t_r < low, t_l < low  # the torque needs the left (right) spring above 2P - low
-    t_l = np.where(push_l, (tau + low * arm_r) / arm_l, np.where(push_r, low, t_l))
-    t_r = np.where(push_r, (low * arm_l - tau) / arm_r, np.where(push_l, low, t_r))
-    cap_l = np.minimum(max_tension * preload, (spring - low * lr) / ll)
-    cap_r = np.minimum(max_tension * preload, (spring - low * ll) / lr)
-    saturated = (t_l > cap_l) | (t_r > cap_r)
-    t_l, t_r = np.minimum(t_l, cap_l), np.minimum(t_r, cap_r)
-    stiff = joint_stiffness(q, a, b, k, t_l, t_r)
-    return Commands(ll - t_l / k, lr - t_r / k, t_l, t_r, stiff), saturated
+    for i in range(n):
+        arm_l, arm_r = b * s[i] + a * c[i], a * c[i] - b * s[i]
+        ll, lr = 2.0 * (b * c[i] - a * s[i]), 2.0 * (b * c[i] + a * s[i])  # segment.spring_lengths
+        t_l = (2.0 * preload * arm_r + tau[i]) / (2.0 * a * c[i])
+        t_r = 2.0 * preload - t_l
+        spring = 3.0 * k * (arm_l * arm_l + arm_r * arm_r)  # 4 x (3/4 of the spring part): the stiffness floor
+        push_l, push_r = t_r < low, t_l < low  # the torque needs the left (right) spring above 2P - low
+        if push_l:
+            t_l, t_r = (tau[i] + low * arm_r) / arm_l, (low * arm_l - tau[i]) / arm_r if push_r else low
+        elif push_r:
+            t_l, t_r = low, (low * arm_l - tau[i]) / arm_r
+        cap_l = min(max_tension * preload, (spring - low * lr) / ll)
+        cap_r = min(max_tension * preload, (spring - low * ll) / lr)
+        saturated[i] = (t_l > cap_l) | (t_r > cap_r)
+        t_l, t_r = min(t_l, cap_l), min(t_r, cap_r)
+        out[0, i], out[1, i], out[2, i], out[3, i] = ll - t_l / k, lr - t_r / k, t_l, t_r
+        out[4, i] = k * (arm_l * arm_l + arm_r * arm_r) - (t_l * ll + t_r * lr) / 4.0  # joint_stiffness
+    return out, saturated
 
 
 def restoring_torque(q: ArrayLike, a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
@@ -164,10 +183,11 @@ def restoring_torque(q: ArrayLike, a: float, b: float, k: float, preload: float,
     0-d array.
     """
     q = np.abs(np.asarray(q, dtype=float))
-    flat = np.atleast_1d(q)
-    cmd = torque_commands(flat, np.full(flat.shape, -1e9), a, b, k, preload, min_tension, max_tension)[0]
-    dl, dr = moment_arms(flat, a, b)
-    return (cmd.tension_left * dl + cmd.tension_right * dr).reshape(q.shape)  # minus the springs' torque
+    h = 0.5 * np.atleast_1d(q).reshape(-1)
+    c, s = np.cos(h), np.sin(h)
+    out = _tensions(c, s, np.full(h.shape, -1e9), a, b, k, preload, min_tension, max_tension)[0]
+    dl, dr = -(b * s + a * c), a * c - b * s  # segment.moment_arms
+    return (out[2] * dl + out[3] * dr).reshape(q.shape)  # minus the springs' torque
 
 
 def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: ArrayLike,

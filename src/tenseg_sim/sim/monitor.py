@@ -23,6 +23,10 @@ COLLISION_GROUP = 3
 #: Pairs of links whose analytic distance exceeds the analytic minimum by more than this are not
 #: measured by MuJoCo (they cannot hold the minimum: both distances agree to 1e-6 m, tested) [m].
 SELF_PRUNE = 0.002
+#: How far the smallest self distance may fall between two calls of :meth:`ContactMonitor.self_clearance`
+#: before it computes every pair exactly (a control period moves no body point more than a few
+#: millimetres) [m].
+SELF_SLACK = 0.01
 
 
 def _link_index(name: str) -> int:
@@ -62,6 +66,7 @@ class ContactMonitor:
         self._names = names
         links = max((_link_index(names[g]) for g in robot), default=-1) + 1
         self._link_geoms = [[g for g in robot if _link_index(names[g]) == k] for k in range(links)]
+        self._self_cap = 0.0  # exact self distances below this cap [m] (:meth:`self_clearance`)
 
     @property
     def has_obstacles(self) -> bool:
@@ -113,15 +118,24 @@ class ContactMonitor:
 
         MuJoCo's ``mj_geomDistance`` over the geoms of the link pairs whose analytic distance
         (:func:`tenseg_sim.robot.body.self_gaps`) is within :data:`SELF_PRUNE` of the analytic minimum.
+        The analytic distances are computed exactly only for pairs whose bounding circles are closer
+        than the last call's minimum plus :data:`SELF_PRUNE` and :data:`SELF_SLACK` (the others get
+        a lower bound above it); where the minimum found is not below that cap by :data:`SELF_PRUNE`,
+        every pair is computed exactly: the pairs selected, and so the result, are those of the
+        exact distances of every pair.
 
         Args:
             data: The simulation state (``qpos`` is read).
             a: Triangle half base width [m].
             b: Triangle height [m].
         """
-        gaps = body.self_gaps(np.ascontiguousarray(data.qpos, dtype=float), a, b)
+        q = np.ascontiguousarray(data.qpos, dtype=float)
+        gaps = body.self_gaps(q, a, b, self._self_cap)
+        if not gaps.min(initial=np.inf) + SELF_PRUNE < self._self_cap:  # a pair the cap left out may count
+            gaps = body.self_gaps(q, a, b)
         if not np.isfinite(gaps).any():
             return float("inf")
+        self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
         best = float("inf")
         for k, ll in zip(*np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE)), strict=True):
             for g1 in self._link_geoms[k]:

@@ -103,18 +103,22 @@ class Plant:
         Counts the contacts and the snap-throughs at every physics step.
         """
         t = time.perf_counter()
+        m, d, qpos, limit = self.m, self.d, self.d.qpos, self.snap_limit
         for _ in range(self.substeps if steps is None else steps):
-            ctrl = self.command_u.copy()
-            for fault in self.acting:
-                ctrl = fault.actuate(ctrl)
-            self.d.ctrl[:] = ctrl
-            mujoco.mj_step(self.m, self.d)
-            self.monitor.count(self.d)
-            beyond = np.abs(self.d.qpos) > self.snap_limit
-            if beyond.any():
+            if self.acting:
+                ctrl = self.command_u.copy()
+                for fault in self.acting:
+                    ctrl = fault.actuate(ctrl)
+                d.ctrl[:] = ctrl
+            else:
+                d.ctrl[:] = self.command_u
+            mujoco.mj_step(m, d)
+            if d.ncon:
+                self.monitor.count(d)
+            if max(qpos.max(), -qpos.min()) > limit:
                 self.snaps += 1
                 if self.first_snap is None:
-                    self.first_snap = (float(self.d.time), f"hinge_{int(np.argmax(beyond)) + 1}")
+                    self.first_snap = (float(d.time), f"hinge_{int(np.argmax(np.abs(qpos) > limit)) + 1}")
         self.physics_s += time.perf_counter() - t
 
     def clearances(self, a: float, b: float) -> tuple[float, float]:

@@ -11,6 +11,7 @@ Documentation: *The closed loop* (``docs/closed-loop.md``).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -111,11 +112,15 @@ METRICS: tuple[Metric, ...] = (
     Metric("forced_steps", "", "steps that changed the increment by more than the governor's bound"),
     Metric("saturated_steps", "", "control steps with a saturated rest-length command"),
     Metric("sim_time", "s", "simulated time, the final hold included"),
-    Metric("wall_time", "s", "wall time to plan and run"),
-    Metric("plan_time", "s", "wall time of the end-effector planner"),
-    Metric("control_time", "s", "wall time of the control steps"),
+    Metric("wall_time", "s", "wall time to plan and run: the sum of the six times below"),
+    Metric("plan_time", "s", "wall time of all planning: the end-effector path and every joint-space plan"),
+    Metric("motion_plan_time", "s", "the joint-space planning's part of plan_time (plans and replans)"),
+    Metric("rollout_time", "s", "wall time of the global strategy's rollout (0 without one)"),
+    Metric("control_time", "s", "wall time of the controller: sensing, the gate, the reference steps, the tracker"),
     Metric("physics_time", "s", "wall time of the physics"),
-    Metric("control_step_us", "us", "wall time per reference step"),
+    Metric("record_time", "s", "wall time of the per-step records (MuJoCo's clearances included)"),
+    Metric("other_time", "s", "wall_time less the five times above: the loop's bookkeeping, set-up, the summary"),
+    Metric("control_step_us", "us", "control wall time per control period of the loop (the hold excluded)"),
     Metric("strategy", "", "what the strategy did (drivers, rollout, plans)"),
     Metric("diagnosis", "", "why a stopped run's last step was blocked, or null"),
     Metric("faults", "", "the faults applied and what they did (the settings, each registered fault's entries, "
@@ -166,7 +171,10 @@ class Recorder:
         joint_motion: Sum of the squared joint increments [rad^2].
         tracking: Largest true tracking error [m].
         time_to_goal: When the end effector first came within the goal tolerance [s], or ``None``.
-        control_s: Wall time of the control steps [s].
+        control_s: Wall time of the controller [s].
+        control_steps: Control periods of the loop (the hold's excluded).
+        loop_control_s: The part of ``control_s`` spent in them [s].
+        record_s: Wall time of :meth:`record` [s].
     """
 
     def __init__(self, scenario: Scenario) -> None:
@@ -174,7 +182,8 @@ class Recorder:
         self.traj = Trajectory()
         self.statuses: dict[str, int] = {}
         self.corrected = self.shortened = self.governed = self.forced = self.saturated = 0
-        self.joint_motion = self.tracking = self.control_s = 0.0
+        self.joint_motion = self.tracking = self.control_s = self.loop_control_s = self.record_s = 0.0
+        self.control_steps = 0
         self.time_to_goal: float | None = None
 
     def record(self, plant: Plant, q_ref: NDArray, q: NDArray, v: NDArray, seen: tuple[NDArray, NDArray],
@@ -192,6 +201,7 @@ class Recorder:
             status: The step's solver status ("" if none).
             ee_error: The step's end-effector residual [m].
         """
+        t0 = time.perf_counter()
         tr, r = self.traj, self.sc.robot
         if tr.q:
             self.joint_motion += float(np.sum((q - tr.q[-1]) ** 2))
@@ -210,6 +220,7 @@ class Recorder:
         tr.tracking_error.append(error)
         tr.status.append(status)
         tr.ee_error.append(ee_error)
+        self.record_s += time.perf_counter() - t0
 
     def observed(self, t: float, true_error: float, true_dist: float, tolerance: float) -> None:
         """Note the true tracking error [m] and distance to the goal [m] at ``t`` [s] (goal ``tolerance`` [m])."""
@@ -253,5 +264,5 @@ class Recorder:
             "corrected_steps": self.corrected, "shortened_steps": self.shortened,
             "governed_steps": self.governed, "forced_steps": self.forced, "saturated_steps": self.saturated,
             "sim_time": plant.time, "control_time": self.control_s, "physics_time": plant.physics_s,
-            "control_step_us": 1e6 * self.control_s / max(1, self.steps),
+            "record_time": self.record_s, "control_step_us": 1e6 * self.loop_control_s / max(1, self.control_steps),
         }

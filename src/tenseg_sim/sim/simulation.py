@@ -41,6 +41,9 @@ from tenseg_sim.sim.recorder import Recorder, Trajectory, document
 
 __all__ = ["RunResult", "Trajectory", "run"]
 
+#: The parts of ``wall_time`` that are measured; ``other_time`` is the rest.
+_PARTS = ("plan_time", "rollout_time", "control_time", "physics_time", "record_time")
+
 #: The margin the gate measures against where the step has no obstacle rows (``step.margin`` 0),
 #: the default obstacle-distance margin of the step [m]; it is not raised by the faults' clearance.
 DEFAULT_MARGIN = 0.01
@@ -122,7 +125,9 @@ class _Loop:
             if self.sc.obstacles:
                 room = np.minimum(room, ref.clearances(ref.q).min(axis=1))
             if any(lim.guards == "links" for lim in ref.step.limits) and r.segments > 1:
-                room = np.minimum(room, body.self_gaps(ref.q, r.a, r.b).min(axis=1))
+                # pairs at least ``margin`` apart by their bounding circles get that lower bound, which
+                # leaves ``min(margin, .)`` as it is: the exact distances of the far pairs are not needed
+                room = np.minimum(room, body.self_gaps(ref.q, r.a, r.b, margin).min(axis=1))
         share = e / np.maximum(room - self.margin, 1e-12)
         k = int(np.argmax(share))
         return float(e.max()), float(share[k]), k
@@ -140,7 +145,8 @@ class _Loop:
         return y, v_hat, pose
 
     def observe(self) -> Seen:
-        """Measure and estimate the state; the deviation of the pose the controller sees."""
+        """Measure and estimate the state; the deviation of the pose the controller sees (control time)."""
+        t0 = time.perf_counter()
         r, goal = self.sc.robot, np.asarray(self.sc.goal)
         q, v = self.plant.measure()
         y, v_seen, pose = self.sense(q, v)
@@ -151,6 +157,7 @@ class _Loop:
         dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
         seen = Seen(self.plant.time, q, v, y, v_seen, ee, error, true_error, share, link, dist, true_dist)
         self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop.goal_tolerance)
+        self.rec.control_s += time.perf_counter() - t0
         return seen
 
     def step(self, share: float, q: NDArray, v: NDArray) -> tuple[str, float]:
@@ -168,11 +175,18 @@ class _Loop:
         else:
             self.driver.stop()
             self.reference.hold()
-        self.command(q, v)
+        self._command(q, v)
         self.rec.control_s += time.perf_counter() - t0
+        self.rec.control_steps += 1
         return status, ee_error
 
     def command(self, q: NDArray, v: NDArray) -> None:
+        """:meth:`_command`, its wall time counted as control."""
+        t0 = time.perf_counter()
+        self._command(q, v)
+        self.rec.control_s += time.perf_counter() - t0
+
+    def _command(self, q: NDArray, v: NDArray) -> None:
         """Rest lengths that make the body, seen at ``(q, v)``, track the reference (through the actuation)."""
         ref = self.reference
         ctrl, saturated = self.tracker.command(q, v, ref.q - ref.dq, ref.dq / self.h)
@@ -233,6 +247,7 @@ class _Loop:
         """
         lp, driver = self.ctl.loop, self.driver
         while driver is not None and driver.speed > 0.0 and not driver.finished(self.reference):
+            t0 = time.perf_counter()
             y, v_seen, pose = self.sense(*self.plant.measure())
             scale = min(self.rules.gate(self.deviation(pose)[1]),
                         max(0.0, driver.speed - lp.accel * self.h) / lp.speed)
@@ -243,7 +258,8 @@ class _Loop:
                 self.reference.advance(dp, q_target)
             except SolverError:
                 break
-            self.command(y, v_seen)
+            self._command(y, v_seen)
+            self.rec.control_s += time.perf_counter() - t0
             self.plant.step()
 
     def hold(self) -> None:
@@ -321,6 +337,7 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     strategy = strategy_class(ctl.strategy.name)(scenario, ctl, targets, why)
     lp = _Loop(scenario, ctl, strategy, margin)
     success, reason = lp.loop()
+    lp.rec.loop_control_s = lp.rec.control_s
     diagnosis = None
     if not success:
         diagnosis, summary = diagnose(lp.reference, lp.last_report, lp.rec.statuses, strategy.stats)
@@ -332,13 +349,18 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     touched = [f"{plant.monitor.contacts} contacts"] * bool(plant.monitor.contacts) + [
         f"{plant.monitor.self_contacts} self-contacts"] * bool(plant.monitor.self_contacts) + [
         f"{plant.snaps} snap-through steps"] * bool(plant.snaps)
+    motion = lp.rec.motion(plant)
+    times = {"plan_time": plan_s + strategy.motion_plan_s, "motion_plan_time": strategy.motion_plan_s,
+             "rollout_time": strategy.rollout_s}
+    times["wall_time"] = time.perf_counter() - wall
+    parts = {**motion, **times}
+    times["other_time"] = times["wall_time"] - sum(parts[k] for k in _PARTS)
     metrics = document({
-        **lp.rec.motion(plant),
+        **motion, **times,
         "success": bool(success and not touched),
         "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
         "planned_length": None if path is None else path.length,
         "planner": None if path is None else {"method": path.method, "fallback": path.fallback or None},
-        "wall_time": time.perf_counter() - wall, "plan_time": plan_s,
         "strategy": strategy.stats, "diagnosis": diagnosis, "faults": lp.fault_report(stopped),
         "controller": ctl.name, "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments, "scenario": scenario.name,
