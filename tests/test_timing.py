@@ -1,0 +1,121 @@
+"""The wall time's split in metrics.json, and the per-step work done once (issue 29, issue 25 item 6)."""
+
+import time
+
+import mujoco
+import numpy as np
+import pytest
+
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control.reference import Reference
+from tenseg_sim.errors import PlanningError
+from tenseg_sim.motion import strategy as strategy_module
+from tenseg_sim.redundancy import make_solver
+from tenseg_sim.robot import body, statics
+from tenseg_sim.sim import model, monitor, simulation
+from tenseg_sim.sim.monitor import ContactMonitor
+from tenseg_sim.sim.resolve import resolve
+from tenseg_sim.studies.generators import generate
+
+PARTS = ("plan_time", "rollout_time", "control_time", "physics_time", "record_time", "other_time")
+
+
+@pytest.fixture(scope="module")
+def small():
+    """A short global run: 4 segments, one obstacle."""
+    return simulation.run(*resolve(generate("random", 0, 4, 1), "global", []))
+
+
+def test_the_wall_time_is_the_sum_of_its_parts_and_the_rest_is_small(small):
+    m = small.metrics
+    assert sum(m[k] for k in PARTS) == pytest.approx(m["wall_time"], abs=1e-9)
+    assert all(m[k] >= 0.0 for k in PARTS)
+    assert m["other_time"] < 0.25 * m["wall_time"]
+    assert m["rollout_time"] == m["strategy"]["rollout"]["time_s"] > 0.0
+    assert m["motion_plan_time"] == 0.0  # the rollout reached the goal: no joint-space plan
+
+
+def test_plan_time_counts_the_joint_space_planning(monkeypatch):
+    from tenseg_sim.motion import motion_planning
+
+    def planner(*args, **kwargs):
+        time.sleep(0.05)
+        raise PlanningError("no plan (a stand-in planner)")
+
+    monkeypatch.setattr(strategy_module, "rollout", lambda *args: (False, "told to plan"))
+    monkeypatch.setattr(motion_planning, "plan_motion", planner)
+    m = simulation.run(*resolve(generate("random", 0, 4, 1), "global", [])).metrics
+    plans = m["strategy"]["plans"]
+    assert len(plans) == 1 and m["motion_plan_time"] >= plans[0]["time_s"] >= 0.05
+    assert m["plan_time"] > m["motion_plan_time"]  # the end-effector path, and the plan
+    assert sum(m[k] for k in PARTS) == pytest.approx(m["wall_time"], abs=1e-9)
+
+
+def test_the_reference_computes_the_exact_values_of_a_pose_once(monkeypatch):
+    sc, ctl = resolve(generate("random", 3, 8, 4), "global", [])
+    ref = Reference(sc, ctl.step, make_solver(ctl.solver))
+    calls = []
+    gaps = body.obstacle_gaps
+    monkeypatch.setattr(body, "obstacle_gaps", lambda *args: calls.append(args[0].copy()) or gaps(*args))
+    first = ref.clearances(ref.q)
+    assert ref.clearances(ref.q.copy()) is first and len(calls) == 1
+    np.testing.assert_array_equal(first, gaps(ref.q, sc.robot.a, sc.robot.b, sc.centers, sc.radii,
+                                              2.0 * ctl.step.margin))
+    ref.advance(np.array([0.001, 0.0]))
+    assert list(ref._memo) == [ref.q.tobytes()]  # only the new reference's values are kept
+    before = len(calls)
+    ref.clearances(ref.q)  # the step's exact check computed it: the next step's floors reuse it
+    assert len(calls) == before
+
+
+def test_the_monitor_computes_far_self_pairs_exactly_only_when_it_must(monkeypatch):
+    sc = Scenario.load("curl")
+    m = model.compile_model(sc)
+    d = mujoco.MjData(m)
+    poses = [np.asarray(sc.start) * (0.7 + 0.5 * t) for t in np.linspace(0.0, 1.0, 30)]  # a smooth motion
+    expected = []
+    for q in poses:
+        d.qpos[:] = q
+        mujoco.mj_forward(m, d)
+        expected.append(ContactMonitor(m).self_clearance(d, sc.robot.a, sc.robot.b))  # first call: every pair
+    caps = []
+    gaps = body.self_gaps
+    monkeypatch.setattr(monitor.body, "self_gaps", lambda q, a, b, cap=np.inf: caps.append(cap) or gaps(q, a, b, cap))
+    mon = ContactMonitor(m)
+    for q, want in zip(poses, expected, strict=True):
+        d.qpos[:] = q
+        mujoco.mj_forward(m, d)
+        assert mon.self_clearance(d, sc.robot.a, sc.robot.b) == want
+    assert caps.count(np.inf) == 1 and len(caps) == len(poses) + 1  # only the first call computed every pair
+
+
+def _torque_commands_in_numpy(q, tau, a, b, k, preload, min_tension, max_tension):
+    """The formulas of :func:`statics.torque_commands` as numpy expressions (its documented steps)."""
+    h = 0.5 * q
+    c, s = np.cos(h), np.sin(h)
+    arm_l, arm_r = b * s + a * c, a * c - b * s
+    ll, lr = 2.0 * (b * c - a * s), 2.0 * (b * c + a * s)
+    low = min_tension * preload
+    t_l = (2.0 * preload * arm_r + tau) / (2.0 * a * c)
+    t_r = 2.0 * preload - t_l
+    spring = 3.0 * k * (arm_l ** 2 + arm_r ** 2)
+    push_l, push_r = t_r < low, t_l < low
+    t_l = np.where(push_l, (tau + low * arm_r) / arm_l, np.where(push_r, low, t_l))
+    t_r = np.where(push_r, (low * arm_l - tau) / arm_r, np.where(push_l, low, t_r))
+    cap_l = np.minimum(max_tension * preload, (spring - low * lr) / ll)
+    cap_r = np.minimum(max_tension * preload, (spring - low * ll) / lr)
+    saturated = (t_l > cap_l) | (t_r > cap_r)
+    t_l, t_r = np.minimum(t_l, cap_l), np.minimum(t_r, cap_r)
+    stiff = k * (arm_l ** 2 + arm_r ** 2) - (t_l * ll + t_r * lr) / 4.0
+    return (ll - t_l / k, lr - t_r / k, t_l, t_r, stiff), saturated
+
+
+def test_the_compiled_torque_commands_give_the_numpy_formulas_bit_for_bit():
+    rng = np.random.default_rng(7)
+    for scale in (0.01, 0.5, 5.0, 1e9):
+        q, tau = rng.uniform(-1.1, 1.1, 40), rng.normal(0.0, scale, 40)
+        cmd, saturated = statics.torque_commands(q, tau, 0.03, 0.05, 2000.0, 8.0, 0.1, 3.0)
+        want, want_saturated = _torque_commands_in_numpy(q, tau, 0.03, 0.05, 2000.0, 8.0, 0.1, 3.0)
+        for got, expected in zip(cmd, want, strict=True):
+            np.testing.assert_array_equal(got, expected)
+        np.testing.assert_array_equal(saturated, want_saturated)
