@@ -16,7 +16,7 @@ The safety argument in full: the documentation's *The closed loop* page (``docs/
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -67,6 +67,48 @@ class StepReport:
     forced: bool = False
 
 
+@dataclass(frozen=True)
+class _Logged:
+    """One logged step: everything it depends on, and everything it changed (:class:`StepLog`)."""
+
+    inputs: tuple
+    dq: NDArray
+    current: StepState
+    report: StepReport
+    warm: Any
+
+
+class StepLog:
+    """The steps one reference took, for another reference of the same scene to take again without solving.
+
+    A step is a deterministic function of its inputs: the reference's pose and last increment, the
+    displacement, joint target and pace asked, the step's tasks and limits, and the solver's warm-start
+    state (:meth:`~tenseg_sim.redundancy.Solver.warm_state`). Where a reference's next step has inputs
+    equal, bit for bit, to the next logged one, its outcome is the logged one, exact check and
+    governor included; from the first step that differs on, every step is solved. The global
+    strategy's rollout logs its steps, and the run whose reference retraces them takes them from the log
+    (:func:`tenseg_sim.motion.strategy.rollout`). The logged reports keep no QP (memory); a
+    reference recomputes the QP of the last step it replayed on demand (:meth:`Reference.last_problem`).
+    """
+
+    def __init__(self) -> None:
+        self.steps: list[_Logged] = []
+        self.taken = 0  # steps a follower has taken from the log
+
+    def next(self, inputs: tuple) -> _Logged | None:
+        """The next logged step if its inputs are ``inputs``, else ``None`` (and the log is done)."""
+        if self.taken < len(self.steps) and _same(self.steps[self.taken].inputs, inputs):
+            self.taken += 1
+            return self.steps[self.taken - 1]
+        self.taken = len(self.steps) + 1  # the references parted: the log serves no longer
+        return None
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Whether two steps' inputs are equal (the step compared by value where not the same object)."""
+    return a[:-1] == b[:-1] and (a[-1] is b[-1] or a[-1] == b[-1])
+
+
 class Reference:
     """The reference configuration and its last increment, advanced one QP step at a time.
 
@@ -81,6 +123,9 @@ class Reference:
         self.scenario, self.step, self.solver, self.governor = scenario, step, solver, governor
         self.dq = np.zeros(scenario.robot.segments)
         self._memo: dict[bytes, dict] = {}  # exact values by pose and kind (:meth:`_once`)
+        self.log: StepLog | None = None  # where its steps are logged (:meth:`record`)
+        self.replay: StepLog | None = None  # the steps it takes again while it retraces them
+        self._replayed: tuple | None = None  # the inputs of the last step taken from the log
         self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
                          if solver.safe and limit.gaps(self.current) is not None]
@@ -133,7 +178,41 @@ class Reference:
         Raises:
             SolverError: The solver found no admissible step.
         """
-        state = self.current._replace(dp=np.asarray(dp, dtype=float), q_target=q_target)
+        dp = np.asarray(dp, dtype=float)
+        inputs = self._inputs(dp, q_target, pace) if self.log is not None or self.replay is not None else None
+        logged = None if self.replay is None else self.replay.next(inputs)
+        if logged is not None:
+            self.dq, self.current, self._memo = logged.dq, logged.current, {}
+            self.solver.restore_warm_state(logged.warm)
+            self._replayed = inputs
+            return logged.report
+        self._replayed = None
+        report = self._advance(dp, q_target, pace)
+        if self.log is not None:
+            self.log.steps.append(_Logged(inputs, self.dq, self.current, replace(report, problem=None),
+                                          self.solver.warm_state()))
+        return report
+
+    def _inputs(self, dp: NDArray, q_target: NDArray | None, pace: float) -> tuple:
+        """Everything a step depends on (:class:`StepLog`); the step last."""
+        target = None if q_target is None else np.asarray(q_target, dtype=float).tobytes()
+        warm = self.solver.warm_state()
+        return (self.q.tobytes(), self.dq.tobytes(), dp.tobytes(), target, float(pace),
+                None if warm is None else warm.tobytes(), self.step)
+
+    def last_problem(self, report: StepReport) -> QP:
+        """The QP of ``report``, the last step taken; solved again where it was taken from a log."""
+        if report.problem is not None:
+            return report.problem
+        q, dq, dp, target, pace, warm, step = self._replayed
+        again = Reference(self.scenario, step, type(self.solver)(), self.governor)
+        again.current, again.dq = again.state(np.frombuffer(q)), np.frombuffer(dq)
+        again.solver.restore_warm_state(np.frombuffer(warm, dtype=np.bool_))
+        return again._advance(np.frombuffer(dp), None if target is None else np.frombuffer(target), pace).problem
+
+    def _advance(self, dp: NDArray, q_target: NDArray | None, pace: float) -> StepReport:
+        """:meth:`advance`, solved."""
+        state = self.current._replace(dp=dp, q_target=q_target)
         first = self.solver.solve(self.step.build(state))
         problem = first.problem
         dq, corrections = self._governed(pace * first.dq), 0

@@ -25,7 +25,7 @@ import numpy as np
 
 from tenseg_sim.control.drivers import Driver, EndEffectorDriver, JointPathDriver, joint_step
 from tenseg_sim.control.governor import Governor
-from tenseg_sim.control.reference import Reference
+from tenseg_sim.control.reference import Reference, StepLog
 from tenseg_sim.control.supervisor import StallWatch
 from tenseg_sim.errors import PlanningError, ScenarioError, SolverError
 from tenseg_sim.path import planning
@@ -100,11 +100,12 @@ class Global(Strategy):
     def begin(self, reference: Reference) -> Driver | None:
         """The local method if its rollout reaches the goal, else a plan."""
         if self.targets is not None:
-            t = time.perf_counter()
-            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor)
+            t, log = time.perf_counter(), StepLog()
+            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor, log)
             self.rollout_s = time.perf_counter() - t
             self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": self.rollout_s}
             if reached:
+                reference.replay = log  # the run's reference takes the rollout's steps while it retraces them
                 return self.end_effector(self.targets)
         return self.plan(reference)
 
@@ -160,7 +161,7 @@ def strategy_class(name: str) -> type[Strategy]:
 
 
 def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
-            governor: Governor | None = None) -> tuple[bool, str]:
+            governor: Governor | None = None, log: StepLog | None = None) -> tuple[bool, str]:
     """Predict the local method: step a fresh reference along the path kinematically, no physics.
 
     The same step QP, exact check, governor and driver as the run, at full speed (no tracker, so no
@@ -172,12 +173,16 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
         controller: The preset.
         targets: The resampled end-effector path [m].
         governor: The run's governor (its reference's), or ``None`` for none.
+        log: Where the steps are logged, for the run to take again (:class:`~tenseg_sim.control.reference.StepLog`;
+            not where the solver cannot restore its warm start).
 
     Returns:
         ``(reached, outcome)``: whether the reference reached the goal, and how it ended.
     """
     lp = controller.loop
     reference = Reference(scenario, controller.step, make_solver(controller.solver), governor)
+    if reference.solver.warm_state() is not None:
+        reference.log = log
     driver = EndEffectorDriver(targets, controller.step, lp, lp.rate)
     goal = np.asarray(scenario.goal, dtype=float)
     steps = int(lp.rate * (lp.time_factor * driver.remaining() / lp.speed + lp.time_margin))

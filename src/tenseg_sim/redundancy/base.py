@@ -122,6 +122,18 @@ class Solver(abc.ABC):
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget warm-start state (start of a new run)."""
 
+    def warm_state(self) -> NDArray | None:
+        """The warm-start state carried to the next step, a boolean array; ``None`` where it cannot be restored.
+
+        With the problem it determines the step, so a reference can take a logged step again
+        (:class:`~tenseg_sim.control.reference.StepLog`); a solver without it never replays.
+        """
+        return None
+
+    def restore_warm_state(self, state: NDArray) -> None:
+        """Carry ``state`` (of :meth:`warm_state`) to the next step."""
+        raise NotImplementedError(f"{self.name} cannot restore a warm-start state")
+
 
 def require_minimum_motion(solver: Solver, problem: QP) -> None:
     """The check of the solvers that implement the paper's objective only (eq. 9).

@@ -50,6 +50,14 @@ class DaqpSolver(Solver):
         """Forget the previous active set."""
         self._warm = np.zeros(0, dtype=np.bool_)
 
+    def warm_state(self) -> np.ndarray:
+        """The active set of the last step, by row slot."""
+        return self._warm
+
+    def restore_warm_state(self, state: np.ndarray) -> None:
+        """Start the next step from the active set ``state``."""
+        self._warm = state
+
     def _remember(self, problem: QP, active: np.ndarray) -> None:
         self._warm = np.zeros(problem.total_slots, dtype=np.bool_)
         self._warm[active] = True

@@ -15,7 +15,7 @@ obstacle: the documentation's *The closed loop* page
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -340,7 +340,10 @@ def run(scenario: Scenario, controller: Controller | str = "global") -> RunResul
     lp.rec.loop_control_s = lp.rec.control_s
     diagnosis = None
     if not success:
-        diagnosis, summary = diagnose(lp.reference, lp.last_report, lp.rec.statuses, strategy.stats)
+        report = lp.last_report
+        if report is not None and report.problem is None:  # taken from the rollout's log: solved again
+            report = replace(report, problem=lp.reference.last_problem(report))
+        diagnosis, summary = diagnose(lp.reference, report, lp.rec.statuses, strategy.stats)
         reason = f"{reason}: {summary}" if summary else reason
     stopped = lp.plant.time
     lp.hold()
