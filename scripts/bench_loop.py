@@ -43,8 +43,19 @@ def episode(n: int, m: int, seed: int, controller: str) -> dict:
     return simulation.run(*resolve(generate("random", seed, n, m), controller, [])).metrics
 
 
+def split(metrics: dict) -> dict:
+    """The parts of the wall time; from a revision before the split, the rollout from ``strategy`` and the rest."""
+    if "other_time" in metrics:
+        return metrics
+    parts = {k: metrics.get(k, 0.0) for k in PARTS}
+    parts["rollout_time"] = (metrics["strategy"].get("rollout") or {}).get("time_s", 0.0)
+    parts["other_time"] = metrics["wall_time"] - sum(v for k, v in parts.items() if k != "other_time")
+    return {**metrics, **parts}
+
+
 def row(label: str, metrics: dict, qp_us: float | None) -> dict:
     """One line of the table, printed; its figures."""
+    metrics = split(metrics)
     out = {"case": label, "steps": metrics["steps"], "success": metrics["success"], "wall_time": metrics["wall_time"],
            **{k: metrics[k] for k in PARTS}, "control_step_us": metrics["control_step_us"], "qp_step_us": qp_us}
     out["wall_over_physics"] = metrics["wall_time"] / max(metrics["physics_time"], 1e-9)

@@ -136,9 +136,23 @@ class ContactMonitor:
         if not np.isfinite(gaps).any():
             return float("inf")
         self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
+        pairs = np.array([(g1, g2) for k, ll in zip(*np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE)), strict=True)
+                          for g1 in self._link_geoms[k] for g2 in self._link_geoms[ll]])
+        return self._least(data, pairs[:, 0], pairs[:, 1], self.model.geom_rbound[pairs[:, 1]])
+
+    def _least(self, data: mujoco.MjData, first: np.ndarray, second: np.ndarray, radius: np.ndarray) -> float:
+        """The least ``mj_geomDistance`` over the geom pairs ``(first[i], second[i])`` [m].
+
+        Pairs are visited in order of a lower bound, their bounding spheres' distance (``radius``: the
+        second geoms' radii), and the search stops once that bound exceeds the best distance found,
+        so the result equals the minimum over every pair.
+        """
+        m = self.model
+        xpos = data.geom_xpos
+        lower = np.linalg.norm(xpos[first] - xpos[second], axis=1) - m.geom_rbound[first] - radius
         best = float("inf")
-        for k, ll in zip(*np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE)), strict=True):
-            for g1 in self._link_geoms[k]:
-                for g2 in self._link_geoms[ll]:
-                    best = min(best, mujoco.mj_geomDistance(self.model, data, g1, g2, 10.0, None))
+        for i in np.argsort(lower):
+            if lower[i] > best:
+                break
+            best = min(best, mujoco.mj_geomDistance(m, data, int(first[i]), int(second[i]), 10.0, None))
         return best
