@@ -27,6 +27,7 @@ nav:
       - Deviations from the paper: paper-deviations.md
   - Measured:
       - Benchmarks: benchmarks.md
+      - Performance: performance.md
       - Faults, measured: faults/README.md
   - API reference: api.md
 markdown_extensions:
