@@ -67,6 +67,9 @@ class ContactMonitor:
         links = max((_link_index(names[g]) for g in robot), default=-1) + 1
         self._link_geoms = [[g for g in robot if _link_index(names[g]) == k] for k in range(links)]
         self._self_cap = 0.0  # exact self distances below this cap [m] (:meth:`self_clearance`)
+        width = max((len(g) for g in self._link_geoms), default=0)  # each link's geoms, padded with -1
+        self._geoms_of = np.array([g + [-1] * (width - len(g)) for g in self._link_geoms], dtype=int).reshape(
+            links, width)
 
     @property
     def has_obstacles(self) -> bool:
@@ -136,20 +139,23 @@ class ContactMonitor:
         if not np.isfinite(gaps).any():
             return float("inf")
         self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
-        pairs = np.array([(g1, g2) for k, ll in zip(*np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE)), strict=True)
-                          for g1 in self._link_geoms[k] for g2 in self._link_geoms[ll]])
-        return self._least(data, pairs[:, 0], pairs[:, 1], self.model.geom_rbound[pairs[:, 1]])
+        k, ll = np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE))
+        width = self._geoms_of.shape[1]
+        first = np.repeat(self._geoms_of[k], width, axis=1).reshape(-1)  # each geom of link k, against
+        second = np.tile(self._geoms_of[ll], (1, width)).reshape(-1)  # each geom of link l
+        real = (first >= 0) & (second >= 0)  # the table's padding is -1
+        return self._least(data, first[real], second[real])
 
-    def _least(self, data: mujoco.MjData, first: np.ndarray, second: np.ndarray, radius: np.ndarray) -> float:
+    def _least(self, data: mujoco.MjData, first: np.ndarray, second: np.ndarray) -> float:
         """The least ``mj_geomDistance`` over the geom pairs ``(first[i], second[i])`` [m].
 
-        Pairs are visited in order of a lower bound, their bounding spheres' distance (``radius``: the
-        second geoms' radii), and the search stops once that bound exceeds the best distance found,
-        so the result equals the minimum over every pair.
+        Pairs are visited in order of a lower bound, their bounding spheres' distance, and the search
+        stops once that bound exceeds the best distance found, so the result equals the minimum over
+        every pair.
         """
         m = self.model
         xpos = data.geom_xpos
-        lower = np.linalg.norm(xpos[first] - xpos[second], axis=1) - m.geom_rbound[first] - radius
+        lower = np.linalg.norm(xpos[first] - xpos[second], axis=1) - m.geom_rbound[first] - m.geom_rbound[second]
         best = float("inf")
         for i in np.argsort(lower):
             if lower[i] > best:
