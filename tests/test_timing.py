@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tenseg_sim.config.scenario import Scenario
-from tenseg_sim.control.reference import Reference
+from tenseg_sim.control.reference import Reference, StepLog
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.motion import strategy as strategy_module
 from tenseg_sim.redundancy import make_solver
@@ -119,3 +119,32 @@ def test_the_compiled_torque_commands_give_the_numpy_formulas_bit_for_bit():
         for got, expected in zip(cmd, want, strict=True):
             np.testing.assert_array_equal(got, expected)
         np.testing.assert_array_equal(saturated, want_saturated)
+
+
+def test_a_reference_retracing_a_logged_one_takes_its_steps_until_they_part():
+    sc, ctl = resolve(generate("random", 3, 8, 4), "global", [])
+
+    def fresh() -> Reference:
+        return Reference(sc, ctl.step, make_solver(ctl.solver))
+
+    leader, follower, solving = fresh(), fresh(), fresh()
+    leader.log = follower.replay = StepLog()
+    dps = [0.001 * np.array([np.cos(0.1 * k), np.sin(0.1 * k)]) for k in range(12)]
+    for dp in dps:
+        leader.advance(dp)
+    solves = []
+    solve = follower.solver.solve
+    follower.solver.solve = lambda problem: solves.append(1) or solve(problem)
+    for dp in dps[:8]:
+        taken, solved = follower.advance(dp), solving.advance(dp)
+        np.testing.assert_array_equal(follower.q, solving.q)
+        assert taken.status == solved.status and taken.problem is None
+    assert not solves  # every step so far came from the log
+    problem = follower.last_problem(taken)
+    np.testing.assert_array_equal(problem.G, solved.problem.G)
+    np.testing.assert_array_equal(problem.h, solved.problem.h)
+    taken, solved = follower.advance(0.5 * dps[8]), solving.advance(0.5 * dps[8])  # the references part
+    np.testing.assert_array_equal(follower.q, solving.q)
+    assert solves and taken.problem is not None
+    follower.advance(dps[9])  # and stay parted: the log is done
+    assert len(solves) >= 2

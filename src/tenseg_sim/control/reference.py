@@ -73,7 +73,7 @@ class _Logged:
 
     inputs: tuple
     dq: NDArray
-    current: StepState
+    q: NDArray  # the new pose (its state is evaluated again: the Jacobians would cost n^2 floats a step)
     report: StepReport
     warm: Any
 
@@ -182,14 +182,15 @@ class Reference:
         inputs = self._inputs(dp, q_target, pace) if self.log is not None or self.replay is not None else None
         logged = None if self.replay is None else self.replay.next(inputs)
         if logged is not None:
-            self.dq, self.current, self._memo = logged.dq, logged.current, {}
+            self.dq, self._memo = logged.dq, {}
+            self.current = self.state(logged.q)
             self.solver.restore_warm_state(logged.warm)
             self._replayed = inputs
             return logged.report
         self._replayed = None
         report = self._advance(dp, q_target, pace)
         if self.log is not None:
-            self.log.steps.append(_Logged(inputs, self.dq, self.current, replace(report, problem=None),
+            self.log.steps.append(_Logged(inputs, self.dq, self.q, replace(report, problem=None),
                                           self.solver.warm_state()))
         return report
 
