@@ -15,7 +15,9 @@ The safety argument in full: the documentation's *The closed loop* page (``docs/
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +67,48 @@ class StepReport:
     forced: bool = False
 
 
+@dataclass(frozen=True)
+class _Logged:
+    """One logged step: everything it depends on, and everything it changed (:class:`StepLog`)."""
+
+    inputs: tuple
+    dq: NDArray
+    q: NDArray  # the new pose (its state is evaluated again: the Jacobians would cost n^2 floats a step)
+    report: StepReport
+    warm: Any
+
+
+class StepLog:
+    """The steps one reference took, for another reference of the same scene to take again without solving.
+
+    A step is a deterministic function of its inputs: the reference's pose and last increment, the
+    displacement, joint target and pace asked, the step's tasks and limits, and the solver's warm-start
+    state (:meth:`~tenseg_sim.redundancy.Solver.warm_state`). Where a reference's next step has inputs
+    equal, bit for bit, to the next logged one, its outcome is the logged one, exact check and
+    governor included; from the first step that differs on, every step is solved. The global
+    strategy's rollout logs its steps, and the run whose reference retraces them takes them from the log
+    (:func:`tenseg_sim.motion.strategy.rollout`). The logged reports keep no QP (memory); a
+    reference recomputes the QP of the last step it replayed on demand (:meth:`Reference.last_problem`).
+    """
+
+    def __init__(self) -> None:
+        self.steps: list[_Logged] = []
+        self.taken = 0  # steps a follower has taken from the log
+
+    def next(self, inputs: tuple) -> _Logged | None:
+        """The next logged step if its inputs are ``inputs``, else ``None`` (and the log is done)."""
+        if self.taken < len(self.steps) and _same(self.steps[self.taken].inputs, inputs):
+            self.taken += 1
+            return self.steps[self.taken - 1]
+        self.taken = len(self.steps) + 1  # the references parted: the log serves no longer
+        return None
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Whether two steps' inputs are equal (the step compared by value where not the same object)."""
+    return a[:-1] == b[:-1] and (a[-1] is b[-1] or a[-1] == b[-1])
+
+
 class Reference:
     """The reference configuration and its last increment, advanced one QP step at a time.
 
@@ -78,6 +122,10 @@ class Reference:
     def __init__(self, scenario: Scenario, step: Step, solver: Solver, governor: Governor | None = None) -> None:
         self.scenario, self.step, self.solver, self.governor = scenario, step, solver, governor
         self.dq = np.zeros(scenario.robot.segments)
+        self._memo: dict[bytes, dict] = {}  # exact values by pose and kind (:meth:`_once`)
+        self.log: StepLog | None = None  # where its steps are logged (:meth:`record`)
+        self.replay: StepLog | None = None  # the steps it takes again while it retraces them
+        self._replayed: tuple | None = None  # the inputs of the last step taken from the log
         self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
                          if solver.safe and limit.gaps(self.current) is not None]
@@ -87,15 +135,26 @@ class Reference:
         """The reference configuration [rad]."""
         return self.current.q
 
+    def _once(self, kind: tuple, q: NDArray, make: Callable[[NDArray], Any]) -> Any:
+        """``make(q)``, computed once per pose ``q`` and ``kind`` (the values are pure functions of both).
+
+        A step's exact check evaluates the pose it admits again in :meth:`_admissible`, and the next
+        step's floors and the tracking gate evaluate it once more: each is computed once. Only the
+        values at the reference outlive a step (:meth:`advance`). Callers must not modify them.
+        """
+        entry = self._memo.setdefault(q.tobytes(), {})
+        if kind not in entry:
+            entry[kind] = make(q)
+        return entry[kind]
+
     def state(self, q: NDArray) -> StepState:
         """The :class:`~tenseg_sim.redundancy.StepState` of ``q`` in this scene (no targets)."""
         sc = self.scenario
-        return StepState.evaluate(q, sc.robot, sc.centers, sc.radii)
+        return self._once(("state",), q, lambda x: StepState.evaluate(x, sc.robot, sc.centers, sc.radii))
 
     def gaps(self, q: NDArray) -> list[NDArray]:
         """Exact values of the checked limits at ``q``, by key (one array per limit) [m]."""
-        state = self.state(q)
-        return [limit.gaps(state) for _, limit in self._checked]
+        return self._once(("gaps",), q, lambda x: [limit.gaps(self.state(x)) for _, limit in self._checked])
 
     def clearances(self, q: NDArray) -> NDArray:
         """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m].
@@ -103,9 +162,9 @@ class Reference:
         Pairs farther than twice the margin get a lower bound of their clearance instead (all the
         body floors need of them, which are at most the margin).
         """
-        r, sc = self.scenario.robot, self.scenario
-        return body.obstacle_gaps(np.ascontiguousarray(q, dtype=float), r.a, r.b, sc.centers, sc.radii,
-                                  2.0 * self.step.margin)
+        r, sc, cap = self.scenario.robot, self.scenario, 2.0 * self.step.margin
+        return self._once(("clearances", cap), np.ascontiguousarray(q, dtype=float),
+                          lambda x: body.obstacle_gaps(x, r.a, r.b, sc.centers, sc.radii, cap))
 
     def advance(self, dp: NDArray, q_target: NDArray | None = None, pace: float = 1.0) -> StepReport:
         """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
@@ -119,7 +178,42 @@ class Reference:
         Raises:
             SolverError: The solver found no admissible step.
         """
-        state = self.current._replace(dp=np.asarray(dp, dtype=float), q_target=q_target)
+        dp = np.asarray(dp, dtype=float)
+        inputs = self._inputs(dp, q_target, pace) if self.log is not None or self.replay is not None else None
+        logged = None if self.replay is None else self.replay.next(inputs)
+        if logged is not None:
+            self.dq, self._memo = logged.dq, {}
+            self.current = self.state(logged.q)
+            self.solver.restore_warm_state(logged.warm)
+            self._replayed = inputs
+            return logged.report
+        self._replayed = None
+        report = self._advance(dp, q_target, pace)
+        if self.log is not None:
+            self.log.steps.append(_Logged(inputs, self.dq, self.q, replace(report, problem=None),
+                                          self.solver.warm_state()))
+        return report
+
+    def _inputs(self, dp: NDArray, q_target: NDArray | None, pace: float) -> tuple:
+        """Everything a step depends on (:class:`StepLog`); the step last."""
+        target = None if q_target is None else np.asarray(q_target, dtype=float).tobytes()
+        warm = self.solver.warm_state()
+        return (self.q.tobytes(), self.dq.tobytes(), dp.tobytes(), target, float(pace),
+                None if warm is None else warm.tobytes(), self.step)
+
+    def last_problem(self, report: StepReport) -> QP:
+        """The QP of ``report``, the last step taken; solved again where it was taken from a log."""
+        if report.problem is not None:
+            return report.problem
+        q, dq, dp, target, pace, warm, step = self._replayed
+        again = Reference(self.scenario, step, type(self.solver)(), self.governor)
+        again.current, again.dq = again.state(np.frombuffer(q)), np.frombuffer(dq)
+        again.solver.restore_warm_state(np.frombuffer(warm, dtype=np.bool_))
+        return again._advance(np.frombuffer(dp), None if target is None else np.frombuffer(target), pace).problem
+
+    def _advance(self, dp: NDArray, q_target: NDArray | None, pace: float) -> StepReport:
+        """:meth:`advance`, solved."""
+        state = self.current._replace(dp=dp, q_target=q_target)
         first = self.solver.solve(self.step.build(state))
         problem = first.problem
         dq, corrections = self._governed(pace * first.dq), 0
@@ -133,6 +227,8 @@ class Reference:
             dq, governed, forced = self._within_authority(problem, dq, floors)
         self.dq = dq
         self.current = self.state(self.q + dq)
+        key = self.q.tobytes()
+        self._memo = {key: self._memo[key]}  # only the values at the reference serve again
         ee_error = float(np.linalg.norm(problem.A @ dq - problem.b)) if problem.b.size else 0.0
         return StepReport(dq, first.status, ee_error, corrections, scale, problem, first.active, governed, forced)
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from tenseg_sim.control.drivers import Driver, EndEffectorDriver, JointPathDriver, joint_step
 from tenseg_sim.control.governor import Governor
-from tenseg_sim.control.reference import Reference
+from tenseg_sim.control.reference import Reference, StepLog
 from tenseg_sim.control.supervisor import StallWatch
 from tenseg_sim.errors import PlanningError, ScenarioError, SolverError
 from tenseg_sim.motion.budget import plan_seed
@@ -59,6 +59,8 @@ class Strategy(abc.ABC):
     Attributes:
         stats: What the strategy did, for ``metrics.json``.
         reason: Why it gave up, when it returns no driver.
+        rollout_s: Wall time of the rollout [s].
+        motion_plan_s: Wall time of the joint-space planning, every plan and replan together [s].
     """
 
     name: str = ""
@@ -70,6 +72,7 @@ class Strategy(abc.ABC):
         self.scenario, self.controller, self.targets, self.reason = scenario, controller, targets, reason
         self.progress = progress
         self.stats: dict = {"strategy": self.name, "drivers": []}
+        self.rollout_s = self.motion_plan_s = 0.0
 
     def end_effector(self, targets: np.ndarray) -> Driver:
         """A driver along an end-effector path."""
@@ -109,10 +112,13 @@ class Global(Strategy):
     def begin(self, reference: Reference) -> Driver | None:
         """The local method if its rollout reaches the goal, else a plan."""
         if self.targets is not None:
-            t = time.perf_counter()
-            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor, self.progress)
-            self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": time.perf_counter() - t}
+            t, log = time.perf_counter(), StepLog()
+            reached, why = rollout(self.scenario, self.controller, self.targets, reference.governor, log,
+                                   self.progress)
+            self.rollout_s = time.perf_counter() - t
+            self.stats["rollout"] = {"reached": reached, "outcome": why, "time_s": self.rollout_s}
             if reached:
+                reference.replay = log  # the run's reference takes the rollout's steps while it retraces them
                 return self.end_effector(self.targets)
         return self.plan(reference)
 
@@ -131,6 +137,8 @@ class Global(Strategy):
             plans.append({"error": str(exc), "time_s": time.perf_counter() - t, **tried})
             self.reason = f"the joint-space planner failed: {exc}"
             return None
+        finally:
+            self.motion_plan_s += time.perf_counter() - t
         plans.append({"time_s": path.time_s, "waypoints": len(path.waypoints), "length": path.length, **path.stats})
         self.stats["drivers"].append("joint_path")
         return JointPathDriver(path.waypoints, self.scenario.robot, joint_step(ctl.step), ctl.loop, ctl.loop.rate)
@@ -168,7 +176,8 @@ def strategy_class(name: str) -> type[Strategy]:
 
 
 def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
-            governor: Governor | None = None, progress: Progress = quiet) -> tuple[bool, str]:
+            governor: Governor | None = None, log: StepLog | None = None,
+            progress: Progress = quiet) -> tuple[bool, str]:
     """Predict the local method: step a fresh reference along the path kinematically, no physics.
 
     The same step QP, exact check, governor and driver as the run, at full speed (no tracker, so no
@@ -180,6 +189,8 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
         controller: The preset.
         targets: The resampled end-effector path [m].
         governor: The run's governor (its reference's), or ``None`` for none.
+        log: Where the steps are logged, for the run to take again (:class:`~tenseg_sim.control.reference.StepLog`;
+            not where the solver cannot restore its warm start).
         progress: Told of the steps taken, each step (stage ``"rollout"``).
 
     Returns:
@@ -187,6 +198,8 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     """
     lp = controller.loop
     reference = Reference(scenario, controller.step, make_solver(controller.solver), governor)
+    if reference.solver.warm_state() is not None:
+        reference.log = log
     driver = EndEffectorDriver(targets, controller.step, lp, lp.rate)
     goal = np.asarray(scenario.goal, dtype=float)
     steps = int(lp.rate * (lp.time_factor * driver.remaining() / lp.speed + lp.time_margin))

@@ -23,6 +23,10 @@ COLLISION_GROUP = 3
 #: Pairs of links whose analytic distance exceeds the analytic minimum by more than this are not
 #: measured by MuJoCo (they cannot hold the minimum: both distances agree to 1e-6 m, tested) [m].
 SELF_PRUNE = 0.002
+#: How far the smallest self distance may fall between two calls of :meth:`ContactMonitor.self_clearance`
+#: before it computes every pair exactly (a control period moves no body point more than a few
+#: millimetres) [m].
+SELF_SLACK = 0.01
 
 
 def _link_index(name: str) -> int:
@@ -62,6 +66,10 @@ class ContactMonitor:
         self._names = names
         links = max((_link_index(names[g]) for g in robot), default=-1) + 1
         self._link_geoms = [[g for g in robot if _link_index(names[g]) == k] for k in range(links)]
+        self._self_cap = 0.0  # exact self distances below this cap [m] (:meth:`self_clearance`)
+        width = max((len(g) for g in self._link_geoms), default=0)  # each link's geoms, padded with -1
+        self._geoms_of = np.array([g + [-1] * (width - len(g)) for g in self._link_geoms], dtype=int).reshape(
+            links, width)
 
     @property
     def has_obstacles(self) -> bool:
@@ -113,18 +121,44 @@ class ContactMonitor:
 
         MuJoCo's ``mj_geomDistance`` over the geoms of the link pairs whose analytic distance
         (:func:`tenseg_sim.robot.body.self_gaps`) is within :data:`SELF_PRUNE` of the analytic minimum.
+        The analytic distances are computed exactly only for pairs whose bounding circles are closer
+        than the last call's minimum plus :data:`SELF_PRUNE` and :data:`SELF_SLACK` (the others get
+        a lower bound above it); where the minimum found is not below that cap by :data:`SELF_PRUNE`,
+        every pair is computed exactly: the pairs selected, and so the result, are those of the
+        exact distances of every pair.
 
         Args:
             data: The simulation state (``qpos`` is read).
             a: Triangle half base width [m].
             b: Triangle height [m].
         """
-        gaps = body.self_gaps(np.ascontiguousarray(data.qpos, dtype=float), a, b)
+        q = np.ascontiguousarray(data.qpos, dtype=float)
+        gaps = body.self_gaps(q, a, b, self._self_cap)
+        if not gaps.min(initial=np.inf) + SELF_PRUNE < self._self_cap:  # a pair the cap left out may count
+            gaps = body.self_gaps(q, a, b)
         if not np.isfinite(gaps).any():
             return float("inf")
+        self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
+        k, ll = np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE))
+        width = self._geoms_of.shape[1]
+        first = np.repeat(self._geoms_of[k], width, axis=1).reshape(-1)  # each geom of link k, against
+        second = np.tile(self._geoms_of[ll], (1, width)).reshape(-1)  # each geom of link l
+        real = (first >= 0) & (second >= 0)  # the table's padding is -1
+        return self._least(data, first[real], second[real])
+
+    def _least(self, data: mujoco.MjData, first: np.ndarray, second: np.ndarray) -> float:
+        """The least ``mj_geomDistance`` over the geom pairs ``(first[i], second[i])`` [m].
+
+        Pairs are visited in order of a lower bound, their bounding spheres' distance, and the search
+        stops once that bound exceeds the best distance found, so the result equals the minimum over
+        every pair.
+        """
+        m = self.model
+        xpos = data.geom_xpos
+        lower = np.linalg.norm(xpos[first] - xpos[second], axis=1) - m.geom_rbound[first] - m.geom_rbound[second]
         best = float("inf")
-        for k, ll in zip(*np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE)), strict=True):
-            for g1 in self._link_geoms[k]:
-                for g2 in self._link_geoms[ll]:
-                    best = min(best, mujoco.mj_geomDistance(self.model, data, g1, g2, 10.0, None))
+        for i in np.argsort(lower):
+            if lower[i] > best:
+                break
+            best = min(best, mujoco.mj_geomDistance(m, data, int(first[i]), int(second[i]), 10.0, None))
         return best

@@ -40,9 +40,9 @@ TINY = {"name": "warmup", "robot": {"segments": 3, "a": 0.03, "b": 0.05},
 #: One segment for the infeasibility cover (the cheapest cover; the same kernel as for two to four).
 ONE = {"name": "warmup-1", "robot": {"segments": 1, "a": 0.03, "b": 0.05}, "goal": {"position": [0.0, 0.09]},
        "obstacles": [{"center": [0.1, 0.1], "radius": 0.02}]}
-#: Time budget of the warm-up's OMPL searches [s]: enough to compile, not to search long (tip-following, which
-#: needs no search, keeps its own).
-SEARCH_TIME = 0.05
+#: Work budget of the warm-up's OMPL searches and shortcutting [motions checked]: enough to compile, not to search
+#: long (tip-following keeps its own budget).
+SEARCH_MOTIONS = 50
 
 
 def warm_up() -> float:
@@ -75,7 +75,8 @@ def _joint_space(scenario: Scenario, controller: Controller) -> None:
     """
     q = np.asarray(scenario.start, dtype=float)
     for name in controller.motion.planners:
-        settings = replace(controller.motion, planners=(name,), time=SEARCH_TIME, attempts=1, simplify=SEARCH_TIME)
+        settings = replace(controller.motion, planners=(name,), motions=SEARCH_MOTIONS, attempts=1,
+                           simplify=SEARCH_MOTIONS)
         try:
             motion_planning.plan_motion(scenario, q, settings)
         except PlanningError:
