@@ -104,14 +104,14 @@ class Spy:
 
     def __init__(self, monkeypatch):
         self.seen, self.sent = [], []
-        original = simulation._Loop.command
+        original = simulation._Loop._command  # every command goes through it (the loop's step, the brake, the hold)
 
         def command(loop, q, v):
             original(loop, q, v)
             self.seen.append((q.copy(), v.copy()))
             self.sent.append(loop.plant.command_u.copy())
 
-        monkeypatch.setattr(simulation._Loop, "command", command)
+        monkeypatch.setattr(simulation._Loop, "_command", command)
 
 
 def test_the_delay_of_the_scenario_delays_the_commands_of_the_closed_loop(monkeypatch):

@@ -72,8 +72,8 @@ def test_a_short_chain_that_cannot_reach_its_goal_is_proven_infeasible_by_the_pl
     start = np.asarray(scenario.start, dtype=float)
     assert feasibility.certify(scenario, start, 0.0, TOLERANCE).infeasible  # not even touching allowed
     settings = MotionPlannerSettings(planners=("rrtconnect",), motions=500, attempts=1)
-    with pytest.raises(PlanningError, match=r"^no motion keeping 15\.0 mm of clearance .* the task is infeasible "
-                                            r"at this margin; OMPL rrtconnect found no joint-space path"):
+    with pytest.raises(PlanningError, match=r"^rrtconnect: no motion keeping 15\.0 mm of clearance .* the task is "
+                                            r"infeasible at this margin; OMPL rrtconnect found no joint-space path"):
         motion_planning.plan_motion(scenario, start, settings)
 
 

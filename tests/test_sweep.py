@@ -7,7 +7,15 @@ import pytest
 
 from tenseg_sim import cli
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.studies.sweep import SweepSpec, comparable, failed, parse_range, read_results, sweep
+from tenseg_sim.studies.sweep import (
+    TIMING_COLUMNS,
+    SweepSpec,
+    comparable,
+    failed,
+    parse_range,
+    read_results,
+    sweep,
+)
 
 SMALL = SweepSpec("random", 2, (0, 1), (("segments", (5, 6)), ("controller", ("daqp", "pinv"))))
 
@@ -42,6 +50,13 @@ def test_process_pool_and_dask_give_identical_rows(tmp_path):
     assert all(r["git_revision"] and r["version_mujoco"] for r in pool)
     assert {p.name for p in (tmp_path / "pool").iterdir()} >= {"results.csv", "success_rate.png", "min_clearance.png",
                                                                "control_step_time.png", "joint_motion.png"}
+
+
+def test_every_wall_time_metric_is_a_timing_column_that_comparable_drops():
+    from tenseg_sim.sim.recorder import METRICS
+
+    measured = {m.name for m in METRICS if m.name.endswith("_time") and m.name != "sim_time"} | {"control_step_us"}
+    assert measured == set(TIMING_COLUMNS)
 
 
 def test_killed_sweep_resumes_and_runs_every_episode_exactly_once(tmp_path):

@@ -32,7 +32,8 @@ from tenseg_sim.outputs.record import PACKAGES, provenance
 from tenseg_sim.sim.recorder import METRICS as RUN_METRICS
 
 #: Columns that measure time and so differ between identical runs.
-TIMING_COLUMNS = ("wall_time", "plan_time", "control_time", "physics_time", "control_step_us")
+TIMING_COLUMNS = ("wall_time", "plan_time", "motion_plan_time", "rollout_time", "control_time", "physics_time",
+                  "record_time", "other_time", "control_step_us")
 #: Keys of the nested columns (``strategy``, ``diagnosis``) that measure time likewise.
 NESTED_TIMING = ("time_s", "planning_time")
 #: Metrics columns of every row, every ``metrics.json`` field in its order (nested ones as JSON; missing ones
