@@ -92,9 +92,9 @@ class Plant:
         """Command the rest lengths ``u`` [m] (they reach the springs through the active faults)."""
         self.command_u = u
 
-    def slacken(self, segment: int) -> None:
-        """Make ``segment`` (index) limp: both its rest lengths at the longest."""
-        pair = slice(2 * segment, 2 * segment + 2)
+    def slacken(self, segment: int, actuator: int | None = None) -> None:
+        """Make ``segment`` (index) limp, both its rest lengths at the longest, or only spring ``actuator`` (index)."""
+        pair = slice(2 * segment, 2 * segment + 2) if actuator is None else slice(actuator, actuator + 1)
         self.command_u[pair] = self.m.actuator_ctrlrange[pair, 1]
 
     def step(self, steps: int | None = None) -> None:

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control import braking
 from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.diagnosis import diagnose
@@ -249,11 +250,11 @@ class _Loop:
     def hold(self) -> None:
         """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts.
 
-        A segment found not following its command (:meth:`Supervisor.fault`) is made limp instead:
-        both its rest lengths at the longest (no tension), so that the spring left to it cannot swing
-        its hinge to the limit and the distal body with it; the other hinges hold the reference.
+        A segment found not following its command (:meth:`Supervisor.fault`) is held by the rules of
+        :mod:`tenseg_sim.control.braking` instead: the spring that would push it further off is
+        slackened, the other keeps the tracker's command (with both springs working it holds).
         """
-        limp = self.rules.limp
+        limp, r = self.rules.limp, self.sc.robot
         if limp is None:
             self.brake()
         self.reference.hold()
@@ -261,7 +262,9 @@ class _Loop:
             y, v_seen, _ = self.sense(*self.plant.measure())
             self.command(y, v_seen)
             if limp is not None:
-                self.plant.slacken(limp)
+                pushing = braking.pushing_spring(y, self.reference.q, limp, r.a, r.b)
+                if pushing is not None:
+                    self.plant.slacken(limp, pushing)
             self.plant.step()
 
     def fault_report(self, stopped: float) -> dict | None:
