@@ -17,7 +17,7 @@ from tenseg_sim.cli import commands
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.overrides import override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
-from tenseg_sim.control import adaptation, estimation
+from tenseg_sim.control import adaptation, braking, estimation
 from tenseg_sim.control.supervisor import Supervisor
 from tenseg_sim.control.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
 from tenseg_sim.errors import ScenarioError
@@ -212,11 +212,41 @@ def test_a_broken_spring_is_detected_within_0_2_s_and_its_segment_named(segment,
     assert f["failed_at"] == pytest.approx(1.0, abs=1e-3)
     assert 0.0 < f["stopped_after_failure"] <= 0.2
     assert f["contacts_after_failure"] is not None  # reported (a count, 0 here)
-    # the hold leaves the named segment limp: both its springs at the longest rest length
+    # the hold slackens the spring left to the named segment, which pushes it further off
     assert f["limp_segment"] == segment
     longest = result.spec.compile().actuator_ctrlrange[:, 1]
-    pair = slice(2 * segment - 2, 2 * segment)
-    np.testing.assert_array_equal(result.trajectory.arrays()["u"][-1][pair], longest[pair])
+    intact = 2 * segment - 2 + (1 if side == "left" else 0)
+    assert result.trajectory.arrays()["u"][-1][intact] == longest[intact]
+
+
+def test_the_pushing_spring_is_the_one_whose_torque_points_along_the_deviation():
+    q_hold = np.zeros(3)
+    for e in (0.06, -0.06):
+        y = np.array([0.0, 0.3 + e, 0.0])
+        spring = braking.pushing_spring(y, q_hold + [0.0, 0.3, 0.0], 1, A, B)
+        u = np.full(2, 0.05)  # both springs stretched and in tension at this angle
+        u[spring - 2] = 1.0  # the pushing one slack
+        alone = statics.torque(y[1], u[0], u[1], A, B, K)
+        assert alone * e < 0.0  # what is left pulls the hinge back
+    assert braking.pushing_spring(q_hold, q_hold, 0, A, B) is None
+
+
+REST_4MM = faulty(random_scenario(10, 5, 3), rest_length_error=0.004)
+
+
+def test_a_hinge_not_following_from_a_large_rest_length_error_is_held_clear_of_the_obstacles():
+    m = simulation.run(REST_4MM).metrics
+    assert m["reason"].startswith("fault: segment") and m["faults"]["limp_segment"] is not None
+    assert m["contacts"] == 0
+
+
+def test_the_contact_check_fires_when_the_old_limp_hold_is_forced(monkeypatch):
+    """Making the whole segment limp (the rule before) drifts this body into an obstacle."""
+    whole = Plant.slacken
+    monkeypatch.setattr(Plant, "slacken", lambda self, segment, actuator=None: whole(self, segment))
+    m = simulation.run(REST_4MM).metrics
+    assert m["faults"]["limp_segment"] is not None
+    assert m["contacts"] > 0 and not m["success"]
 
 
 def test_a_body_that_never_settles_on_the_start_pose_stops_the_run(monkeypatch):

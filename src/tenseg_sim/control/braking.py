@@ -11,17 +11,27 @@ controller cannot tell which, so the stop rests on what holds in both cases:
   pulled it back is gone); with two working springs it is held as before. Making the whole
   segment limp (the earlier rule) also threw away the spring that still pulls it back, and
   a hinge near its working limit then drifted into an obstacle.
-* **A broken base spring still sweeps the body.** With the base hinge free, only its damping
-  ``c_1`` and its spring change the chain's angular momentum about the base, so whatever the
-  other hinges do it turns on by about ``p_1 / c_1`` (``p_1 = (M v)_1``, the momentum gained
-  before the detection). Taking that turn up at the next hinge (tried) pumps the distal body's momentum
-  into the light base link and swings it past the tension limit; see *Faults* for what is left.
+* **Its swing is carried by the body beyond it, as a translation.** Freed, hinge ``j`` coasts on
+  by about ``p_j / c_j`` (:func:`coast`): ``p_j = (M v)_j`` is its generalized momentum, ``c_j``
+  its damping. For the base hinge that is exact whatever the other hinges do: only its damping
+  and its spring change the chain's angular momentum about the base, ``p_1``, so it turns by
+  ``integral of v_1 dt = p_1 / c_1`` before the chain is at rest. Held stiff at their references,
+  the hinges beyond it would turn the whole distal body with it, its tip sweeping ``L |p_j / c_j|``
+  into what lies beside it (20 cm of a 1 m chain at 0.2 rad). Instead the next hinge's hold
+  reference takes up the predicted coast (:func:`compensated`): the distal body keeps its
+  orientation and is only carried by the short link ``j``. The prediction is made once, at the
+  stop: a reference that followed the measured angle instead closed a loop through the light
+  link (the next hinge's torque turns it back the other way) and swung it past the tension limit.
+  A hinge that is held (two working springs) is barely moving at the stop, so its coast, and
+  the compensation, are small.
 
 Documentation: *Faults and model mismatch* (``docs/faults.md``).
 """
 
 from __future__ import annotations
 
+import mujoco
+import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.robot.segment import moment_arms
@@ -47,3 +57,35 @@ def pushing_spring(y: NDArray, q_hold: NDArray, segment: int, a: float, b: float
     arms = moment_arms(y[segment], a, b)
     pushing = [side for side in (0, 1) if -e * float(arms[side]) > 0.0]
     return 2 * segment + pushing[0] if pushing else None
+
+
+def coast(model: mujoco.MjModel, q: NDArray, v: NDArray, segment: int) -> float:
+    """How far hinge ``segment`` (index) coasts on when freed, ``p_j / c_j`` [rad] (module docstring).
+
+    Args:
+        model: The controller's model of the robot (inertia and hinge damping).
+        q: Joint angles [rad].
+        v: Joint velocities [rad/s].
+        segment: The hinge (index).
+    """
+    d = mujoco.MjData(model)
+    d.qpos[:], d.qvel[:] = q, v
+    mujoco.mj_forward(model, d)
+    momentum = np.empty(model.nv)
+    mujoco.mj_mulM(model, d, momentum, np.asarray(v, dtype=float))
+    return float(momentum[segment] / model.dof_damping[segment])
+
+
+def compensated(q_hold: NDArray, segment: int, swing: float, limit: float) -> NDArray:
+    """The hold reference [rad] whose hinge after ``segment`` (index) takes up its ``swing`` [rad].
+
+    Args:
+        q_hold: The reference the body is held at [rad].
+        segment: The segment not following its command (index).
+        swing: How far that hinge will turn beyond where it is (:func:`coast`) [rad].
+        limit: The working limit the next hinge stays within [rad].
+    """
+    q = q_hold.copy()
+    if segment + 1 < q.size:
+        q[segment + 1] = float(np.clip(q[segment + 1] - swing, -limit, limit))
+    return q

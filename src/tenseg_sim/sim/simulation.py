@@ -252,16 +252,24 @@ class _Loop:
 
         A segment found not following its command (:meth:`Supervisor.fault`) is held by the rules of
         :mod:`tenseg_sim.control.braking` instead: the spring that would push it further off is
-        slackened, the other keeps the tracker's command (with both springs working it holds).
+        slackened, the other keeps the tracker's command (with both springs working it holds), and
+        the next hinge takes up the swing it is predicted to coast.
         """
         limp, r = self.rules.limp, self.sc.robot
         if limp is None:
             self.brake()
         self.reference.hold()
+        q_hold = self.reference.q
+        if limp is not None:
+            y, v_seen, _ = self.sense(*self.plant.measure())
+            q_hold = braking.compensated(q_hold, limp, braking.coast(self.tracker.model, y, v_seen, limp),
+                                         r.working_limit)
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             y, v_seen, _ = self.sense(*self.plant.measure())
-            self.command(y, v_seen)
-            if limp is not None:
+            if limp is None:
+                self.command(y, v_seen)
+            else:
+                self.plant.actuate(self.tracker.command(y, v_seen, q_hold, np.zeros_like(y))[0])
                 pushing = braking.pushing_spring(y, self.reference.q, limp, r.a, r.b)
                 if pushing is not None:
                     self.plant.slacken(limp, pushing)
