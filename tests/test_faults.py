@@ -231,21 +231,45 @@ def test_the_pushing_spring_is_the_one_whose_torque_points_along_the_deviation()
     assert braking.pushing_spring(q_hold, q_hold, 0, A, B) is None
 
 
-REST_4MM = faulty(random_scenario(10, 5, 3), rest_length_error=0.004)
+def test_a_freed_base_hinge_coasts_by_its_momentum_over_its_damping_whatever_the_others_do():
+    sc = Scenario.for_robot(Robot(4, A, B, K, P, damping_ratio=1.0))
+    m = model.build(sc).compile()
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = [0.1, -0.2, 0.3, 0.0], [-2.0, 1.5, 1.0, -0.5]
+    d.ctrl[:] = m.actuator_ctrlrange[:, 1]  # every spring slack: every hinge free, only damped
+    predicted = braking.coast(m, d.qpos.copy(), d.qvel.copy(), 0)
+    q0 = d.qpos[0]
+    while d.time < 10.0:
+        mujoco.mj_step(m, d)
+    assert np.abs(d.qvel).max() < 1e-3
+    assert d.qpos[0] - q0 == pytest.approx(predicted, rel=0.02)
 
 
-def test_a_hinge_not_following_from_a_large_rest_length_error_is_held_clear_of_the_obstacles():
-    m = simulation.run(REST_4MM).metrics
-    assert m["reason"].startswith("fault: segment") and m["faults"]["limp_segment"] is not None
-    assert m["contacts"] == 0
+def test_the_next_hinge_takes_up_the_swing_within_its_working_limit():
+    q = braking.compensated(np.array([0.1, 0.2, 0.0]), 0, -0.3, 0.4)
+    np.testing.assert_allclose(q, [0.1, 0.4, 0.0])  # 0.5 clipped to the limit
+    np.testing.assert_array_equal(braking.compensated(np.zeros(2), 1, 0.3, 0.4), np.zeros(2))  # no hinge after
+
+
+#: A base spring breaking while the hinges move fast: the earlier hold (whole segment limp, the
+#: rest held stiff) swept link 7 into obstacle 3 (218 contact steps; the local rollout plans it,
+#: no OMPL, so the run repeats in any process).
+BASE_BREAK = faulty(random_scenario(10, 5, 11), tendon_failure={"segment": 1, "side": "left", "time": 2.0})
+
+
+def test_a_broken_base_spring_stops_the_run_clear_of_the_obstacles():
+    m = simulation.run(BASE_BREAK).metrics
+    assert m["reason"].startswith("fault: segment 1 is not following its command")
+    assert m["contacts"] == 0 and m["faults"]["contacts_after_failure"] == 0
+    assert m["snap_throughs"] == 0
 
 
 def test_the_contact_check_fires_when_the_old_limp_hold_is_forced(monkeypatch):
-    """Making the whole segment limp (the rule before) drifts this body into an obstacle."""
     whole = Plant.slacken
     monkeypatch.setattr(Plant, "slacken", lambda self, segment, actuator=None: whole(self, segment))
-    m = simulation.run(REST_4MM).metrics
-    assert m["faults"]["limp_segment"] is not None
+    monkeypatch.setattr(braking, "compensated", lambda q_hold, segment, swing, limit: q_hold)
+    m = simulation.run(BASE_BREAK).metrics
+    assert m["reason"].startswith("fault: segment 1 is not following its command")
     assert m["contacts"] > 0 and not m["success"]
 
 
