@@ -1,7 +1,7 @@
 """Faults and model mismatch: success and contacts against each fault's magnitude.
 
     python scripts/bench_faults.py [--out docs/faults] [--controllers global] [--seeds 0:29]
-                                   [--levels all|targets] [--workers 1]
+                                   [--levels all|targets|past] [--workers 1]
 
 Scenarios: the shipped ones (default, narrow-gap, free, curl: every one is a task) and the
 ``random`` generator's seeds (n = 10, 5 obstacles). Each fault is swept alone, the others off
@@ -16,6 +16,10 @@ delay):
   (the fraction of the targets);
 * ``broken``: the left spring of segment 1, n/2 or n breaks at t = 2 s; ``stuck``: that of
   segment n/2 keeps its rest length from t = 2 s (``--levels all`` only).
+
+``--levels past``: past the targets, where the loop may stop but must never touch: each fault at
+twice its target (+-40 %, 2 mm, 4 mrad, 40 ms) and 4 mm, all four at twice their targets, and
+the broken springs (no stuck one).
 
 Episodes run through the sweep machinery (:func:`tenseg_sim.studies.sweep.run_episode`); rows are appended
 to ``OUT/results.jsonl`` as they finish (every metric; not committed), so a killed run resumes
@@ -53,6 +57,9 @@ AXES = {
 TARGETS = {"stiffness_spread": 0.2, "rest_length_error": 0.001, "sensor_noise": 0.002, "delay": 0.02}
 #: Fractions of the targets of the combined sweep.
 COMBINED = (0.5, 1.0, 1.5)
+#: ``--levels past``: each fault's magnitudes past its target, and the combined fraction.
+PAST = {"stiffness_spread": (0.4,), "rest_length_error": (0.002, 0.004), "sensor_noise": (0.004,), "delay": (0.04,)}
+COMBINED_PAST = (2.0,)
 UNITS = {"stiffness_spread": ("", 1.0), "rest_length_error": ("mm", 1e3), "sensor_noise": ("mrad", 1e3),
          "delay": ("ms", 1e3), "combined": ("x targets", 1.0)}
 FAILURE_TIME = 2.0
@@ -63,10 +70,11 @@ def cases(levels):
     """``(axis, magnitude, overrides)`` of every fault setting."""
     yield "none", 0.0, ()
     yield "zero", 0.0, (("faults.sensor_noise", 1e-9),)
-    for key, values in AXES.items():
-        for value in values if levels == "all" else (TARGETS[key],):
+    chosen = {"all": AXES, "past": PAST}.get(levels, {key: (value,) for key, value in TARGETS.items()})
+    for key, values in chosen.items():
+        for value in values:
             yield key, value, ((f"faults.{key}", value),)
-    for frac in COMBINED if levels == "all" else (1.0,):
+    for frac in {"all": COMBINED, "past": COMBINED_PAST}.get(levels, (1.0,)):
         yield "combined", frac, tuple((f"faults.{k}", v * frac) for k, v in TARGETS.items())
 
 
@@ -86,7 +94,8 @@ def episodes(controllers, seeds, levels):
     bases = [(name, (), Scenario.load(name).robot.segments) for name in SHIPPED]
     bases += [("random", (("seed", s),), 10) for s in seeds]
     for scenario, seed, n in bases:
-        settings = list(cases(levels)) + (list(failures(n)) if levels == "all" else [])
+        broken = [f for f in failures(n) if levels == "all" or f[0] == "broken"]
+        settings = list(cases(levels)) + (broken if levels != "targets" else [])
         for c in controllers:
             for axis, magnitude, sets in settings:
                 yield axis, magnitude, Episode(scenario, (("controller", c), *sets, *seed))
@@ -366,7 +375,7 @@ def main():
     ap.add_argument("--out", default="docs/faults")
     ap.add_argument("--controllers", default="global")
     ap.add_argument("--seeds", default="0:29")
-    ap.add_argument("--levels", choices=("all", "targets"), default="all")
+    ap.add_argument("--levels", choices=("all", "targets", "past"), default="all")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
     out = Path(args.out)
