@@ -246,9 +246,10 @@ def test_a_freed_base_hinge_coasts_by_its_momentum_over_its_damping_whatever_the
 
 
 def test_the_next_hinge_takes_up_the_swing_within_its_working_limit():
-    q = braking.compensated(np.array([0.1, 0.2, 0.0]), 0, -0.3, 0.4)
+    q = braking.compensated(np.array([0.1, 0.2, 0.0]), 0, -0.3, 0.5, 0.01, 0.4)
     np.testing.assert_allclose(q, [0.1, 0.4, 0.0])  # 0.5 clipped to the limit
-    np.testing.assert_array_equal(braking.compensated(np.zeros(2), 1, 0.3, 0.4), np.zeros(2))  # no hinge after
+    np.testing.assert_array_equal(braking.compensated(np.zeros(2), 1, 0.3, 0.5, 0.01, 0.4), np.zeros(2))  # none after
+    np.testing.assert_array_equal(braking.compensated(np.zeros(3), 0, 0.019, 0.5, 0.01, 0.4), np.zeros(3))  # 9.5 mm
 
 
 #: A base spring breaking while the hinges move fast: the earlier hold (whole segment limp, the
@@ -267,7 +268,7 @@ def test_a_broken_base_spring_stops_the_run_clear_of_the_obstacles():
 def test_the_contact_check_fires_when_the_old_limp_hold_is_forced(monkeypatch):
     whole = Plant.slacken
     monkeypatch.setattr(Plant, "slacken", lambda self, segment, actuator=None: whole(self, segment))
-    monkeypatch.setattr(braking, "compensated", lambda q_hold, segment, swing, limit: q_hold)
+    monkeypatch.setattr(braking, "compensated", lambda q_hold, *args: q_hold)
     m = simulation.run(BASE_BREAK).metrics
     assert m["reason"].startswith("fault: segment 1 is not following its command")
     assert m["contacts"] > 0 and not m["success"]

@@ -22,8 +22,8 @@ controller cannot tell which, so the stop rests on what holds in both cases:
   orientation and is only carried by the short link ``j``. The prediction is made once, at the
   stop: a reference that followed the measured angle instead closed a loop through the light
   link (the next hinge's torque turns it back the other way) and swung it past the tension limit.
-  A hinge that is held (two working springs) is barely moving at the stop, so its coast, and
-  the compensation, are small.
+  A hinge that is held (two working springs) is barely moving at the stop: where its coast would
+  sweep the distal body less than the margin, the hold stays stiff.
 
 Documentation: *Faults and model mismatch* (``docs/faults.md``).
 """
@@ -76,16 +76,24 @@ def coast(model: mujoco.MjModel, q: NDArray, v: NDArray, segment: int) -> float:
     return float(momentum[segment] / model.dof_damping[segment])
 
 
-def compensated(q_hold: NDArray, segment: int, swing: float, limit: float) -> NDArray:
+def compensated(q_hold: NDArray, segment: int, swing: float, lever: float, margin: float, limit: float) -> NDArray:
     """The hold reference [rad] whose hinge after ``segment`` (index) takes up its ``swing`` [rad].
+
+    Only where the swing would sweep the distal body farther than the margin it keeps,
+    ``|swing| lever > margin``; a smaller one the clearance already covers, and near the working
+    limit, where a hinge has little authority, the stiff hold is the safer one (moving the next
+    hinge there made the hinges around it run off: ``curl`` with 4 mm of rest-length error).
 
     Args:
         q_hold: The reference the body is held at [rad].
         segment: The segment not following its command (index).
         swing: How far that hinge will turn beyond where it is (:func:`coast`) [rad].
+        lever: The largest distance of a body point beyond the hinge from it [m]
+            (:func:`tenseg_sim.robot.body.levers`).
+        margin: The clearance the body keeps [m].
         limit: The working limit the next hinge stays within [rad].
     """
     q = q_hold.copy()
-    if segment + 1 < q.size:
+    if segment + 1 < q.size and abs(swing) * lever > margin:
         q[segment + 1] = float(np.clip(q[segment + 1] - swing, -limit, limit))
     return q

@@ -262,8 +262,9 @@ class _Loop:
         q_hold = self.reference.q
         if limp is not None:
             y, v_seen, _ = self.sense(*self.plant.measure())
-            q_hold = braking.compensated(q_hold, limp, braking.coast(self.tracker.model, y, v_seen, limp),
-                                         r.working_limit)
+            lever = body.levers(r.segments, r.a, r.b)[limp]
+            q_hold = braking.compensated(q_hold, limp, braking.coast(self.tracker.model, y, v_seen, limp), lever,
+                                         self.ctl.step.margin or DEFAULT_MARGIN, r.working_limit)
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             y, v_seen, _ = self.sense(*self.plant.measure())
             if limp is None:
