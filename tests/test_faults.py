@@ -17,7 +17,7 @@ from tenseg_sim.cli import commands
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.overrides import override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
-from tenseg_sim.control import adaptation, estimation
+from tenseg_sim.control import adaptation, braking, estimation
 from tenseg_sim.control.supervisor import Supervisor
 from tenseg_sim.control.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
 from tenseg_sim.errors import ScenarioError
@@ -212,11 +212,66 @@ def test_a_broken_spring_is_detected_within_0_2_s_and_its_segment_named(segment,
     assert f["failed_at"] == pytest.approx(1.0, abs=1e-3)
     assert 0.0 < f["stopped_after_failure"] <= 0.2
     assert f["contacts_after_failure"] is not None  # reported (a count, 0 here)
-    # the hold leaves the named segment limp: both its springs at the longest rest length
+    # the hold slackens the spring left to the named segment, which pushes it further off
     assert f["limp_segment"] == segment
     longest = result.spec.compile().actuator_ctrlrange[:, 1]
-    pair = slice(2 * segment - 2, 2 * segment)
-    np.testing.assert_array_equal(result.trajectory.arrays()["u"][-1][pair], longest[pair])
+    intact = 2 * segment - 2 + (1 if side == "left" else 0)
+    assert result.trajectory.arrays()["u"][-1][intact] == longest[intact]
+
+
+def test_the_pushing_spring_is_the_one_whose_torque_points_along_the_deviation():
+    q_hold = np.zeros(3)
+    for e in (0.06, -0.06):
+        y = np.array([0.0, 0.3 + e, 0.0])
+        spring = braking.pushing_spring(y, q_hold + [0.0, 0.3, 0.0], 1, A, B)
+        u = np.full(2, 0.05)  # both springs stretched and in tension at this angle
+        u[spring - 2] = 1.0  # the pushing one slack
+        alone = statics.torque(y[1], u[0], u[1], A, B, K)
+        assert alone * e < 0.0  # what is left pulls the hinge back
+    assert braking.pushing_spring(q_hold, q_hold, 0, A, B) is None
+
+
+def test_a_freed_base_hinge_coasts_by_its_momentum_over_its_damping_whatever_the_others_do():
+    sc = Scenario.for_robot(Robot(4, A, B, K, P, damping_ratio=1.0))
+    m = model.build(sc).compile()
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = [0.1, -0.2, 0.3, 0.0], [-2.0, 1.5, 1.0, -0.5]
+    d.ctrl[:] = m.actuator_ctrlrange[:, 1]  # every spring slack: every hinge free, only damped
+    predicted = braking.coast(m, d.qpos.copy(), d.qvel.copy(), 0)
+    q0 = d.qpos[0]
+    while d.time < 10.0:
+        mujoco.mj_step(m, d)
+    assert np.abs(d.qvel).max() < 1e-3
+    assert d.qpos[0] - q0 == pytest.approx(predicted, rel=0.02)
+
+
+def test_the_next_hinge_takes_up_the_swing_within_its_working_limit():
+    q = braking.compensated(np.array([0.1, 0.2, 0.0]), 0, -0.3, 0.5, 0.01, 0.4)
+    np.testing.assert_allclose(q, [0.1, 0.4, 0.0])  # 0.5 clipped to the limit
+    np.testing.assert_array_equal(braking.compensated(np.zeros(2), 1, 0.3, 0.5, 0.01, 0.4), np.zeros(2))  # none after
+    np.testing.assert_array_equal(braking.compensated(np.zeros(3), 0, 0.019, 0.5, 0.01, 0.4), np.zeros(3))  # 9.5 mm
+
+
+#: A base spring breaking while the hinges move fast: the earlier hold (whole segment limp, the
+#: rest held stiff) swept link 7 into obstacle 3 (218 contact steps; the local rollout plans it,
+#: no OMPL, so the run repeats in any process).
+BASE_BREAK = faulty(random_scenario(10, 5, 11), tendon_failure={"segment": 1, "side": "left", "time": 2.0})
+
+
+def test_a_broken_base_spring_stops_the_run_clear_of_the_obstacles():
+    m = simulation.run(BASE_BREAK).metrics
+    assert m["reason"].startswith("fault: segment 1 is not following its command")
+    assert m["contacts"] == 0 and m["faults"]["contacts_after_failure"] == 0
+    assert m["snap_throughs"] == 0
+
+
+def test_the_contact_check_fires_when_the_old_limp_hold_is_forced(monkeypatch):
+    whole = Plant.slacken
+    monkeypatch.setattr(Plant, "slacken", lambda self, segment, actuator=None: whole(self, segment))
+    monkeypatch.setattr(braking, "compensated", lambda q_hold, *args: q_hold)
+    m = simulation.run(BASE_BREAK).metrics
+    assert m["reason"].startswith("fault: segment 1 is not following its command")
+    assert m["contacts"] > 0 and not m["success"]
 
 
 def test_a_body_that_never_settles_on_the_start_pose_stops_the_run(monkeypatch):

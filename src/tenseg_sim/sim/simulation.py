@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.control import braking
 from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.diagnosis import diagnose
@@ -272,21 +273,30 @@ class _Loop:
     def hold(self) -> None:
         """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts and recording.
 
-        A segment found not following its command (:meth:`Supervisor.fault`) is made limp instead:
-        both its rest lengths at the longest (no tension), so that the spring left to it cannot swing
-        its hinge to the limit and the distal body with it; the other hinges hold the reference.
+        A segment found not following its command (:meth:`Supervisor.fault`) is held by the rules of
+        :mod:`tenseg_sim.control.braking` instead: the spring pushing it further off is slackened, the
+        other keeps the tracker's command, and the next hinge takes up the swing it is predicted to coast.
         """
-        limp = self.rules.limp
+        limp, r = self.rules.limp, self.sc.robot
         if limp is None:
             self.brake()
         self.reference.hold()
+        q_hold = self.reference.q
+        if limp is not None:
+            y, v_seen, _ = self.sense(*self.plant.measure())
+            margin = self.ctl.step.margin or DEFAULT_MARGIN
+            q_hold = braking.hold_pose(self.tracker.model, q_hold, y, v_seen, limp, r, margin)
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             q, v = self.plant.measure()
             y, v_seen, _ = self.sense(q, v)
             self.note(q, v, (y, v_seen))
-            self.command(y, v_seen)
-            if limp is not None:
-                self.plant.slacken(limp)
+            if limp is None:
+                self.command(y, v_seen)
+            else:
+                self.plant.actuate(self.tracker.command(y, v_seen, q_hold, np.zeros_like(y))[0])
+                pushing = braking.pushing_spring(y, self.reference.q, limp, r.a, r.b)
+                if pushing is not None:
+                    self.plant.slacken(limp, pushing)
             self.plant.step()
 
     def fault_report(self, stopped: float) -> dict | None:
@@ -374,10 +384,8 @@ def run(scenario: Scenario, controller: Controller | str = "global", progress: P
         f"{plant.snaps} snap-through steps"] * bool(plant.snaps)
     motion = lp.rec.motion(plant)
     times = {"plan_time": plan_s + strategy.motion_plan_s, "motion_plan_time": strategy.motion_plan_s,
-             "rollout_time": strategy.rollout_s}
-    times["wall_time"] = time.perf_counter() - wall
-    parts = {**motion, **times}
-    times["other_time"] = times["wall_time"] - sum(parts[k] for k in _PARTS)
+             "rollout_time": strategy.rollout_s, "wall_time": time.perf_counter() - wall}
+    times["other_time"] = times["wall_time"] - sum({**motion, **times}[k] for k in _PARTS)
     metrics = document({
         **motion, **times,
         "success": bool(success and not touched),
