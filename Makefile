@@ -18,7 +18,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The tree's cache is cleared first: numba keys a cached kernel on its own file only, so a kernel calling one
+# from a changed file would keep its stale copy.
 $(WARM): $(STAMP) $(KERNELS)
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
 	$(VENV)/bin/tenseg-sim warmup
 	touch $(WARM)
 
