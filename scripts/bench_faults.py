@@ -168,7 +168,8 @@ def sweep_table(rows, controllers):
     """Success, scenarios lost against no faults, contacts, the largest hinge error and the stop reasons.
 
     ``lost`` (``gained``): scenarios reached without faults that this setting does not reach (and
-    the reverse; the joint-space planner has a time budget, so a loaded machine alone may lose one);
+    the reverse; the joint-space planner's budgets count work, so only its wall-time cap, when it ends a
+    search, makes an outcome depend on the machine);
     ``p``: one-sided exact McNemar test of the paired outcomes, the chance of losing at least
     ``lost`` of the ``lost + gained`` discordant scenarios if the fault made no difference.
     """

@@ -8,7 +8,7 @@ import pytest
 
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.control.reference import Reference, StepLog
-from tenseg_sim.errors import PlanningError
+from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.motion import strategy as strategy_module
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.robot import body, statics
@@ -148,3 +148,23 @@ def test_a_reference_retracing_a_logged_one_takes_its_steps_until_they_part():
     assert solves and taken.problem is not None
     follower.advance(dps[9])  # and stay parted: the log is done
     assert len(solves) >= 2
+
+
+def test_a_failed_solve_where_the_references_part_leaves_the_logged_step_to_the_diagnosis():
+    sc, ctl = resolve(generate("random", 3, 8, 4), "global", [])
+    leader, follower = (Reference(sc, ctl.step, make_solver(ctl.solver)) for _ in range(2))
+    leader.log = follower.replay = StepLog()
+    dps = [0.001 * np.array([np.cos(0.1 * k), np.sin(0.1 * k)]) for k in range(4)]
+    for dp in dps:
+        leader.advance(dp)
+    for dp in dps[:3]:
+        taken = follower.advance(dp)
+    assert taken.problem is None  # from the log
+
+    def fail(problem):
+        raise SolverError("infeasible (forced)")
+
+    follower.solver.solve = fail
+    with pytest.raises(SolverError):
+        follower.advance(0.5 * dps[3])  # the references part, and the solve fails
+    assert follower.last_problem(taken).G.shape[1] == sc.robot.segments  # the logged step's QP, solved again

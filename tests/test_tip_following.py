@@ -95,8 +95,10 @@ def test_tip_following_settings_are_validated():
 def test_joint_space_planners_are_one_registry_named_by_the_preset():
     from tenseg_sim.sim.resolve import resolve
 
-    assert list(motion_planning.PLANNERS) == ["tip-following", "rrtconnect", "bkpiece", "kpiece", "prm", "bitstar"]
+    assert list(motion_planning.PLANNERS) == ["tip-following", "rrtconnect", "bkpiece", "kpiece", "bitstar"]
     _, ctl = resolve("free", "global", [("motion.planners", ["bkpiece"])])
     assert ctl.motion.planners == ("bkpiece",)
     with pytest.raises(ScenarioError, match=r"^--set: motion.planners: unknown planner 'rrt'; allowed: tip-following"):
         resolve("free", "global", [("motion.planners", ["tip-following", "rrt"])])
+    with pytest.raises(ScenarioError, match=r"unknown planner .prm."):  # its roadmap thread deadlocks: refused
+        resolve("free", "global", [("motion.planners", ["prm"])])

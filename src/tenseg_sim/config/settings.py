@@ -254,7 +254,7 @@ class MotionPlannerSettings:
     Attributes:
         planners: The joint-space planners tried in turn, by registered name
             (:data:`tenseg_sim.motion.motion_planning.PLANNERS`: ``tip-following`` and the OMPL planners
-            ``rrtconnect``, ``bkpiece``, ``kpiece``, ``prm``, ``bitstar``); the names are checked by
+            ``rrtconnect``, ``bkpiece``, ``kpiece``, ``bitstar``); the names are checked by
             :func:`tenseg_sim.sim.resolve.resolve`, which knows the registry. By default tip-following
             (no sampling: the distal body slides along the tip's own path), and OMPL's RRT-Connect
             where it fails.

@@ -187,8 +187,8 @@ class Reference:
             self.solver.restore_warm_state(logged.warm)
             self._replayed = inputs
             return logged.report
-        self._replayed = None
         report = self._advance(dp, q_target, pace)
+        self._replayed = None  # after the solve: where it raises, the last step taken is still the logged one
         if self.log is not None:
             self.log.steps.append(_Logged(inputs, self.dq, self.q, replace(report, problem=None),
                                           self.solver.warm_state()))

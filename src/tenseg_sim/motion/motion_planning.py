@@ -4,7 +4,7 @@
 configurations (:func:`goal_configurations`, by :mod:`tenseg_sim.robot.inverse_kinematics`) with the
 registered planners that ``settings.planners`` names, in order (:data:`PLANNERS`, one class each:
 ``"tip-following"``, :mod:`tenseg_sim.motion.tip_following`, and the OMPL planners ``"rrtconnect"``,
-``"bkpiece"``, ``"kpiece"``, ``"prm"``, ``"bitstar"``). A configuration is valid when every link
+``"bkpiece"``, ``"kpiece"``, ``"bitstar"``). A configuration is valid when every link
 keeps ``margin`` from every obstacle and non-adjacent links keep it from each other (exact link
 shapes); a motion between two is checked by conservative advancement
 (:func:`tenseg_sim.robot.body.motion_clear`), so a valid edge keeps at least ``margin / 2``
@@ -46,9 +46,9 @@ ou.setLogLevel(ou.LOG_WARN)
 #: Rounding by which a pose held at the working limit may exceed it [rad].
 LIMIT_TOLERANCE = 1e-9
 
-#: OMPL's planner classes by name.
-OMPL_PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "prm": og.PRM,
-                 "bitstar": og.BITstar}
+#: OMPL's planner classes by name. Not PRM: it grows its roadmap in a thread of its own that calls the Python
+#: validity checker while the solving thread holds the interpreter lock, and waits for it for ever.
+OMPL_PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "bitstar": og.BITstar}
 
 
 @dataclass(frozen=True)

@@ -116,7 +116,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("forced_steps", "", "steps that changed the increment by more than the governor's bound"),
     Metric("saturated_steps", "", "control steps with a saturated rest-length command"),
     Metric("sim_time", "s", "simulated time, the final hold included"),
-    Metric("wall_time", "s", "wall time to plan and run: the sum of the six times below"),
+    Metric("wall_time", "s", "wall time to plan and run: plan, rollout, control, physics, record and other time"),
     Metric("plan_time", "s", "wall time of all planning: the end-effector path and every joint-space plan"),
     Metric("motion_plan_time", "s", "the joint-space planning's part of plan_time (plans and replans)"),
     Metric("rollout_time", "s", "wall time of the global strategy's rollout (0 without one)"),
