@@ -10,8 +10,6 @@ import textwrap
 import numpy as np
 from numpy.typing import NDArray
 
-#: Limits whose rows keep the body off the obstacles.
-OBSTACLE_ROWS = ("obstacle_distance", "obstacle_clearance")
 #: Longest status line of a figure title [characters]; a longer status wraps onto a second line.
 STATUS_WIDTH = 70
 
@@ -32,15 +30,15 @@ def status_title(head: str, metrics: dict) -> str:
 
 
 def rows_margin(controller) -> float | None:
-    """The clearance the obstacle rows of ``controller`` keep [m], or ``None`` where it has none.
+    """The clearance the obstacle rows of ``controller`` keep (its step's ``margin``) [m], or ``None`` for none.
 
     A solver that is not ``safe`` (``pinv``) drops the rows, so its preset's margin is none either.
     """
     from tenseg_sim.redundancy import SOLVERS
 
     solver = SOLVERS.get(controller.solver)
-    margins = [getattr(lim, "margin", 0.0) for lim in controller.step.limits if lim.name in OBSTACLE_ROWS]
-    return max(margins) if margins and solver is not None and solver.safe else None
+    margin = controller.step.margin  # 0 without obstacle rows
+    return margin if margin > 0 and solver is not None and solver.safe else None
 
 
 def followed_joint_path(metrics: dict) -> bool:
