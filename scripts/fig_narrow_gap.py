@@ -27,7 +27,7 @@ def main():
     sc, tr, m = result.scenario, result.trajectory.arrays(), result.metrics
     fig, (ax, zoom) = plt.subplots(1, 2, figsize=(13, 6), dpi=110, layout="constrained",
                                    gridspec_kw={"width_ratios": [1.25, 1]})
-    frame = plots.pad_box(plots.content_box([result]))
+    frame = plots.content_frame([result])
     for a in (ax, zoom):
         plots.draw_scene(a, sc, result.path, plots.inset(frame))
         plots.draw_paths(a, result)

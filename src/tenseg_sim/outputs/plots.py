@@ -252,7 +252,7 @@ def run_figure(result, snapshots: int = 6) -> plt.Figure:
                                    layout="constrained", width_ratios=[1.35, 1])
     ax, clearance, goal = axes["scene"], axes["clearance"], axes["goal"]
     goal.sharex(clearance)
-    frame = pad_box(content_box([result]))
+    frame = content_frame([result])
     draw_scene(ax, sc, result.path, inset(frame))
     draw_snapshots(ax, result, snapshots)
     draw_paths(ax, result)
@@ -264,23 +264,17 @@ def run_figure(result, snapshots: int = 6) -> plt.Figure:
     return fig
 
 
-def content_box(results) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding box ``(lo, hi)`` [m] of what the scene panel draws.
+def content_frame(results) -> tuple[np.ndarray, np.ndarray]:
+    """The scene panel's frame ``(lo, hi)`` [m]: the :func:`~tenseg_sim.outputs.camera.padded_box` of what it draws.
 
     That is the runs' :func:`~tenseg_sim.outputs.camera.scene_points` and the planner's circles of
-    the first run (framed with :func:`pad_box`, no circle is cut).
+    the first run, so that no circle is cut.
     """
     points = [scene_points(results)]
     if results[0].path is not None:
         c, r = results[0].path.circles.centers, results[0].path.circles.radii[:, None]
         points += [c - r, c + r]
-    points = np.vstack(points)
-    return points.min(axis=0), points.max(axis=0)
-
-
-def pad_box(box: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """``box`` padded as :func:`~tenseg_sim.outputs.camera.padded_box` pads the points it spans."""
-    return padded_box(np.vstack(box))
+    return padded_box(np.vstack(points))
 
 
 def inset(box: tuple[np.ndarray, np.ndarray], fraction: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
@@ -301,7 +295,7 @@ def plot_comparison(results, labels, out: str | Path) -> None:
     sc = results[0].scenario
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=RUN_FIGSIZE, dpi=DPI, layout="constrained",
                                   gridspec_kw={"width_ratios": [1.3, 1]})
-    frame = pad_box(content_box(results))
+    frame = content_frame(results)
     draw_scene(ax, sc, results[0].path, inset(frame))
     draw_body(ax, sc, np.asarray(sc.start), color="0.75", alpha=0.6)
     for k, (result, label) in enumerate(zip(results, labels, strict=True)):
