@@ -25,6 +25,7 @@ nav:
       - Faults: faults.md
       - Conventions: conventions.md
       - Deviations from the paper: paper-deviations.md
+      - The spatial manipulator: spatial.md
   - Measured:
       - Benchmarks: benchmarks.md
       - Performance: performance.md
