@@ -17,7 +17,7 @@ def _segmentation(run, view, width=160, height=120):
     """The geom id seen at every pixel of each of 13 instants of ``run`` (-1: none), and the robot's geoms."""
     model = render.render_model(run.spec)
     camera.frame_camera(model, *camera.scene_extent([run]), width / height, view)
-    renderer = render._renderer(model, width, height)
+    renderer = render.offscreen_renderer(model, width, height)
     renderer.enable_segmentation_rendering()
     data = mujoco.MjData(model)
     robot = {i for i in range(model.ngeom) if model.geom(i).name.endswith("_visual")}

@@ -67,8 +67,12 @@ def is_scenario_key(key: str) -> bool:
             or (head in SCENARIO_KEYS and bool(rest)))
 
 
-def check_key(key: str) -> None:
+def check_key(key: str, robot_class: type | None = None) -> None:
     """Refuse a key that is neither a scenario nor a controller field.
+
+    Args:
+        key: The dotted key.
+        robot_class: The scenario's robot type, whose fields ``robot.*`` may set (default the planar ``Robot``).
 
     Raises:
         ScenarioError: Unknown key (lists the allowed ones).
@@ -76,15 +80,15 @@ def check_key(key: str) -> None:
     if not (is_scenario_key(key) or is_controller_key(key)):
         raise ScenarioError(key, f"unknown field; allowed: {ALLOWED}")
     head, _, rest = key.partition(".")
-    allowed = _robot_fields() if head == "robot" else SCENARIO_KEYS.get(head)
+    allowed = _robot_fields(robot_class) if head == "robot" else SCENARIO_KEYS.get(head)
     if allowed is not None and rest not in allowed:
         raise ScenarioError(key, f"unknown key in {head}; allowed: {', '.join(sorted(allowed))}")
 
 
-def _robot_fields() -> set[str]:
+def _robot_fields(robot_class: type | None = None) -> set[str]:
     from tenseg_sim.config.scenario import Robot
 
-    return {f.name for f in fields(Robot)}
+    return {f.name for f in fields(robot_class or Robot)}
 
 
 def blamed(exc: ScenarioError, keys: Iterable[str], source: str | None = None) -> ScenarioError:
@@ -113,25 +117,22 @@ def overridden_scenario(scenario, pairs: Iterable[tuple[str, Any]]):
     """A copy of ``scenario`` with dotted fields changed: merged into its tables, validated once.
 
     Args:
-        scenario: A :class:`tenseg_sim.config.scenario.Scenario`.
+        scenario: A :class:`tenseg_sim.config.scenario.Scenario` or
+            :class:`~tenseg_sim.config.spatial_scenario.SpatialScenario`.
         pairs: ``(key, value)`` pairs, e.g. ``("robot.stiffness", 2500.0)``, applied in order.
 
     Raises:
         ScenarioError: Unknown key or invalid value (its source is the ``--set`` that gave it).
     """
-    from tenseg_sim.config.scenario import Robot, Scenario, resampled_start
-
     data, given = tomllib.loads(scenario.to_toml()), set()
+    robot_class = type(scenario.robot)
     try:
         for key, value in pairs:
-            check_key(key)
+            check_key(key, robot_class)
             if key in ("segments", "robot.segments"):
                 key = "robot.segments"
                 given.add(key)
-                robot = Robot(**{**data["robot"], "segments": value})
-                if robot.segments != data["robot"]["segments"]:  # the start keeps its shape (Scenario.with_robot)
-                    data["start"]["q"] = list(resampled_start(data["start"]["q"], robot.segments,
-                                                              robot.working_limit))
+                _resize(data, robot_class, value)
             *tables, last = key.split(".")
             table = data
             for name in tables:  # faults.tendon_failure.time: a field of a nested table
@@ -140,9 +141,28 @@ def overridden_scenario(scenario, pairs: Iterable[tuple[str, Any]]):
                     raise ScenarioError(key, f"{name} is not a table")
             table[last] = value
             given.add(key)
-        return Scenario.from_dict(data)
+        return type(scenario).from_dict(data)
     except ScenarioError as exc:
         raise blamed(exc, given) from None
+
+
+def _resize(data: dict, robot_class: type, segments: Any) -> None:
+    """``data`` (a scenario's tables) with ``segments`` segments, the start keeping its shape.
+
+    A planar start is resampled along the chain (:meth:`Scenario.with_robot`); a spatial start
+    alternates two axes, so only a straight one is resized (to straight), and any other must be
+    given with the new length (``start.q``, after ``segments``).
+    """
+    from tenseg_sim.config.scenario import Robot, resampled_start
+
+    robot = robot_class(**{**data["robot"], "segments": segments})
+    old = data["start"]["q"]
+    if robot.segments == len(old):
+        pass
+    elif robot_class is Robot:
+        data["start"]["q"] = list(resampled_start(old, robot.segments, robot.working_limit))
+    else:
+        data["start"]["q"] = [0.0] * robot.segments if not any(old) else old  # a bent one: start.q must follow
 
 
 def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
@@ -162,7 +182,7 @@ def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
     """
     pairs = list(overrides)
     for key, _ in pairs:
-        check_key(key)
+        check_key(key, type(scenario.robot))
         if controller is None and is_controller_key(key) and not is_scenario_key(key):
             raise ScenarioError(key, "is a controller field, and this command has no controller; set robot.*, "
                                      "start.q, goal.position, obstacles, name, render.* or planner.*")

@@ -176,7 +176,7 @@ def draw_snapshots(ax: plt.Axes, result, snapshots: int) -> None:
     bar.set_label("time of the body snapshot [s]")
 
 
-def _clearance_panel(ax: plt.Axes, result) -> None:
+def clearance_panel(ax: plt.Axes, result) -> None:
     """Clearance to the obstacles and between links [mm], the rows' margin and contact."""
     tr, margin = result.trajectory.arrays(), rows_margin(result.controller)
     if not np.isfinite(tr["clearance"]).any():
@@ -194,7 +194,7 @@ def _clearance_panel(ax: plt.Axes, result) -> None:
     ax.legend(fontsize=LEGEND_SIZE)
 
 
-def _goal_panel(ax: plt.Axes, result) -> None:
+def goal_panel(ax: plt.Axes, result) -> None:
     """Distance of the end effector from the goal [mm], log scale, and the goal tolerance."""
     tr, tol = result.trajectory.arrays(), result.controller.loop.goal_tolerance
     dist = np.maximum(np.linalg.norm(tr["ee"] - np.asarray(result.scenario.goal), axis=1), 1e-6) * 1e3
@@ -258,8 +258,8 @@ def run_figure(result, snapshots: int = 6) -> plt.Figure:
     draw_paths(ax, result)
     set_extent(ax, *frame)
     legend_below(ax)
-    _clearance_panel(clearance, result)
-    _goal_panel(goal, result)
+    clearance_panel(clearance, result)
+    goal_panel(goal, result)
     fig.suptitle(status_title(f"{sc.name} / {m['controller']}", m), fontsize=11)
     return fig
 

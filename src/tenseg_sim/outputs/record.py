@@ -55,8 +55,13 @@ def provenance() -> dict[str, str]:
     return {"git_revision": rev, **versions}
 
 
-def trajectory_columns(n: int) -> list[tuple[str, str, str]]:
-    """Columns of ``trajectory.csv`` as ``(name, unit, Trajectory field)``; the header is ``name [unit]``."""
+def trajectory_columns(n: int, dims: int = 2) -> list[tuple[str, str, str]]:
+    """Columns of ``trajectory.csv`` as ``(name, unit, Trajectory field)``; the header is ``name [unit]``.
+
+    Args:
+        n: Number of joints.
+        dims: Coordinates of the end effector: 2 (planar) or 3 (spatial).
+    """
     per_joint = [(f"{name}_{k}", unit, field) for name, unit, field in
                  (("q", "rad", "q"), ("qdot", "rad/s", "qdot"), ("q_ref", "rad", "q_ref"),
                   ("q_measured", "rad", "q_measured"), ("qdot_estimated", "rad/s", "qdot_estimated"))
@@ -64,13 +69,14 @@ def trajectory_columns(n: int) -> list[tuple[str, str, str]]:
     commands = [(f"u_{k}_{side}", "m", "u") for k in range(1, n + 1) for side in ("left", "right")]
     scalars = [(name, "m", name) for name in
                ("tracking_error", "clearance", "self_clearance", "ref_clearance", "ee_error")]
-    return ([("t", "s", "t")] + per_joint + [("ee_x", "m", "ee"), ("ee_y", "m", "ee")] + commands + scalars
+    ee = [(f"ee_{axis}", "m", "ee") for axis in "xyz"[:dims]]
+    return ([("t", "s", "t")] + per_joint + ee + commands + scalars
             + [(name, "", name) for name in TEXT_COLUMNS])
 
 
-def trajectory_header(n: int) -> list[str]:
-    """Header cells of ``trajectory.csv``, e.g. ``q_1 [rad]``."""
-    return [f"{name} [{unit}]" if unit else name for name, unit, _ in trajectory_columns(n)]
+def trajectory_header(n: int, dims: int = 2) -> list[str]:
+    """Header cells of ``trajectory.csv``, e.g. ``q_1 [rad]`` (``dims``: of the end effector)."""
+    return [f"{name} [{unit}]" if unit else name for name, unit, _ in trajectory_columns(n, dims)]
 
 
 def _cell(value: float) -> str:
@@ -90,12 +96,12 @@ def write_trajectory(result: RunResult, out: Path) -> None:
     ended: braking, holding, the final state).
     """
     tr = result.trajectory.arrays()
-    n = result.scenario.robot.segments
-    fields = dict.fromkeys(f for _, _, f in trajectory_columns(n) if f not in TEXT_COLUMNS)
+    n, dims = result.scenario.robot.segments, tr["ee"].shape[1]
+    fields = dict.fromkeys(f for _, _, f in trajectory_columns(n, dims) if f not in TEXT_COLUMNS)
     columns = [tr[f][:, None] if tr[f].ndim == 1 else tr[f] for f in fields]
     with Path(out).open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(trajectory_header(n))
+        writer.writerow(trajectory_header(n, dims))
         for i in range(len(tr["t"])):
             writer.writerow([_cell(float(v)) for block in columns for v in block[i]]
                             + [str(tr[name][i]) for name in TEXT_COLUMNS])

@@ -19,7 +19,7 @@ import ctypes.util
 import os
 import queue
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -74,7 +74,12 @@ def check_backend() -> None:
         raise RenderError(_backend_problem)
 
 
-def _renderer(model, width: int, height: int):
+def offscreen_renderer(model, width: int, height: int):
+    """A ``mujoco.Renderer`` of ``model`` without shadows, reflections and skybox.
+
+    Raises:
+        RenderError: No offscreen OpenGL context.
+    """
     import mujoco
     from mujoco.rendering.classic import gl_context
 
@@ -205,6 +210,23 @@ def _encode(frames: queue.Queue, writer) -> None:
         writer.append_data(frame)
 
 
+def write_video(out: str | Path, fps: int, frames: Iterable[np.ndarray]) -> None:
+    """Encode ``frames`` (RGB arrays) into the MP4 ``out`` (H.264), on a second thread that overlaps the drawing."""
+    import imageio.v2 as imageio
+
+    pending: queue.Queue = queue.Queue(maxsize=8)
+    with imageio.get_writer(str(out), fps=fps, codec="libx264", macro_block_size=2, quality=7,
+                            ffmpeg_params=["-preset", "ultrafast"]) as writer:
+        encoder = threading.Thread(target=_encode, args=(pending, writer))
+        encoder.start()
+        try:
+            for frame in frames:
+                pending.put(frame)
+        finally:
+            pending.put(None)
+            encoder.join()
+
+
 def render_model(spec):
     """Compile ``spec`` for rendering: no multisampling, coarser round shapes (2-3x faster on llvmpipe)."""
     model = spec.compile()
@@ -265,7 +287,6 @@ def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None
         RenderError: No offscreen OpenGL backend works.
         UnknownNameError: An unknown ``view``.
     """
-    import imageio.v2 as imageio
     import mujoco
     from tqdm import tqdm
 
@@ -273,23 +294,20 @@ def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None
     model = render_model(results[0].spec)
     frame_camera(model, *scene_extent(results), width / height, view)
     data = mujoco.MjData(model)
-    renderer = _renderer(model, width, height)
+    renderer = offscreen_renderer(model, width, height)
     panels = [_Panel(r, None if labels is None else labels[k]) for k, r in enumerate(results)]
     overlay = Overlay(height)
     times = frame_times(max(p.tr["t"][-1] for p in panels), fps)
-    frames: queue.Queue = queue.Queue(maxsize=8)
-    with imageio.get_writer(str(out), fps=fps, codec="libx264", macro_block_size=2, quality=7,
-                            ffmpeg_params=["-preset", "ultrafast"]) as writer:
-        encoder = threading.Thread(target=_encode, args=(frames, writer))  # overlaps encoding and rendering
-        encoder.start()
-        try:
-            for t in tqdm(times, desc="render", unit="frame", disable=not progress, leave=False, mininterval=1.0):
-                images = [p.draw(renderer, model, data, overlay, t) for p in panels]
-                frames.put(images[0] if len(images) == 1 else np.hstack(images))
-        finally:
-            frames.put(None)
-            encoder.join()
-            renderer.close()
+
+    def frames():
+        for t in tqdm(times, desc="render", unit="frame", disable=not progress, leave=False, mininterval=1.0):
+            images = [p.draw(renderer, model, data, overlay, t) for p in panels]
+            yield images[0] if len(images) == 1 else np.hstack(images)
+
+    try:
+        write_video(out, fps, frames())
+    finally:
+        renderer.close()
     return len(times)
 
 

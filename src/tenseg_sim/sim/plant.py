@@ -31,6 +31,8 @@ class Plant:
     Args:
         scenario: The task (robot, obstacles, faults).
         rate: Control rate [Hz]: :meth:`step` advances the physics by one period.
+        spec: The model to simulate (default the planar scene of ``scenario``, :func:`tenseg_sim.sim.model.build`).
+        monitor: The contact counter's class (the spatial robot's measures its own self distances).
 
     Attributes:
         faults: Every registered fault by name, active or not (each reports).
@@ -46,11 +48,12 @@ class Plant:
         physics_s: Wall time spent in the physics [s].
     """
 
-    def __init__(self, scenario: Scenario, rate: float) -> None:
+    def __init__(self, scenario: Scenario, rate: float, spec: mujoco.MjSpec | None = None,
+                 monitor: type[ContactMonitor] = ContactMonitor) -> None:
         settings = scenario.faults
         self.faults: dict[str, Fault] = {name: cls(settings, scenario.robot) for name, cls in FAULTS.items()}
         self.acting = [fault for fault in self.faults.values() if fault.active_in(settings)]
-        self.spec = model.build(scenario)
+        self.spec = model.build(scenario) if spec is None else spec
         for fault in self.acting:
             fault.model(self.spec)
         self.m = self.spec.compile()
@@ -58,7 +61,7 @@ class Plant:
         mujoco.mj_resetDataKeyframe(self.m, self.d, self.m.key("home").id)
         mujoco.mj_forward(self.m, self.d)
         self.command_u = self.d.ctrl.copy()
-        self.monitor = ContactMonitor(self.m)
+        self.monitor = monitor(self.m)
         for fault in self.acting:
             fault.attach(self.m, self.d, self.monitor)
         self.substeps = max(1, round(1.0 / rate / self.m.opt.timestep))

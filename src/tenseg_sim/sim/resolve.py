@@ -17,18 +17,21 @@ from pathlib import Path
 from typing import Any
 
 from tenseg_sim.config import overrides as dotted
+from tenseg_sim.config.loading import AnyScenario, load_scenario
 from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.motion.strategy import strategy_class
 
 
-def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | None = "global",
-            overrides: Iterable[tuple[str, Any]] | Mapping[str, Any] = ()) -> tuple[Scenario, Controller | None]:
+def resolve(scenario: AnyScenario | str | Path, preset: Controller | str | Path | None = "global",
+            overrides: Iterable[tuple[str, Any]] | Mapping[str, Any] = ()) -> tuple[AnyScenario, Controller | None]:
     """Resolve a run's configuration once.
 
     Args:
-        scenario: A :class:`Scenario`, a scenario file or a shipped scenario's name.
+        scenario: A :class:`Scenario` or :class:`SpatialScenario`, a scenario file or a shipped scenario's name
+            (either kind, :func:`~tenseg_sim.config.loading.load_scenario`).
         preset: A :class:`Controller`, a preset file or a shipped preset's name; ``None`` for
             commands without a controller (``tenseg-sim plan``: controller keys are refused).
         overrides: Dotted ``key = value`` pairs (``--set``, a sweep row), applied in order.
@@ -42,7 +45,7 @@ def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | N
             goal that no clear configuration reaches.
         UnknownNameError: No such shipped scenario or preset.
     """
-    sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
+    sc = scenario if isinstance(scenario, (Scenario, SpatialScenario)) else load_scenario(scenario)
     ctl = preset if isinstance(preset, Controller) or preset is None else Controller.load(preset)
     pairs = list(overrides.items()) if isinstance(overrides, Mapping) else list(overrides)
     source = sc.source
@@ -56,7 +59,8 @@ def resolve(scenario: Scenario | str | Path, preset: Controller | str | Path | N
                     planner_named(name)
         except ScenarioError as exc:
             raise dotted.blamed(exc, (key for key, _ in pairs), ctl.source) from None
-        ctl = replace(ctl, planner=ctl.planner_for(sc.planner))
+        if isinstance(sc, Scenario):  # a spatial scenario has no [planner] table: the preset's margin plans
+            ctl = replace(ctl, planner=ctl.planner_for(sc.planner))
     try:
         sc.check_reachable()
     except ScenarioError as exc:

@@ -1,0 +1,140 @@
+"""The video of a spatial run: a three-quarter perspective view, fixed or orbiting, from the recorded trajectory.
+
+The camera looks at the centre of everything that appears during the run (the base, the body at
+every record, the obstacles, the plan, the goal) from :data:`ELEVATION` above the horizon, far
+enough back that all of it stays in frame from every azimuth it takes: ``oblique`` holds the
+azimuth :data:`AZIMUTH`, ``orbit`` turns it by :data:`ORBIT` over the run so that the motion out
+of any one plane shows. The plan (black) and the executed end-effector trail (red) are drawn in 3D,
+with the goal (red sphere) and the planar video's overlay (time, distance to the goal, status).
+
+Documentation: *The spatial manipulator* (``docs/spatial.md``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tenseg_sim.errors import UnknownNameError
+from tenseg_sim.outputs.render import (
+    PLAN_RGBA,
+    TRAIL_RGBA,
+    Overlay,
+    frame_times,
+    offscreen_renderer,
+    render_model,
+    status_lines,
+    write_video,
+)
+from tenseg_sim.robot import spatial_body
+
+#: Camera views of the spatial video.
+VIEWS = ("oblique", "orbit")
+#: Azimuth of the ``oblique`` view, and where the orbit starts [deg] (MuJoCo's: 90 looks along +y).
+AZIMUTH = 135.0
+#: Elevation of the camera [deg] (negative: from above).
+ELEVATION = -25.0
+#: Azimuth the ``orbit`` view turns through over the run [deg].
+ORBIT = 90.0
+#: Vertical field of view MuJoCo's free camera uses [deg].
+FOVY = 45.0
+
+
+def scene_points(result) -> np.ndarray:
+    """Everything that appears during the run, shape (k, 3) [m] (capsule obstacles by their end spheres' boxes)."""
+    sc, r = result.scenario, result.scenario.robot
+    tr = result.trajectory.arrays()
+    points = [np.zeros((1, 3)), result.planned, np.atleast_2d(sc.goal)]
+    points += [spatial_body.triangles(q, r.a, r.b).reshape(-1, 3) for q in tr["q"][:: max(1, len(tr["q"]) // 50)]]
+    box = np.array([[1.0, 1.0, 1.0], [-1.0, -1.0, -1.0]])
+    for start, end, radius in zip(*sc.arrays(), strict=True):
+        points += [start + radius * box, end + radius * box]
+    return np.vstack(points)
+
+
+def _decorate(scene, path: np.ndarray, goal: np.ndarray, trail: np.ndarray) -> None:
+    """The plan, the trail and the goal as scene geoms (lines: their width is in pixels)."""
+    import mujoco
+
+    def add(kind, size, pos, rgba):
+        if scene.ngeom >= scene.maxgeom:
+            return None
+        g = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(g, kind, np.asarray(size, float), np.asarray(pos, float), np.eye(3).ravel(),
+                            np.asarray(rgba, np.float32))
+        scene.ngeom += 1
+        return g
+
+    for points, rgba in ((path, PLAN_RGBA), (trail, TRAIL_RGBA)):
+        for a, b in zip(points[:-1], points[1:], strict=True):
+            g = add(mujoco.mjtGeom.mjGEOM_LINE, [2.0, 0, 0], a, rgba)
+            if g is not None:
+                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, 2.0, a, b)
+    add(mujoco.mjtGeom.mjGEOM_SPHERE, [0.015, 0, 0], goal, [0.9, 0.1, 0.1, 1.0])
+
+
+def camera(points: np.ndarray, aspect: float):
+    """A free ``mujoco.MjvCamera`` at :data:`AZIMUTH` that keeps ``points`` in frame from any azimuth."""
+    import mujoco
+
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    radius = float(np.linalg.norm(points - centre, axis=1).max()) * 1.05
+    half = np.radians(FOVY) / 2
+    cam.lookat[:] = centre
+    cam.distance = radius / np.sin(min(half, np.arctan(aspect * np.tan(half))))
+    cam.azimuth, cam.elevation = AZIMUTH, ELEVATION
+    return cam
+
+
+def render_video(result, out: str | Path, width: int = 640, height: int = 480, fps: int = 30,
+                 progress: bool = True, view: str = "oblique") -> int:
+    """Render a :class:`~tenseg_sim.sim.spatial_simulation.SpatialRunResult` to an MP4.
+
+    Args:
+        result: The run.
+        out: MP4 file to write.
+        width: Frame width [px] (even).
+        height: Frame height [px] (even).
+        fps: Frames per second.
+        progress: Show a progress bar.
+        view: ``oblique`` (a fixed three-quarter view) or ``orbit`` (:data:`VIEWS`).
+
+    Returns:
+        Number of frames written.
+
+    Raises:
+        RenderError: No offscreen OpenGL backend works.
+        UnknownNameError: An unknown ``view``.
+    """
+    import mujoco
+    from tqdm import tqdm
+
+    if view not in VIEWS:
+        raise UnknownNameError("view", view, list(VIEWS))
+    model = render_model(result.spec)
+    data = mujoco.MjData(model)
+    renderer = offscreen_renderer(model, width, height)
+    tr, goal = result.trajectory.arrays(), np.asarray(result.scenario.goal, dtype=float)
+    cam = camera(scene_points(result), width / height)
+    path = result.planned[:: max(1, len(result.planned) // 80)]
+    overlay, times = Overlay(height), frame_times(tr["t"][-1], fps)
+
+    def frames():
+        for k, t in enumerate(tqdm(times, desc="render", unit="frame", disable=not progress, leave=False)):
+            i = int(np.clip(np.searchsorted(tr["t"], t, side="right") - 1, 0, len(tr["t"]) - 1))
+            data.qpos[:] = tr["q"][i]
+            mujoco.mj_forward(model, data)
+            if view == "orbit":
+                cam.azimuth = AZIMUTH + ORBIT * k / max(1, len(times) - 1)
+            renderer.update_scene(data, camera=cam)
+            _decorate(renderer.scene, path, goal, tr["ee"][: i + 1: max(1, (i + 1) // 80)])
+            yield overlay.draw(renderer.render(), status_lines(tr, result.metrics, goal, i))
+
+    try:
+        write_video(out, fps, frames())
+    finally:
+        renderer.close()
+    return len(times)

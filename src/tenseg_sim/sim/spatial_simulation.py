@@ -1,0 +1,299 @@
+"""The closed loop of the spatial manipulator: :func:`run` plans a 3D path, then drives MuJoCo along it.
+
+The loop is the planar one's local method (docs/spatial.md, *The closed loop*): the lattice
+planner (:mod:`tenseg_sim.path.lattice`) gives the end-effector path; at the control rate the
+reference's target moves along it at the preset's speed, one step QP
+(:mod:`tenseg_sim.redundancy.spatial_step`) moves the reference configuration towards it keeping
+every link clear of the obstacles and of the other links, and the computed-torque tracker
+(:class:`~tenseg_sim.control.tracking.Tracker`, on the spatial model: gravity is in its bias
+term) sets the rest lengths that make MuJoCo's body follow. MuJoCo counts every contact. The run
+succeeds when the reference has reached the goal, the end effector is within ``goal_tolerance``
+and the joints have settled; it stops safely, saying why, when the reference stalls (its target
+out of reach of a step that keeps clearance for ``stall_time``) or the time runs out.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.config.spatial_scenario import SpatialScenario
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.tracking import Tracker
+from tenseg_sim.motion.strategy import Progress, quiet
+from tenseg_sim.path import lattice
+from tenseg_sim.redundancy.spatial_step import SpatialStep
+from tenseg_sim.robot import spatial_body, spatial_kinematics
+from tenseg_sim.sim import spatial_model
+from tenseg_sim.sim.plant import Plant
+from tenseg_sim.sim.recorder import document
+from tenseg_sim.sim.spatial_monitor import SpatialContactMonitor
+
+__all__ = ["SpatialRunResult", "SpatialTrajectory", "run"]
+
+#: The parts of ``wall_time`` that are measured; ``other_time`` is the rest.
+_PARTS = ("plan_time", "control_time", "physics_time", "record_time")
+
+
+@dataclass
+class SpatialTrajectory:
+    """Per-control-step records (the planar :class:`~tenseg_sim.sim.recorder.Trajectory`'s columns, ``ee`` in 3D)."""
+
+    t: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    qdot: list = field(default_factory=list)
+    q_ref: list = field(default_factory=list)
+    ee: list = field(default_factory=list)
+    ee_ref: list = field(default_factory=list)
+    u: list = field(default_factory=list)
+    tracking_error: list = field(default_factory=list)
+    clearance: list = field(default_factory=list)
+    self_clearance: list = field(default_factory=list)
+    ref_clearance: list = field(default_factory=list)
+    ee_error: list = field(default_factory=list)
+    status: list = field(default_factory=list)
+    phase: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, NDArray]:
+        """Every column as an array; the controller reads MuJoCo's state, so ``q_measured`` is ``q``."""
+        out = {name: np.asarray(values) for name, values in vars(self).items()}
+        out["q_measured"], out["qdot_estimated"] = out["q"], out["qdot"]
+        return out
+
+
+@dataclass(frozen=True)
+class SpatialRunResult:
+    """Everything a spatial run produced.
+
+    Attributes:
+        scenario: The task.
+        controller: The preset used.
+        path: The planned end-effector path (:class:`~tenseg_sim.path.lattice.LatticePath`).
+        trajectory: Per-control-step records.
+        metrics: The ``metrics.json`` document (the planar schema, :data:`~tenseg_sim.sim.recorder.METRICS`).
+        spec: The exact model simulated.
+    """
+
+    scenario: SpatialScenario
+    controller: Controller
+    path: lattice.LatticePath
+    trajectory: SpatialTrajectory
+    metrics: dict
+    spec: mujoco.MjSpec
+
+    @property
+    def planned(self) -> NDArray:
+        """The planned end-effector path's waypoints, shape (k, 3) [m]."""
+        return self.path.points
+
+
+def resample(points: NDArray, spacing: float) -> NDArray:
+    """Points along the polyline ``points`` (k, 3) at most ``spacing`` [m] apart, its vertices kept."""
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        parts = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        out.append(a + np.outer(np.arange(1, parts + 1) / parts, b - a))
+    return np.vstack(out)
+
+
+class _Loop:
+    """One closed-loop run of a spatial scenario (see the module docstring)."""
+
+    def __init__(self, scenario: SpatialScenario, ctl: Controller, path: lattice.LatticePath,
+                 progress: Progress) -> None:
+        self.sc, self.ctl, self.progress = scenario, ctl, progress
+        self.lp = ctl.loop
+        self.h = 1.0 / self.lp.rate
+        self.plant = Plant(scenario, self.lp.rate, spatial_model.build(scenario), SpatialContactMonitor)
+        self.tracker = Tracker(self.plant.m, scenario.robot, ctl.tracking, self.h)
+        self.arrays = scenario.arrays()
+        self.step = SpatialStep(scenario.robot, ctl, *self.arrays)
+        self.targets = resample(path.points, self.lp.ee_step)
+        self.arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(self.targets, axis=0), axis=1))))
+        self.q_ref = np.asarray(scenario.start, dtype=float).copy()
+        self.tr = SpatialTrajectory()
+        self.statuses: dict[str, int] = {}
+        self.control_s = self.record_s = 0.0
+        self.saturated = 0
+        self.time_to_goal: float | None = None
+        self.tracking = 0.0
+
+    def ee_ref(self) -> NDArray:
+        """The reference configuration's end effector [m]."""
+        return spatial_kinematics.forward(self.q_ref, self.sc.robot.b)[1]
+
+    def target(self, s: float) -> NDArray:
+        """The path point at arc length ``s`` [m]."""
+        return np.array([np.interp(s, self.arc, self.targets[:, k]) for k in range(3)])
+
+    def advance(self, s: float) -> tuple[float, str, float]:
+        """One reference step towards the target at ``s``; returns the new ``s``, the status and the residual."""
+        goal_s = self.arc[-1]
+        s_next = min(goal_s, s + self.lp.speed * self.h)
+        ee = self.ee_ref()
+        dp = self.target(s_next) - ee
+        result = self.step.solve(self.q_ref, dp)
+        self.q_ref = self.q_ref + result.dq
+        self.statuses[result.status] = self.statuses.get(result.status, 0) + 1
+        lag = float(np.linalg.norm(self.target(s_next) - self.ee_ref()))
+        return (s_next if lag <= self.lp.lookahead else s), result.status, result.ee_error
+
+    def control(self, q: NDArray, v: NDArray, q_prev: NDArray) -> None:
+        """Rest lengths that track the reference (its velocity over the last step) [m]."""
+        u, saturated = self.tracker.command(q, v, self.q_ref, (self.q_ref - q_prev) / self.h)
+        self.saturated += int(saturated.any())
+        self.plant.actuate(u)
+
+    def record(self, status: str, ee_error: float, phase: str) -> None:
+        """Append one row: MuJoCo's state and clearances, the reference and its exact clearance."""
+        t0 = time.perf_counter()
+        p, r, tr = self.plant, self.sc.robot, self.tr
+        q, v = p.measure()
+        ee = p.d.site("end_effector").xpos.copy()
+        clearance, self_clearance = p.clearances(r.a, r.b)
+        tr.t.append(p.time)
+        tr.q.append(q)
+        tr.qdot.append(v)
+        tr.q_ref.append(self.q_ref.copy())
+        tr.ee.append(ee)
+        tr.ee_ref.append(self.ee_ref())
+        tr.u.append(p.d.ctrl.copy())
+        tr.clearance.append(clearance)
+        tr.self_clearance.append(self_clearance)
+        tr.ref_clearance.append(spatial_body.clearance(self.q_ref, r.a, r.b, *self.arrays))
+        error = float(np.linalg.norm(ee - tr.ee_ref[-1]))
+        tr.tracking_error.append(error)
+        self.tracking = max(self.tracking, error)
+        tr.ee_error.append(ee_error)
+        tr.status.append(status)
+        tr.phase.append(phase)
+        if self.time_to_goal is None and self.lp.within_goal(float(np.linalg.norm(ee - self.sc.goal))):
+            self.time_to_goal = p.time
+        self.record_s += time.perf_counter() - t0
+
+    def loop(self) -> tuple[bool, str]:
+        """Run until success, a stall or the time limit; returns ``(success, reason)``."""
+        lp, p = self.lp, self.plant
+        budget = lp.time_factor * self.arc[-1] / lp.speed + lp.time_margin
+        s, best_s, best_t = 0.0, 0.0, 0.0
+        self.record("", 0.0, "loop")
+        while True:
+            t0 = time.perf_counter()
+            q, v = p.measure()
+            q_prev = self.q_ref.copy()
+            s, status, ee_error = self.advance(s)
+            self.control(q, v, q_prev)
+            self.control_s += time.perf_counter() - t0
+            p.step()
+            self.record(status, ee_error, "loop")
+            self.progress("run", p.time, budget, "s")
+            if s > best_s + 1e-9:
+                best_s, best_t = s, p.time
+            done = s >= self.arc[-1] and lp.within_goal(float(np.linalg.norm(self.ee_ref() - self.sc.goal)))
+            if done and self._settled():
+                return True, "goal reached"
+            if not done and p.time - best_t > lp.stall_time:
+                return False, (f"stalled: the reference made no progress along the path for {lp.stall_time:g} s "
+                               f"at {best_s:.3f} of {self.arc[-1]:.3f} m (the clearance rows hold it back)")
+            if p.time > budget:
+                return False, f"timeout after {p.time:.1f} s (budget {budget:.1f} s)"
+
+    def _settled(self) -> bool:
+        """The end effector within ``goal_tolerance`` of the goal and every joint slower than ``settle_speed``."""
+        q, v = self.plant.measure()
+        ee = self.plant.d.site("end_effector").xpos
+        return bool(np.linalg.norm(ee - self.sc.goal) <= self.lp.goal_tolerance
+                    and np.abs(v).max() <= self.lp.settle_speed)
+
+    def hold(self) -> None:
+        """Hold the reference for ``hold_time`` after the loop (recorded as ``hold``)."""
+        for _ in range(max(1, round(self.lp.hold_time * self.lp.rate))):
+            q, v = self.plant.measure()
+            self.control(q, v, self.q_ref)
+            self.plant.step()
+            self.record("", 0.0, "hold")
+
+
+def plan(scenario: SpatialScenario, ctl: Controller) -> lattice.LatticePath:
+    """The end-effector path from the start's end effector to the goal (:func:`tenseg_sim.path.lattice.plan_path`).
+
+    Raises:
+        PlanningError: No path exists on the lattice.
+    """
+    r = scenario.robot
+    start = spatial_kinematics.forward(np.asarray(scenario.start, dtype=float), r.b)[1]
+    settings = lattice.LatticeSettings(margin=ctl.planner.margin)
+    return lattice.plan_path(start, np.asarray(scenario.goal, dtype=float), *scenario.arrays(), r.reach, settings)
+
+
+def _motion(lp: _Loop) -> dict:
+    """The metrics of what the body did (the planar schema's; null where the spatial loop has no such part)."""
+    tr, mon, p = lp.tr.arrays(), lp.plant.monitor, lp.plant
+    travelled = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
+    arrived = None if lp.time_to_goal is None else int(np.searchsorted(tr["t"], lp.time_to_goal))
+    return {
+        "contacts": mon.contacts, "first_contact": mon.first_contact,
+        "self_contacts": mon.self_contacts, "first_self_contact": mon.first_self_contact,
+        "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
+        "min_self_clearance": float(np.min(tr["self_clearance"])) if np.isfinite(tr["self_clearance"]).any() else None,
+        "min_reference_clearance": float(np.min(tr["ref_clearance"])) if mon.has_obstacles else None,
+        "snap_throughs": p.snaps, "first_snap_through": p.first_snap, "time_to_goal": lp.time_to_goal,
+        "speed": None if arrived is None else float(travelled[arrived] / max(lp.time_to_goal, 1e-9)),
+        "final_error": float(np.linalg.norm(tr["ee"][-1] - np.asarray(lp.sc.goal))),
+        "path_length": float(travelled[-1]),
+        "joint_motion": float(np.sum(np.diff(tr["q"], axis=0) ** 2)), "max_tracking_error": lp.tracking,
+        "max_ee_step_error": float(np.max(tr["ee_error"])), "step_status": lp.statuses,
+        "steps": int(sum(lp.statuses.values())), "corrected_steps": 0, "shortened_steps": 0, "governed_steps": 0,
+        "forced_steps": 0, "saturated_steps": lp.saturated, "sim_time": p.time, "control_time": lp.control_s,
+        "physics_time": p.physics_s, "record_time": lp.record_s,
+        "control_step_us": 1e6 * lp.control_s / max(1, int(np.count_nonzero(tr["phase"] == "loop")) - 1),
+    }
+
+
+def run(scenario: SpatialScenario, controller: Controller | str = "global", progress: Progress = quiet
+        ) -> SpatialRunResult:
+    """Plan the end-effector path in 3D, then drive the simulated spatial robot along it.
+
+    Args:
+        scenario: The task.
+        controller: A :class:`Controller` or the name/path of a preset (its step's tasks and limits,
+            its solver, its loop and tracking settings; the spatial loop is the local method).
+        progress: Called as ``progress(stage, done, total, unit)`` (stages ``"plan"`` and ``"run"``).
+
+    Returns:
+        The :class:`SpatialRunResult`.
+
+    Raises:
+        PlanningError: No end-effector path exists.
+        ScenarioError: The preset has a task or limit the spatial step does not support.
+    """
+    ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
+    wall = time.perf_counter()
+    progress("plan", 0.0, 0.0, "")
+    path = plan(scenario, ctl)
+    plan_s = time.perf_counter() - wall
+    lp = _Loop(scenario, ctl, path, progress)
+    success, reason = lp.loop()
+    lp.hold()
+    mon, plant = lp.plant.monitor, lp.plant
+    touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [
+        f"{mon.self_contacts} self-contacts"] * bool(mon.self_contacts) + [
+        f"{plant.snaps} snap-through steps"] * bool(plant.snaps)
+    motion = _motion(lp)
+    times = {"plan_time": plan_s, "motion_plan_time": 0.0, "rollout_time": 0.0,
+             "wall_time": time.perf_counter() - wall}
+    times["other_time"] = times["wall_time"] - sum({**motion, **times}[k] for k in _PARTS)
+    metrics = document({
+        **motion, **times,
+        "success": bool(success and not touched),
+        "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
+        "planned_length": path.length, "planner": {"method": path.method, "fallback": path.fallback},
+        "strategy": {"name": "local", "kind": "spatial"}, "diagnosis": None if success else {"reason": reason},
+        "faults": None, "controller": ctl.name, "controller_preset": ctl.to_dict(),
+        "segments": scenario.robot.segments, "scenario": scenario.name,
+    })
+    return SpatialRunResult(scenario, ctl, path, lp.tr, metrics, plant.spec)
