@@ -63,8 +63,9 @@ def _add_run_inputs(p: argparse.ArgumentParser) -> None:
     p.add_argument("--width", type=int, help="video width [px] (default 640; compare: of each panel)")
     p.add_argument("--height", type=int, help="video height [px] (default 480)")
     p.add_argument("--fps", type=int, help="video frame rate (default 30)")
-    p.add_argument("--view", choices=("top", "oblique"), default="top",
-                   help="video camera: top (looking down, orthographic; the default) or oblique (tilted, perspective)")
+    p.add_argument("--view", choices=("top", "oblique", "orbit"),
+                   help="video camera: top (looking down, orthographic; the planar default), oblique (tilted, "
+                        "perspective; the spatial default, a three-quarter view) or orbit (spatial: turning)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="write into a non-empty folder (only tenseg-sim's outputs "
                                                         "are ever replaced)")

@@ -99,12 +99,24 @@ def _tendon_failure(text: str) -> dict:
     return table | ({"mode": parts[3]} if len(parts) == 4 else {})
 
 
+def _model_module(sc):
+    """The MJCF generator of ``sc``'s kind: :mod:`tenseg_sim.sim.model` or :mod:`tenseg_sim.sim.spatial_model`."""
+    from tenseg_sim.config.spatial_scenario import SpatialScenario
+    from tenseg_sim.sim import model, spatial_model
+
+    return spatial_model if isinstance(sc, SpatialScenario) else model
+
+
 def _scenario_for_model(args: argparse.Namespace):
+    from tenseg_sim.config.loading import load_scenario
     from tenseg_sim.config.scenario import Robot, Scenario
 
     changes = {k: v for k, v in (("segments", args.segments), ("a", args.a), ("b", args.b)) if v is not None}
     if args.scenario:
-        sc = Scenario.load(args.scenario)
+        sc = load_scenario(args.scenario)
+        if changes and not isinstance(sc, Scenario):
+            raise TensegSimError("model: --segments, --a and --b resize planar scenarios; edit the spatial "
+                                 "scenario's [robot] table instead")
         return sc.with_robot(**changes) if changes else sc
     if args.segments is None:
         raise TensegSimError("model: give --segments N or --scenario FILE")
@@ -113,10 +125,9 @@ def _scenario_for_model(args: argparse.Namespace):
 
 def cmd_model(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Write the robot and scene MJCF files."""
-    from tenseg_sim.sim import model
-
     out = output_file(Path(args.out))
     sc = _scenario_for_model(args)
+    model = _model_module(sc)
     robot_xml, scene = model.scene_xml(sc, _command_line(argv))
     safe_write(out.with_name(model.robot_filename(sc.robot)), robot_xml, args.force)
     safe_write(out, scene, args.force)
@@ -136,11 +147,10 @@ def cmd_scenario_random(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
 def cmd_scenario_check(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Validate a scenario and compile its model."""
-    from tenseg_sim.sim import model
     from tenseg_sim.sim.resolve import resolve
 
     sc, _ = resolve(args.file, None)
-    m = model.compile_model(sc)
+    m = _model_module(sc).compile_model(sc)
     print(f"{sc.name}: valid; n = {sc.robot.segments}, {len(sc.obstacles)} obstacles, "
           f"model compiles ({m.nbody} bodies, {m.ntendon} tendons, {m.nu} actuators)")
 
@@ -193,12 +203,15 @@ def _render_settings(args: argparse.Namespace, sc):
 
 
 def _video(result, path: Path, args: argparse.Namespace) -> dict:
-    from tenseg_sim.outputs.render import render_video
+    from tenseg_sim.config.spatial_scenario import SpatialScenario
+    from tenseg_sim.outputs import render, spatial_video
 
     settings = _render_settings(args, result.scenario)
+    spatial = isinstance(result.scenario, SpatialScenario)
+    view = args.view or ("oblique" if spatial else "top")
     t = time.perf_counter()
-    frames = render_video(result, path, settings.width, settings.height, settings.fps,
-                          progress=not args.quiet, view=args.view)
+    frames = (spatial_video if spatial else render).render_video(
+        result, path, settings.width, settings.height, settings.fps, progress=not args.quiet, view=view)
     return {"render_time": time.perf_counter() - t, "video_frames": frames}
 
 
@@ -213,7 +226,8 @@ def _summary(name: str, m: dict, out: Path) -> str:
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the closed loop and write the outputs; exit 1 on a safe stop."""
-    from tenseg_sim.outputs import plots, progress, record, render
+    from tenseg_sim.config.spatial_scenario import SpatialScenario
+    from tenseg_sim.outputs import plots, progress, record, render, spatial_plots
     from tenseg_sim.sim import simulation
 
     out = Path(args.out)
@@ -227,7 +241,8 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     else:
         with progress.StageReporter(sys.stderr, live=sys.stderr.isatty()) as report:
             result = simulation.run(sc, ctl, report)
-    media = {"plot.png": lambda path: plots.plot_run(result, path)}
+    plot = spatial_plots.plot_run if isinstance(sc, SpatialScenario) else plots.plot_run
+    media = {"plot.png": lambda path: plot(result, path)}
     if not args.no_video:
         media["run.mp4"] = lambda path: _video(result, path, args)
     files = record.write_run(result, out, media, started=_START)  # a failing plot or video loses no data
@@ -259,7 +274,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     sc = pairs[0][0]
     settings = _render_settings(args, sc)
     rows = compare.compare(sc, [ctl for _, ctl in pairs], out, args.video, settings.width, settings.height,
-                           settings.fps, progress=not args.quiet, view=args.view)
+                           settings.fps, progress=not args.quiet, view=args.view or "top")
     print(compare.format_table(rows))
     print(f"wrote {out / 'compare.csv'}, {out / 'compare.png'}" + (f", {out / 'compare.mp4'}" if args.video else "")
           + f" and a run folder per controller in {out}")
@@ -270,8 +285,7 @@ def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """Open MuJoCo's interactive viewer."""
     import os
 
-    from tenseg_sim.config.scenario import Scenario
-    from tenseg_sim.sim import model
+    from tenseg_sim.config.loading import load_scenario
 
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise TensegSimError("view needs a display (DISPLAY and WAYLAND_DISPLAY are unset); on a headless "
@@ -279,7 +293,8 @@ def cmd_view(args: argparse.Namespace, argv: Sequence[str]) -> None:
     import mujoco
     import mujoco.viewer
 
-    m = model.compile_model(Scenario.load(args.scenario))
+    sc = load_scenario(args.scenario)
+    m = _model_module(sc).compile_model(sc)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     mujoco.viewer.launch(m, d)

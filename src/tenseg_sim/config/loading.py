@@ -15,7 +15,7 @@ AnyScenario = Scenario | SpatialScenario
 
 
 def load_scenario(path: str | Path) -> AnyScenario:
-    """Read a scenario file, or a shipped scenario by name: a :class:`SpatialScenario` where ``[robot] kind = "spatial"``.
+    """Read a scenario file, or a shipped scenario by name; a :class:`SpatialScenario` where its robot is spatial.
 
     Raises:
         ScenarioError: The file is missing, a folder, malformed or invalid.

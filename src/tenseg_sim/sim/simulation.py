@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control import braking
 from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
@@ -37,6 +38,7 @@ from tenseg_sim.motion.strategy import Progress, Strategy, quiet, strategy_class
 from tenseg_sim.path import planning
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.robot import body, kinematics
+from tenseg_sim.sim import spatial_simulation
 from tenseg_sim.sim.plant import Plant
 from tenseg_sim.sim.recorder import Recorder, Trajectory, document
 
@@ -343,11 +345,12 @@ def _plan(scenario: Scenario, ctl: Controller) -> tuple[planning.PlannedPath | N
     return path, planning.resample(path.waypoints, ctl.loop.ee_step)[1:], ""
 
 
-def run(scenario: Scenario, controller: Controller | str = "global", progress: Progress = quiet) -> RunResult:
+def run(scenario: Scenario | SpatialScenario, controller: Controller | str = "global",
+        progress: Progress = quiet) -> RunResult | spatial_simulation.SpatialRunResult:
     """Plan the end-effector path, then drive the simulated robot along it.
 
     Args:
-        scenario: The task.
+        scenario: The task; a spatial one runs :func:`tenseg_sim.sim.spatial_simulation.run`.
         controller: A :class:`Controller` or the name/path of a preset.
         progress: Called as ``progress(stage, done, total, unit)`` while each stage goes on (``"plan"``,
             ``"rollout"``, ``"motion plan"``, ``"run"``; :mod:`tenseg_sim.outputs.progress` lists
@@ -360,6 +363,8 @@ def run(scenario: Scenario, controller: Controller | str = "global", progress: P
     Raises:
         PlanningError: No end-effector path exists.
     """
+    if isinstance(scenario, SpatialScenario):
+        return spatial_simulation.run(scenario, controller, progress)
     ctl, margin = adapted(controller if isinstance(controller, Controller) else Controller.load(controller), scenario)
     wall = time.perf_counter()
     progress("plan", 0.0, 0.0, "")
