@@ -274,7 +274,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     sc = pairs[0][0]
     settings = _render_settings(args, sc)
     rows = compare.compare(sc, [ctl for _, ctl in pairs], out, args.video, settings.width, settings.height,
-                           settings.fps, progress=not args.quiet, view=args.view or "top")
+                           settings.fps, progress=not args.quiet, view=args.view)
     print(compare.format_table(rows))
     print(f"wrote {out / 'compare.csv'}, {out / 'compare.png'}" + (f", {out / 'compare.mp4'}" if args.video else "")
           + f" and a run folder per controller in {out}")

@@ -86,3 +86,34 @@ def run_figure(result, snapshots: int = 5) -> plt.Figure:
 def plot_run(result, out: str | Path, snapshots: int = 5) -> None:
     """Write the spatial run summary (:func:`run_figure`) to ``out`` (PNG)."""
     save(run_figure(result, snapshots), out)
+
+
+def plot_comparison(results, labels, out: str | Path) -> None:
+    """Spatial runs of one scenario in the three views: each run's executed end-effector path and final body.
+
+    Args:
+        results: :class:`~tenseg_sim.sim.spatial_simulation.SpatialRunResult` objects of one scenario.
+        labels: A name per run.
+        out: PNG file to write.
+    """
+    sc = results[0].scenario
+    fig, axes = plt.subplots(1, 3, figsize=RUN_FIGSIZE, dpi=DPI, layout="constrained")
+    colors = plt.get_cmap("tab10")(np.arange(len(results)) % 10)
+    for ax, (title, pair) in zip(axes, VIEWS, strict=True):
+        for k, (start, end, radius) in enumerate(zip(*sc.arrays(), strict=True)):
+            ax.fill(*_outline(start, end, radius, pair).T, color="0.6", alpha=0.6, lw=0,
+                    label="obstacle" if k == 0 else None)
+        for result, label, color in zip(results, labels, colors, strict=True):
+            tr = result.trajectory.arrays()
+            for tri in spatial_body.triangles(tr["q"][-1], sc.robot.a, sc.robot.b):
+                ax.fill(*tri[:, list(pair)].T, color=color, alpha=0.35, lw=0)
+            ax.plot(*tr["ee"][:, list(pair)].T, "-", lw=2.0, color=color,
+                    label=f"{label}: {'success' if result.metrics['success'] else 'stopped'}")
+        ax.plot(*np.asarray(sc.goal)[list(pair)], "*", ms=12, color="tab:red", mec="k", label="goal")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel(f"{'xyz'[pair[0]]} [m]")
+        ax.set_ylabel(f"{'xyz'[pair[1]]} [m]")
+    legend_below(axes[0])
+    fig.suptitle(f"{sc.name} (spatial): executed end-effector paths and final bodies", fontsize=11)
+    save(fig, out)

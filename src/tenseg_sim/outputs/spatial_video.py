@@ -41,6 +41,16 @@ ORBIT = 90.0
 FOVY = 45.0
 
 
+def check_view(view: str) -> None:
+    """Raise unless ``view`` is one of :data:`VIEWS`.
+
+    Raises:
+        UnknownNameError: Naming the views.
+    """
+    if view not in VIEWS:
+        raise UnknownNameError("view", view, list(VIEWS))
+
+
 def scene_points(result) -> np.ndarray:
     """Everything that appears during the run, shape (k, 3) [m] (capsule obstacles by their end spheres' boxes)."""
     sc, r = result.scenario, result.scenario.robot
@@ -89,14 +99,36 @@ def camera(points: np.ndarray, aspect: float):
     return cam
 
 
-def render_video(result, out: str | Path, width: int = 640, height: int = 480, fps: int = 30,
-                 progress: bool = True, view: str = "oblique") -> int:
-    """Render a :class:`~tenseg_sim.sim.spatial_simulation.SpatialRunResult` to an MP4.
+class _Panel:
+    """One run drawn into its part of the frame."""
+
+    def __init__(self, result, label: str | None) -> None:
+        self.result, self.label = result, label
+        self.tr = result.trajectory.arrays()
+        self.goal = np.asarray(result.scenario.goal, dtype=float)
+        self.path = result.planned[:: max(1, len(result.planned) // 80)]
+
+    def draw(self, renderer, model, data, overlay: Overlay, cam, t: float) -> np.ndarray:
+        import mujoco
+
+        tr = self.tr
+        i = int(np.clip(np.searchsorted(tr["t"], t, side="right") - 1, 0, len(tr["t"]) - 1))
+        data.qpos[:] = tr["q"][i]
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=cam)
+        _decorate(renderer.scene, self.path, self.goal, tr["ee"][: i + 1: max(1, (i + 1) // 80)])
+        return overlay.draw(renderer.render(), status_lines(tr, self.result.metrics, self.goal, i, self.label))
+
+
+def render_runs(results, out: str | Path, labels=None, width: int = 640, height: int = 480, fps: int = 30,
+                progress: bool = True, view: str = "oblique") -> int:
+    """Render spatial runs of one scenario side by side into one MP4, one camera for all (each panel ``width`` wide).
 
     Args:
-        result: The run.
+        results: :class:`~tenseg_sim.sim.spatial_simulation.SpatialRunResult` objects of one scenario.
         out: MP4 file to write.
-        width: Frame width [px] (even).
+        labels: A name per panel (in its overlay), or ``None``.
+        width: Panel width [px] (even).
         height: Frame height [px] (even).
         fps: Frames per second.
         progress: Show a progress bar.
@@ -112,29 +144,29 @@ def render_video(result, out: str | Path, width: int = 640, height: int = 480, f
     import mujoco
     from tqdm import tqdm
 
-    if view not in VIEWS:
-        raise UnknownNameError("view", view, list(VIEWS))
-    model = render_model(result.spec)
+    check_view(view)
+    model = render_model(results[0].spec)
     data = mujoco.MjData(model)
     renderer = offscreen_renderer(model, width, height)
-    tr, goal = result.trajectory.arrays(), np.asarray(result.scenario.goal, dtype=float)
-    cam = camera(scene_points(result), width / height)
-    path = result.planned[:: max(1, len(result.planned) // 80)]
-    overlay, times = Overlay(height), frame_times(tr["t"][-1], fps)
+    cam = camera(np.vstack([scene_points(r) for r in results]), width / height)
+    panels = [_Panel(r, None if labels is None else labels[k]) for k, r in enumerate(results)]
+    overlay, times = Overlay(height), frame_times(max(p.tr["t"][-1] for p in panels), fps)
 
     def frames():
         for k, t in enumerate(tqdm(times, desc="render", unit="frame", disable=not progress, leave=False)):
-            i = int(np.clip(np.searchsorted(tr["t"], t, side="right") - 1, 0, len(tr["t"]) - 1))
-            data.qpos[:] = tr["q"][i]
-            mujoco.mj_forward(model, data)
             if view == "orbit":
                 cam.azimuth = AZIMUTH + ORBIT * k / max(1, len(times) - 1)
-            renderer.update_scene(data, camera=cam)
-            _decorate(renderer.scene, path, goal, tr["ee"][: i + 1: max(1, (i + 1) // 80)])
-            yield overlay.draw(renderer.render(), status_lines(tr, result.metrics, goal, i))
+            images = [p.draw(renderer, model, data, overlay, cam, t) for p in panels]
+            yield images[0] if len(images) == 1 else np.hstack(images)
 
     try:
         write_video(out, fps, frames())
     finally:
         renderer.close()
     return len(times)
+
+
+def render_video(result, out: str | Path, width: int = 640, height: int = 480, fps: int = 30,
+                 progress: bool = True, view: str = "oblique") -> int:
+    """Render a :class:`~tenseg_sim.sim.spatial_simulation.SpatialRunResult` to an MP4 (:func:`render_runs`)."""
+    return render_runs([result], out, None, width, height, fps, progress, view)

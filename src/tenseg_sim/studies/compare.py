@@ -96,7 +96,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 
 def compare(scenario, controllers: Sequence, out: str | Path, video: bool = False, width: int = 480,
-            height: int = 360, fps: int = 30, progress: bool = False, view: str = "top") -> list[dict[str, Any]]:
+            height: int = 360, fps: int = 30, progress: bool = False, view: str | None = None) -> list[dict[str, Any]]:
     """Run each controller on ``scenario`` and write the comparison (see the module docstring).
 
     Args:
@@ -108,7 +108,8 @@ def compare(scenario, controllers: Sequence, out: str | Path, video: bool = Fals
         height: Video height [px] (even).
         fps: Video frame rate [1/s].
         progress: Show the video's progress bar.
-        view: The video's camera (:data:`tenseg_sim.outputs.camera.VIEWS`).
+        view: The video's camera (:data:`tenseg_sim.outputs.camera.VIEWS`, for spatial runs
+            :data:`tenseg_sim.outputs.spatial_video.VIEWS`); default ``top``, for spatial runs ``oblique``.
 
     Returns:
         One row per controller (:data:`COLUMNS`, SI units), in the order given.
@@ -117,28 +118,31 @@ def compare(scenario, controllers: Sequence, out: str | Path, video: bool = Fals
         TensegSimError: An invalid scenario or controller, an unknown ``view``, or no rendering
             backend (``video``).
     """
-    from tenseg_sim.outputs import plots, record, render
-    from tenseg_sim.outputs.camera import check_view
+    from tenseg_sim.config.spatial_scenario import SpatialScenario
+    from tenseg_sim.outputs import plots, record, render, spatial_plots, spatial_video
     from tenseg_sim.sim import simulation
     from tenseg_sim.sim.resolve import resolve
 
     resolved = [resolve(scenario, c) for c in controllers]
+    spatial = bool(resolved) and isinstance(resolved[0][0], SpatialScenario)
+    figures, video_module = (spatial_plots, spatial_video) if spatial else (plots, render)
+    view = view or ("oblique" if spatial else "top")
     ctls = [ctl for _, ctl in resolved]
     if not ctls:
         raise TensegSimError("compare: give at least one controller")
     if video:
         render.check_backend()
-        check_view(view)
+        video_module.check_view(view)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     clear(out)
     names = labels(ctls)
     results = [simulation.run(sc, ctl) for sc, ctl in resolved]
     for name, result in zip(names, results, strict=True):
-        record.write_run(result, out / name, {"plot.png": lambda path, result=result: plots.plot_run(result, path)})
+        record.write_run(result, out / name, {"plot.png": lambda path, result=result: figures.plot_run(result, path)})
     rows = [row(name, r.metrics) for name, r in zip(names, results, strict=True)]
     write_csv(rows, out / "compare.csv")
-    plots.plot_comparison(results, names, out / "compare.png")
+    figures.plot_comparison(results, names, out / "compare.png")
     if video:
-        render.render_runs(results, out / "compare.mp4", names, width, height, fps, progress, view)
+        video_module.render_runs(results, out / "compare.mp4", names, width, height, fps, progress, view)
     return rows

@@ -234,11 +234,11 @@ def _combination_error(values: dict[str, Any], presets: dict, base, generated: b
 
 def _base_scenario(ep: Episode, params: dict):
     """The episode's scenario before overrides; a generator consumes (pops) segments, robot.a and robot.b."""
-    from tenseg_sim.config.scenario import Scenario
+    from tenseg_sim.config.loading import load_scenario
     from tenseg_sim.studies.generators import GENERATORS, generate
 
     if ep.scenario not in GENERATORS:
-        return Scenario.load(ep.scenario)
+        return load_scenario(ep.scenario)
     segments = params.pop("segments", params.pop("robot.segments", None))
     return generate(ep.scenario, params.pop("seed", 0), segments, ep.obstacles, params.pop("robot.a", None),
                     params.pop("robot.b", None))
