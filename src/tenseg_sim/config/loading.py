@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tenseg_sim.config.scenario import Scenario, read_file
+from tenseg_sim.config.scenario import Scenario, read
 from tenseg_sim.config.spatial_scenario import SpatialScenario, is_spatial
 
 #: A scenario of either kind.
@@ -20,5 +20,5 @@ def load_scenario(path: str | Path) -> AnyScenario:
     Raises:
         ScenarioError: The file is missing, a folder, malformed or invalid.
     """
-    data, source = read_file(path)
+    data, source = read(path)
     return (SpatialScenario if is_spatial(data) else Scenario).from_dict(data, source=source)

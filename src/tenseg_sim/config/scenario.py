@@ -170,7 +170,19 @@ class Scenario:
         Raises:
             ScenarioError: The file is missing, a folder, malformed or invalid.
         """
-        return cls.from_dict(*read_file(path))
+        p = Path(path)
+        if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
+            p = SCENARIO_DIR / f"{path}.toml"
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
+        except IsADirectoryError:
+            raise ScenarioError("file", f"{str(p)!r} is a folder; give a scenario file (TOML) or a shipped name: "
+                                        f"{', '.join(shipped())}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
+        return cls.from_dict(data, source=str(p))
 
     @classmethod
     def for_robot(cls, robot: Robot, name: str | None = None) -> Scenario:
@@ -369,26 +381,6 @@ def resampled_start(start: Any, segments: int, limit: float) -> tuple[float, ...
     s_old = np.linspace(0.0, 1.0, len(theta))
     resampled = np.interp(np.linspace(0.0, 1.0, segments + 1), s_old, theta)
     return tuple(np.clip(np.diff(resampled), -limit, limit).tolist())
-
-
-def read_file(path: str | Path) -> tuple[dict, str]:
-    """The parsed TOML of a scenario file, or of a shipped scenario by name, and the file's path.
-
-    Raises:
-        ScenarioError: The file is missing, a folder or malformed.
-    """
-    p = Path(path)
-    if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
-        p = SCENARIO_DIR / f"{path}.toml"
-    try:
-        return tomllib.loads(p.read_text()), str(p)
-    except FileNotFoundError:
-        raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
-    except IsADirectoryError:
-        raise ScenarioError("file", f"{str(p)!r} is a folder; give a scenario file (TOML) or a shipped name: "
-                                    f"{', '.join(shipped())}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
 
 
 def shipped() -> list[str]:
