@@ -1,5 +1,6 @@
 """The 3D lattice planner against independent references: scipy's Dijkstra on the same graphs, dense sampling."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -120,10 +121,13 @@ def assert_edges_clear(points, starts, ends, radii) -> None:
         assert d.min() > r + MARGIN, "an edge of the path cuts an inflated obstacle"
 
 
+@pytest.mark.parametrize("coarse_factor", [1, 3])
 @pytest.mark.parametrize("seed", range(24))
-def test_dp_equals_dijkstra_on_the_monotone_dag(seed):
-    """The DP's length is scipy's shortest path on the same monotone DAG; every edge clears by dense sampling."""
+def test_dp_equals_dijkstra_on_the_monotone_dag(seed, coarse_factor):
+    """The DP's length (whole lattice, or pruned by a coarse-to-fine bound) is scipy's shortest path on the same
+    monotone DAG; every edge clears by dense sampling."""
     start, goal, starts, ends, radii, reach, s = random_case(seed)
+    s = dataclasses.replace(s, coarse_factor=coarse_factor)
     lat = lattice.make_lattice(start, goal, s, reach)
     k = lattice.transverse_reach(lat, s.max_slope)
     reference = reference_length(lat, starts, ends, radii + MARGIN, monotone_moves(k))
@@ -161,12 +165,13 @@ def test_full_lattice_search_equals_dijkstra_on_the_26_neighbour_graph(seed):
 
 @pytest.mark.parametrize("seed", range(16))
 def test_coarse_to_fine_is_valid_and_near_the_optimum(seed):
-    """Coarse-to-fine (factor 3) never beats the exact DP, clears every obstacle and is within 5 % of the optimum."""
+    """Coarse-to-fine (factor 3) never beats the exact DP, clears every obstacle and is within 5 % of the optimum;
+    the DP pruned by its bound equals the DP on the whole lattice."""
     start, goal, starts, ends, radii, reach, s = random_case(seed)
-    s = lattice.LatticeSettings((31, 19, 19), margin=MARGIN, extent=s.extent, max_slope=s.max_slope)
-    c2f = lattice.LatticeSettings(s.shape, margin=MARGIN, extent=s.extent, max_slope=s.max_slope, coarse_factor=3)
-    exact = lattice.plan_path(start, goal, starts, ends, radii, reach, s)
-    fast = lattice.plan_path(start, goal, starts, ends, radii, reach, c2f)
+    s = lattice.LatticeSettings((31, 19, 19), margin=MARGIN, extent=s.extent, max_slope=s.max_slope, coarse_factor=3)
+    exact, fast, whole = (lattice.plan_path(start, goal, starts, ends, radii, reach, x) for x in (
+        s, dataclasses.replace(s, method="dp-coarse-to-fine"), dataclasses.replace(s, coarse_factor=1)))
+    assert exact.length == pytest.approx(whole.length, abs=1e-12)
     if exact.method == "shortest":
         assert fast.method == "shortest"
         return
@@ -217,7 +222,7 @@ def test_no_monotone_path_falls_back_to_the_full_lattice():
     for a, b, r in zip(starts, ends, radii, strict=True):
         assert point_segment(samples, np.broadcast_to(a, samples.shape), np.broadcast_to(b, samples.shape)).min() > r
     coarse = lattice.plan_path(start, goal, starts, ends, radii, 10.0,
-                               lattice.LatticeSettings(S_SETTINGS.shape, margin=0.0, extent=0.5, coarse_factor=4))
+                               dataclasses.replace(S_SETTINGS, method="dp-coarse-to-fine"))
     assert coarse.method == "shortest" and coarse.length == path.length
 
 
@@ -294,7 +299,7 @@ def test_bad_input_raises_a_planning_error_naming_it(kwargs, match):
     ({"shape": (5, 2, 5)}, "planner.shape"),
     ({"margin": -0.1}, "planner.margin"), ({"extent": float("nan")}, "planner.extent"),
     ({"coarse_factor": 0}, "planner.coarse_factor"), ({"max_slope": 0.0}, "planner.max_slope"),
-    ({"band": -1.0}, "planner.band"),
+    ({"band": -1.0}, "planner.band"), ({"method": "naive"}, "planner.method"),
 ])
 def test_bad_settings_raise_a_scenario_error_naming_the_key(kwargs, key):
     """Settings are validated at construction."""

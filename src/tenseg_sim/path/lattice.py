@@ -6,9 +6,10 @@
 column, from any node of column ``l`` to a node of column ``l + 1`` at most :func:`transverse_reach` cells away on
 each transverse axis, cost the Euclidean length (eq. 6), every edge checked exactly against the inflated capsules
 and spheres (:mod:`.lattice_kernels`). Nodes beyond ``(1 - REACH_MARGIN) reach`` from the base or inside the base
-sphere are excluded. ``coarse_factor > 1`` solves a coarser lattice first and the fine one only in a band about its
-path (the paper's speed-up). Where no monotone path exists, the shortest path on the full lattice (26-neighbourhood,
-A*) replaces it, and :attr:`LatticePath.fallback` says why.
+sphere are excluded. ``dp-coarse-to-fine`` solves a coarser lattice first and the fine one only in a band about
+its path (the paper's speed-up); ``dp`` returns the exact optimum, searching only the ellipsoid
+``|x - start| + |x - goal| <= U`` that the coarse-to-fine length ``U`` bounds. Where no monotone path exists, the
+shortest path on the full lattice (26-neighbourhood, A*) replaces it, and :attr:`LatticePath.fallback` says why.
 
 More: the documentation's *End-effector path* page (``docs/path-planning.md``, *In 3D*).
 """
@@ -26,6 +27,8 @@ from tenseg_sim.config.validation import check_number
 from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.path import lattice_kernels as kernels
 
+#: The monotone methods of :class:`LatticeSettings` (``shortest`` is the fallback's).
+METHODS = ("dp", "dp-coarse-to-fine")
 #: A start or goal inside an obstacle's margin shrinks that obstacle to this fraction of its distance (as planar).
 SHRINK = 0.999
 
@@ -39,8 +42,10 @@ class LatticeSettings:
             (>= 3).
         margin: Clearance added to every obstacle's radius [m].
         extent: Half-width of the transverse box [m]; ``0`` means the reach.
-        coarse_factor: ``1``: the exact DP on the whole lattice; ``f > 1``: coarse-to-fine, the coarse lattice
-            having ``1/f`` of the intervals on each axis.
+        method: ``dp`` (the exact monotone optimum) or ``dp-coarse-to-fine`` (the paper's speed-up: a valid path,
+            never shorter).
+        coarse_factor: The coarse lattice has ``1/f`` of the fine intervals on each axis; ``1``: no coarse lattice
+            (``dp`` then searches the whole lattice, ``dp-coarse-to-fine`` is ``dp``).
         max_slope: Steepest transverse slope a monotone step must be able to take, per transverse axis (the
             transverse reach is ``ceil(max_slope du / dv)`` cells per column, at least 1).
         band: Half-width of coarse-to-fine's band about the coarse path, in coarse cells (doubled until a path
@@ -50,7 +55,8 @@ class LatticeSettings:
     shape: tuple[int, int, int] = (101, 41, 41)
     margin: float = 0.01
     extent: float = 0.0
-    coarse_factor: int = 1
+    method: str = "dp"
+    coarse_factor: int = 4
     max_slope: float = 2.0
     band: float = 1.0
 
@@ -61,6 +67,8 @@ class LatticeSettings:
             check_number(v, "planner.shape", integer=True, minimum=lo, strict=False)
         check_number(self.margin, "planner.margin", minimum=0.0, strict=False)
         check_number(self.extent, "planner.extent", minimum=0.0, strict=False)
+        if self.method not in METHODS:
+            raise ScenarioError("planner.method", f"unknown {self.method!r}; allowed: {', '.join(METHODS)}")
         check_number(self.coarse_factor, "planner.coarse_factor", integer=True, minimum=1, strict=False)
         check_number(self.max_slope, "planner.max_slope", minimum=0.0)
         check_number(self.band, "planner.band", minimum=0.0)
@@ -164,6 +172,25 @@ def plan_path(start: ArrayLike, goal: ArrayLike, starts: ArrayLike, ends: ArrayL
             or beyond the reach, or no path on the full lattice either.
     """
     s = settings or LatticeSettings()
+    lattice, caps = prepare(start, goal, starts, ends, radii, reach, s, base_center=base_center,
+                            base_radius=base_radius)
+    found = _dp(lattice, caps, s.max_slope) if s.coarse_factor == 1 else _coarse_to_fine(lattice, caps, s)
+    if s.method == "dp" and found is not None and s.coarse_factor > 1:
+        found = _dp(lattice, caps, s.max_slope, _ellipsoid(lattice, found[0]))
+    if found is not None:
+        return LatticePath(lattice.points(np.arange(lattice.shape[0]), found[1][:, 0], found[1][:, 1]),
+                           found[0], s.method)
+    return _shortest(lattice, caps, transverse_reach(lattice, s.max_slope))
+
+
+def prepare(start: ArrayLike, goal: ArrayLike, starts: ArrayLike, ends: ArrayLike, radii: ArrayLike, reach: float,
+            settings: LatticeSettings, *, base_center: ArrayLike = (0.0, 0.0, 0.0),
+            base_radius: float = 0.0) -> tuple[Lattice, NDArray]:
+    """Validate :func:`plan_path`'s input; return the lattice and the kernels' capsule rows (inflated).
+
+    Raises:
+        PlanningError: As :func:`plan_path`, except for a missing path.
+    """
     p0, pg = _vector("start", start), _vector("goal", goal)
     check = _obstacle_arrays(starts, ends, radii, base_center, base_radius)
     reach = _positive("reach", reach)
@@ -173,16 +200,8 @@ def plan_path(start: ArrayLike, goal: ArrayLike, starts: ArrayLike, ends: ArrayL
                                 f"(|{name}| = {np.linalg.norm(p):.4g} m)")
     if np.linalg.norm(pg - p0) < 1e-9:
         raise PlanningError("the goal is the start end-effector position; nothing to plan")
-    lattice = make_lattice(p0, pg, s, reach)
-    caps = _capsules(lattice, pg, *check, s.margin)
-    if s.coarse_factor == 1:
-        found, method = _dp(lattice, caps, s.max_slope), "dp"
-    else:
-        found, method = _coarse_to_fine(lattice, caps, s), "dp-coarse-to-fine"
-    if found is not None:
-        return LatticePath(lattice.points(np.arange(lattice.shape[0]), found[1][:, 0], found[1][:, 1]),
-                           found[0], method)
-    return _shortest(lattice, caps, transverse_reach(lattice, s.max_slope))
+    lattice = make_lattice(p0, pg, settings, reach)
+    return lattice, _capsules(lattice, pg, *check, settings.margin)
 
 
 def make_lattice(start: NDArray, goal: NDArray, settings: LatticeSettings, reach: float) -> Lattice:
@@ -298,6 +317,23 @@ def _coarse_to_fine(lattice: Lattice, caps: NDArray, s: LatticeSettings):
         if result is not None or (box == _full_box(lattice)).all():
             return result
         band *= 2
+
+
+def _ellipsoid(lattice: Lattice, bound: float) -> NDArray:
+    """Per column, the index box about the ellipsoid ``|x - start| + |x - goal| <= bound`` (one cell of slack).
+
+    No node outside it lies on a path of length ``<= bound``, so the optimum searched within it is the optimum.
+    """
+    cols, nv, nw = lattice.shape
+    big, d = 0.5 * bound * (1 + 1e-9) + 1e-12, 0.5 * lattice.spacing[0] * (cols - 1)
+    small = np.sqrt(max(big**2 - d**2, 0.0))
+    u = np.arange(cols) * lattice.spacing[0] - d
+    half = small * np.sqrt(np.clip(1.0 - (u / big) ** 2, 0.0, None))
+    box = np.empty((cols, 4), dtype=np.int64)
+    for axis, n, centre in ((1, nv, lattice.centre[0]), (2, nw, lattice.centre[1])):
+        box[:, 2 * axis - 2] = np.clip(np.floor(-half / lattice.spacing[axis]) - 1 + centre, 0, n - 1)
+        box[:, 2 * axis - 1] = np.clip(np.ceil(half / lattice.spacing[axis]) + 1 + centre, 0, n - 1)
+    return box
 
 
 def _resized(lattice: Lattice, shape: tuple[int, int, int]) -> Lattice:
