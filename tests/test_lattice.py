@@ -104,7 +104,7 @@ def random_case(seed: int):
     while len(radii) < rng.integers(1, 6):
         a = start + rng.uniform(0.1, 0.9) * (goal - start) + rng.normal(0.0, 0.08, 3)
         b = a if rng.random() < 0.4 else a + rng.normal(0.0, 0.12, 3)
-        r = rng.uniform(0.02, 0.1)
+        r = rng.uniform(0.02, 0.1) * (1.0 if seed % 3 else 2.5)  # every third case crowded
         if min(point_segment(p, a, b) for p in (start, goal)) > r + MARGIN + 1e-6:
             starts.append(a)
             ends.append(b)
@@ -239,6 +239,7 @@ def test_without_obstacles_the_path_is_the_straight_segment():
                              lattice.LatticeSettings((11, 5, 5)))
     assert path.length == pytest.approx(np.linalg.norm(goal - start), abs=1e-12)
     assert np.allclose(path.points, np.linspace(start, goal, 11), atol=1e-12)
+    assert lattice.plan_path(start, goal, [], [], [], 1.0, lattice.LatticeSettings((11, 5, 5))).length == path.length
 
 
 def test_steps_respect_the_transverse_reach_and_nodes_the_workspace():

@@ -231,8 +231,10 @@ def _positive(name: str, value: float) -> float:
 
 def _obstacle_arrays(starts, ends, radii, base_center, base_radius):
     """Obstacles and base as axis starts, ends (m, 3), radii (m,) and labels; validated."""
-    a, b = np.asarray(starts, dtype=float), np.asarray(ends, dtype=float)
+    a, b = (np.asarray(x, dtype=float) for x in (starts, ends))
     r = np.asarray(radii, dtype=float)
+    if a.size == b.size == r.size == 0:  # no obstacles, however spelled ([], (0, 3))
+        a, b, r = np.empty((0, 3)), np.empty((0, 3)), np.empty(0)
     if a.ndim != 2 or a.shape[1:] != (3,) or b.shape != a.shape or r.shape != a.shape[:1]:
         raise PlanningError(f"obstacles: starts and ends must be (m, 3) and radii (m,), got {a.shape}, {b.shape}, "
                             f"{r.shape}")
