@@ -17,6 +17,7 @@ More: the documentation's *End-effector path* page (``docs/path-planning.md``, *
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -224,7 +225,7 @@ def _vector(name: str, value: ArrayLike) -> NDArray:
 
 
 def _positive(name: str, value: float) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
         raise PlanningError(f"{name}: must be a finite number > 0 [m], got {value!r}")
     return float(value)
 
