@@ -221,13 +221,19 @@ class _Loop:
 def plan(scenario: SpatialScenario, ctl: Controller) -> lattice.LatticePath:
     """The end-effector path from the start's end effector to the goal (:func:`tenseg_sim.path.lattice.plan_path`).
 
+    The obstacles are inflated by the end triangle's half base ``a`` and the preset's planner
+    margin (the end effector is the centre of that base); the base triangle is kept out as the
+    sphere about its middle that covers it.
+
     Raises:
         PlanningError: No path exists on the lattice.
     """
     r = scenario.robot
     start = spatial_kinematics.forward(np.asarray(scenario.start, dtype=float), r.b)[1]
+    starts, ends, radii = scenario.arrays()
     settings = lattice.LatticeSettings(margin=ctl.planner.margin)
-    return lattice.plan_path(start, np.asarray(scenario.goal, dtype=float), *scenario.arrays(), r.reach, settings)
+    return lattice.plan_path(start, np.asarray(scenario.goal, dtype=float), starts, ends, radii + r.a, r.reach,
+                             settings, base_center=(0.5 * r.b, 0.0, 0.0), base_radius=float(np.hypot(r.a, 0.5 * r.b)))
 
 
 def _motion(lp: _Loop) -> dict:
