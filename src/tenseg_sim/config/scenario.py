@@ -162,27 +162,12 @@ class Scenario:
     # -- construction -----------------------------------------------------
     @classmethod
     def load(cls, path: str | Path) -> Scenario:
-        """Read a scenario file, or a shipped scenario by name (``default``).
-
-        Args:
-            path: A TOML file, or the name of a file in the shipped folder.
+        """Read a scenario file (TOML), or a shipped scenario by name (``default``): :func:`read`, :meth:`from_dict`.
 
         Raises:
             ScenarioError: The file is missing, a folder, malformed or invalid.
         """
-        p = Path(path)
-        if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
-            p = SCENARIO_DIR / f"{path}.toml"
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
-        except IsADirectoryError:
-            raise ScenarioError("file", f"{str(p)!r} is a folder; give a scenario file (TOML) or a shipped name: "
-                                        f"{', '.join(shipped())}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
-        return cls.from_dict(data, source=str(p))
+        return cls.from_dict(*read(path))
 
     @classmethod
     def for_robot(cls, robot: Robot, name: str | None = None) -> Scenario:
@@ -217,7 +202,10 @@ class Scenario:
         name = data.get("name", Path(source).stem if source else "scenario")
         if not isinstance(name, str) or not name:
             raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
-        rt = check_keys(data["robot"], {f.name for f in fields(Robot)}, {"segments", "a", "b"}, "robot")
+        allowed = {"kind", *(f.name for f in fields(Robot))}
+        rt = dict(check_keys(data["robot"], allowed, {"segments", "a", "b"}, "robot"))
+        if rt.pop("kind", "planar") != "planar":
+            raise ScenarioError("robot.kind", f'must be "planar" or "spatial", got {data["robot"]["kind"]!r}')
         robot = Robot(**rt)
         st = check_keys(data.get("start", {}), {"q"}, set(), "start")
         start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
@@ -367,6 +355,26 @@ class Scenario:
             if changed:
                 lines += ["", f"[{key}]"] + [f"{k} = {toml_value(v)}" for k, v in changed.items()]
         return "\n".join(lines) + "\n"
+
+
+def read(path: str | Path) -> tuple[dict, str]:
+    """The parsed TOML of a scenario file, or of a shipped scenario by name, and the file's path.
+
+    Raises:
+        ScenarioError: The file is missing, a folder or malformed.
+    """
+    p = Path(path)
+    if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
+        p = SCENARIO_DIR / f"{path}.toml"
+    try:
+        return tomllib.loads(p.read_text()), str(p)
+    except FileNotFoundError:
+        raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
+    except IsADirectoryError:
+        raise ScenarioError("file", f"{str(p)!r} is a folder; give a scenario file (TOML) or a shipped name: "
+                                    f"{', '.join(shipped())}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
 
 
 def resampled_start(start: Any, segments: int, limit: float) -> tuple[float, ...]:
