@@ -1,14 +1,12 @@
 """Spatial scenario files: ``[robot] kind = "spatial"`` TOML into a frozen, validated :class:`SpatialScenario`.
 
 Main types: :class:`SpatialRobot`, :class:`Sphere`, :class:`Capsule`, :class:`SpatialScenario`;
-:func:`is_spatial` tells a spatial file's parsed TOML from a planar one. The format is the planar
-one (:mod:`tenseg_sim.config.scenario`) in 3D: a 3D goal, ``[[obstacles]]`` that are spheres
-(``center``, ``radius``) or capsules (``from``, ``to``, ``radius``), ``robot.gravity`` (default
-false) and an optional ``[render]`` table. Unknown keys are errors; every check raises one
-:class:`~tenseg_sim.errors.ScenarioError` naming the key and the allowed values. Construction
-checks are exact geometry (the link triangles' distances of :mod:`tenseg_sim.robot.spatial_body`)
-and, with gravity, the start pose's statics; the one that searches (a clear configuration on the
-goal) is :meth:`SpatialScenario.check_reachable`.
+:func:`is_spatial` tells spatial TOML from planar. The planar format (:mod:`tenseg_sim.config.scenario`)
+in 3D: a 3D goal, ``[[obstacles]]`` spheres (``center``, ``radius``) or capsules (``from``, ``to``,
+``radius``), ``robot.gravity`` (default false), an optional ``[render]``. Every check raises one
+:class:`~tenseg_sim.errors.ScenarioError` naming the key and the allowed values; construction checks
+exact geometry (:mod:`tenseg_sim.robot.spatial_body`) and the start's statics, the search for a clear
+pose on the goal is :meth:`SpatialScenario.check_reachable`.
 
 Documentation: *The spatial manipulator* (``docs/spatial.md``, *Scenario files*).
 """
@@ -94,11 +92,6 @@ class SpatialRobot:
         """Joint range used by statics and control, ``|q| <=`` this [rad]."""
         return self.planar.working_limit
 
-    @property
-    def body_radius(self) -> float:
-        """Distance from a joint centre to its module's base vertices, ``sqrt(a^2 + b^2)`` [m]."""
-        return self.planar.body_radius
-
 
 @dataclass(frozen=True)
 class Sphere:
@@ -117,7 +110,7 @@ class Sphere:
         _number({"radius": self.radius}, "radius", "obstacles.")
 
     def ends(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """The axis' end points: the centre twice (a sphere is a capsule of zero length) [m]."""
+        """The centre twice [m]: a sphere is a capsule of zero length."""
         return self.center, self.center
 
 
@@ -163,14 +156,13 @@ def _obstacle(table: dict, key: str) -> Sphere | Capsule:
         return Capsule(_vector(table, "from", f"{key}.", 3), _vector(table, "to", f"{key}.", 3),
                        _number(table, "radius", f"{key}."))
     except ScenarioError as exc:
-        raise ScenarioError(exc.key.replace("obstacles", key, 1), exc.detail) from None
+        raise ScenarioError(exc.key.replace("obstacles.", f"{key}.", 1), exc.detail) from None
 
 
 def _segment_distance(point: NDArray, start: NDArray, end: NDArray) -> float:
     """Distance from ``point`` to the segment ``start``-``end`` [m]."""
     axis = end - start
-    length2 = float(axis @ axis)
-    t = 0.0 if length2 == 0.0 else float(np.clip((point - start) @ axis / length2, 0.0, 1.0))
+    t = float(np.clip((point - start) @ axis / (axis @ axis), 0.0, 1.0)) if axis.any() else 0.0
     return float(np.linalg.norm(point - start - t * axis))
 
 
@@ -266,9 +258,14 @@ class SpatialScenario:
 
     # -- views ------------------------------------------------------------
     def arrays(self) -> tuple[NDArray, NDArray, NDArray]:
-        """The obstacles as capsules: ``(starts (m, 3), ends (m, 3), radii (m,))`` [m] (a sphere: start = end)."""
+        """The obstacles as capsules, ``(starts (m, 3), ends (m, 3), radii (m,))`` [m] (computed once: do not modify)."""
+        return self._arrays
+
+    @functools.cached_property
+    def _arrays(self) -> tuple[NDArray, NDArray, NDArray]:
         ends = np.array([ob.ends() for ob in self.obstacles], dtype=float).reshape(-1, 2, 3)
-        return ends[:, 0].copy(), ends[:, 1].copy(), np.array([ob.radius for ob in self.obstacles], dtype=float)
+        return (np.ascontiguousarray(ends[:, 0]), np.ascontiguousarray(ends[:, 1]),
+                np.array([ob.radius for ob in self.obstacles], dtype=float))
 
     def clearance(self, q: NDArray) -> tuple[NDArray, float]:
         """Exact clearances of the pose ``q``: to each obstacle (over all links) and between non-adjacent links [m].
@@ -277,8 +274,10 @@ class SpatialScenario:
             ``(obstacle (m,), self)``; ``self`` is ``inf`` for a chain of fewer than three links.
         """
         r = self.robot
-        return (spatial_body.obstacle_clearance(q, r.a, r.b, *self.arrays()),
-                float(spatial_body.self_clearance(q, r.a, r.b)))
+        q = np.ascontiguousarray(q, dtype=float)
+        tris = spatial_body.triangles(q, float(r.a), float(r.b))
+        return (spatial_body.obstacle_distances(tris, *self._arrays)[0].min(axis=0),
+                spatial_body.self_clearance(q, r.a, r.b))
 
     # -- validation -------------------------------------------------------
     def _validate(self) -> None:
@@ -317,7 +316,7 @@ class SpatialScenario:
         h = 0.5 * THICKNESS
         for i, ob in enumerate(self.obstacles):
             start, end = (np.asarray(p, dtype=float) for p in ob.ends())
-            need = ob.radius + r.body_radius + h
+            need = ob.radius + r.planar.body_radius + h
             if _segment_distance(joint, start, end) <= need:
                 raise ScenarioError(f"obstacles[{i}]",
                                     f"is over the base: its axis must be > radius + sqrt(a^2+b^2) + THICKNESS/2 = "
@@ -333,12 +332,9 @@ class SpatialScenario:
 
         Bounded least squares (:func:`scipy.optimize.least_squares`) of the end effector onto the goal
         from the start pose, the straight chain and :data:`RANDOM_STARTS` seeded random poses; where
-        every pose on the goal touches something, again with the clearance deficits below
+        each pose found touches something, again with the clearance deficits below
         :data:`SEARCH_CLEARANCE` as residuals. A pose counts when its exact clearances exceed
-        ``GOAL_CLEARANCE`` and, with gravity, the springs hold it.
-
-        Returns:
-            The scenario itself.
+        ``GOAL_CLEARANCE`` and, with gravity, the springs hold it. Returns the scenario itself.
 
         Raises:
             ScenarioError: The goal is out of reach within the working limit, or every configuration
