@@ -258,7 +258,7 @@ class SpatialScenario:
 
     # -- views ------------------------------------------------------------
     def arrays(self) -> tuple[NDArray, NDArray, NDArray]:
-        """The obstacles as capsules, ``(starts (m, 3), ends (m, 3), radii (m,))`` [m] (computed once: do not modify)."""
+        """The obstacles as capsules, ``(starts (m, 3), ends (m, 3), radii (m,))`` [m] (cached: do not modify)."""
         return self._arrays
 
     @functools.cached_property
