@@ -49,28 +49,15 @@ def hinge_axes(n: int) -> NDArray:
 
 
 @numba.njit(**_JIT)
-def _turn(r: NDArray, t: float, pitch: bool) -> NDArray:
-    """``r Rot(e, t)`` with ``e = y`` (pitch) or ``z`` (yaw), as a new matrix."""
+def _turn(r: NDArray, t: float, pitch: bool, out: NDArray) -> None:
+    """``out = r Rot(e, t)`` with ``e = y`` (pitch) or ``z`` (yaw)."""
     c, s = np.cos(t), np.sin(t)
-    out = r.copy()
-    if pitch:  # Rot(y, t): x' = c x - s z, z' = s x + c z
-        for i in range(3):
-            out[i, 0] = c * r[i, 0] - s * r[i, 2]
-            out[i, 2] = s * r[i, 0] + c * r[i, 2]
-    else:  # Rot(z, t): x' = c x + s y, y' = -s x + c y
-        for i in range(3):
-            out[i, 0] = c * r[i, 0] + s * r[i, 1]
-            out[i, 1] = -s * r[i, 0] + c * r[i, 1]
-    return out
-
-
-@numba.njit(**_JIT)
-def _cross(u: NDArray, v: NDArray) -> NDArray:
-    out = np.empty(3)
-    out[0] = u[1] * v[2] - u[2] * v[1]
-    out[1] = u[2] * v[0] - u[0] * v[2]
-    out[2] = u[0] * v[1] - u[1] * v[0]
-    return out
+    for i in range(3):
+        x, y, z = r[i, 0], r[i, 1], r[i, 2]
+        if pitch:  # Rot(y, t): x' = c x - s z, z' = s x + c z
+            out[i, 0], out[i, 1], out[i, 2] = c * x - s * z, y, s * x + c * z
+        else:  # Rot(z, t): x' = c x + s y, y' = -s x + c y
+            out[i, 0], out[i, 1], out[i, 2] = c * x + s * y, -s * x + c * y, z
 
 
 @numba.njit(**_JIT)
@@ -89,7 +76,10 @@ def point_jacobian(joints: NDArray, axes: NDArray, point: NDArray, link: int) ->
     n = joints.shape[0]
     out = np.zeros((3, n))
     for j in range(min(link, n)):
-        out[:, j] = _cross(axes[j], point - joints[j])
+        rx, ry, rz = point[0] - joints[j, 0], point[1] - joints[j, 1], point[2] - joints[j, 2]
+        out[0, j] = axes[j, 1] * rz - axes[j, 2] * ry
+        out[1, j] = axes[j, 2] * rx - axes[j, 0] * rz
+        out[2, j] = axes[j, 0] * ry - axes[j, 1] * rx
     return out
 
 
@@ -112,10 +102,12 @@ def kernel(q: NDArray, b: float) -> tuple[NDArray, NDArray, NDArray, NDArray, ND
     axes = np.empty((n, 3))
     joints[0, 0], joints[0, 1], joints[0, 2] = b, 0.0, 0.0
     for k in range(n):
-        axes[k] = rot[k][:, 1] if k % 2 == 1 else rot[k][:, 2]  # R_{k-1} e_k
-        rot[k + 1] = _turn(rot[k], q[k], k % 2 == 1)
-        if k + 1 < n:
-            joints[k + 1] = joints[k] + 2.0 * b * rot[k + 1][:, 0]
+        e = 1 if k % 2 == 1 else 2
+        _turn(rot[k], q[k], e == 1, rot[k + 1])
+        for c in range(3):
+            axes[k, c] = rot[k, c, e]  # R_{k-1} e_k
+            if k + 1 < n:
+                joints[k + 1, c] = joints[k, c] + 2.0 * b * rot[k + 1, c, 0]
     ee = joints[n - 1] + b * rot[n][:, 0]
     return joints, rot, ee, axes, point_jacobian(joints, axes, ee, n)
 
