@@ -37,7 +37,7 @@ def test_hinges_alternate_yaw_and_pitch_and_gravity_follows_the_robot():
 
 
 def test_bodies_sites_and_meshes_follow_the_forward_kinematics():
-    """Random poses: link frames, end effector, base-vertex sites and every mesh vertex against spatial_kinematics/_body."""
+    """Random poses: link frames, end effector, base-vertex sites and mesh vertices against the kinematics and body."""
     n = 9
     m = spatial_model.compile_model(_scenario(n))
     d = mujoco.MjData(m)
