@@ -7,11 +7,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tenseg_sim.config.scenario import Scenario, read
+from tenseg_sim.config.scenario import Scenario, read, shipped
 from tenseg_sim.config.spatial_scenario import SpatialScenario, is_spatial
+from tenseg_sim.errors import UnknownNameError
 
 #: A scenario of either kind.
 AnyScenario = Scenario | SpatialScenario
+#: The robot kinds (``[robot] kind``).
+KINDS = ("planar", "spatial")
 
 
 def load_scenario(path: str | Path) -> AnyScenario:
@@ -22,3 +25,14 @@ def load_scenario(path: str | Path) -> AnyScenario:
     """
     data, source = read(path)
     return (SpatialScenario if is_spatial(data) else Scenario).from_dict(data, source=source)
+
+
+def shipped_of(kind: str) -> list[str]:
+    """Names of the shipped scenarios of one kind, ``"planar"`` or ``"spatial"``.
+
+    Raises:
+        UnknownNameError: Another kind.
+    """
+    if kind not in KINDS:
+        raise UnknownNameError("robot kind", kind, list(KINDS))
+    return [name for name in shipped() if is_spatial(read(name)[0]) == (kind == "spatial")]

@@ -1,7 +1,7 @@
 """Pytest fixtures for testing controllers on the shipped scenarios and presets (the ``tenseg_sim`` plugin).
 
 Registered as a ``pytest11`` entry point, so every test suite of an environment where tenseg-sim is
-installed has them: ``tenseg_scenario`` (each shipped scenario), ``tenseg_controller`` (each
+installed has them: ``tenseg_scenario`` (each shipped planar scenario), ``tenseg_controller`` (each
 shipped preset), ``tenseg_safe_controller`` (each preset with obstacle rows: all but ``pinv``) and
 ``tenseg_run(scenario, controller)`` (the closed loop once per session for each pair). Pick some
 with indirect parametrisation (``@pytest.mark.parametrize("tenseg_scenario", ["free"],
@@ -19,9 +19,9 @@ PARAMETRISED = ("tenseg_scenario", "tenseg_controller", "tenseg_safe_controller"
 
 def _names(fixture: str) -> list[str]:
     if fixture == "tenseg_scenario":
-        from tenseg_sim.config.scenario import shipped
+        from tenseg_sim.config.loading import shipped_of
 
-        return shipped()
+        return shipped_of("planar")
     from tenseg_sim.control.controller import Controller, available
     from tenseg_sim.redundancy import SOLVERS
 
@@ -49,7 +49,7 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
 
 @pytest.fixture
 def tenseg_scenario(request: pytest.FixtureRequest):
-    """A shipped :class:`~tenseg_sim.config.scenario.Scenario` (or the one the test names)."""
+    """A shipped planar :class:`~tenseg_sim.config.scenario.Scenario` (or the one the test names)."""
     from tenseg_sim.config.scenario import Scenario
 
     return Scenario.load(request.param)
