@@ -1,0 +1,234 @@
+"""The distance rows of the spatial step QP from exact 3D distances, and their exact check, compiled with numba.
+
+**Obstacle rows.** For triangle ``t`` (rigid with link ``l``, moved by joints ``1 .. l``) and
+obstacle ``j``, with the exact gap ``d_tj``, the closest point ``r`` of the triangle and the unit
+normal ``n_tj`` from the obstacle to the triangle
+(:func:`tenseg_sim.robot.spatial_body.obstacle_distances`)::
+
+    n_tj . J_r dq >= -gain (d_tj - margin)           (clear: a velocity damper; gain 1 the hard row)
+    n_tj . J_r dq >= min(margin - d_tj, recovery)     (violated now: a bounded push-out)
+
+``J_r[:, s] = a_s x (r - p_s)``, so ``n . J_r[:, s] = det(n, a_s, r - p_s)``. Rows are keyed
+``t m + j`` and belong to joint ``l`` (the paper's step 3 picks one row per joint).
+
+**Self rows.** For triangles ``t_i`` on link ``l_i`` and ``t_j`` on link ``l_j >= l_i + 2``
+(``t_i < t_j``), with closest points ``r_i``, ``r_j`` of their hulls (GJK,
+:func:`tenseg_sim.robot.gjk.distance`; the gap is the hull distance less twice the half
+thickness, as :func:`~tenseg_sim.robot.spatial_body.self_distances` reports it) and
+``n = (r_i - r_j) / |r_i - r_j|``, the gap's rate is ``n . (J_{r_i} - J_{r_j}) dq``: joints up to
+``l_i`` move both points rigidly (their columns vanish), joints ``l_i + 1 .. l_j`` move ``r_j``
+alone, so the row is ``sum_{s = l_i}^{l_j - 1} -det(n, a_s, r_j - p_s) dq_s >= ...`` with the
+obstacle rows' right-hand side. Rows are keyed ``t_i T + t_j`` (``T = 2n``) and belong to joint
+``l_j``. Touching hulls give no direction and no row (the exact check never lets them touch).
+
+**Activation**, as the planar rows: a row with ``gain (d - margin) > sum_s |G_s| max(|lb_s|, |ub_s|)``
+cannot become active for any step in the box and is left out (it never changes the solution).
+The exact distance is computed only where a cheap lower bound, from bounding spheres of the
+triangles (:func:`spheres`) and a bound of how far the box moves them (:func:`reach_prefix`),
+leaves the row possible: GJK for every pair costs milliseconds at 40 hinges.
+
+Documentation: *The step QP* (``docs/step-qp.md``).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.robot import gjk, spatial_body
+
+_JIT = {"cache": True, "nogil": True}
+HALF = spatial_body.HALF_THICKNESS
+
+
+@numba.njit(**_JIT)
+def _det(n: NDArray, a: NDArray, dx: float, dy: float, dz: float) -> float:
+    """``n . (a x d)``: the rate along ``n`` of a point at ``d`` from a hinge of axis ``a``."""
+    return (n[0] * (a[1] * dz - a[2] * dy) + n[1] * (a[2] * dx - a[0] * dz)
+            + n[2] * (a[0] * dy - a[1] * dx))
+
+
+@numba.njit(**_JIT)
+def _norm(x: float, y: float, z: float) -> float:
+    return np.sqrt(x * x + y * y + z * z)
+
+
+@numba.njit(**_JIT)
+def spheres(tris: NDArray) -> tuple[NDArray, NDArray]:
+    """Bounding spheres of the swept triangles: centroids (T, 3) [m] and radii (T,) [m] (half thickness included)."""
+    count = tris.shape[0]
+    centres, rad = np.empty((count, 3)), np.zeros(count)
+    for t in range(count):
+        centres[t] = (tris[t, 0] + tris[t, 1] + tris[t, 2]) / 3.0
+        for v in range(3):
+            d = tris[t, v] - centres[t]
+            rad[t] = max(rad[t], _norm(d[0], d[1], d[2]))
+        rad[t] += HALF
+    return centres, rad
+
+
+@numba.njit(**_JIT)
+def obstacle_bounds(centres: NDArray, rad: NDArray, starts: NDArray, ends: NDArray, radii: NDArray) -> NDArray:
+    """A lower bound of every triangle-capsule gap from the bounding spheres, shape (T, m) [m]."""
+    count, m = centres.shape[0], radii.size
+    out = np.empty((count, m))
+    for j in range(m):
+        e = ends[j] - starts[j]
+        ee = np.sum(e * e)
+        for t in range(count):
+            d = centres[t] - starts[j]
+            s = min(max(np.sum(d * e) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
+            d = d - s * e
+            out[t, j] = _norm(d[0], d[1], d[2]) - rad[t] - radii[j]
+    return out
+
+
+@numba.njit(**_JIT)
+def reach_prefix(joints: NDArray, links: NDArray, centres: NDArray, rad: NDArray, box: NDArray) -> NDArray:
+    """``out[t, s] = sum_{u < s} (|c_t - p_u| + rho_t) box_u``, shape (T, n + 1) [m].
+
+    ``out[t, l] - out[t, k]`` bounds how far joints ``k + 1 .. l`` move any point of triangle
+    ``t`` (bounding sphere ``c_t``, ``rho_t``) within the box.
+    """
+    n, count = joints.shape[0], centres.shape[0]
+    out = np.zeros((count, n + 1))
+    for t in range(count):
+        for s in range(links[t]):
+            d = _norm(centres[t, 0] - joints[s, 0], centres[t, 1] - joints[s, 1], centres[t, 2] - joints[s, 2])
+            out[t, s + 1] = out[t, s] + (d + rad[t]) * box[s]
+        out[t, links[t] + 1:] = out[t, links[t]]
+    return out
+
+
+@numba.njit(**_JIT)
+def _rhs(gap: float, gain: float, recovery: float) -> float:
+    """The right-hand side of a row of gap ``gap`` (distance minus margin) [m]."""
+    return min(-gap if gap < 0.0 else -gain * gap, recovery)
+
+
+@numba.njit(**_JIT)
+def _obstacle(tris, starts, ends, radii, t, j):
+    """Exact gap, closest triangle point and normal of triangle ``t`` and obstacle ``j``."""
+    gaps, points, normals = spatial_body.obstacle_distances(tris[t:t + 1], starts[j:j + 1], ends[j:j + 1],
+                                                            radii[j:j + 1])
+    return gaps[0, 0], points[0, 0], normals[0, 0]
+
+
+@numba.njit(**_JIT)
+def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii, prefix, box, activation, G, h,
+                  keys, groups):
+    """Write the triangle-obstacle rows; ``params = [margin, recovery, gain]``; return the count."""
+    margin, recovery, gain = params[0], params[1], params[2]
+    count, m = bounds.shape[0], bounds.shape[1]
+    k = 0
+    for t in range(count):
+        link = links[t]
+        if link == 0:
+            continue  # the base never moves
+        for j in range(m):
+            if activation and gain * (bounds[t, j] - margin) > prefix[t, link]:
+                continue  # the cheap test first: a fortiori inactive
+            gap, r, nrm = _obstacle(tris, starts, ends, radii, t, j)
+            gap -= margin
+            reach = 0.0
+            for s in range(link):
+                g = _det(nrm, axes[s], r[0] - joints[s, 0], r[1] - joints[s, 1], r[2] - joints[s, 2])
+                G[k, s] = g
+                reach += abs(g) * box[s]
+            if activation and gain * gap > reach or reach == 0.0:
+                continue  # cannot become active within the box
+            G[k, link:] = 0.0
+            h[k] = _rhs(gap, gain, recovery)
+            keys[k] = t * m + j
+            groups[k] = link
+            k += 1
+    return k
+
+
+@numba.njit(**_JIT)
+def self_gap(tris, i, j):
+    """Exact gap of triangles ``i`` and ``j`` [m] with the closest points of their hulls."""
+    d, pa, pb = gjk.distance(tris[i], tris[j])
+    return d - 2.0 * HALF, pa, pb
+
+
+@numba.njit(**_JIT)
+def self_rows(params, tris, joints, axes, links, centres, rad, prefix, box, activation, G, h, keys, groups):
+    """Write the self rows (ascending keys); ``params`` as the obstacle rows'; return the count."""
+    margin, recovery, gain = params[0], params[1], params[2]
+    count = links.size
+    k = 0
+    for ti in range(count):
+        li = links[ti]
+        for tj in range(ti + 1, count):
+            lj = links[tj]
+            if lj < li + 2:
+                continue
+            c = centres[ti] - centres[tj]
+            bound = _norm(c[0], c[1], c[2]) - rad[ti] - rad[tj]
+            if activation and gain * (bound - margin) > prefix[tj, lj] - prefix[tj, li]:
+                continue
+            gap, ri, rj = self_gap(tris, ti, tj)
+            dist = gap + 2.0 * HALF
+            if dist <= 0.0:
+                continue  # touching: no direction
+            nrm = (ri - rj) / dist
+            gap -= margin
+            reach = 0.0
+            G[k, :] = 0.0
+            for s in range(li, lj):
+                g = -_det(nrm, axes[s], rj[0] - joints[s, 0], rj[1] - joints[s, 1], rj[2] - joints[s, 2])
+                G[k, s] = g
+                reach += abs(g) * box[s]
+            if activation and gain * gap > reach or reach == 0.0:
+                continue
+            h[k] = _rhs(gap, gain, recovery)
+            keys[k] = ti * count + tj
+            groups[k] = lj
+            k += 1
+    return k
+
+
+@numba.njit(**_JIT)
+def obstacle_deficits(now, new, starts, ends, radii, cap):
+    """``(keys, deficits)`` of the triangle-obstacle gaps at ``new`` below ``min(gap at now, cap)`` [m]."""
+    centres, rad = spheres(new)
+    bounds = obstacle_bounds(centres, rad, starts, ends, radii)
+    m = radii.size
+    keys, short = [], []
+    for t in range(bounds.shape[0]):
+        for j in range(m):
+            if bounds[t, j] >= cap:
+                continue
+            after = _obstacle(new, starts, ends, radii, t, j)[0]
+            if after >= cap:
+                continue
+            floor = min(_obstacle(now, starts, ends, radii, t, j)[0], cap)
+            if after < floor:
+                keys.append(t * m + j)
+                short.append(floor - after)
+    return np.array(keys, dtype=np.int64), np.array(short, dtype=np.float64)
+
+
+@numba.njit(**_JIT)
+def self_deficits(now, new, links, cap):
+    """``(keys, deficits)`` of the self gaps at ``new`` below ``min(gap at now, cap)`` [m]."""
+    centres, rad = spheres(new)
+    count = links.size
+    keys, short = [], []
+    for ti in range(count):
+        for tj in range(ti + 1, count):
+            if links[tj] < links[ti] + 2:
+                continue
+            c = centres[ti] - centres[tj]
+            if _norm(c[0], c[1], c[2]) - rad[ti] - rad[tj] >= cap:
+                continue
+            after = self_gap(new, ti, tj)[0]
+            if after >= cap:
+                continue
+            floor = min(self_gap(now, ti, tj)[0], cap)
+            if after < floor:
+                keys.append(ti * count + tj)
+                short.append(floor - after)
+    return np.array(keys, dtype=np.int64), np.array(short, dtype=np.float64)

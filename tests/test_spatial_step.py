@@ -1,0 +1,240 @@
+"""The spatial step QP: the planar tasks and limits with 3D kinematics and exact distances."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from tenseg_sim.errors import ScenarioError, SolverError
+from tenseg_sim.redundancy import kkt_residuals, make_solver, max_violation
+from tenseg_sim.redundancy.limits import (
+    JointWorkingLimit,
+    Limit,
+    ObstacleClearance,
+    ObstacleDistance,
+    SelfDistance,
+    StepBound,
+)
+from tenseg_sim.redundancy.spatial_state import SpatialStepState
+from tenseg_sim.redundancy.spatial_step import SpatialStep
+from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
+from tenseg_sim.robot import spatial_body, spatial_kinematics
+
+A, B = 0.03, 0.05
+MARGIN = 0.01
+
+
+def step_of(gain=1.0, self_margin=MARGIN, bound=StepBound(), tasks=(MinimumMotion(), EndEffector())):
+    return SpatialStep(tasks, (JointWorkingLimit(), bound, ObstacleDistance(MARGIN, gain=gain),
+                               SelfDistance(self_margin, gain=gain)))
+
+
+def state_at(q, spheres=(), dp=(0.0, 0.0, 0.0), q_target=None):
+    """The state with spheres ``(centre, radius)``."""
+    centres = np.array([c for c, _ in spheres], dtype=float).reshape(-1, 3)
+    radii = np.array([r for _, r in spheres], dtype=float)
+    return SpatialStepState.evaluate(q, A, B, centres, centres, radii, dp, q_target)
+
+
+def curled(n, seed):
+    return np.random.default_rng(seed).uniform(-0.4, 0.4, n)
+
+
+def near_body(q, rng, m, clearance=(0.001, 0.006)):
+    """``m`` spheres ``clearance`` beyond random triangle vertices, outside the body."""
+    tris = spatial_body.triangles(q, A, B)
+    spheres = []
+    while len(spheres) < m:
+        t = rng.integers(2, tris.shape[0])
+        v = tris[t, rng.integers(3)]
+        u = rng.normal(size=3)
+        r = rng.uniform(0.01, 0.04)
+        c = v + (r + rng.uniform(*clearance) + spatial_body.HALF_THICKNESS + 0.01) * u / np.linalg.norm(u)
+        gaps = spatial_body.obstacle_distances(tris, c[None], c[None], np.array([r]))[0]
+        if gaps.min() > MARGIN + 0.0005:
+            spheres.append((c, r))
+    return spheres
+
+
+def feasible_dp(state, rng, scale=0.002):
+    """A desired displacement the end effector can follow: that of a random admissible-looking step."""
+    return state.ee_jacobian @ rng.uniform(-1.0, 1.0, state.n) * scale / np.sqrt(state.n)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_kkt_conditions_hold_and_daqp_and_osqp_give_the_same_step(seed):
+    rng = np.random.default_rng(seed)
+    q = curled(10, seed)
+    spheres = near_body(q, rng, 4)
+    state = state_at(q, spheres)
+    state = state._replace(dp=0.004 * rng.normal(size=3))
+    qp = step_of().build(state)
+    assert qp.h.size > 0, "the scene is meant to put rows in the problem"
+    steps = {}
+    for name in ("daqp", "osqp"):
+        result = make_solver(name).solve(qp)
+        problem = result.problem if result.status != "relaxed" else result.problem.relaxed()
+        kkt = kkt_residuals(problem, result.dq)
+        assert kkt["primal_ineq"] <= 1e-9 and kkt["stationarity"] < 1e-6 * max(1.0, np.abs(problem.c).max())
+        steps[name] = result.dq
+    assert np.allclose(steps["daqp"], steps["osqp"], atol=1e-6)
+
+
+def _exact_obstacle_gap(q, spheres, t, j):
+    tris = spatial_body.triangles(q, A, B)
+    c, r = spheres[j]
+    return spatial_body.obstacle_distances(tris[t:t + 1], c[None], c[None], np.array([r]))[0][0, 0]
+
+
+def _exact_self_gap(q, ti, tj):
+    pairs, gaps, *_ = spatial_body.self_distances(spatial_body.triangles(q, A, B), spatial_body.triangle_links(q.size))
+    return gaps[(pairs[:, 0] == ti) & (pairs[:, 1] == tj)][0]
+
+
+def test_rows_are_the_linearisation_of_the_exact_distances():
+    """G v equals the central difference of the exact gap along v, for obstacle and self rows."""
+    rng = np.random.default_rng(3)
+    q = np.array([0.6, 0.5, 0.6, 0.6, 0.5, 0.6, 0.6, 0.5, 0.6, 0.6, 0.6, 0.6])  # curled: links come close
+    spheres = near_body(q, rng, 3)
+    step = step_of(gain=0.02)
+    qp = step.build(state_at(q, spheres), activation=False)
+    off, n, m = step.offsets(q.size, 3), q.size, 3
+    v, eps = rng.normal(size=n), 1e-6
+    checked = {"obstacle_distance": 0, "self_distance": 0}
+    for row, slot in zip(qp.G, qp.slots, strict=True):
+        name, key = qp.row(slot)
+        if name == "obstacle_distance":
+            t, j = divmod(key, m)
+            fd = (_exact_obstacle_gap(q + eps * v, spheres, t, j) - _exact_obstacle_gap(q - eps * v, spheres, t, j))
+        else:
+            ti, tj = divmod(key, 2 * n)
+            fd = _exact_self_gap(q + eps * v, ti, tj) - _exact_self_gap(q - eps * v, ti, tj)
+        assert row @ v == pytest.approx(fd / (2 * eps), abs=1e-6)
+        checked[name] += 1
+    assert min(checked.values()) >= 3 and off[-1] == 2 * n * m + (2 * n) ** 2
+
+
+def test_a_step_into_a_sphere_stops_at_the_margin():
+    """The end effector driven straight at a sphere: the obstacle row fires and holds the gap at the margin."""
+    q = np.zeros(6)
+    state = state_at(q)
+    ahead = state.ee + np.array([0.02 + 0.01 + spatial_body.HALF_THICKNESS + MARGIN + 0.003, 0.0, 0.0])
+    spheres = [(ahead, 0.02)]
+    step = step_of(bound=StepBound(dq_max=0.1, point_step=0.05))
+    state = state_at(q + 0.02 * np.array([1, 1, -1, -1, 0.5, 0.5]), spheres)  # off the straight pose
+    t_ee = int(np.flatnonzero(state.links == q.size)[0])
+    toward = ahead - state.ee
+    state = state._replace(dp=0.006 * toward / np.linalg.norm(toward))
+    before = state.obstacle_gaps()[t_ee:, 0].min()
+    result = step.solve(make_solver("daqp"), state)
+    names = [result.problem.row(s)[0] for s in result.active]
+    assert "obstacle_distance" in names and result.status == "relaxed" and result.ee_error > 1e-4
+    after = spatial_body.obstacle_distances(spatial_body.triangles(state.q + result.dq, A, B), ahead[None],
+                                            ahead[None], np.array([0.02]))[0].min()
+    assert before > MARGIN + 0.002 and after == pytest.approx(MARGIN, abs=5e-4) and after >= MARGIN / 2
+
+
+def test_the_end_effector_equality_is_met_when_free():
+    rng = np.random.default_rng(4)
+    q = curled(12, 4)
+    state = state_at(q)
+    state = state._replace(dp=feasible_dp(state, rng))
+    result = step_of().solve(make_solver("daqp"), state)
+    assert result.status == "optimal" and result.ee_error < 1e-9
+    moved = spatial_kinematics.forward(q + result.dq, B)[1] - state.ee
+    assert np.allclose(moved, state.dp, atol=1e-5)  # second order in the step
+
+
+def test_activation_never_changes_the_solution():
+    rng = np.random.default_rng(5)
+    q = np.full(10, 0.45)
+    spheres = near_body(q, rng, 5)
+    state = state_at(q, spheres)
+    state = state._replace(dp=0.003 * rng.normal(size=3))
+    step = step_of(gain=0.5)
+    some, every = step.build(state), step.build(state, activation=False)
+    assert some.h.size < every.h.size
+    assert np.allclose(make_solver("daqp").solve(some).dq, make_solver("daqp").solve(every).dq, atol=1e-10)
+
+
+def test_slots_are_stable_ascending_and_name_their_rows():
+    rng = np.random.default_rng(6)
+    q = np.full(8, 0.5)
+    spheres = near_body(q, rng, 3)
+    step = step_of(gain=0.02)
+    first = step.build(state_at(q, spheres))
+    second = step.build(state_at(q + 1e-4, spheres))
+    assert (np.diff(first.slots) > 0).all() and first.total_slots == second.total_slots
+    common = np.intersect1d(first.slots, second.slots)
+    assert common.size >= 0.9 * first.slots.size
+    assert {first.row(s)[0] for s in first.slots} == {"obstacle_distance", "self_distance"}
+
+
+def test_the_exact_check_keeps_half_the_margin_where_the_rows_linearise_too_coarsely():
+    """A long step past a sphere: the linear row allows it, the exact gap does not; the check shortens it."""
+    q = np.zeros(6)
+    state = state_at(q)
+    side = state.ee + np.array([0.0, 0.02 + 0.01 + spatial_body.HALF_THICKNESS + MARGIN + 0.0005, 0.0])
+    spheres = [(side, 0.02)]
+    step = step_of(bound=StepBound(dq_max=0.5, point_step=1.0))
+    state = state_at(q, spheres)
+    state = state._replace(dp=np.array([-0.004, 0.0, 0.0]))  # along the chain: a swing about the sphere
+    problem = step.build(state)
+    raw = make_solver("daqp").solve(problem)
+    checked = step.solve(make_solver("daqp"), state)
+    floor = np.minimum(state.obstacle_gaps(), MARGIN / 2)
+    gaps = lambda dq: spatial_body.obstacle_distances(  # noqa: E731
+        spatial_body.triangles(q + dq, A, B), state.starts, state.ends, state.radii)[0]
+    assert (gaps(raw.dq) < floor).any(), "the scene is meant to fool the linear rows"
+    assert (gaps(checked.dq) >= floor).all() and "exact check" in checked.detail
+
+
+def test_posture_and_joint_target_are_the_planar_cost_blocks():
+    q = curled(6, 7)
+    target = q + 0.01
+    state = state_at(q, q_target=target)
+    qp = step_of(tasks=(MinimumMotion(), EndEffector(), Posture(weight=0.5), JointTarget(weight=2.0))).build(state)
+    assert np.allclose(qp.H, 2 * (1 + 0.5 + 2.0) * np.eye(6))
+    assert np.allclose(qp.c, 2 * 0.5 * q + 2 * 2.0 * (q - target))
+    with pytest.raises(SolverError, match="joint_target"):
+        step_of(tasks=(JointTarget(),)).build(state._replace(q_target=None))
+
+
+@dataclass(frozen=True)
+class _Floor(Limit):
+    name = "floor"
+
+
+@pytest.mark.parametrize(("kind", "tables", "named"), [
+    ("tasks", {"singularity": {}}, "singularity"),
+    ("limits", {"obstacle_clearance": {}}, None),
+])
+def test_unsupported_tasks_and_limits_are_refused_by_name(kind, tables, named):
+    if named is None:  # obstacle_clearance is supported: the same exact rows
+        step = SpatialStep.from_tables(limits=tables)
+        assert isinstance(step.limit("obstacle_clearance"), ObstacleClearance)
+        return
+    with pytest.raises(ScenarioError, match=f"{kind}.{named}: not supported for spatial robots"):
+        SpatialStep.from_tables(**{kind: tables})
+
+
+def test_a_limit_of_its_own_is_refused_by_name():
+    with pytest.raises(ScenarioError, match="limits.floor: not supported for spatial robots"):
+        SpatialStep(limits=(JointWorkingLimit(), _Floor()))
+
+
+def test_bad_state_input_names_the_field():
+    with pytest.raises(ScenarioError, match="dp"):
+        SpatialStepState.evaluate(np.zeros(4), A, B, np.zeros((0, 3)), np.zeros((0, 3)), [], dp=(0.0, 0.0))
+    with pytest.raises(ScenarioError, match="obstacles"):
+        SpatialStepState.evaluate(np.zeros(4), A, B, np.zeros((2, 3)), np.zeros((1, 3)), [0.1, 0.1])
+
+
+def test_every_returned_step_keeps_its_rows_and_box():
+    rng = np.random.default_rng(8)
+    for seed in range(5):
+        q = curled(9, 10 + seed)
+        state = state_at(q, near_body(q, rng, 3))
+        state = state._replace(dp=0.005 * rng.normal(size=3))
+        result = step_of(gain=0.02).solve(make_solver("daqp"), state)
+        assert max_violation(result.problem, result.dq) <= 1e-9 or "exact check" in result.detail
