@@ -22,9 +22,11 @@ from tenseg_sim.robot import spatial_body, spatial_kinematics
 
 A, B = 0.03, 0.05
 MARGIN = 0.01
+BOUND = StepBound()
+PAPER_TASKS = (MinimumMotion(), EndEffector())
 
 
-def step_of(gain=1.0, self_margin=MARGIN, bound=StepBound(), tasks=(MinimumMotion(), EndEffector())):
+def step_of(gain=1.0, self_margin=MARGIN, bound=BOUND, tasks=PAPER_TASKS):
     return SpatialStep(tasks, (JointWorkingLimit(), bound, ObstacleDistance(MARGIN, gain=gain),
                                SelfDistance(self_margin, gain=gain)))
 
@@ -68,8 +70,8 @@ def test_kkt_conditions_hold_and_daqp_and_osqp_give_the_same_step(seed):
     spheres = near_body(q, rng, 4)
     state = state_at(q, spheres)
     state = state._replace(dp=0.004 * rng.normal(size=3))
-    qp = step_of().build(state)
-    assert qp.h.size > 0, "the scene is meant to put rows in the problem"
+    qp = step_of(gain=0.5).build(state, activation=False)
+    assert qp.h.size > 0
     steps = {}
     for name in ("daqp", "osqp"):
         result = make_solver(name).solve(qp)
@@ -115,23 +117,20 @@ def test_rows_are_the_linearisation_of_the_exact_distances():
 
 
 def test_a_step_into_a_sphere_stops_at_the_margin():
-    """The end effector driven straight at a sphere: the obstacle row fires and holds the gap at the margin."""
+    """The end effector driven sideways at a sphere: the obstacle row fires and holds the gap at the margin."""
     q = np.zeros(6)
-    state = state_at(q)
-    ahead = state.ee + np.array([0.02 + 0.01 + spatial_body.HALF_THICKNESS + MARGIN + 0.003, 0.0, 0.0])
-    spheres = [(ahead, 0.02)]
-    step = step_of(bound=StepBound(dq_max=0.1, point_step=0.05))
-    state = state_at(q + 0.02 * np.array([1, 1, -1, -1, 0.5, 0.5]), spheres)  # off the straight pose
-    t_ee = int(np.flatnonzero(state.links == q.size)[0])
-    toward = ahead - state.ee
-    state = state._replace(dp=0.006 * toward / np.linalg.norm(toward))
-    before = state.obstacle_gaps()[t_ee:, 0].min()
-    result = step.solve(make_solver("daqp"), state)
-    names = [result.problem.row(s)[0] for s in result.active]
-    assert "obstacle_distance" in names and result.status == "relaxed" and result.ee_error > 1e-4
-    after = spatial_body.obstacle_distances(spatial_body.triangles(state.q + result.dq, A, B), ahead[None],
-                                            ahead[None], np.array([0.02]))[0].min()
-    assert before > MARGIN + 0.002 and after == pytest.approx(MARGIN, abs=5e-4) and after >= MARGIN / 2
+    ee = state_at(q).ee
+    radius = 0.02
+    centre = ee + np.array([0.0, radius + spatial_body.HALF_THICKNESS + MARGIN + 0.008, 0.0])
+    step, solver, fired = step_of(), make_solver("daqp"), []
+    for _ in range(8):  # 3 mm per step towards the sphere, 8 mm of room
+        state = state_at(q, [(centre, radius)], dp=(0.0, 0.003, 0.0))
+        result = step.solve(solver, state)
+        fired.append(any(result.problem.row(s)[0] == "obstacle_distance" for s in result.active))
+        q = q + result.dq
+    gap = state_at(q, [(centre, radius)]).obstacle_gaps().min()
+    assert not fired[0] and fired[-1] and result.ee_error > 1e-3
+    assert gap == pytest.approx(MARGIN, abs=2e-4)
 
 
 def test_the_end_effector_equality_is_met_when_free():
@@ -159,7 +158,7 @@ def test_activation_never_changes_the_solution():
 
 def test_slots_are_stable_ascending_and_name_their_rows():
     rng = np.random.default_rng(6)
-    q = np.full(8, 0.5)
+    q = np.tile([0.95, 0.1], 6)  # curled: non-adjacent links 90 mm apart
     spheres = near_body(q, rng, 3)
     step = step_of(gain=0.02)
     first = step.build(state_at(q, spheres))
@@ -171,22 +170,18 @@ def test_slots_are_stable_ascending_and_name_their_rows():
 
 
 def test_the_exact_check_keeps_half_the_margin_where_the_rows_linearise_too_coarsely():
-    """A long step past a sphere: the linear row allows it, the exact gap does not; the check shortens it."""
+    """A long swing past a sphere inside the arc: the linear rows allow a collision, the exact check does not."""
     q = np.zeros(6)
-    state = state_at(q)
-    side = state.ee + np.array([0.0, 0.02 + 0.01 + spatial_body.HALF_THICKNESS + MARGIN + 0.0005, 0.0])
-    spheres = [(side, 0.02)]
+    ee = state_at(q).ee
+    spheres = [(np.array([ee[0] - 0.05, A + 0.02 + spatial_body.HALF_THICKNESS + 0.012, 0.0]), 0.02)]
     step = step_of(bound=StepBound(dq_max=0.5, point_step=1.0))
-    state = state_at(q, spheres)
-    state = state._replace(dp=np.array([-0.004, 0.0, 0.0]))  # along the chain: a swing about the sphere
-    problem = step.build(state)
-    raw = make_solver("daqp").solve(problem)
+    state = state_at(q, spheres, dp=(0.0, 0.1, 0.0))
+    raw = make_solver("daqp").solve(step.build(state))
     checked = step.solve(make_solver("daqp"), state)
     floor = np.minimum(state.obstacle_gaps(), MARGIN / 2)
-    gaps = lambda dq: spatial_body.obstacle_distances(  # noqa: E731
-        spatial_body.triangles(q + dq, A, B), state.starts, state.ends, state.radii)[0]
-    assert (gaps(raw.dq) < floor).any(), "the scene is meant to fool the linear rows"
-    assert (gaps(checked.dq) >= floor).all() and "exact check" in checked.detail
+    assert (state_at(q + raw.dq, spheres).obstacle_gaps() < 0.0).any()  # the linear rows alone: a collision
+    assert (state_at(q + checked.dq, spheres).obstacle_gaps() >= floor).all()
+    assert "exact check" in checked.detail and np.abs(checked.dq).max() > 0.05
 
 
 def test_posture_and_joint_target_are_the_planar_cost_blocks():
