@@ -60,10 +60,11 @@ def spheres(tris: NDArray) -> tuple[NDArray, NDArray]:
     count = tris.shape[0]
     centres, rad = np.empty((count, 3)), np.zeros(count)
     for t in range(count):
-        centres[t] = (tris[t, 0] + tris[t, 1] + tris[t, 2]) / 3.0
+        for i in range(3):
+            centres[t, i] = (tris[t, 0, i] + tris[t, 1, i] + tris[t, 2, i]) / 3.0
         for v in range(3):
-            d = tris[t, v] - centres[t]
-            rad[t] = max(rad[t], _norm(d[0], d[1], d[2]))
+            rad[t] = max(rad[t], _norm(tris[t, v, 0] - centres[t, 0], tris[t, v, 1] - centres[t, 1],
+                                       tris[t, v, 2] - centres[t, 2]))
         rad[t] += HALF
     return centres, rad
 
@@ -74,13 +75,12 @@ def obstacle_bounds(centres: NDArray, rad: NDArray, starts: NDArray, ends: NDArr
     count, m = centres.shape[0], radii.size
     out = np.empty((count, m))
     for j in range(m):
-        e = ends[j] - starts[j]
-        ee = np.sum(e * e)
+        ex, ey, ez = ends[j, 0] - starts[j, 0], ends[j, 1] - starts[j, 1], ends[j, 2] - starts[j, 2]
+        ee = ex * ex + ey * ey + ez * ez
         for t in range(count):
-            d = centres[t] - starts[j]
-            s = min(max(np.sum(d * e) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
-            d = d - s * e
-            out[t, j] = _norm(d[0], d[1], d[2]) - rad[t] - radii[j]
+            dx, dy, dz = centres[t, 0] - starts[j, 0], centres[t, 1] - starts[j, 1], centres[t, 2] - starts[j, 2]
+            s = min(max((dx * ex + dy * ey + dz * ez) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
+            out[t, j] = _norm(dx - s * ex, dy - s * ey, dz - s * ez) - rad[t] - radii[j]
     return out
 
 
@@ -165,8 +165,7 @@ def self_rows(params, tris, joints, axes, links, centres, rad, prefix, box, acti
             lj = links[tj]
             if lj < li + 2:
                 continue
-            c = centres[ti] - centres[tj]
-            bound = _norm(c[0], c[1], c[2]) - rad[ti] - rad[tj]
+            bound = _pair_bound(centres, rad, ti, tj)
             if activation and gain * (bound - margin) > prefix[tj, lj] - prefix[tj, li]:
                 continue
             gap, ri, rj = self_gap(tris, ti, tj)
@@ -191,44 +190,55 @@ def self_rows(params, tris, joints, axes, links, centres, rad, prefix, box, acti
 
 
 @numba.njit(**_JIT)
-def obstacle_deficits(now, new, starts, ends, radii, cap):
-    """``(keys, deficits)`` of the triangle-obstacle gaps at ``new`` below ``min(gap at now, cap)`` [m]."""
-    centres, rad = spheres(new)
-    bounds = obstacle_bounds(centres, rad, starts, ends, radii)
-    m = radii.size
-    keys, short = [], []
-    for t in range(bounds.shape[0]):
-        for j in range(m):
-            if bounds[t, j] >= cap:
-                continue
-            after = _obstacle(new, starts, ends, radii, t, j)[0]
-            if after >= cap:
-                continue
-            floor = min(_obstacle(now, starts, ends, radii, t, j)[0], cap)
-            if after < floor:
-                keys.append(t * m + j)
-                short.append(floor - after)
-    return np.array(keys, dtype=np.int64), np.array(short, dtype=np.float64)
+def _pair_bound(centres: NDArray, rad: NDArray, i: int, j: int) -> float:
+    """A lower bound of the gap of triangles ``i`` and ``j`` from their bounding spheres [m]."""
+    return _norm(centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1], centres[i, 2] - centres[j, 2]) \
+        - rad[i] - rad[j]
 
 
 @numba.njit(**_JIT)
-def self_deficits(now, new, links, cap):
-    """``(keys, deficits)`` of the self gaps at ``new`` below ``min(gap at now, cap)`` [m]."""
-    centres, rad = spheres(new)
+def near(bounds, centres, rad, links, moved, cap, pairs):
+    """Triangle-obstacle pairs (``pairs`` false) or triangle pairs whose gap ``moved`` could take below ``cap``.
+
+    ``moved``: :func:`reach_prefix` of the step (``|dq|`` as the box): the gap of triangle ``t``
+    and an obstacle changes by at most ``moved[t, l_t]``, that of triangles ``i``, ``j`` by at most
+    ``moved[j, l_j] - moved[j, l_i]`` (the joints before link ``l_i`` move both rigidly). Returns
+    the pairs, shape (k, 2): ``(t, j)`` or ``(i, j)``.
+    """
     count = links.size
-    keys, short = [], []
-    for ti in range(count):
-        for tj in range(ti + 1, count):
-            if links[tj] < links[ti] + 2:
-                continue
-            c = centres[ti] - centres[tj]
-            if _norm(c[0], c[1], c[2]) - rad[ti] - rad[tj] >= cap:
-                continue
-            after = self_gap(new, ti, tj)[0]
-            if after >= cap:
-                continue
-            floor = min(self_gap(now, ti, tj)[0], cap)
-            if after < floor:
-                keys.append(ti * count + tj)
-                short.append(floor - after)
-    return np.array(keys, dtype=np.int64), np.array(short, dtype=np.float64)
+    out = []
+    if not pairs:
+        for t in range(count):
+            for j in range(bounds.shape[1]):
+                if bounds[t, j] - moved[t, links[t]] < cap:
+                    out.append((t, j))
+    else:
+        for i in range(count):
+            for j in range(i + 1, count):
+                if links[j] >= links[i] + 2 and _pair_bound(centres, rad, i, j) - (
+                        moved[j, links[j]] - moved[j, links[i]]) < cap:
+                    out.append((i, j))
+    result = np.empty((len(out), 2), np.int64)
+    for k in range(len(out)):
+        result[k, 0], result[k, 1] = out[k]
+    return result
+
+
+@numba.njit(**_JIT)
+def short_gaps(now, new, starts, ends, radii, candidates, width, cap, pairs):
+    """``(keys, deficits)`` of the candidates whose exact gap at ``new`` is below ``min(gap at now, cap)`` [m].
+
+    ``candidates`` of :func:`near`; keys ``t m + j`` (``width = m``) or ``i T + j`` (``width = T``).
+    """
+    keys, short = np.empty(candidates.shape[0], np.int64), np.empty(candidates.shape[0])
+    k = 0
+    for c in range(candidates.shape[0]):
+        i, j = candidates[c, 0], candidates[c, 1]
+        after = self_gap(new, i, j)[0] if pairs else _obstacle(new, starts, ends, radii, i, j)[0]
+        if after >= cap:
+            continue
+        floor = min(self_gap(now, i, j)[0] if pairs else _obstacle(now, starts, ends, radii, i, j)[0], cap)
+        if after < floor:
+            keys[k], short[k] = i * width + j, floor - after
+            k += 1
+    return keys[:k], short[:k]

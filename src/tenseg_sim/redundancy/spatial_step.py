@@ -58,13 +58,7 @@ from tenseg_sim.redundancy.limits import (
 from tenseg_sim.redundancy.limits.joint_working import working_kernel
 from tenseg_sim.redundancy.limits.step_bound import box_kernel
 from tenseg_sim.redundancy.qp import INF, QP
-from tenseg_sim.redundancy.spatial_rows import (
-    obstacle_deficits,
-    obstacle_rows,
-    reach_prefix,
-    self_deficits,
-    self_rows,
-)
+from tenseg_sim.redundancy.spatial_rows import near, obstacle_rows, reach_prefix, self_rows, short_gaps
 from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture, Task
 from tenseg_sim.redundancy.tasks.base import STATE_TARGET, identity_kernel, missing_target
@@ -249,18 +243,20 @@ class SpatialStep:
             state: The state the step was built at.
             dq: The step [rad].
         """
-        tris = spatial_body.triangles(state.q + dq, state.a, state.b)
-        slots, short = [np.empty(0, np.int64)], [np.empty(0)]
+        moved = reach_prefix(state.joints, state.links, state.centres, state.spread, np.abs(dq))
+        tris, slots, short = None, [np.empty(0, np.int64)], [np.empty(0)]
         for limit, offset in zip(self.limits, self.offsets(state.n, state.m), strict=False):
-            if isinstance(limit, _OBSTACLES):
-                keys, deficit = obstacle_deficits(state.triangles, tris, state.starts, state.ends, state.radii,
-                                                  0.5 * limit.margin)
-            elif isinstance(limit, SelfDistance):
-                keys, deficit = self_deficits(state.triangles, tris, state.links, 0.5 * limit.margin)
-            else:
+            if not isinstance(limit, (*_OBSTACLES, SelfDistance)):
                 continue
-            slots.append(offset + keys)
-            short.append(deficit)
+            pairs, cap = isinstance(limit, SelfDistance), 0.5 * limit.margin
+            candidates = near(state.bounds, state.centres, state.spread, state.links, moved, cap, pairs)
+            if candidates.size:
+                tris = spatial_body.triangles(state.q + dq, state.a, state.b) if tris is None else tris
+                width = state.links.size if pairs else state.m
+                keys, deficit = short_gaps(state.triangles, tris, state.starts, state.ends, state.radii, candidates,
+                                           width, cap, pairs)
+                slots.append(offset + keys)
+                short.append(deficit)
         return np.concatenate(slots), np.concatenate(short)
 
 
