@@ -20,9 +20,9 @@ SQUEEZE = {
     "name": "squeeze",
     "robot": {"kind": "spatial", "segments": 6, "a": 0.03, "b": 0.05},
     "goal": {"position": [0.45, 0.0, 0.12]},
-    "obstacles": [{"shape": "sphere", "center": [0.32, y, z], "radius": 0.05}
+    "obstacles": [{"center": [0.32, y, z], "radius": 0.05}
                   for y in (-0.1, 0.0, 0.1) for z in (-0.05, 0.05)]
-                 + [{"shape": "capsule", "from": [0.32, -0.2, 0.2], "to": [0.32, 0.2, 0.2], "radius": 0.05}],
+                 + [{"from": [0.32, -0.2, 0.2], "to": [0.32, 0.2, 0.2], "radius": 0.05}],
 }
 
 

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.robot.segment import tension_limit
 from tenseg_sim.sim import model
@@ -33,6 +34,7 @@ class Plant:
         rate: Control rate [Hz]: :meth:`step` advances the physics by one period.
         spec: The model to simulate (default the planar scene of ``scenario``, :func:`tenseg_sim.sim.model.build`).
         monitor: The contact counter's class (the spatial robot's measures its own self distances).
+        faults: The faults to simulate (default the scenario's ``[faults]`` table).
 
     Attributes:
         faults: Every registered fault by name, active or not (each reports).
@@ -49,8 +51,8 @@ class Plant:
     """
 
     def __init__(self, scenario: Scenario, rate: float, spec: mujoco.MjSpec | None = None,
-                 monitor: type[ContactMonitor] = ContactMonitor) -> None:
-        settings = scenario.faults
+                 monitor: type[ContactMonitor] = ContactMonitor, faults: FaultSettings | None = None) -> None:
+        settings = scenario.faults if faults is None else faults
         self.faults: dict[str, Fault] = {name: cls(settings, scenario.robot) for name, cls in FAULTS.items()}
         self.acting = [fault for fault in self.faults.values() if fault.active_in(settings)]
         self.spec = model.build(scenario) if spec is None else spec

@@ -21,11 +21,15 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.tracking import Tracker
+from tenseg_sim.errors import SolverError
 from tenseg_sim.motion.strategy import Progress, quiet
 from tenseg_sim.path import lattice
+from tenseg_sim.redundancy import make_solver
+from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.spatial_step import SpatialStep
 from tenseg_sim.robot import spatial_body, spatial_kinematics
 from tenseg_sim.sim import spatial_model
@@ -108,10 +112,12 @@ class _Loop:
         self.sc, self.ctl, self.progress = scenario, ctl, progress
         self.lp = ctl.loop
         self.h = 1.0 / self.lp.rate
-        self.plant = Plant(scenario, self.lp.rate, spatial_model.build(scenario), SpatialContactMonitor)
+        self.plant = Plant(scenario, self.lp.rate, spatial_model.build(scenario), SpatialContactMonitor,
+                           FaultSettings())
         self.tracker = Tracker(self.plant.m, scenario.robot, ctl.tracking, self.h)
         self.arrays = scenario.arrays()
-        self.step = SpatialStep(scenario.robot, ctl, *self.arrays)
+        self.step = SpatialStep.of(ctl.step)
+        self.solver = make_solver(ctl.solver)
         self.targets = resample(path.points, self.lp.ee_step)
         self.arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(self.targets, axis=0), axis=1))))
         self.q_ref = np.asarray(scenario.start, dtype=float).copy()
@@ -134,13 +140,17 @@ class _Loop:
         """One reference step towards the target at ``s``; returns the new ``s``, the status and the residual."""
         goal_s = self.arc[-1]
         s_next = min(goal_s, s + self.lp.speed * self.h)
-        ee = self.ee_ref()
-        dp = self.target(s_next) - ee
-        result = self.step.solve(self.q_ref, dp)
-        self.q_ref = self.q_ref + result.dq
-        self.statuses[result.status] = self.statuses.get(result.status, 0) + 1
+        r = self.sc.robot
+        state = SpatialStepState.evaluate(self.q_ref, r.a, r.b, *self.arrays, self.target(s_next) - self.ee_ref())
+        try:
+            result = self.step.solve(self.solver, state)
+            self.q_ref = self.q_ref + result.dq
+            status, residual = result.status, result.ee_error
+        except SolverError:  # no admissible step: the reference stays where every gap is kept
+            status, residual = "failed", float(np.linalg.norm(state.dp))
+        self.statuses[status] = self.statuses.get(status, 0) + 1
         lag = float(np.linalg.norm(self.target(s_next) - self.ee_ref()))
-        return (s_next if lag <= self.lp.lookahead else s), result.status, result.ee_error
+        return (s_next if lag <= self.lp.lookahead else s), status, residual
 
     def control(self, q: NDArray, v: NDArray, q_prev: NDArray) -> None:
         """Rest lengths that track the reference (its velocity over the last step) [m]."""
