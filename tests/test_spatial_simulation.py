@@ -15,14 +15,15 @@ from tenseg_sim.sim import simulation, spatial_model
 
 pytestmark = pytest.mark.xdist_group("spatial")
 
-#: A wall of spheres across the chain's way in the xy-plane, a gap above it too narrow for the body.
-SQUEEZE = {
-    "name": "squeeze",
-    "robot": {"kind": "spatial", "segments": 6, "a": 0.03, "b": 0.05},
-    "goal": {"position": [0.45, 0.0, 0.12]},
-    "obstacles": [{"center": [0.32, y, z], "radius": 0.05}
-                  for y in (-0.1, 0.0, 0.1) for z in (-0.05, 0.05)]
-                 + [{"from": [0.32, -0.2, 0.2], "to": [0.32, 0.2, 0.2], "radius": 0.05}],
+#: A capsule across the body's sweep in the chain's plane: the local method cannot lift the body over it.
+ACROSS = {
+    "name": "across",
+    "robot": {"kind": "spatial", "segments": 12, "a": 0.03, "b": 0.05},
+    "start": {"q": [0.16, 0.0] * 6},
+    "goal": {"position": [0.8, -0.35, 0.2]},
+    "obstacles": [{"center": [0.9, 0.111, 0.1], "radius": 0.06},
+                  {"from": [0.65, 0.0, -0.02], "to": [1.12, 0.0, -0.02], "radius": 0.04},
+                  {"center": [0.62, -0.12, 0.2], "radius": 0.05}],
 }
 
 
@@ -54,19 +55,22 @@ def test_mujocos_clearance_never_falls_below_zero_and_the_reference_keeps_the_ro
     assert np.min(tr["ref_clearance"]) >= margin / 2 - 1e-9
 
 
-def test_the_contact_check_fires_on_a_controller_without_obstacle_rows():
-    sc = load_scenario("spatial-default")
-    m = simulation.run(sc, "pinv").metrics
+@pytest.fixture(scope="module")
+def across():
+    return SpatialScenario.from_dict(ACROSS)
+
+
+def test_the_contact_check_fires_on_a_controller_without_obstacle_rows(across):
+    m = simulation.run(across, "pinv").metrics
     assert m["contacts"] > 0 and not m["success"]
-    assert "contacts" in m["reason"]
+    assert "contacts" in m["reason"] and m["first_contact"] is not None
 
 
-def test_a_gap_too_narrow_for_the_body_stops_the_run_safely():
-    sc = SpatialScenario.from_dict(SQUEEZE)
-    m = simulation.run(sc, "global").metrics
+def test_a_body_the_rows_hold_back_stops_safely_and_says_why(across):
+    m = simulation.run(across, "global").metrics
     assert not m["success"]
     assert m["contacts"] == 0 and m["self_contacts"] == 0
-    assert m["reason"].startswith(("stalled", "timeout")), m["reason"]
+    assert m["reason"].startswith("stalled"), m["reason"]
 
 
 def test_the_cli_writes_a_spatial_run_folder(tmp_path):

@@ -9,7 +9,8 @@ every link clear of the obstacles and of the other links, and the computed-torqu
 term) sets the rest lengths that make MuJoCo's body follow. MuJoCo counts every contact. The run
 succeeds when the reference has reached the goal, the end effector is within ``goal_tolerance``
 and the joints have settled; it stops safely, saying why, when the reference stalls (its target
-out of reach of a step that keeps clearance for ``stall_time``) or the time runs out.
+out of reach of a step that keeps clearance for ``stall_time``) or the time runs out
+(``time_factor`` times the path's duration at ``speed`` plus ``time_margin``, at most ``timeout``).
 """
 
 from __future__ import annotations
@@ -189,6 +190,7 @@ class _Loop:
         """Run until success, a stall or the time limit; returns ``(success, reason)``."""
         lp, p = self.lp, self.plant
         budget = lp.time_factor * self.arc[-1] / lp.speed + lp.time_margin
+        budget = min(budget, lp.timeout) if lp.timeout > 0 else budget
         s, best_s, best_t = 0.0, 0.0, 0.0
         self.record("", 0.0, "loop")
         while True:

@@ -6,7 +6,8 @@ machine) and saves it; later processes load it (well under a second for all). :f
 runs the code paths a run can take on a three-segment scenario, the same calls with the same
 argument types as a real run: the end-effector planner (every grid method), a short closed-loop
 run with every shipped preset (the rollout, the step rows, every QP solver), and the joint-space
-planners and the infeasibility cover of the global layer. ``make``'s set-up runs it
+planners and the infeasibility cover of the global layer, and a short spatial run with each preset
+the spatial step takes (the lattice planner, the 3D rows, GJK). ``make``'s set-up runs it
 (``tenseg-sim warmup``) right after installing, so the first ``make run`` compiles nothing.
 
 Where the cache lives (numba's rules): next to each source file (``__pycache__``) where that is
@@ -27,6 +28,7 @@ import numpy as np
 
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.config.settings import PLANNER_METHODS
+from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control.controller import Controller, available
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.motion import feasibility, motion_planning, tip_following
@@ -37,9 +39,16 @@ from tenseg_sim.sim import simulation
 TINY = {"name": "warmup", "robot": {"segments": 3, "a": 0.03, "b": 0.05},
         "start": {"q": [0.1, 0.1, 0.1]}, "goal": {"position": [0.25, 0.1]},
         "obstacles": [{"center": [0.2, -0.06], "radius": 0.02}]}
+#: The tiny spatial task: three modules, the goal out of their plane, one sphere and one capsule.
+TINY_SPATIAL = {"name": "warmup-spatial", "robot": {"kind": "spatial", "segments": 3, "a": 0.03, "b": 0.05},
+                "start": {"q": [0.1, 0.0, 0.1]}, "goal": {"position": [0.25, 0.05, 0.1]},
+                "obstacles": [{"center": [0.2, -0.08, 0.0], "radius": 0.02},
+                              {"from": [0.1, 0.15, -0.05], "to": [0.1, 0.15, 0.05], "radius": 0.02}]}
 #: One segment for the infeasibility cover (the cheapest cover; the same kernel as for two to four).
 ONE = {"name": "warmup-1", "robot": {"segments": 1, "a": 0.03, "b": 0.05}, "goal": {"position": [0.0, 0.09]},
        "obstacles": [{"center": [0.1, 0.1], "radius": 0.02}]}
+#: The shipped presets the spatial step takes (the others carry a task it refuses).
+SPATIAL_PRESETS = ("global", "paper", "pinv")
 #: Work budget of the warm-up's OMPL searches and shortcutting [motions checked]: enough to compile, not to search
 #: long (tip-following keeps its own budget).
 SEARCH_MOTIONS = 50
@@ -58,6 +67,8 @@ def warm_up() -> float:
     for name in available():
         simulation.run(scenario, _short(Controller.load(name)))
     _joint_space(scenario, Controller.load("global"))
+    for name in SPATIAL_PRESETS:
+        simulation.run(SpatialScenario.from_dict(TINY_SPATIAL), _short(Controller.load(name)))
     return time.perf_counter() - t0
 
 
