@@ -7,9 +7,8 @@ control rate it measures the joints, measures each link's tracking error against
 the reference leaves it, advances the reference by one QP step (slowed, then held, as that share
 grows), sets the rest lengths that track it, and steps the physics, counting contacts. It
 succeeds when the reference has finished, the end effector is within ``goal_tolerance`` and the
-joints have settled; otherwise it stops safely and says why. Why the body cannot touch an
-obstacle: the documentation's *The closed loop* page
-(``docs/closed-loop.md``); what changes with faults: *Faults* (``docs/faults.md``).
+joints have settled; otherwise it stops safely and says why. Why the body cannot touch an obstacle:
+*The closed loop* (``docs/closed-loop.md``); with faults: *Faults* (``docs/faults.md``).
 """
 
 from __future__ import annotations
@@ -22,7 +21,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.config.scenario import Scenario
-from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control import braking
 from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
@@ -345,25 +343,23 @@ def _plan(scenario: Scenario, ctl: Controller) -> tuple[planning.PlannedPath | N
     return path, planning.resample(path.waypoints, ctl.loop.ee_step)[1:], ""
 
 
-def run(scenario: Scenario | SpatialScenario, controller: Controller | str = "global",
+def run(scenario: Scenario | spatial_simulation.SpatialScenario, controller: Controller | str = "global",
         progress: Progress = quiet) -> RunResult | spatial_simulation.SpatialRunResult:
     """Plan the end-effector path, then drive the simulated robot along it.
 
     Args:
         scenario: The task; a spatial one runs :func:`tenseg_sim.sim.spatial_simulation.run`.
         controller: A :class:`Controller` or the name/path of a preset.
-        progress: Called as ``progress(stage, done, total, unit)`` while each stage goes on (``"plan"``,
-            ``"rollout"``, ``"motion plan"``, ``"run"``; :mod:`tenseg_sim.outputs.progress` lists
-            them and prints them on a terminal); by default nothing is reported.
+        progress: Called as ``progress(stage, done, total, unit)`` during each stage (``"plan"``, ``"rollout"``,
+            ``"motion plan"``, ``"run"``; :mod:`tenseg_sim.outputs.progress` prints them); by default none.
 
     Returns:
-        The :class:`RunResult` (``metrics`` says whether it succeeded, why it
-        stopped, and how many contacts MuJoCo saw).
+        The :class:`RunResult` (``metrics``: whether it succeeded, why it stopped, MuJoCo's contacts).
 
     Raises:
         PlanningError: No end-effector path exists.
     """
-    if isinstance(scenario, SpatialScenario):
+    if isinstance(scenario, spatial_simulation.SpatialScenario):
         return spatial_simulation.run(scenario, controller, progress)
     ctl, margin = adapted(controller if isinstance(controller, Controller) else Controller.load(controller), scenario)
     wall = time.perf_counter()
