@@ -144,7 +144,8 @@ class _Loop:
         r = self.sc.robot
         state = SpatialStepState.evaluate(self.q_ref, r.a, r.b, *self.arrays, self.target(s_next) - self.ee_ref())
         try:
-            result = self.step.solve(self.solver, state)
+            result = (self.step.solve(self.solver, state) if self.solver.safe  # the exact check
+                      else self.solver.solve(self.step.build(state)))  # pinv: as the planar reference, none
             self.q_ref = self.q_ref + result.dq
             status, residual = result.status, result.ee_error
         except SolverError:  # no admissible step: the reference stays where every gap is kept
