@@ -29,7 +29,7 @@ def test_every_segment_count_up_to_50_compiles():
 
 def test_models_folder_holds_shipped_scenarios_and_4_8_16():
     names = {p.parent.name for p in SCENES}
-    assert {"default", "narrow-gap", "free", "tenseg_4", "tenseg_8", "tenseg_16"} <= names
+    assert {"default", "narrow-gap", "free", "spatial-default", "tenseg_4", "tenseg_8", "tenseg_16"} <= names
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.parent.name)
@@ -38,9 +38,10 @@ def test_model_files_are_not_stale(scene):
     command = scene.read_text().splitlines()[1].strip()
     argv = shlex.split(command)[1:]
     sc = commands._scenario_for_model(cli.parser().parse_args(argv))
-    robot_xml, scene_xml = model.scene_xml(sc, command)
+    generator = commands._model_module(sc)  # the planar or the spatial generator
+    robot_xml, scene_xml = generator.scene_xml(sc, command)
     assert scene.read_text() == scene_xml, f"stale; run: make models ({command})"
-    assert (scene.parent / model.robot_filename(sc.robot)).read_text() == robot_xml
+    assert (scene.parent / generator.robot_filename(sc.robot)).read_text() == robot_xml
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.parent.name)

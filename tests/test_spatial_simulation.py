@@ -85,3 +85,36 @@ def test_the_cli_writes_a_spatial_run_folder(tmp_path):
     assert again == load_scenario("spatial-default")
     assert (out / "plot.png").stat().st_size > 10_000
     assert spatial_model.compile_model(again).nu == 2 * again.robot.segments
+
+
+@pytest.fixture(scope="module")
+def tiny_run():
+    from dataclasses import replace
+
+    from tenseg_sim.control.controller import Controller
+    from tenseg_sim.sim.warmup import TINY_SPATIAL
+
+    ctl = Controller.load("global")
+    return simulation.run(SpatialScenario.from_dict(TINY_SPATIAL), replace(ctl, loop=replace(ctl.loop, timeout=0.5)))
+
+
+@pytest.mark.parametrize("view", ["oblique", "orbit"])
+def test_the_spatial_video_shows_the_run_from_a_three_quarter_camera(tiny_run, tmp_path, view):
+    import imageio.v2 as imageio
+
+    from tenseg_sim.outputs import spatial_video
+
+    out = tmp_path / "run.mp4"
+    frames = spatial_video.render_video(tiny_run, out, width=160, height=120, fps=10, progress=False, view=view)
+    reader = imageio.get_reader(str(out))
+    images = [reader.get_data(k) for k in range(reader.count_frames())]
+    assert len(images) == frames > 1 and images[0].shape == (120, 160, 3)
+    assert images[0].std() > 10  # a scene, not a blank frame
+
+
+def test_an_unknown_spatial_view_is_refused(tiny_run, tmp_path):
+    from tenseg_sim.errors import UnknownNameError
+    from tenseg_sim.outputs import spatial_video
+
+    with pytest.raises(UnknownNameError, match="oblique, orbit"):
+        spatial_video.render_video(tiny_run, tmp_path / "x.mp4", view="top")
