@@ -118,3 +118,14 @@ def test_an_unknown_spatial_view_is_refused(tiny_run, tmp_path):
 
     with pytest.raises(UnknownNameError, match="oblique, orbit"):
         spatial_video.render_video(tiny_run, tmp_path / "x.mp4", view="top")
+
+
+def test_the_cli_plans_and_checks_a_spatial_scenario(tmp_path, capsys):
+    assert main(["plan", "spatial-default", "--out", str(tmp_path)]) in (0, None)
+    path = json.loads((tmp_path / "path.json").read_text())
+    assert path["method"] == "dp" and len(path["points"][0]) == 3
+    assert np.allclose(path["points"][-1], load_scenario("spatial-default").goal)
+    assert (tmp_path / "path.png").stat().st_size > 10_000
+    assert main(["scenario", "check", "spatial-default"]) in (0, None)
+    assert "spatial-default: valid; n = 12" in capsys.readouterr().out
+    assert main(["plan", "spatial-default", "--out", str(tmp_path), "--grid", "21", "21"]) == 2

@@ -166,6 +166,8 @@ def cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> None:
 
     out = output_folder(Path(args.out))
     sc, _ = resolve(args.scenario, None, _sets(args))
+    if not hasattr(sc, "planner"):  # a spatial scenario: the lattice planner
+        return _plan_spatial(sc, args, out)
     changes = {k: v for k, v in (("grid", None if args.grid is None else tuple(args.grid)), ("method", args.method),
                                  ("margin", args.margin)) if v is not None}
     settings = replace(sc.planner.settings(), **changes)
@@ -178,6 +180,31 @@ def cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> None:
           f"wrote {out / 'path.json'} and {out / 'path.png'}")
     if path.fallback:
         print(f"note: no monotone path, so the visibility planner replaced {settings.method} ({path.fallback})")
+
+
+def _plan_spatial(sc, args: argparse.Namespace, out: Path) -> None:
+    """``plan`` of a spatial scenario: the lattice path (``--margin``), path.json and the three views."""
+    import json
+    from dataclasses import replace
+
+    from tenseg_sim.control.controller import Controller
+    from tenseg_sim.outputs import spatial_plots
+    from tenseg_sim.sim.spatial_simulation import plan
+
+    if args.grid is not None or args.method is not None:
+        raise TensegSimError("plan: --grid and --method are the planar grid's; a spatial scenario plans on the 3D "
+                             "lattice (docs/spatial.md)")
+    ctl = Controller.load("global")
+    if args.margin is not None:
+        ctl = replace(ctl, planner=replace(ctl.planner, margin=args.margin))
+    path = plan(sc, ctl)
+    out.mkdir(parents=True, exist_ok=True)
+    document = {"points": path.points.tolist(), "length": path.length, "method": path.method,
+                "fallback": path.fallback}
+    (out / "path.json").write_text(json.dumps(document, indent=1) + "\n")
+    spatial_plots.plot_path(sc, path, out / "path.png")
+    print(f"{sc.name}: {path.method} path of {path.length:.4f} m on the 3D lattice; wrote {out / 'path.json'} and "
+          f"{out / 'path.png'}" + (f"\nnote: {path.fallback}" if path.fallback else ""))
 
 
 def _run_folder(out: Path, force: bool) -> None:

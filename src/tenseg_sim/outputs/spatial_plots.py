@@ -34,6 +34,26 @@ def _outline(start: np.ndarray, end: np.ndarray, radius: float, axes: tuple[int,
     return points[ConvexHull(points).vertices]
 
 
+def _scene(ax: plt.Axes, scenario, pair: tuple[int, int], title: str | None = None) -> None:
+    """The obstacles' outlines and the goal in the view ``pair``, equal axes labelled in metres."""
+    for k, (start, end, radius) in enumerate(zip(*scenario.arrays(), strict=True)):
+        ax.fill(*_outline(start, end, radius, pair).T, color="0.6", alpha=0.6, lw=0,
+                label="obstacle" if k == 0 else None)
+    ax.plot(*np.asarray(scenario.goal)[list(pair)], "*", ms=12, color="tab:red", mec="k", label="goal", zorder=6)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"{'xyz'[pair[0]]} [m]")
+    ax.set_ylabel(f"{'xyz'[pair[1]]} [m]")
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def _body(ax: plt.Axes, scenario, q: np.ndarray, pair: tuple[int, int], color, alpha: float, label=None) -> None:
+    """The triangles of the body at ``q`` projected on ``pair``."""
+    r = scenario.robot
+    for k, tri in enumerate(spatial_body.triangles(np.asarray(q, dtype=float), r.a, r.b)):
+        ax.fill(*tri[:, list(pair)].T, color=color, alpha=alpha, lw=0.4, ec=color, label=label if k == 0 else None)
+
+
 def snapshot_indices(tr: dict, snapshots: int) -> np.ndarray:
     """Records at ``snapshots`` instants evenly spaced along the end effector's travel (at least one)."""
     travel = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
@@ -44,22 +64,14 @@ def snapshot_indices(tr: dict, snapshots: int) -> np.ndarray:
 def draw_view(ax: plt.Axes, result, axes: tuple[int, int], snapshots: int) -> None:
     """One projection of the scene, the body at ``snapshots`` instants and the paths (see the module docstring)."""
     sc, tr = result.scenario, result.trajectory.arrays()
-    r = sc.robot
-    for k, (start, end, radius) in enumerate(zip(*sc.arrays(), strict=True)):
-        ax.fill(*_outline(start, end, radius, axes).T, color="0.6", alpha=0.6, lw=0,
-                label="obstacle" if k == 0 else None)
+    _scene(ax, sc, axes)
     index = snapshot_indices(tr, snapshots)
     colors = plt.get_cmap("viridis")(np.linspace(0.0, 1.0, len(index)))
     for i, color in zip(index, colors, strict=True):
-        for tri in spatial_body.triangles(tr["q"][i], r.a, r.b):
-            ax.fill(*tri[:, list(axes)].T, color=color, alpha=0.55, lw=0.4, ec=color)
+        _body(ax, sc, tr["q"][i], axes, color, 0.55)
     ax.plot(*tr["ee"][:, list(axes)].T, "-", lw=2.4, alpha=0.75, color="tab:red", label="executed end-effector path")
     ax.plot(*result.planned[:, list(axes)].T, ls=(0, (4, 2)), lw=1.1, color="k", label="planned end-effector path")
-    ax.plot(*np.asarray(sc.goal)[list(axes)], "*", ms=12, color="tab:red", mec="k", label="goal")
     ax.plot(0.0, 0.0, "ks", ms=5, label="base")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel(f"{'xyz'[axes[0]]} [m]")
-    ax.set_ylabel(f"{'xyz'[axes[1]]} [m]")
 
 
 def run_figure(result, snapshots: int = 5) -> plt.Figure:
@@ -100,20 +112,30 @@ def plot_comparison(results, labels, out: str | Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=RUN_FIGSIZE, dpi=DPI, layout="constrained")
     colors = plt.get_cmap("tab10")(np.arange(len(results)) % 10)
     for ax, (title, pair) in zip(axes, VIEWS, strict=True):
-        for k, (start, end, radius) in enumerate(zip(*sc.arrays(), strict=True)):
-            ax.fill(*_outline(start, end, radius, pair).T, color="0.6", alpha=0.6, lw=0,
-                    label="obstacle" if k == 0 else None)
+        _scene(ax, sc, pair, title)
         for result, label, color in zip(results, labels, colors, strict=True):
             tr = result.trajectory.arrays()
-            for tri in spatial_body.triangles(tr["q"][-1], sc.robot.a, sc.robot.b):
-                ax.fill(*tri[:, list(pair)].T, color=color, alpha=0.35, lw=0)
+            _body(ax, sc, tr["q"][-1], pair, color, 0.35)
             ax.plot(*tr["ee"][:, list(pair)].T, "-", lw=2.0, color=color,
                     label=f"{label}: {'success' if result.metrics['success'] else 'stopped'}")
-        ax.plot(*np.asarray(sc.goal)[list(pair)], "*", ms=12, color="tab:red", mec="k", label="goal")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel(f"{'xyz'[pair[0]]} [m]")
-        ax.set_ylabel(f"{'xyz'[pair[1]]} [m]")
     legend_below(axes[0])
     fig.suptitle(f"{sc.name} (spatial): executed end-effector paths and final bodies", fontsize=11)
+    save(fig, out)
+
+
+def plot_path(scenario, path, out: str | Path) -> None:
+    """The planned end-effector path in the three views, over the obstacles and the start pose (PNG).
+
+    Args:
+        scenario: A :class:`~tenseg_sim.config.spatial_scenario.SpatialScenario`.
+        path: Its :class:`~tenseg_sim.path.lattice.LatticePath`.
+        out: PNG file to write.
+    """
+    fig, axes = plt.subplots(1, 3, figsize=RUN_FIGSIZE, dpi=DPI, layout="constrained")
+    for ax, (title, pair) in zip(axes, VIEWS, strict=True):
+        _scene(ax, scenario, pair, title)
+        _body(ax, scenario, scenario.start, pair, "tab:blue", 0.5, "start pose")
+        ax.plot(*path.points[:, list(pair)].T, ls=(0, (4, 2)), lw=1.4, color="k", label="planned end-effector path")
+    legend_below(axes[0])
+    fig.suptitle(f"{scenario.name} (spatial): {path.method} path of {path.length:.3f} m", fontsize=11)
     save(fig, out)
