@@ -129,3 +129,18 @@ def test_the_cli_plans_and_checks_a_spatial_scenario(tmp_path, capsys):
     assert main(["scenario", "check", "spatial-default"]) in (0, None)
     assert "spatial-default: valid; n = 12" in capsys.readouterr().out
     assert main(["plan", "spatial-default", "--out", str(tmp_path), "--grid", "21", "21"]) == 2
+
+
+def test_compare_takes_a_spatial_scenario(tmp_path):
+    from dataclasses import replace
+
+    from tenseg_sim.control.controller import Controller
+    from tenseg_sim.sim.warmup import TINY_SPATIAL
+    from tenseg_sim.studies.compare import compare
+
+    short = [replace(c, loop=replace(c.loop, timeout=0.5)) for c in map(Controller.load, ("global", "paper"))]
+    rows = compare(SpatialScenario.from_dict(TINY_SPATIAL), short, tmp_path)
+    assert [r["controller"] for r in rows] == ["global", "paper"]
+    assert all(r["contacts"] == 0 for r in rows)
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
+    assert "ee_z [m]" in (tmp_path / "global" / "trajectory.csv").read_text().splitlines()[0]
