@@ -14,10 +14,12 @@ when start equals end). Distances come from GJK on the hulls (:mod:`tenseg_sim.r
     gap = hull distance - 2 HALF_THICKNESS             (two triangles)
 
 exact while the hulls are apart. When the hulls touch or overlap the hull distance is 0 and the
-gap is ``-HALF_THICKNESS - radius`` (``-2 HALF_THICKNESS``): the swept solids then overlap by at
-least that much, so a reported gap is never larger than the true signed distance and penetration
-never reads as clearance. The normal is the unit direction from the obstacle (or triangle ``j``)
-to the triangle (``i``) along the witness points, so that for a change ``dq`` of the angles
+gap is ``-HALF_THICKNESS - radius`` (``-2 HALF_THICKNESS``): the swept solids' signed distance
+when the hulls just touch, and an upper bound of it (less deep than the truth) when they overlap
+further. Either way the gap is negative, so penetration never reads as clearance.
+
+The normal is the unit direction from the obstacle (or triangle ``j``) to the triangle (``i``)
+along the witness points, so that for a change ``dq`` of the angles
 
     d gap = normal . (J_point dq)          J_point: spatial_kinematics.point_jacobian
 
