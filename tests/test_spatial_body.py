@@ -84,6 +84,31 @@ def test_gjk_equals_dense_sampling_of_both_hulls():
         assert np.linalg.norm(pa - pb) == pytest.approx(d, abs=1e-12)
 
 
+def test_gjk_equals_a_qp_and_an_lp_on_random_point_sets():
+    """On random sets of 1-4 points the distance is the hull QP's (SLSQP), 0 exactly when an LP says they meet."""
+    from scipy.optimize import linprog, minimize
+
+    rng = np.random.default_rng(8)
+    met = 0
+    for _ in range(60):
+        na, nb = rng.integers(1, 5, 2)
+        P, Q = rng.normal(size=(na, 3)), rng.normal(size=(nb, 3)) + rng.normal(size=3) * rng.uniform(0, 2)
+        d, pa, pb = gjk.distance(P, Q)
+        lp = linprog(np.zeros(na + nb), A_eq=np.vstack([np.hstack([P.T, -Q.T]), np.r_[np.ones(na), np.zeros(nb)],
+                                                         np.r_[np.zeros(na), np.ones(nb)]]),
+                     b_eq=np.r_[np.zeros(3), 1.0, 1.0], bounds=(0, None))
+        met += lp.status == 0
+        assert (d == 0.0) == (lp.status == 0)
+        qp = minimize(lambda x, na=na, P=P, Q=Q: np.sum((x[:na] @ P - x[na:] @ Q) ** 2),
+                      np.r_[np.full(na, 1 / na), np.full(nb, 1 / nb)], method="SLSQP", bounds=[(0, 1)] * (na + nb),
+                      constraints=[{"type": "eq", "fun": lambda x, na=na: x[:na].sum() - 1},
+                                   {"type": "eq", "fun": lambda x, na=na: x[na:].sum() - 1}],
+                      options={"ftol": 1e-16, "maxiter": 500})
+        assert d <= np.sqrt(qp.fun) + 1e-9 and d == pytest.approx(np.sqrt(qp.fun), abs=1e-6)
+        assert np.linalg.norm(pa - pb) == pytest.approx(d, abs=1e-12)
+    assert 5 <= met <= 55
+
+
 @pytest.fixture
 def equilateral():
     """An equilateral triangle in z = 0 with its centroid at the origin, side about 0.087 m."""
@@ -233,16 +258,23 @@ def test_prefilter_reports_lower_bounds_and_exact_near_entries():
     assert (fast <= exact + 1e-15).all() and (fast < exact - 1e-3).any()
     assert (exact < 0.02).any()
     np.testing.assert_array_equal(fast[exact < 0.02], exact[exact < 0.02])
+    pairs = sb.self_pairs(links)
+    near, gaps, pi, _, _ = sb.self_distances(tris, links, 0.02, near_only=True)
+    rows = [np.flatnonzero((pairs == p).all(1))[0] for p in near]
+    np.testing.assert_array_equal(gaps, exact[rows])  # near pairs are exact ...
+    assert set(np.flatnonzero(exact < 0.02)) <= set(rows) and len(rows) < len(pairs) / 10  # ... and few
+    np.testing.assert_array_equal(pi, sb.self_distances(tris, links)[2][rows])
 
 
-def test_self_pairs_skip_adjacent_links():
-    """Pairs join triangles of links at least two apart, each pair once."""
+def test_self_pairs_are_every_pair_of_links_two_apart_once():
+    """Pairs join triangles of links at least two apart, each pair once, the lower link first."""
     links = sb.triangle_links(5)
     pairs = sb.self_pairs(links)
-    assert (np.abs(links[pairs[:, 0]] - links[pairs[:, 1]]) >= 2).all()
-    assert (pairs[:, 0] < pairs[:, 1]).all()
-    every = [(i, j) for i in range(10) for j in range(i + 1, 10) if abs(links[i] - links[j]) >= 2]
-    assert [tuple(p) for p in pairs] == every
+    assert (links[pairs[:, 0]] + 2 <= links[pairs[:, 1]]).all()
+    every = {(i, j) for i in range(10) for j in range(i + 1, 10) if abs(links[i] - links[j]) >= 2}
+    assert len(pairs) == len(every) and {tuple(p) for p in pairs} == every
+    shuffled = np.random.default_rng(9).permutation(links)  # any order of the triangles
+    assert {tuple(sorted(shuffled[p])) for p in sb.self_pairs(shuffled)} == {tuple(links[list(p)]) for p in every}
 
 
 def test_clearances_are_the_smallest_gaps():

@@ -36,6 +36,8 @@ gradient by the same formula. Rows a controller activates below ``within`` are t
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -157,13 +159,18 @@ def obstacle_distances(tris: NDArray, starts: NDArray, ends: NDArray, radii: NDA
     axis, work, pb = np.empty((2, 3)), gjk.workspace(), np.empty(3)
     for o in range(m):
         axis[0], axis[1] = starts[o], ends[o]
-        for t in range(T):
-            d = _nearest_on_axis(axis[0], axis[1], centres[t], pb)
+        ex, ey, ez = ends[o, 0] - starts[o, 0], ends[o, 1] - starts[o, 1], ends[o, 2] - starts[o, 2]
+        ee = ex * ex + ey * ey + ez * ez
+        for t in range(T):  # bounding sphere against the axis, in scalars
+            rx, ry, rz = centres[t, 0] - starts[o, 0], centres[t, 1] - starts[o, 1], centres[t, 2] - starts[o, 2]
+            s = min(max((rx * ex + ry * ey + rz * ez) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
+            rx, ry, rz = rx - s * ex, ry - s * ey, rz - s * ez
+            d = np.sqrt(rx * rx + ry * ry + rz * rz)
             bound = d - rad[t] - HALF_THICKNESS - radii[o]
             if bound >= within and d > 0.0:
                 gaps[t, o] = bound
+                normals[t, o, 0], normals[t, o, 1], normals[t, o, 2] = rx / d, ry / d, rz / d
                 for c in range(3):
-                    normals[t, o, c] = (centres[t, c] - pb[c]) / d
                     points[t, o, c] = centres[t, c] - rad[t] * normals[t, o, c]
                 continue
             pa = points[t, o]
@@ -179,89 +186,167 @@ def obstacle_distances(tris: NDArray, starts: NDArray, ends: NDArray, radii: NDA
 
 
 @numba.njit(**_JIT)
-def _apart(centres: NDArray, i: int, j: int) -> float:
-    return np.sqrt((centres[i, 0] - centres[j, 0]) ** 2 + (centres[i, 1] - centres[j, 1]) ** 2
-                   + (centres[i, 2] - centres[j, 2]) ** 2)
+def _apart(centres: NDArray, i: int, centres_j: NDArray, j: int) -> float:
+    return np.sqrt((centres[i, 0] - centres_j[j, 0]) ** 2 + (centres[i, 1] - centres_j[j, 1]) ** 2
+                   + (centres[i, 2] - centres_j[j, 2]) ** 2)
+
+
+@numba.njit(**_JIT)
+def _groups(links: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Triangles grouped by link: ``(order (T,), offsets (G + 1,), group links (G,))``."""
+    order = np.argsort(links, kind="mergesort")
+    offsets = np.zeros(links.size + 1, np.int64)
+    glinks = np.empty(links.size, np.int64)
+    G = 0
+    for r in range(links.size):
+        if r == 0 or links[order[r]] != glinks[G - 1]:
+            glinks[G], offsets[G] = links[order[r]], r
+            G += 1
+    offsets[G] = links.size
+    return order, offsets[: G + 1], glinks[:G]
+
+
+@numba.njit(**_JIT)
+def _pairs(order: NDArray, offsets: NDArray, glinks: NDArray) -> NDArray:
+    """Triangle pairs of groups at least two links apart, grouped by link pair, shape (P, 2)."""
+    G = glinks.size
+    P = 0
+    for g in range(G):
+        for h in range(g + 1, G):
+            if abs(glinks[g] - glinks[h]) >= 2:
+                P += (offsets[g + 1] - offsets[g]) * (offsets[h + 1] - offsets[h])
+    out = np.empty((P, 2), np.int64)
+    P = 0
+    for g in range(G):
+        for h in range(g + 1, G):
+            if abs(glinks[g] - glinks[h]) >= 2:
+                for r in range(offsets[g], offsets[g + 1]):
+                    for u in range(offsets[h], offsets[h + 1]):
+                        out[P, 0], out[P, 1] = order[r], order[u]
+                        P += 1
+    return out
 
 
 @numba.njit(**_JIT)
 def self_pairs(links: NDArray) -> NDArray:
-    """Triangle pairs ``(i, j)``, ``i < j``, of links at least two apart, shape (P, 2)."""
-    T = links.size
-    out = np.empty((T * (T - 1) // 2, 2), np.int64)
-    P = 0
-    for i in range(T):
-        for j in range(i + 1, T):
-            if abs(links[i] - links[j]) >= 2:
-                out[P, 0], out[P, 1] = i, j
-                P += 1
-    return out[:P]
+    """Triangle pairs ``(i, j)`` of links at least two apart, ``i`` of the lower link, shape (P, 2).
+
+    Grouped by link pair: the order of :func:`self_distances`.
+    """
+    return _pairs(*_groups(links))
+
+
+@functools.lru_cache(maxsize=16)
+def _structure(key: bytes) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(order, offsets, group links, pairs)`` of the links ``np.frombuffer(key, int64)``, read-only."""
+    order, offsets, glinks = _groups(np.frombuffer(key, np.int64).copy())
+    out = (order, offsets, glinks, _pairs(order, offsets, glinks))
+    for x in out:
+        x.flags.writeable = False
+    return out
 
 
 @numba.njit(**_JIT)
-def _pair_distances(tris: NDArray, pairs: NDArray, within: float
-                    ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    P = pairs.shape[0]
-    gaps = np.empty(P)
-    pi, pj, normals = np.empty((P, 3)), np.empty((P, 3)), np.empty((P, 3))
-    centres, rad = _spheres(tris)
+def _group_spheres(tris: NDArray, order: NDArray, offsets: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Each link's sphere about the centroid of its vertices: centres (G, 3), radii (G,), group of each triangle."""
+    G = offsets.size - 1
+    centres, rad, group = np.zeros((G, 3)), np.zeros(G), np.empty(order.size, np.int64)
+    for g in range(G):
+        w = 1.0 / (3.0 * (offsets[g + 1] - offsets[g]))
+        for r in range(offsets[g], offsets[g + 1]):
+            group[order[r]] = g
+            for v in range(3):
+                for c in range(3):
+                    centres[g, c] += w * tris[order[r], v, c]
+        for r in range(offsets[g], offsets[g + 1]):
+            for v in range(3):
+                rad[g] = max(rad[g], _apart(tris[order[r]], v, centres, g))
+    return centres, rad, group
+
+
+@numba.njit(**_JIT)
+def _bound(gaps, pi, pj, normals, r, ci, i, ri, cj, j, rj) -> None:
+    """Entry ``r`` is the bound between the spheres ``(ci[i], ri)`` and ``(cj[j], rj)``."""
+    d = _apart(ci, i, cj, j)
+    gaps[r] = d - ri - rj - 2.0 * HALF_THICKNESS
+    for c in range(3):
+        normals[r, c] = (ci[i, c] - cj[j, c]) / d
+        pi[r, c] = ci[i, c] - ri * normals[r, c]
+        pj[r, c] = cj[j, c] + rj * normals[r, c]
+
+
+@numba.njit(**_JIT)
+def _kinds(pairs, offsets, glinks, gc, gr, tc, tr, within) -> NDArray:
+    """How each pair is reported: 0 the links' sphere bound, 1 the triangles' sphere bound, 2 GJK."""
+    kinds = np.empty(pairs.shape[0], np.int8)
+    r = 0
+    for g in range(glinks.size):
+        for h in range(g + 1, glinks.size):
+            if abs(glinks[g] - glinks[h]) < 2:
+                continue
+            size = (offsets[g + 1] - offsets[g]) * (offsets[h + 1] - offsets[h])
+            d = _apart(gc, g, gc, h)
+            if d - gr[g] - gr[h] - 2.0 * HALF_THICKNESS >= within and d > 0.0:
+                kinds[r: r + size] = 0
+            else:
+                for k in range(r, r + size):
+                    i, j = pairs[k, 0], pairs[k, 1]
+                    d = _apart(tc, i, tc, j)
+                    kinds[k] = 1 if d - tr[i] - tr[j] - 2.0 * HALF_THICKNESS >= within and d > 0.0 else 2
+            r += size
+    return kinds
+
+
+@numba.njit(**_JIT)
+def _self_kernel(tris, order, offsets, glinks, pairs, within, near_only):
+    gc, gr, group = _group_spheres(tris, order, offsets)
+    tc, tr = _spheres(tris)
+    kinds = _kinds(pairs, offsets, glinks, gc, gr, tc, tr, within)
+    rows = np.nonzero(kinds == 2)[0] if near_only else np.arange(kinds.size)
+    P = rows.size
+    gaps, pi, pj, normals = np.empty(P), np.empty((P, 3)), np.empty((P, 3)), np.empty((P, 3))
     work = gjk.workspace()
     for r in range(P):
-        i, j = pairs[r, 0], pairs[r, 1]
-        d = _apart(centres, i, j)
-        bound = d - rad[i] - rad[j] - 2.0 * HALF_THICKNESS
-        if bound >= within and d > 0.0:  # a lower bound of the gap, between the bounding spheres
-            gaps[r] = bound
-            for c in range(3):
-                normals[r, c] = (centres[i, c] - centres[j, c]) / d
-                pi[r, c] = centres[i, c] - rad[i] * normals[r, c]
-                pj[r, c] = centres[j, c] + rad[j] * normals[r, c]
-            continue
-        d = gjk.distance_into(tris[i], tris[j], work, pi[r], pj[r])
-        gaps[r] = d - 2.0 * HALF_THICKNESS
-        if d > 0.0:
-            for c in range(3):
-                normals[r, c] = (pi[r, c] - pj[r, c]) / d
+        i, j = pairs[rows[r], 0], pairs[rows[r], 1]
+        kind = kinds[rows[r]]
+        if kind == 0:
+            _bound(gaps, pi, pj, normals, r, gc, group[i], gr[group[i]], gc, group[j], gr[group[j]])
+        elif kind == 1:
+            _bound(gaps, pi, pj, normals, r, tc, i, tr[i], tc, j, tr[j])
         else:
-            normals[r] = _fallback(tris[i], centres[j])
-    return gaps, pi, pj, normals
+            d = gjk.distance_into(tris[i], tris[j], work, pi[r], pj[r])
+            gaps[r] = d - 2.0 * HALF_THICKNESS
+            if d > 0.0:
+                for c in range(3):
+                    normals[r, c] = (pi[r, c] - pj[r, c]) / d
+            else:
+                normals[r] = _fallback(tris[i], tc[j])
+    return rows, gaps, pi, pj, normals
 
 
-def self_distances(tris: NDArray, links: ArrayLike, within: float = np.inf
+def self_distances(tris: NDArray, links: ArrayLike, within: float = np.inf, near_only: bool = False
                    ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
     """Gaps between the triangles of links at least two apart (links ``k``, ``k + 1`` share a hinge).
 
     Args:
         tris: Triangles, shape (T, 3, 3) [m].
         links: Link of every triangle, shape (T,) (:func:`triangle_links`).
-        within: Prefilter [m]: a pair whose bounding spheres give a gap bound of at least
-            ``within`` skips GJK and reports that bound (never more than its true gap), with the
-            points on the bounding spheres and the normal between their centres. ``inf``: every
-            pair is exact.
+        within: Prefilter [m]: a pair whose links' bounding spheres, or else whose triangles'
+            bounding spheres, give a gap bound of at least ``within`` skips GJK and reports that
+            bound (never more than its true gap), with the points on the two spheres and the
+            normal between their centres. ``inf``: every pair is exact.
+        near_only: Report only the pairs that passed the prefilter (all exact, every pair whose
+            gap is below ``within`` among them) instead of every pair.
 
     Returns:
-        ``(pairs (P, 2), gaps (P,) [m], points_i (P, 3) [m], points_j (P, 3) [m], normals (P, 3))``;
-        the normal points from triangle ``j`` to triangle ``i``.
+        ``(pairs (P, 2), gaps (P,) [m], points_i (P, 3) [m], points_j (P, 3) [m], normals (P, 3))``:
+        the pairs of :func:`self_pairs` (those that passed, with ``near_only``); the normal points
+        from triangle ``j`` to triangle ``i``.
     """
-    pairs = self_pairs(np.ascontiguousarray(links, dtype=np.int64))
-    return (pairs, *_pair_distances(np.ascontiguousarray(tris, dtype=float), pairs, float(within)))
-
-
-@numba.njit(**_JIT)
-def _min_pair_gap(tris: NDArray, pairs: NDArray) -> float:
-    """Smallest exact gap over ``pairs``: GJK in the order of the sphere bounds until a bound exceeds the best."""
-    centres, rad = _spheres(tris)
-    P = pairs.shape[0]
-    bounds = np.empty(P)
-    for r in range(P):
-        i, j = pairs[r, 0], pairs[r, 1]
-        bounds[r] = _apart(centres, i, j) - rad[i] - rad[j] - 2.0 * HALF_THICKNESS
-    best, work, pa, pb = np.inf, gjk.workspace(), np.empty(3), np.empty(3)
-    for r in np.argsort(bounds):
-        if bounds[r] >= best:
-            break
-        best = min(best, gjk.distance_into(tris[pairs[r, 0]], tris[pairs[r, 1]], work, pa, pb) - 2.0 * HALF_THICKNESS)
-    return best
+    order, offsets, glinks, pairs = _structure(np.ascontiguousarray(links, dtype=np.int64).tobytes())
+    rows, *out = _self_kernel(np.ascontiguousarray(tris, dtype=float), order, offsets, glinks, pairs,
+                              float(within), bool(near_only))
+    return (pairs[rows] if near_only else pairs, *out)
 
 
 def _obstacles(starts: ArrayLike, ends: ArrayLike, radii: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
@@ -291,10 +376,18 @@ def clearance(q: ArrayLike, a: float, b: float, starts: ArrayLike, ends: ArrayLi
 def self_clearance(q: ArrayLike, a: float, b: float) -> float:
     """Smallest exact gap between links at least two apart [m] (``inf`` for ``n = 1``).
 
+    The near pairs of :func:`self_distances` under a growing ``within``: once their smallest gap is
+    below ``within``, no skipped pair (each at least ``within`` away) can be closer.
+
     Args:
         q: Joint angles, shape (n,) [rad].
         a: Half base width [m].
         b: Triangle height [m].
     """
     q = np.ascontiguousarray(q, dtype=float)
-    return float(_min_pair_gap(triangles(q, float(a), float(b)), self_pairs(triangle_links(q.size))))
+    tris, links = triangles(q, float(a), float(b)), triangle_links(q.size)
+    for within in (0.05, 1.0, np.inf):
+        gaps = self_distances(tris, links, within, near_only=True)[1]
+        if gaps.size and gaps.min() < within:
+            return float(gaps.min())
+    return float(np.inf)
