@@ -25,8 +25,11 @@ from numpy.typing import NDArray
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.spatial_drivers import EndEffectorDriver, JointPathDriver, SpatialDriver, joint_step
 from tenseg_sim.control.tracking import Tracker
-from tenseg_sim.errors import SolverError
+from tenseg_sim.errors import PlanningError, SolverError
+from tenseg_sim.motion.budget import plan_seed
+from tenseg_sim.motion.spatial_motion import plan_spatial_motion
 from tenseg_sim.motion.strategy import Progress, quiet
 from tenseg_sim.path import lattice
 from tenseg_sim.redundancy import make_solver
@@ -40,6 +43,8 @@ from tenseg_sim.sim.spatial_monitor import SpatialContactMonitor
 
 __all__ = ["SpatialRunResult", "SpatialTrajectory", "run"]
 
+#: A joint-space plan is followed to its end when no triangle vertex is farther than this from its last pose [m].
+ARRIVED = 5e-4
 #: The parts of ``wall_time`` that are measured; ``other_time`` is the rest.
 _PARTS = ("plan_time", "control_time", "physics_time", "record_time")
 
@@ -96,15 +101,6 @@ class SpatialRunResult:
         return self.path.points
 
 
-def resample(points: NDArray, spacing: float) -> NDArray:
-    """Points along the polyline ``points`` (k, 3) at most ``spacing`` [m] apart, its vertices kept."""
-    out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:], strict=True):
-        parts = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
-        out.append(a + np.outer(np.arange(1, parts + 1) / parts, b - a))
-    return np.vstack(out)
-
-
 class _Loop:
     """One closed-loop run of a spatial scenario (see the module docstring)."""
 
@@ -117,10 +113,11 @@ class _Loop:
                            FaultSettings())
         self.tracker = Tracker(self.plant.m, scenario.robot, ctl.tracking, self.h)
         self.arrays = scenario.arrays()
-        self.step = SpatialStep.of(ctl.step)
         self.solver = make_solver(ctl.solver)
-        self.targets = resample(path.points, self.lp.ee_step)
-        self.arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(self.targets, axis=0), axis=1))))
+        self.driver: SpatialDriver = EndEffectorDriver(SpatialStep.of(ctl.step), path.points, self.lp, self.lp.rate)
+        self.drivers = [self.driver.name]
+        self.plans: list[dict] = []
+        self.motion_plan_s = 0.0
         self.q_ref = np.asarray(scenario.start, dtype=float).copy()
         self.tr = SpatialTrajectory()
         self.statuses: dict[str, int] = {}
@@ -133,26 +130,53 @@ class _Loop:
         """The reference configuration's end effector [m]."""
         return spatial_kinematics.forward(self.q_ref, self.sc.robot.b)[1]
 
-    def target(self, s: float) -> NDArray:
-        """The path point at arc length ``s`` [m]."""
-        return np.array([np.interp(s, self.arc, self.targets[:, k]) for k in range(3)])
-
-    def advance(self, s: float) -> tuple[float, str, float]:
-        """One reference step towards the target at ``s``; returns the new ``s``, the status and the residual."""
-        goal_s = self.arc[-1]
-        s_next = min(goal_s, s + self.lp.speed * self.h)
+    def advance(self) -> tuple[str, float]:
+        """One reference step towards the driver's targets; returns the solver status and the residual."""
         r = self.sc.robot
-        state = SpatialStepState.evaluate(self.q_ref, r.a, r.b, *self.arrays, self.target(s_next) - self.ee_ref())
+        dp, q_target = self.driver.command(self.q_ref, r.b)
+        state = SpatialStepState.evaluate(self.q_ref, r.a, r.b, *self.arrays, dp, q_target)
+        step = self.driver.step
         try:
-            result = (self.step.solve(self.solver, state) if self.solver.safe  # the exact check
-                      else self.solver.solve(self.step.build(state)))  # pinv: as the planar reference, none
+            result = (step.solve(self.solver, state) if self.solver.safe  # the exact check
+                      else self.solver.solve(step.build(state)))  # pinv: as the planar reference, none
             self.q_ref = self.q_ref + result.dq
             status, residual = result.status, result.ee_error
         except SolverError:  # no admissible step: the reference stays where every gap is kept
-            status, residual = "failed", float(np.linalg.norm(state.dp))
+            status, residual = "failed", float(np.linalg.norm(dp))
         self.statuses[status] = self.statuses.get(status, 0) + 1
-        lag = float(np.linalg.norm(self.target(s_next) - self.ee_ref()))
-        return (s_next if lag <= self.lp.lookahead else s), status, residual
+        self.driver.advance(self.q_ref)
+        return status, residual
+
+    def arrived(self) -> bool:
+        """Whether the reference has finished what its driver follows (the goal, or the plan's last pose)."""
+        d = self.driver
+        if not d.at_end():
+            return False
+        if d.name == "end_effector":
+            return self.lp.within_goal(float(np.linalg.norm(self.ee_ref() - self.sc.goal)))
+        return d.behind(self.q_ref, d.length) < ARRIVED
+
+    def replan(self) -> str:
+        """Follow a joint-space plan from the reference's pose (the ``global`` strategy); ``""`` or why not."""
+        if self.ctl.strategy.name != "global":
+            return "the local strategy does not plan"
+        if len(self.plans) > self.ctl.strategy.replans:
+            return f"{len(self.plans)} joint-space plans made (strategy.replans = {self.ctl.strategy.replans})"
+        t0 = time.perf_counter()
+        seed = plan_seed(self.sc, self.ctl.name, self.ctl.motion.seed, len(self.plans))
+        self.progress("motion plan", 0.0, 0.0, "")
+        try:
+            path = plan_spatial_motion(self.sc, self.q_ref, self.ctl.motion, seed)
+            self.plans.append({"from": float(self.plant.time), "waypoints": len(path.waypoints), **path.stats})
+        except PlanningError as exc:
+            self.plans.append({"from": float(self.plant.time), "failed": str(exc)})
+            return f"no joint-space plan ({exc})"
+        finally:
+            self.motion_plan_s += time.perf_counter() - t0
+        r = self.sc.robot
+        self.driver = JointPathDriver(joint_step(self.driver.step), path.waypoints, r.a, r.b, self.lp, self.lp.rate)
+        self.drivers.append(self.driver.name)
+        return ""
 
     def control(self, q: NDArray, v: NDArray, q_prev: NDArray) -> None:
         """Rest lengths that track the reference (its velocity over the last step) [m]."""
@@ -187,31 +211,40 @@ class _Loop:
             self.time_to_goal = p.time
         self.record_s += time.perf_counter() - t0
 
+    def budget(self) -> float:
+        """When the driver's time is up: ``time_factor`` times its path's duration plus ``time_margin`` [s]."""
+        lp = self.lp
+        end = self.plant.time + lp.time_factor * self.driver.length / lp.speed + lp.time_margin
+        return min(end, lp.timeout) if lp.timeout > 0 else end
+
     def loop(self) -> tuple[bool, str]:
         """Run until success, a stall or the time limit; returns ``(success, reason)``."""
         lp, p = self.lp, self.plant
-        budget = lp.time_factor * self.arc[-1] / lp.speed + lp.time_margin
-        budget = min(budget, lp.timeout) if lp.timeout > 0 else budget
-        s, best_s, best_t = 0.0, 0.0, 0.0
+        budget, best, best_t = self.budget(), 0.0, 0.0
         self.record("", 0.0, "loop")
         while True:
             t0 = time.perf_counter()
             q, v = p.measure()
             q_prev = self.q_ref.copy()
-            s, status, ee_error = self.advance(s)
+            status, ee_error = self.advance()
             self.control(q, v, q_prev)
             self.control_s += time.perf_counter() - t0
             p.step()
             self.record(status, ee_error, "loop")
             self.progress("run", p.time, budget, "s")
-            if s > best_s + 1e-9:
-                best_s, best_t = s, p.time
-            done = s >= self.arc[-1] and lp.within_goal(float(np.linalg.norm(self.ee_ref() - self.sc.goal)))
+            if self.driver.progress > best + 1e-9:
+                best, best_t = self.driver.progress, p.time
+            done = self.arrived()
             if done and self._settled():
                 return True, "goal reached"
             if not done and p.time - best_t > lp.stall_time:
-                return False, (f"stalled: the reference made no progress along the path for {lp.stall_time:g} s "
-                               f"at {best_s:.3f} of {self.arc[-1]:.3f} m (the clearance rows hold it back)")
+                stall = (f"stalled: the {self.driver.name.replace('_', ' ')} reference made no progress for "
+                         f"{lp.stall_time:g} s at {best:.3f} of {self.driver.length:.3f} m (the clearance rows hold "
+                         f"it back)")
+                why = self.replan()
+                if why:
+                    return False, f"{stall}; {why}"
+                budget, best, best_t = self.budget(), 0.0, p.time
             if p.time > budget:
                 return False, f"timeout after {p.time:.1f} s (budget {budget:.1f} s)"
 
@@ -303,7 +336,7 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         f"{mon.self_contacts} self-contacts"] * bool(mon.self_contacts) + [
         f"{plant.snaps} snap-through steps"] * bool(plant.snaps)
     motion = _motion(lp)
-    times = {"plan_time": plan_s, "motion_plan_time": 0.0, "rollout_time": 0.0,
+    times = {"plan_time": plan_s + lp.motion_plan_s, "motion_plan_time": lp.motion_plan_s, "rollout_time": 0.0,
              "wall_time": time.perf_counter() - wall}
     times["other_time"] = times["wall_time"] - sum({**motion, **times}[k] for k in _PARTS)
     metrics = document({
@@ -311,7 +344,8 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         "success": bool(success and not touched),
         "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
         "planned_length": path.length, "planner": {"method": path.method, "fallback": path.fallback},
-        "strategy": {"name": "local", "kind": "spatial"}, "diagnosis": None if success else {"reason": reason},
+        "strategy": {"name": ctl.strategy.name, "drivers": lp.drivers, "plans": lp.plans},
+        "diagnosis": None if success else {"reason": reason, "driver": lp.driver.name, "plans": lp.plans},
         "faults": None, "controller": ctl.name, "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments, "scenario": scenario.name,
     })
