@@ -242,3 +242,34 @@ def short_gaps(now, new, starts, ends, radii, candidates, width, cap, pairs):
             keys[k], short[k] = i * width + j, floor - after
             k += 1
     return keys[:k], short[:k]
+
+
+@numba.njit(**_JIT)
+def exact_check(kinds, caps, offsets, q_new, a, b, tris, joints, links, centres, spread, bounds, starts, ends, radii,
+                dq):
+    """``(slots, deficits)`` of every gap short at ``q_new = q + dq``: below ``min(gap at q, cap)`` [m].
+
+    For each distance limit (``kinds``: 0 the obstacle rows, 1 the self rows; ``caps``: half its
+    margin; ``offsets``: its slot offset) the pairs :func:`near` leaves get their exact gaps,
+    at ``q_new`` (its triangles are computed only when some pair needs them) and at ``q``.
+    """
+    moved = reach_prefix(joints, links, centres, spread, np.abs(dq))
+    found = []
+    total = 0
+    for i in range(kinds.size):
+        candidates = near(bounds, centres, spread, links, moved, caps[i], kinds[i] == 1)
+        found.append(candidates)
+        total += candidates.shape[0]
+    slots, short = np.empty(total, np.int64), np.empty(total)
+    if total == 0:
+        return slots, short
+    new = spatial_body.triangles(q_new, a, b)
+    k = 0
+    for i in range(kinds.size):
+        pairs = kinds[i] == 1
+        keys, deficit = short_gaps(tris, new, starts, ends, radii, found[i], links.size if pairs else radii.size,
+                                   caps[i], pairs)
+        slots[k:k + keys.size] = offsets[i] + keys
+        short[k:k + keys.size] = deficit
+        k += keys.size
+    return slots[:k], short[:k]

@@ -16,11 +16,12 @@ from __future__ import annotations
 import functools
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.redundancy import spatial_rows
+from tenseg_sim.redundancy.spatial_rows import obstacle_bounds, spheres
 from tenseg_sim.robot import segment, spatial_body, spatial_kinematics
 
 
@@ -92,10 +93,7 @@ class SpatialStepState(NamedTuple):
             raise ScenarioError("obstacles", f"starts, ends and radii must have one entry per obstacle, got "
                                 f"{starts.shape[0]}, {ends.shape[0]} and {radii.size}")
         target = None if q_target is None else _floats(q_target, "q_target", (q.size,))
-        joints, _, ee, axes, ee_jac = spatial_kinematics.kernel(q, float(b))
-        tris = spatial_body.triangles(q, float(a), float(b))
-        centres, spread = spatial_rows.spheres(tris)
-        bounds = spatial_rows.obstacle_bounds(centres, spread, starts, ends, radii)
+        joints, axes, ee, ee_jac, tris, centres, spread, bounds = _kernel(q, float(a), float(b), starts, ends, radii)
         return cls(q, joints, axes, ee, ee_jac, tris, _links(q.size), centres, spread, bounds, float(a), float(b),
                    _working_limit(float(a), float(b)), starts, ends, radii, dp, target)
 
@@ -118,6 +116,15 @@ class SpatialStepState(NamedTuple):
 def _working_limit(a: float, b: float) -> float:
     """The planar segment's working limit, every hinge's [rad]."""
     return segment.working_limit(a, b)
+
+
+@numba.njit(cache=True, nogil=True)
+def _kernel(q, a, b, starts, ends, radii):
+    """Kinematics, triangles, their bounding spheres and gap bounds, in one compiled call."""
+    joints, _, ee, axes, ee_jac = spatial_kinematics.kernel(q, b)
+    tris = spatial_body.triangles(q, a, b)
+    centres, spread = spheres(tris)
+    return joints, axes, ee, ee_jac, tris, centres, spread, obstacle_bounds(centres, spread, starts, ends, radii)
 
 
 _LINKS: dict[int, NDArray] = {}

@@ -55,14 +55,12 @@ from tenseg_sim.redundancy.limits import (
     SelfDistance,
     StepBound,
 )
-from tenseg_sim.redundancy.limits.joint_working import working_kernel
-from tenseg_sim.redundancy.limits.step_bound import box_kernel
-from tenseg_sim.redundancy.qp import INF, QP
-from tenseg_sim.redundancy.spatial_rows import near, obstacle_rows, reach_prefix, self_rows, short_gaps
+from tenseg_sim.redundancy.qp import QP
+from tenseg_sim.redundancy.spatial_assembly import OBSTACLE_LIMITS, Plan, assemble, plan
+from tenseg_sim.redundancy.spatial_rows import exact_check
 from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture, Task
-from tenseg_sim.redundancy.tasks.base import STATE_TARGET, identity_kernel, missing_target
-from tenseg_sim.robot import spatial_body
+from tenseg_sim.redundancy.tasks.base import missing_target
 
 #: Tasks and limits a spatial step supports.
 SPATIAL_TASKS: tuple[type[Task], ...] = (MinimumMotion, EndEffector, Posture, JointTarget)
@@ -72,7 +70,6 @@ SPATIAL_LIMITS: tuple[type[Limit], ...] = (JointWorkingLimit, StepBound, Obstacl
 CORRECTIONS = 4
 #: Halvings of the step tried before it is dropped.
 HALVINGS = 10
-_OBSTACLES = (ObstacleDistance, ObstacleClearance)
 
 
 @dataclass(frozen=True)
@@ -115,7 +112,7 @@ class SpatialStep:
     @property
     def margin(self) -> float:
         """The obstacle margin the step keeps [m] (the largest of its obstacle limits'; 0 without one)."""
-        return max((lim.margin for lim in self.limits if isinstance(lim, _OBSTACLES)), default=0.0)
+        return max((lim.margin for lim in self.limits if isinstance(lim, OBSTACLE_LIMITS)), default=0.0)
 
     @property
     def point_step(self) -> float:
@@ -128,79 +125,46 @@ class SpatialStep:
         return (tuple(t.name for t in self.tasks if not t.equality), tuple(t.name for t in self.tasks if t.equality),
                 tuple(lim.name for lim in self.limits))
 
+    @functools.cached_property
+    def _plans(self) -> dict:
+        return {}
+
+    def _plan(self, n: int, m: int, a: float, b: float) -> Plan:
+        """The compiled assembly's plan of this shape (made once)."""
+        key = n, m, a, b
+        if key not in self._plans:
+            self._plans[key] = plan(self.tasks, self.limits, n, m, a, b)
+        return self._plans[key]
+
     def offsets(self, n: int, m: int) -> NDArray:
         """Slot offset of each limit and the total slot count, for ``n`` joints and ``m`` obstacles."""
-        sizes = [2 * n * m if isinstance(lim, _OBSTACLES) else (2 * n) ** 2 if isinstance(lim, SelfDistance) else 0
-                 for lim in self.limits]
-        return np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
+        return plan(self.tasks, self.limits, n, m, 1.0, 1.0).limit_offsets
 
     def build(self, state: SpatialStepState, activation: bool = True) -> QP:
-        """The QP of one step at ``state``.
+        """The QP of one step at ``state`` (one compiled call, :mod:`~tenseg_sim.redundancy.spatial_assembly`).
 
         Args:
-            state: Configuration, kinematics, distances and targets.
+            state: Configuration, kinematics, triangles and targets.
             activation: Leave out rows that cannot become active (default); ``False`` keeps every row.
 
         Raises:
             SolverError: A joint-space task has no joint target in ``state``.
         """
-        lb, ub = self._box(state)
-        H, c = self._costs(state)
-        A, b, w = self._equalities(state)
-        G, h, slots, groups = self._rows(state, lb, ub, activation)
-        return QP.stacked(H, c, np.vstack((A, G)), np.concatenate((lb, b, h)),
-                          np.concatenate((ub, b, np.full(h.size, INF))), w, slots, groups, self._names,
-                          self.offsets(state.n, state.m))
-
-    def _box(self, state: SpatialStepState) -> tuple[NDArray, NDArray]:
-        lb, ub = np.full(state.n, -INF), np.full(state.n, INF)
-        for limit in self.limits:
-            if isinstance(limit, JointWorkingLimit):
-                working_kernel(state.q, state.working_limit, limit.gain, lb, ub)
-            elif isinstance(limit, StepBound):
-                box_kernel(_step_bound(limit, state.n, state.a, state.b), lb, ub)
-        return lb, ub
-
-    def _costs(self, state: SpatialStepState) -> tuple[NDArray, NDArray]:
-        H, c = np.zeros((state.n, state.n)), np.zeros(state.n)
+        p = self._plan(state.n, state.m, state.a, state.b)
+        if p.target and state.q_target is None:
+            raise missing_target(next(t for t in self.tasks if isinstance(t, JointTarget)))
+        n, k_eq, most = state.n, p.k_eq, p.most
+        H, c, w = np.zeros((n, n)), np.zeros(n), np.empty(k_eq)
+        rows, lower, upper = np.empty((k_eq + most, n)), np.empty(n + k_eq + most), np.empty(n + k_eq + most)
+        slots, groups = np.empty(most, np.int64), np.empty(most, np.int64)
         target = state.q_target if state.q_target is not None else state.q[:0]
-        for task in self.tasks:
-            if not task.equality:
-                params = task.compiled(state.n)[1]
-                if params[1] == STATE_TARGET and state.q_target is None:
-                    raise missing_target(task)
-                identity_kernel(params, state.q, target, H, c)
-        return H, c
-
-    def _equalities(self, state: SpatialStepState) -> tuple[NDArray, NDArray, NDArray]:
-        tasks = [t for t in self.tasks if t.equality]
-        A = np.vstack([state.ee_jacobian for _ in tasks]) if tasks else np.empty((0, state.n))
-        b = np.concatenate([state.dp for _ in tasks]) if tasks else np.empty(0)
-        return A, b, np.concatenate([np.full(3, t.relax_weight) for t in tasks]) if tasks else np.empty(0)
-
-    def _rows(self, state: SpatialStepState, lb: NDArray, ub: NDArray, activation: bool):
-        """Every row limit's rows in slot order."""
-        n, m, offsets = state.n, state.m, self.offsets(state.n, state.m)
-        box = np.maximum(-lb, ub)
-        prefix = reach_prefix(state.joints, state.links, state.centres, state.spread, box)
-        total = _most(self.limits, n, m)
-        G, h = np.empty((total, n)), np.empty(total)
-        slots, groups = np.empty(total, np.int64), np.empty(total, np.int64)
-        k = 0
-        for limit, offset in zip(self.limits, offsets, strict=False):
-            if isinstance(limit, _OBSTACLES):
-                count = obstacle_rows(_params(limit), state.triangles, state.joints, state.axes, state.links,
-                                      state.bounds, state.starts, state.ends, state.radii, prefix, box, activation,
-                                      G[k:], h[k:], slots[k:], groups[k:])
-            elif isinstance(limit, SelfDistance):
-                count = self_rows(_params(limit), state.triangles, state.joints, state.axes, state.links,
-                                  state.centres, state.spread, prefix, box, activation, G[k:], h[k:], slots[k:],
-                                  groups[k:])
-            else:
-                continue
-            slots[k:k + count] += offset
-            k += count
-        return G[:k], h[:k], slots[:k], groups[:k]
+        k = assemble(p.codes, p.starts, p.params, p.offsets, state.q, target, state.dp, state.joints, state.axes,
+                     state.ee_jacobian, state.triangles, state.links, state.centres, state.spread, state.bounds,
+                     state.starts, state.ends, state.radii, state.working_limit, activation, H, c, w, rows, lower,
+                     upper, slots, groups)
+        end = k_eq + k
+        return QP.stacked(H, c, rows[:end], lower[:n + end], upper[:n + end], w, slots[:k], groups[:k], self._names,
+                          p.limit_offsets)
 
     def solve(self, solver: Solver, state: SpatialStepState, activation: bool = True) -> StepResult:
         """Build, solve and check one step exactly (see the module docstring).
@@ -243,38 +207,10 @@ class SpatialStep:
             state: The state the step was built at.
             dq: The step [rad].
         """
-        moved = reach_prefix(state.joints, state.links, state.centres, state.spread, np.abs(dq))
-        tris, slots, short = None, [np.empty(0, np.int64)], [np.empty(0)]
-        for limit, offset in zip(self.limits, self.offsets(state.n, state.m), strict=False):
-            if not isinstance(limit, (*_OBSTACLES, SelfDistance)):
-                continue
-            pairs, cap = isinstance(limit, SelfDistance), 0.5 * limit.margin
-            candidates = near(state.bounds, state.centres, state.spread, state.links, moved, cap, pairs)
-            if candidates.size:
-                tris = spatial_body.triangles(state.q + dq, state.a, state.b) if tris is None else tris
-                width = state.links.size if pairs else state.m
-                keys, deficit = short_gaps(state.triangles, tris, state.starts, state.ends, state.radii, candidates,
-                                           width, cap, pairs)
-                slots.append(offset + keys)
-                short.append(deficit)
-        return np.concatenate(slots), np.concatenate(short)
-
-
-def _params(limit: Limit) -> NDArray:
-    """``[margin, recovery, gain]`` of a distance limit."""
-    return np.array([limit.margin, limit.recovery, limit.gain])
-
-
-@functools.lru_cache(maxsize=64)
-def _step_bound(limit: StepBound, n: int, a: float, b: float) -> NDArray:
-    """The step bound of each joint [rad] (its lever arms bound every 3D distance along the chain too)."""
-    return limit.bound(n, a, b)
-
-
-def _most(limits: tuple[Limit, ...], n: int, m: int) -> int:
-    """The most rows the limits can write in one step (self rows: one per pair of triangles)."""
-    return sum(2 * n * m if isinstance(lim, _OBSTACLES) else n * (2 * n - 1) if isinstance(lim, SelfDistance) else 0
-               for lim in limits)
+        p = self._plan(state.n, state.m, state.a, state.b)
+        return exact_check(p.checked, p.caps, p.checked_offsets, state.q + dq, state.a, state.b, state.triangles,
+                           state.joints, state.links, state.centres, state.spread, state.bounds, state.starts,
+                           state.ends, state.radii, dq)
 
 
 def _carried(active: QP, full: QP) -> NDArray:
