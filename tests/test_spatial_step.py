@@ -15,6 +15,7 @@ from tenseg_sim.redundancy.limits import (
     SelfDistance,
     StepBound,
 )
+from tenseg_sim.redundancy.spatial_rows import lever_reach, lever_sums
 from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.spatial_step import SpatialStep
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
@@ -233,3 +234,16 @@ def test_every_returned_step_keeps_its_rows_and_box():
         state = state._replace(dp=0.005 * rng.normal(size=3))
         result = step_of(gain=0.02).solve(make_solver("daqp"), state)
         assert max_violation(result.problem, result.dq) <= 1e-9 or "exact check" in result.detail
+
+
+def test_the_lever_bound_covers_every_triangle_displacement():
+    """lever_reach bounds how far a step moves each link's triangles (the basis of activation and the check)."""
+    rng = np.random.default_rng(9)
+    links = spatial_body.triangle_links(10)
+    for _ in range(20):
+        q, dq = rng.uniform(-0.9, 0.9, 10), rng.uniform(-0.2, 0.2, 10)
+        moved = np.abs(spatial_body.triangles(q + dq, A, B) - spatial_body.triangles(q, A, B))
+        sums = lever_sums(np.abs(dq))
+        for t, link in enumerate(links):
+            bound = lever_reach(sums, B, 0, link, link)
+            assert np.linalg.norm(moved[t], axis=1).max() <= bound + 1e-12

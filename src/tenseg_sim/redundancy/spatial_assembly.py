@@ -29,7 +29,7 @@ from tenseg_sim.redundancy.limits.obstacle_distance import DISKS
 from tenseg_sim.redundancy.limits.self_distance import SELF
 from tenseg_sim.redundancy.limits.step_bound import BOX, box_kernel
 from tenseg_sim.redundancy.qp import INF
-from tenseg_sim.redundancy.spatial_rows import obstacle_rows, reach_prefix, self_rows
+from tenseg_sim.redundancy.spatial_rows import lever_sums, obstacle_rows, self_rows
 from tenseg_sim.redundancy.tasks import Task
 from tenseg_sim.redundancy.tasks.base import IDENTITY, STATE_TARGET, identity_kernel
 from tenseg_sim.redundancy.tasks.end_effector import END_EFFECTOR
@@ -101,7 +101,8 @@ def plan(tasks: tuple[Task, ...], limits: tuple[Limit, ...], n: int, m: int, a: 
 
 @numba.njit(cache=True, nogil=True)
 def assemble(codes, starts, params, offsets, q, q_target, dp, joints, axes, ee_jac, tris, links, centres, spread,
-             bounds, obs_starts, obs_ends, radii, q_max, activation, H, c, w, rows, lower, upper, slots, groups):
+             bounds, obs_starts, obs_ends, radii, height, q_max, activation, H, c, w, rows, lower, upper, slots,
+             groups):
     """Every block's kernel in order: boxes, then rows (returning their count), then tasks."""
     n, k_eq = q.size, w.size
     lb, ub = lower[:n], upper[:n]
@@ -115,17 +116,17 @@ def assemble(codes, starts, params, offsets, q, q_target, dp, joints, axes, ee_j
         elif codes[i] == BOX:
             box_kernel(p, lb, ub)
     box = np.maximum(-lb, ub)
-    prefix = reach_prefix(joints, links, centres, spread, box)
+    sums = lever_sums(box)
     k = 0
     for i in range(codes.size):
         p = params[starts[i]:starts[i + 1]]
         count = 0
         if codes[i] == DISKS:
-            count = obstacle_rows(p, tris, joints, axes, links, bounds, obs_starts, obs_ends, radii, prefix, box,
+            count = obstacle_rows(p, tris, joints, axes, links, bounds, obs_starts, obs_ends, radii, sums, height, box,
                                   activation, G[k:], h[k:], slots[k:], groups[k:])
         elif codes[i] == SELF:
-            count = self_rows(p, tris, joints, axes, links, centres, spread, prefix, box, activation, G[k:], h[k:],
-                              slots[k:], groups[k:])
+            count = self_rows(p, tris, joints, axes, links, centres, spread, sums, height, box, activation, G[k:],
+                              h[k:], slots[k:], groups[k:])
         slots[k:k + count] += offsets[i]
         k += count
     e = 0

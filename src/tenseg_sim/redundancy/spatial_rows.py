@@ -24,7 +24,7 @@ obstacle rows' right-hand side. Rows are keyed ``t_i T + t_j`` (``T = 2n``) and 
 **Activation**, as the planar rows: a row with ``gain (d - margin) > sum_s |G_s| max(|lb_s|, |ub_s|)``
 cannot become active for any step in the box and is left out (it never changes the solution).
 The exact distance is computed only where a cheap lower bound, from bounding spheres of the
-triangles (:func:`spheres`) and a bound of how far the box moves them (:func:`reach_prefix`),
+triangles (:func:`spheres`) and a bound of how far the box moves them (:func:`lever_reach`),
 leaves the row possible: GJK for every pair costs milliseconds at 40 hinges.
 
 Documentation: *The step QP* (``docs/step-qp.md``).
@@ -85,20 +85,24 @@ def obstacle_bounds(centres: NDArray, rad: NDArray, starts: NDArray, ends: NDArr
 
 
 @numba.njit(**_JIT)
-def reach_prefix(joints: NDArray, links: NDArray, centres: NDArray, rad: NDArray, box: NDArray) -> NDArray:
-    """``out[t, s] = sum_{u < s} (|c_t - p_u| + rho_t) box_u``, shape (T, n + 1) [m].
-
-    ``out[t, l] - out[t, k]`` bounds how far joints ``k + 1 .. l`` move any point of triangle
-    ``t`` (bounding sphere ``c_t``, ``rho_t``) within the box.
-    """
-    n, count = joints.shape[0], centres.shape[0]
-    out = np.zeros((count, n + 1))
-    for t in range(count):
-        for s in range(links[t]):
-            d = _norm(centres[t, 0] - joints[s, 0], centres[t, 1] - joints[s, 1], centres[t, 2] - joints[s, 2])
-            out[t, s + 1] = out[t, s] + (d + rad[t]) * box[s]
-        out[t, links[t] + 1:] = out[t, links[t]]
+def lever_sums(box: NDArray) -> NDArray:
+    """``[sum_{u < s} box_u, sum_{u < s} u box_u]``, ``s = 0 .. n``, shape (2, n + 1): for :func:`lever_reach`."""
+    out = np.zeros((2, box.size + 1))
+    for s in range(box.size):
+        out[0, s + 1] = out[0, s] + box[s]
+        out[1, s + 1] = out[1, s] + s * box[s]
     return out
+
+
+@numba.njit(**_JIT)
+def lever_reach(sums: NDArray, b: float, lo: int, hi: int, link: int) -> float:
+    """``sum_{s = lo}^{hi - 1} (2b (link - s) + HALF) box_s`` [m]: how far joints ``lo + 1 .. hi`` move ``link``.
+
+    Every point of link ``l`` (its triangles swept by the half thickness) lies within
+    ``2b (l - s) + HALF`` of joint ``s + 1`` (the chain between them, then at most ``b`` from the
+    link's base centre), and a turn ``dq_s`` moves it by at most that times ``|dq_s|``.
+    """
+    return (2.0 * b * link + HALF) * (sums[0, hi] - sums[0, lo]) - 2.0 * b * (sums[1, hi] - sums[1, lo])
 
 
 @numba.njit(**_JIT)
@@ -116,7 +120,7 @@ def _obstacle(tris, starts, ends, radii, t, j):
 
 
 @numba.njit(**_JIT)
-def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii, prefix, box, activation, G, h,
+def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii, sums, b, box, activation, G, h,
                   keys, groups):
     """Write the triangle-obstacle rows; ``params = [margin, recovery, gain]``; return the count."""
     margin, recovery, gain = params[0], params[1], params[2]
@@ -127,7 +131,7 @@ def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii
         if link == 0:
             continue  # the base never moves
         for j in range(m):
-            if activation and gain * (bounds[t, j] - margin) > prefix[t, link]:
+            if activation and gain * (bounds[t, j] - margin) > lever_reach(sums, b, 0, link, link):
                 continue  # the cheap test first: a fortiori inactive
             gap, r, nrm = _obstacle(tris, starts, ends, radii, t, j)
             gap -= margin
@@ -154,7 +158,7 @@ def self_gap(tris, i, j):
 
 
 @numba.njit(**_JIT)
-def self_rows(params, tris, joints, axes, links, centres, rad, prefix, box, activation, G, h, keys, groups):
+def self_rows(params, tris, joints, axes, links, centres, rad, sums, b, box, activation, G, h, keys, groups):
     """Write the self rows (ascending keys); ``params`` as the obstacle rows'; return the count."""
     margin, recovery, gain = params[0], params[1], params[2]
     count = links.size
@@ -166,7 +170,7 @@ def self_rows(params, tris, joints, axes, links, centres, rad, prefix, box, acti
             if lj < li + 2:
                 continue
             bound = _pair_bound(centres, rad, ti, tj)
-            if activation and gain * (bound - margin) > prefix[tj, lj] - prefix[tj, li]:
+            if activation and gain * (bound - margin) > lever_reach(sums, b, li, lj, lj):
                 continue
             gap, ri, rj = self_gap(tris, ti, tj)
             dist = gap + 2.0 * HALF
@@ -197,26 +201,26 @@ def _pair_bound(centres: NDArray, rad: NDArray, i: int, j: int) -> float:
 
 
 @numba.njit(**_JIT)
-def near(bounds, centres, rad, links, moved, cap, pairs):
+def near(bounds, centres, rad, links, moved, b, cap, pairs):
     """Triangle-obstacle pairs (``pairs`` false) or triangle pairs whose gap ``moved`` could take below ``cap``.
 
-    ``moved``: :func:`reach_prefix` of the step (``|dq|`` as the box): the gap of triangle ``t``
-    and an obstacle changes by at most ``moved[t, l_t]``, that of triangles ``i``, ``j`` by at most
-    ``moved[j, l_j] - moved[j, l_i]`` (the joints before link ``l_i`` move both rigidly). Returns
-    the pairs, shape (k, 2): ``(t, j)`` or ``(i, j)``.
+    ``moved``: :func:`lever_sums` of the step (``|dq|`` as the box): the gap of a triangle of
+    link ``l`` and an obstacle changes by at most ``lever_reach(moved, b, 0, l, l)``, that of triangles
+    of links ``l_i < l_j`` by at most ``lever_reach(moved, b, l_i, l_j, l_j)`` (the joints before link
+    ``l_i`` move both rigidly). Returns the pairs, shape (k, 2): ``(t, j)`` or ``(i, j)``.
     """
     count = links.size
     out = []
     if not pairs:
         for t in range(count):
             for j in range(bounds.shape[1]):
-                if bounds[t, j] - moved[t, links[t]] < cap:
+                if bounds[t, j] - lever_reach(moved, b, 0, links[t], links[t]) < cap:
                     out.append((t, j))
     else:
         for i in range(count):
             for j in range(i + 1, count):
-                if links[j] >= links[i] + 2 and _pair_bound(centres, rad, i, j) - (
-                        moved[j, links[j]] - moved[j, links[i]]) < cap:
+                if links[j] >= links[i] + 2 and _pair_bound(centres, rad, i, j) - lever_reach(
+                        moved, b, links[i], links[j], links[j]) < cap:
                     out.append((i, j))
     result = np.empty((len(out), 2), np.int64)
     for k in range(len(out)):
@@ -253,11 +257,11 @@ def exact_check(kinds, caps, offsets, q_new, a, b, tris, joints, links, centres,
     margin; ``offsets``: its slot offset) the pairs :func:`near` leaves get their exact gaps,
     at ``q_new`` (its triangles are computed only when some pair needs them) and at ``q``.
     """
-    moved = reach_prefix(joints, links, centres, spread, np.abs(dq))
+    moved = lever_sums(np.abs(dq))
     found = []
     total = 0
     for i in range(kinds.size):
-        candidates = near(bounds, centres, spread, links, moved, caps[i], kinds[i] == 1)
+        candidates = near(bounds, centres, spread, links, moved, b, caps[i], kinds[i] == 1)
         found.append(candidates)
         total += candidates.shape[0]
     slots, short = np.empty(total, np.int64), np.empty(total)

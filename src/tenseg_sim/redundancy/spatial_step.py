@@ -160,8 +160,8 @@ class SpatialStep:
         target = state.q_target if state.q_target is not None else state.q[:0]
         k = assemble(p.codes, p.starts, p.params, p.offsets, state.q, target, state.dp, state.joints, state.axes,
                      state.ee_jacobian, state.triangles, state.links, state.centres, state.spread, state.bounds,
-                     state.starts, state.ends, state.radii, state.working_limit, activation, H, c, w, rows, lower,
-                     upper, slots, groups)
+                     state.starts, state.ends, state.radii, state.b, state.working_limit, activation, H, c, w, rows,
+                     lower, upper, slots, groups)
         end = k_eq + k
         return QP.stacked(H, c, rows[:end], lower[:n + end], upper[:n + end], w, slots[:k], groups[:k], self._names,
                           p.limit_offsets)
