@@ -10,7 +10,8 @@ random triangles of a gentle 3D curl), the end effector circling 1 mm per step: 
 DAQP, and the exact check of ``SpatialStep.solve``; then the same with the self rows of the default
 step. The cases are timed interleaved, step by step, each with its own warm-started solver, so
 that a machine whose speed drifts during the run slows them alike; each case reports the pass
-with the smallest median. Prints a table with the ratio of each median to the planar one.
+with the smallest median. Prints a table with the ratio of each median to the planar one, by the
+wall clock and by the process's CPU time (which leaves out the time other jobs hold the cores).
 """
 
 import argparse
@@ -60,17 +61,17 @@ def spatial_sequence(n, m, steps, rng):
     return out, (starts, ends, radii)
 
 
-def timed(cases, steps, passes):
-    """Per case, the step times [us] of the pass with the smallest median (cases interleaved step by step)."""
+def timed(cases, steps, passes, clock):
+    """Per case, the step times [us] by ``clock`` of the pass with the smallest median (cases interleaved)."""
     best = dict.fromkeys(cases)
     for _ in range(passes):
         runs = {name: (make_solver("daqp"), []) for name in cases}
         for i in range(steps):
             for name, take in cases.items():
                 solver, times = runs[name]
-                t = time.perf_counter()
+                t = clock()
                 take(solver, i)
-                times.append(time.perf_counter() - t)
+                times.append(clock() - t)
         for name, (_, times) in runs.items():
             t = np.array(times) * 1e6
             best[name] = t if best[name] is None or np.median(t) < np.median(best[name]) else best[name]
@@ -101,13 +102,14 @@ def main():
              "spatial n=40 m=10, no exact check": spatial_step(PAPER, False),
              "spatial n=40 m=10": spatial_step(PAPER, True),
              "spatial n=40 m=10 + self rows": spatial_step(WITH_SELF, True)}
-    timed(cases, 5, 1)  # load the compiled kernels
-    times = timed(cases, args.steps, args.passes)
-    base = np.median(times["planar n=20 m=10 (bench_qp.py)"])
-    print(f"whole step, daqp, {args.steps} steps, best of {args.passes} interleaved passes")
-    print(f"{'case':36s} {'median [us]':>12} {'p95 [us]':>10} {'/ planar':>9}")
-    for name, t in times.items():
-        print(f"{name:36s} {np.median(t):12.1f} {np.percentile(t, 95):10.1f} {np.median(t) / base:9.2f}")
+    timed(cases, 5, 1, time.perf_counter)  # load the compiled kernels
+    for clock, label in ((time.perf_counter, "wall"), (time.process_time, "process CPU")):
+        times = timed(cases, args.steps, args.passes, clock)
+        base = np.median(times["planar n=20 m=10 (bench_qp.py)"])
+        print(f"\nwhole step, daqp, {args.steps} steps, best of {args.passes} interleaved passes, {label} time")
+        print(f"{'case':36s} {'median [us]':>12} {'p95 [us]':>10} {'/ planar':>9}")
+        for name, t in times.items():
+            print(f"{name:36s} {np.median(t):12.1f} {np.percentile(t, 95):10.1f} {np.median(t) / base:9.2f}")
 
 
 if __name__ == "__main__":

@@ -169,9 +169,8 @@ def self_rows(params, tris, joints, axes, links, centres, rad, sums, b, box, act
             lj = links[tj]
             if lj < li + 2:
                 continue
-            bound = _pair_bound(centres, rad, ti, tj)
-            if activation and gain * (bound - margin) > lever_reach(sums, b, li, lj, lj):
-                continue
+            if activation and _apart(centres, rad, ti, tj, margin + lever_reach(sums, b, li, lj, lj) / gain):
+                continue  # the cheap test first: a fortiori inactive
             gap, ri, rj = self_gap(tris, ti, tj)
             dist = gap + 2.0 * HALF
             if dist <= 0.0:
@@ -194,10 +193,13 @@ def self_rows(params, tris, joints, axes, links, centres, rad, sums, b, box, act
 
 
 @numba.njit(**_JIT)
-def _pair_bound(centres: NDArray, rad: NDArray, i: int, j: int) -> float:
-    """A lower bound of the gap of triangles ``i`` and ``j`` from their bounding spheres [m]."""
-    return _norm(centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1], centres[i, 2] - centres[j, 2]) \
-        - rad[i] - rad[j]
+def _apart(centres: NDArray, rad: NDArray, i: int, j: int, room: float) -> bool:
+    """Whether the bounding spheres of triangles ``i`` and ``j`` are more than ``room`` apart (no square root)."""
+    reach = rad[i] + rad[j] + room
+    if reach <= 0.0:
+        return True
+    dx, dy, dz = centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1], centres[i, 2] - centres[j, 2]
+    return dx * dx + dy * dy + dz * dz > reach * reach
 
 
 @numba.njit(**_JIT)
@@ -219,8 +221,8 @@ def near(bounds, centres, rad, links, moved, b, cap, pairs):
     else:
         for i in range(count):
             for j in range(i + 1, count):
-                if links[j] >= links[i] + 2 and _pair_bound(centres, rad, i, j) - lever_reach(
-                        moved, b, links[i], links[j], links[j]) < cap:
+                if links[j] >= links[i] + 2 and not _apart(
+                        centres, rad, i, j, cap + lever_reach(moved, b, links[i], links[j], links[j])):
                     out.append((i, j))
     result = np.empty((len(out), 2), np.int64)
     for k in range(len(out)):

@@ -138,10 +138,10 @@ def _links(n: int) -> NDArray:
 
 
 def _floats(x: ArrayLike, key: str, shape: tuple[int, ...]) -> NDArray:
-    """``x`` as a contiguous float64 array of ``shape`` (``-1`` any length; itself when it already is one)."""
+    """``x`` as a contiguous float64 array of ``shape`` (its last entry ``-1``: any length; itself when it is one)."""
     if not (type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous):
         x = np.ascontiguousarray(x, dtype=float)
-    if x.ndim != len(shape) or any(s not in (-1, t) for s, t in zip(shape, x.shape, strict=True)):
+    if x.ndim != len(shape) or 0 <= shape[-1] != x.shape[-1]:
         if x.size == 0 and len(shape) == 2:
             return x.reshape(0, shape[1])
         raise ScenarioError(key, f"must have shape {tuple('any' if s < 0 else s for s in shape)}, got {x.shape}")
