@@ -145,15 +145,15 @@ def test_the_end_effector_equality_is_met_when_free():
     assert np.allclose(moved, state.dp, atol=1e-5)  # second order in the step
 
 
-def test_activation_never_changes_the_solution():
+@pytest.mark.parametrize(("q", "gain"), [(np.full(10, 0.45), 0.5), (np.tile([0.95, 0.1], 6), 0.02)])
+def test_activation_never_changes_the_solution(q, gain):
     rng = np.random.default_rng(5)
-    q = np.full(10, 0.45)
     spheres = near_body(q, rng, 5)
     state = state_at(q, spheres)
     state = state._replace(dp=0.003 * rng.normal(size=3))
-    step = step_of(gain=0.5)
+    step = step_of(gain=gain)
     some, every = step.build(state), step.build(state, activation=False)
-    assert some.h.size < every.h.size
+    assert 0 < some.h.size < every.h.size
     assert np.allclose(make_solver("daqp").solve(some).dq, make_solver("daqp").solve(every).dq, atol=1e-10)
 
 

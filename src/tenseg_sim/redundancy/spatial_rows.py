@@ -158,38 +158,79 @@ def self_gap(tris, i, j):
 
 
 @numba.njit(**_JIT)
+def _firsts(links: NDArray) -> NDArray:
+    """Index of the first triangle of each link and the count, shape (links + 1,) (triangles in link order)."""
+    out = np.zeros(links[-1] + 2, np.int64)
+    for t in range(links.size):
+        out[links[t] + 1] = t + 1
+    return out
+
+
+@numba.njit(**_JIT)
+def link_spheres(centres: NDArray, rad: NDArray, firsts: NDArray) -> tuple[NDArray, NDArray]:
+    """Spheres holding the bounding spheres of each link's triangles: centres (n + 1, 3), radii (n + 1,) [m]."""
+    count = firsts.size - 1
+    out, big = np.zeros((count, 3)), np.zeros(count)
+    for li in range(count):
+        lo, hi = firsts[li], firsts[li + 1]
+        for t in range(lo, hi):
+            out[li] += centres[t] / (hi - lo)
+        for t in range(lo, hi):
+            big[li] = max(big[li], _norm(centres[t, 0] - out[li, 0], centres[t, 1] - out[li, 1],
+                                         centres[t, 2] - out[li, 2]) + rad[t])
+    return out, big
+
+
+@numba.njit(**_JIT)
 def self_rows(params, tris, joints, axes, links, centres, rad, sums, b, box, activation, G, h, keys, groups):
-    """Write the self rows (ascending keys); ``params`` as the obstacle rows'; return the count."""
-    margin, recovery, gain = params[0], params[1], params[2]
-    count = links.size
+    """Write the self rows (ascending keys); ``params`` as the obstacle rows'; return the count.
+
+    The cheap test runs on the links' spheres first (:func:`link_spheres`), then on the triangles'.
+    """
+    margin, gain = params[0], params[2]
+    count, firsts = links.size, _firsts(links)
+    big_c, big_r = link_spheres(centres, rad, firsts)
+    nl = firsts.size - 1
+    room = np.empty(nl)
     k = 0
-    for ti in range(count):
-        li = links[ti]
-        for tj in range(ti + 1, count):
-            lj = links[tj]
-            if lj < li + 2:
-                continue
-            if activation and _apart(centres, rad, ti, tj, margin + lever_reach(sums, b, li, lj, lj) / gain):
-                continue  # the cheap test first: a fortiori inactive
-            gap, ri, rj = self_gap(tris, ti, tj)
-            dist = gap + 2.0 * HALF
-            if dist <= 0.0:
-                continue  # touching: no direction
-            nrm = (ri - rj) / dist
-            gap -= margin
-            reach = 0.0
-            G[k, :] = 0.0
-            for s in range(li, lj):
-                g = -_det(nrm, axes[s], rj[0] - joints[s, 0], rj[1] - joints[s, 1], rj[2] - joints[s, 2])
-                G[k, s] = g
-                reach += abs(g) * box[s]
-            if activation and gain * gap > reach or reach == 0.0:
-                continue
-            h[k] = _rhs(gap, gain, recovery)
-            keys[k] = ti * count + tj
-            groups[k] = lj
-            k += 1
+    for li in range(nl):
+        for lj in range(li + 2, nl):
+            room[lj] = margin + lever_reach(sums, b, li, lj, lj) / gain
+            if activation and _apart(big_c, big_r, li, lj, room[lj]):
+                room[lj] = -np.inf  # no pair of these links can have an active row
+        for ti in range(firsts[li], firsts[li + 1]):
+            for lj in range(li + 2, nl):
+                if room[lj] == -np.inf:
+                    continue
+                for tj in range(firsts[lj], firsts[lj + 1]):
+                    if activation and _apart(centres, rad, ti, tj, room[lj]):
+                        continue  # the cheap test first: a fortiori inactive
+                    if _self_row(params, tris, joints, axes, ti, tj, li, lj, box, activation, G[k], h[k:k + 1]):
+                        keys[k], groups[k] = ti * count + tj, lj
+                        k += 1
     return k
+
+
+@numba.njit(**_JIT)
+def _self_row(params, tris, joints, axes, ti, tj, li, lj, box, activation, g_row, h_out):
+    """Write the row of triangles ``ti`` (link ``li``) and ``tj`` (link ``lj``) if it can become active."""
+    margin, recovery, gain = params[0], params[1], params[2]
+    gap, ri, rj = self_gap(tris, ti, tj)
+    dist = gap + 2.0 * HALF
+    if dist <= 0.0:
+        return False  # touching: no direction
+    nrm = (ri - rj) / dist
+    gap -= margin
+    reach = 0.0
+    g_row[:] = 0.0
+    for s in range(li, lj):
+        g = -_det(nrm, axes[s], rj[0] - joints[s, 0], rj[1] - joints[s, 1], rj[2] - joints[s, 2])
+        g_row[s] = g
+        reach += abs(g) * box[s]
+    if activation and gain * gap > reach or reach == 0.0:
+        return False
+    h_out[0] = _rhs(gap, gain, recovery)
+    return True
 
 
 @numba.njit(**_JIT)
@@ -219,11 +260,18 @@ def near(bounds, centres, rad, links, moved, b, cap, pairs):
                 if bounds[t, j] - lever_reach(moved, b, 0, links[t], links[t]) < cap:
                     out.append((t, j))
     else:
-        for i in range(count):
-            for j in range(i + 1, count):
-                if links[j] >= links[i] + 2 and not _apart(
-                        centres, rad, i, j, cap + lever_reach(moved, b, links[i], links[j], links[j])):
-                    out.append((i, j))
+        firsts = _firsts(links)
+        big_c, big_r = link_spheres(centres, rad, firsts)
+        nl = firsts.size - 1
+        for li in range(nl):
+            for lj in range(li + 2, nl):
+                room = cap + lever_reach(moved, b, li, lj, lj)
+                if _apart(big_c, big_r, li, lj, room):
+                    continue
+                for i in range(firsts[li], firsts[li + 1]):
+                    for j in range(firsts[lj], firsts[lj + 1]):
+                        if not _apart(centres, rad, i, j, room):
+                            out.append((i, j))
     result = np.empty((len(out), 2), np.int64)
     for k in range(len(out)):
         result[k, 0], result[k, 1] = out[k]
