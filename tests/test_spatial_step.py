@@ -247,3 +247,25 @@ def test_the_lever_bound_covers_every_triangle_displacement():
         for t, link in enumerate(links):
             bound = lever_reach(sums, B, 0, link, link)
             assert np.linalg.norm(moved[t], axis=1).max() <= bound + 1e-12
+
+
+def test_a_row_violated_now_asks_for_at_most_the_recovery():
+    q = np.zeros(6)
+    ee = state_at(q).ee
+    centre = ee + np.array([0.0, 0.02 + spatial_body.HALF_THICKNESS + 0.004, 0.0])  # 4 mm: inside the margin
+    state = state_at(q, [(centre, 0.02)])
+    qp = step_of().build(state)
+    fired = [h for h, s in zip(qp.h, qp.slots, strict=True) if qp.row(s)[0] == "obstacle_distance" and h > 0]
+    assert fired and max(fired) == pytest.approx(ObstacleDistance().recovery)
+    result = step_of().solve(make_solver("daqp"), state)
+    assert state_at(q + result.dq, [(centre, 0.02)]).obstacle_gaps().min() > state.obstacle_gaps().min()
+
+
+@pytest.mark.parametrize("name", ["paper", "osqp", "daqp"])
+def test_every_registered_safe_solver_solves_the_spatial_step(name):
+    rng = np.random.default_rng(11)
+    q = curled(8, 11)
+    state = state_at(q, near_body(q, rng, 3))
+    state = state._replace(dp=feasible_dp(state, rng))
+    result = step_of(gain=0.5).solve(make_solver(name), state)
+    assert result.solver == name and max_violation(result.problem, result.dq) <= 1e-9
