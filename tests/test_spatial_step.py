@@ -269,3 +269,11 @@ def test_every_registered_safe_solver_solves_the_spatial_step(name):
     state = state._replace(dp=feasible_dp(state, rng))
     result = step_of(gain=0.5).solve(make_solver(name), state)
     assert result.solver == name and max_violation(result.problem, result.dq) <= 1e-9
+
+
+def test_rows_name_the_obstacle_and_links_they_keep_apart():
+    step = step_of()
+    n, m = 6, 2
+    off = step.offsets(n, m)
+    assert step.describe(off[2] + 7 * m + 1, n, m) == ("obstacles[1]", "link_4")  # triangle 7 is on link 4
+    assert step.describe(off[3] + 2 * (2 * n) + 9, n, m) == ("link_1", "link_5")

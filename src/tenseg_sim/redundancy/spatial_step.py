@@ -114,6 +114,16 @@ class SpatialStep:
         """The obstacle margin the step keeps [m] (the largest of its obstacle limits'; 0 without one)."""
         return max((lim.margin for lim in self.limits if isinstance(lim, OBSTACLE_LIMITS)), default=0.0)
 
+    def describe(self, slot: int, n: int, m: int) -> tuple[str, str]:
+        """What row ``slot`` keeps apart, for ``n`` joints and ``m`` obstacles: ``(what, which part)``."""
+        offsets = self.offsets(n, m)
+        index = int(np.searchsorted(offsets, slot, side="right")) - 1
+        limit, key = self.limits[index], int(slot - offsets[index])
+        links = (np.arange(2 * n) + 1) // 2  # spatial_body.triangle_links
+        if isinstance(limit, SelfDistance):
+            return f"link_{links[key // (2 * n)]}", f"link_{links[key % (2 * n)]}"
+        return f"obstacles[{key % m}]", f"link_{links[key // m]}"
+
     @property
     def point_step(self) -> float:
         """The largest displacement of a body point per step by one joint [m] (``inf`` without a step bound)."""
