@@ -15,6 +15,7 @@ from tenseg_sim.redundancy.limits import (
     SelfDistance,
     StepBound,
 )
+from tenseg_sim.redundancy.spatial_rows import lever_reach, lever_sums
 from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.spatial_step import SpatialStep
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
@@ -144,15 +145,15 @@ def test_the_end_effector_equality_is_met_when_free():
     assert np.allclose(moved, state.dp, atol=1e-5)  # second order in the step
 
 
-def test_activation_never_changes_the_solution():
+@pytest.mark.parametrize(("q", "gain"), [(np.full(10, 0.45), 0.5), (np.tile([0.95, 0.1], 6), 0.02)])
+def test_activation_never_changes_the_solution(q, gain):
     rng = np.random.default_rng(5)
-    q = np.full(10, 0.45)
     spheres = near_body(q, rng, 5)
     state = state_at(q, spheres)
     state = state._replace(dp=0.003 * rng.normal(size=3))
-    step = step_of(gain=0.5)
+    step = step_of(gain=gain)
     some, every = step.build(state), step.build(state, activation=False)
-    assert some.h.size < every.h.size
+    assert 0 < some.h.size < every.h.size
     assert np.allclose(make_solver("daqp").solve(some).dq, make_solver("daqp").solve(every).dq, atol=1e-10)
 
 
@@ -233,3 +234,46 @@ def test_every_returned_step_keeps_its_rows_and_box():
         state = state._replace(dp=0.005 * rng.normal(size=3))
         result = step_of(gain=0.02).solve(make_solver("daqp"), state)
         assert max_violation(result.problem, result.dq) <= 1e-9 or "exact check" in result.detail
+
+
+def test_the_lever_bound_covers_every_triangle_displacement():
+    """lever_reach bounds how far a step moves each link's triangles (the basis of activation and the check)."""
+    rng = np.random.default_rng(9)
+    links = spatial_body.triangle_links(10)
+    for _ in range(20):
+        q, dq = rng.uniform(-0.9, 0.9, 10), rng.uniform(-0.2, 0.2, 10)
+        moved = np.abs(spatial_body.triangles(q + dq, A, B) - spatial_body.triangles(q, A, B))
+        sums = lever_sums(np.abs(dq))
+        for t, link in enumerate(links):
+            bound = lever_reach(sums, B, 0, link, link)
+            assert np.linalg.norm(moved[t], axis=1).max() <= bound + 1e-12
+
+
+def test_a_row_violated_now_asks_for_at_most_the_recovery():
+    q = np.zeros(6)
+    ee = state_at(q).ee
+    centre = ee + np.array([0.0, 0.02 + spatial_body.HALF_THICKNESS + 0.004, 0.0])  # 4 mm: inside the margin
+    state = state_at(q, [(centre, 0.02)])
+    qp = step_of().build(state)
+    fired = [h for h, s in zip(qp.h, qp.slots, strict=True) if qp.row(s)[0] == "obstacle_distance" and h > 0]
+    assert fired and max(fired) == pytest.approx(ObstacleDistance().recovery)
+    result = step_of().solve(make_solver("daqp"), state)
+    assert state_at(q + result.dq, [(centre, 0.02)]).obstacle_gaps().min() > state.obstacle_gaps().min()
+
+
+@pytest.mark.parametrize("name", ["paper", "osqp", "daqp"])
+def test_every_registered_safe_solver_solves_the_spatial_step(name):
+    rng = np.random.default_rng(11)
+    q = curled(8, 11)
+    state = state_at(q, near_body(q, rng, 3))
+    state = state._replace(dp=feasible_dp(state, rng))
+    result = step_of(gain=0.5).solve(make_solver(name), state)
+    assert result.solver == name and max_violation(result.problem, result.dq) <= 1e-9
+
+
+def test_rows_name_the_obstacle_and_links_they_keep_apart():
+    step = step_of()
+    n, m = 6, 2
+    off = step.offsets(n, m)
+    assert step.describe(off[2] + 7 * m + 1, n, m) == ("obstacles[1]", "link_4")  # triangle 7 is on link 4
+    assert step.describe(off[3] + 2 * (2 * n) + 9, n, m) == ("link_1", "link_5")

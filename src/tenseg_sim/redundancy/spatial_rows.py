@@ -24,7 +24,7 @@ obstacle rows' right-hand side. Rows are keyed ``t_i T + t_j`` (``T = 2n``) and 
 **Activation**, as the planar rows: a row with ``gain (d - margin) > sum_s |G_s| max(|lb_s|, |ub_s|)``
 cannot become active for any step in the box and is left out (it never changes the solution).
 The exact distance is computed only where a cheap lower bound, from bounding spheres of the
-triangles (:func:`spheres`) and a bound of how far the box moves them (:func:`reach_prefix`),
+triangles (:func:`spheres`) and a bound of how far the box moves them (:func:`lever_reach`),
 leaves the row possible: GJK for every pair costs milliseconds at 40 hinges.
 
 Documentation: *The step QP* (``docs/step-qp.md``).
@@ -85,20 +85,24 @@ def obstacle_bounds(centres: NDArray, rad: NDArray, starts: NDArray, ends: NDArr
 
 
 @numba.njit(**_JIT)
-def reach_prefix(joints: NDArray, links: NDArray, centres: NDArray, rad: NDArray, box: NDArray) -> NDArray:
-    """``out[t, s] = sum_{u < s} (|c_t - p_u| + rho_t) box_u``, shape (T, n + 1) [m].
-
-    ``out[t, l] - out[t, k]`` bounds how far joints ``k + 1 .. l`` move any point of triangle
-    ``t`` (bounding sphere ``c_t``, ``rho_t``) within the box.
-    """
-    n, count = joints.shape[0], centres.shape[0]
-    out = np.zeros((count, n + 1))
-    for t in range(count):
-        for s in range(links[t]):
-            d = _norm(centres[t, 0] - joints[s, 0], centres[t, 1] - joints[s, 1], centres[t, 2] - joints[s, 2])
-            out[t, s + 1] = out[t, s] + (d + rad[t]) * box[s]
-        out[t, links[t] + 1:] = out[t, links[t]]
+def lever_sums(box: NDArray) -> NDArray:
+    """``[sum_{u < s} box_u, sum_{u < s} u box_u]``, ``s = 0 .. n``, shape (2, n + 1): for :func:`lever_reach`."""
+    out = np.zeros((2, box.size + 1))
+    for s in range(box.size):
+        out[0, s + 1] = out[0, s] + box[s]
+        out[1, s + 1] = out[1, s] + s * box[s]
     return out
+
+
+@numba.njit(**_JIT)
+def lever_reach(sums: NDArray, b: float, lo: int, hi: int, link: int) -> float:
+    """``sum_{s = lo}^{hi - 1} (2b (link - s) + HALF) box_s`` [m]: how far joints ``lo + 1 .. hi`` move ``link``.
+
+    Every point of link ``l`` (its triangles swept by the half thickness) lies within
+    ``2b (l - s) + HALF`` of joint ``s + 1`` (the chain between them, then at most ``b`` from the
+    link's base centre), and a turn ``dq_s`` moves it by at most that times ``|dq_s|``.
+    """
+    return (2.0 * b * link + HALF) * (sums[0, hi] - sums[0, lo]) - 2.0 * b * (sums[1, hi] - sums[1, lo])
 
 
 @numba.njit(**_JIT)
@@ -116,7 +120,7 @@ def _obstacle(tris, starts, ends, radii, t, j):
 
 
 @numba.njit(**_JIT)
-def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii, prefix, box, activation, G, h,
+def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii, sums, b, box, activation, G, h,
                   keys, groups):
     """Write the triangle-obstacle rows; ``params = [margin, recovery, gain]``; return the count."""
     margin, recovery, gain = params[0], params[1], params[2]
@@ -127,7 +131,7 @@ def obstacle_rows(params, tris, joints, axes, links, bounds, starts, ends, radii
         if link == 0:
             continue  # the base never moves
         for j in range(m):
-            if activation and gain * (bounds[t, j] - margin) > prefix[t, link]:
+            if activation and gain * (bounds[t, j] - margin) > lever_reach(sums, b, 0, link, link):
                 continue  # the cheap test first: a fortiori inactive
             gap, r, nrm = _obstacle(tris, starts, ends, radii, t, j)
             gap -= margin
@@ -154,70 +158,120 @@ def self_gap(tris, i, j):
 
 
 @numba.njit(**_JIT)
-def self_rows(params, tris, joints, axes, links, centres, rad, prefix, box, activation, G, h, keys, groups):
-    """Write the self rows (ascending keys); ``params`` as the obstacle rows'; return the count."""
-    margin, recovery, gain = params[0], params[1], params[2]
-    count = links.size
+def _firsts(links: NDArray) -> NDArray:
+    """Index of the first triangle of each link and the count, shape (links + 1,) (triangles in link order)."""
+    out = np.zeros(links[-1] + 2, np.int64)
+    for t in range(links.size):
+        out[links[t] + 1] = t + 1
+    return out
+
+
+@numba.njit(**_JIT)
+def link_spheres(centres: NDArray, rad: NDArray, firsts: NDArray) -> tuple[NDArray, NDArray]:
+    """Spheres holding the bounding spheres of each link's triangles: centres (n + 1, 3), radii (n + 1,) [m]."""
+    count = firsts.size - 1
+    out, big = np.zeros((count, 3)), np.zeros(count)
+    for li in range(count):
+        lo, hi = firsts[li], firsts[li + 1]
+        for t in range(lo, hi):
+            out[li] += centres[t] / (hi - lo)
+        for t in range(lo, hi):
+            big[li] = max(big[li], _norm(centres[t, 0] - out[li, 0], centres[t, 1] - out[li, 1],
+                                         centres[t, 2] - out[li, 2]) + rad[t])
+    return out, big
+
+
+@numba.njit(**_JIT)
+def self_rows(params, tris, joints, axes, links, centres, rad, sums, b, box, activation, G, h, keys, groups):
+    """Write the self rows (ascending keys); ``params`` as the obstacle rows'; return the count.
+
+    The cheap test runs on the links' spheres first (:func:`link_spheres`), then on the triangles'.
+    """
+    margin, gain = params[0], params[2]
+    count, firsts = links.size, _firsts(links)
+    big_c, big_r = link_spheres(centres, rad, firsts)
+    nl = firsts.size - 1
+    room = np.empty(nl)
     k = 0
-    for ti in range(count):
-        li = links[ti]
-        for tj in range(ti + 1, count):
-            lj = links[tj]
-            if lj < li + 2:
-                continue
-            bound = _pair_bound(centres, rad, ti, tj)
-            if activation and gain * (bound - margin) > prefix[tj, lj] - prefix[tj, li]:
-                continue
-            gap, ri, rj = self_gap(tris, ti, tj)
-            dist = gap + 2.0 * HALF
-            if dist <= 0.0:
-                continue  # touching: no direction
-            nrm = (ri - rj) / dist
-            gap -= margin
-            reach = 0.0
-            G[k, :] = 0.0
-            for s in range(li, lj):
-                g = -_det(nrm, axes[s], rj[0] - joints[s, 0], rj[1] - joints[s, 1], rj[2] - joints[s, 2])
-                G[k, s] = g
-                reach += abs(g) * box[s]
-            if activation and gain * gap > reach or reach == 0.0:
-                continue
-            h[k] = _rhs(gap, gain, recovery)
-            keys[k] = ti * count + tj
-            groups[k] = lj
-            k += 1
+    for li in range(nl):
+        for lj in range(li + 2, nl):
+            room[lj] = margin + lever_reach(sums, b, li, lj, lj) / gain
+            if activation and _apart(big_c, big_r, li, lj, room[lj]):
+                room[lj] = -np.inf  # no pair of these links can have an active row
+        for ti in range(firsts[li], firsts[li + 1]):
+            for lj in range(li + 2, nl):
+                if room[lj] == -np.inf:
+                    continue
+                for tj in range(firsts[lj], firsts[lj + 1]):
+                    if activation and _apart(centres, rad, ti, tj, room[lj]):
+                        continue  # the cheap test first: a fortiori inactive
+                    if _self_row(params, tris, joints, axes, ti, tj, li, lj, box, activation, G[k], h[k:k + 1]):
+                        keys[k], groups[k] = ti * count + tj, lj
+                        k += 1
     return k
 
 
 @numba.njit(**_JIT)
-def _pair_bound(centres: NDArray, rad: NDArray, i: int, j: int) -> float:
-    """A lower bound of the gap of triangles ``i`` and ``j`` from their bounding spheres [m]."""
-    return _norm(centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1], centres[i, 2] - centres[j, 2]) \
-        - rad[i] - rad[j]
+def _self_row(params, tris, joints, axes, ti, tj, li, lj, box, activation, g_row, h_out):
+    """Write the row of triangles ``ti`` (link ``li``) and ``tj`` (link ``lj``) if it can become active."""
+    margin, recovery, gain = params[0], params[1], params[2]
+    gap, ri, rj = self_gap(tris, ti, tj)
+    dist = gap + 2.0 * HALF
+    if dist <= 0.0:
+        return False  # touching: no direction
+    nrm = (ri - rj) / dist
+    gap -= margin
+    reach = 0.0
+    g_row[:] = 0.0
+    for s in range(li, lj):
+        g = -_det(nrm, axes[s], rj[0] - joints[s, 0], rj[1] - joints[s, 1], rj[2] - joints[s, 2])
+        g_row[s] = g
+        reach += abs(g) * box[s]
+    if activation and gain * gap > reach or reach == 0.0:
+        return False
+    h_out[0] = _rhs(gap, gain, recovery)
+    return True
 
 
 @numba.njit(**_JIT)
-def near(bounds, centres, rad, links, moved, cap, pairs):
+def _apart(centres: NDArray, rad: NDArray, i: int, j: int, room: float) -> bool:
+    """Whether the bounding spheres of triangles ``i`` and ``j`` are more than ``room`` apart (no square root)."""
+    reach = rad[i] + rad[j] + room
+    if reach <= 0.0:
+        return True
+    dx, dy, dz = centres[i, 0] - centres[j, 0], centres[i, 1] - centres[j, 1], centres[i, 2] - centres[j, 2]
+    return dx * dx + dy * dy + dz * dz > reach * reach
+
+
+@numba.njit(**_JIT)
+def near(bounds, centres, rad, links, moved, b, cap, pairs):
     """Triangle-obstacle pairs (``pairs`` false) or triangle pairs whose gap ``moved`` could take below ``cap``.
 
-    ``moved``: :func:`reach_prefix` of the step (``|dq|`` as the box): the gap of triangle ``t``
-    and an obstacle changes by at most ``moved[t, l_t]``, that of triangles ``i``, ``j`` by at most
-    ``moved[j, l_j] - moved[j, l_i]`` (the joints before link ``l_i`` move both rigidly). Returns
-    the pairs, shape (k, 2): ``(t, j)`` or ``(i, j)``.
+    ``moved``: :func:`lever_sums` of the step (``|dq|`` as the box): the gap of a triangle of
+    link ``l`` and an obstacle changes by at most ``lever_reach(moved, b, 0, l, l)``, that of triangles
+    of links ``l_i < l_j`` by at most ``lever_reach(moved, b, l_i, l_j, l_j)`` (the joints before link
+    ``l_i`` move both rigidly). Returns the pairs, shape (k, 2): ``(t, j)`` or ``(i, j)``.
     """
     count = links.size
     out = []
     if not pairs:
         for t in range(count):
             for j in range(bounds.shape[1]):
-                if bounds[t, j] - moved[t, links[t]] < cap:
+                if bounds[t, j] - lever_reach(moved, b, 0, links[t], links[t]) < cap:
                     out.append((t, j))
     else:
-        for i in range(count):
-            for j in range(i + 1, count):
-                if links[j] >= links[i] + 2 and _pair_bound(centres, rad, i, j) - (
-                        moved[j, links[j]] - moved[j, links[i]]) < cap:
-                    out.append((i, j))
+        firsts = _firsts(links)
+        big_c, big_r = link_spheres(centres, rad, firsts)
+        nl = firsts.size - 1
+        for li in range(nl):
+            for lj in range(li + 2, nl):
+                room = cap + lever_reach(moved, b, li, lj, lj)
+                if _apart(big_c, big_r, li, lj, room):
+                    continue
+                for i in range(firsts[li], firsts[li + 1]):
+                    for j in range(firsts[lj], firsts[lj + 1]):
+                        if not _apart(centres, rad, i, j, room):
+                            out.append((i, j))
     result = np.empty((len(out), 2), np.int64)
     for k in range(len(out)):
         result[k, 0], result[k, 1] = out[k]
@@ -242,3 +296,34 @@ def short_gaps(now, new, starts, ends, radii, candidates, width, cap, pairs):
             keys[k], short[k] = i * width + j, floor - after
             k += 1
     return keys[:k], short[:k]
+
+
+@numba.njit(**_JIT)
+def exact_check(kinds, caps, offsets, q_new, a, b, tris, joints, links, centres, spread, bounds, starts, ends, radii,
+                dq):
+    """``(slots, deficits)`` of every gap short at ``q_new = q + dq``: below ``min(gap at q, cap)`` [m].
+
+    For each distance limit (``kinds``: 0 the obstacle rows, 1 the self rows; ``caps``: half its
+    margin; ``offsets``: its slot offset) the pairs :func:`near` leaves get their exact gaps,
+    at ``q_new`` (its triangles are computed only when some pair needs them) and at ``q``.
+    """
+    moved = lever_sums(np.abs(dq))
+    found = []
+    total = 0
+    for i in range(kinds.size):
+        candidates = near(bounds, centres, spread, links, moved, b, caps[i], kinds[i] == 1)
+        found.append(candidates)
+        total += candidates.shape[0]
+    slots, short = np.empty(total, np.int64), np.empty(total)
+    if total == 0:
+        return slots, short
+    new = spatial_body.triangles(q_new, a, b)
+    k = 0
+    for i in range(kinds.size):
+        pairs = kinds[i] == 1
+        keys, deficit = short_gaps(tris, new, starts, ends, radii, found[i], links.size if pairs else radii.size,
+                                   caps[i], pairs)
+        slots[k:k + keys.size] = offsets[i] + keys
+        short[k:k + keys.size] = deficit
+        k += keys.size
+    return slots[:k], short[:k]

@@ -16,11 +16,12 @@ from __future__ import annotations
 import functools
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tenseg_sim.errors import ScenarioError
-from tenseg_sim.redundancy import spatial_rows
+from tenseg_sim.redundancy.spatial_rows import obstacle_bounds, spheres
 from tenseg_sim.robot import segment, spatial_body, spatial_kinematics
 
 
@@ -92,10 +93,7 @@ class SpatialStepState(NamedTuple):
             raise ScenarioError("obstacles", f"starts, ends and radii must have one entry per obstacle, got "
                                 f"{starts.shape[0]}, {ends.shape[0]} and {radii.size}")
         target = None if q_target is None else _floats(q_target, "q_target", (q.size,))
-        joints, _, ee, axes, ee_jac = spatial_kinematics.kernel(q, float(b))
-        tris = spatial_body.triangles(q, float(a), float(b))
-        centres, spread = spatial_rows.spheres(tris)
-        bounds = spatial_rows.obstacle_bounds(centres, spread, starts, ends, radii)
+        joints, axes, ee, ee_jac, tris, centres, spread, bounds = _kernel(q, float(a), float(b), starts, ends, radii)
         return cls(q, joints, axes, ee, ee_jac, tris, _links(q.size), centres, spread, bounds, float(a), float(b),
                    _working_limit(float(a), float(b)), starts, ends, radii, dp, target)
 
@@ -120,6 +118,15 @@ def _working_limit(a: float, b: float) -> float:
     return segment.working_limit(a, b)
 
 
+@numba.njit(cache=True, nogil=True)
+def _kernel(q, a, b, starts, ends, radii):
+    """Kinematics, triangles, their bounding spheres and gap bounds, in one compiled call."""
+    joints, _, ee, axes, ee_jac = spatial_kinematics.kernel(q, b)
+    tris = spatial_body.triangles(q, a, b)
+    centres, spread = spheres(tris)
+    return joints, axes, ee, ee_jac, tris, centres, spread, obstacle_bounds(centres, spread, starts, ends, radii)
+
+
 _LINKS: dict[int, NDArray] = {}
 
 
@@ -131,10 +138,10 @@ def _links(n: int) -> NDArray:
 
 
 def _floats(x: ArrayLike, key: str, shape: tuple[int, ...]) -> NDArray:
-    """``x`` as a contiguous float64 array of ``shape`` (``-1`` any length; itself when it already is one)."""
+    """``x`` as a contiguous float64 array of ``shape`` (its last entry ``-1``: any length; itself when it is one)."""
     if not (type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous):
         x = np.ascontiguousarray(x, dtype=float)
-    if x.ndim != len(shape) or any(s not in (-1, t) for s, t in zip(shape, x.shape, strict=True)):
+    if x.ndim != len(shape) or 0 <= shape[-1] != x.shape[-1]:
         if x.size == 0 and len(shape) == 2:
             return x.reshape(0, shape[1])
         raise ScenarioError(key, f"must have shape {tuple('any' if s < 0 else s for s in shape)}, got {x.shape}")
