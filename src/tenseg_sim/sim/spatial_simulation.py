@@ -29,7 +29,6 @@ from tenseg_sim.control.spatial_drivers import EndEffectorDriver, JointPathDrive
 from tenseg_sim.control.tracking import Tracker
 from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.motion.budget import plan_seed
-from tenseg_sim.motion.spatial_motion import plan_spatial_motion
 from tenseg_sim.motion.strategy import Progress, quiet
 from tenseg_sim.path import lattice
 from tenseg_sim.redundancy import make_solver
@@ -162,6 +161,8 @@ class _Loop:
             return "the local strategy does not plan"
         if len(self.plans) > self.ctl.strategy.replans:
             return f"{len(self.plans)} joint-space plans made (strategy.replans = {self.ctl.strategy.replans})"
+        from tenseg_sim.motion.spatial_motion import plan_spatial_motion  # OMPL only where it is used
+
         t0 = time.perf_counter()
         seed = plan_seed(self.sc, self.ctl.name, self.ctl.motion.seed, len(self.plans))
         self.progress("motion plan", 0.0, 0.0, "")
