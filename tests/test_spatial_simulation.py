@@ -66,11 +66,19 @@ def test_the_contact_check_fires_on_a_controller_without_obstacle_rows(across):
     assert "contacts" in m["reason"] and m["first_contact"] is not None
 
 
-def test_a_body_the_rows_hold_back_stops_safely_and_says_why(across):
-    m = simulation.run(across, "global").metrics
+def test_a_body_the_rows_hold_back_stops_the_local_method_safely_and_says_why(across):
+    m = simulation.run(across, "paper").metrics  # the local strategy: no joint-space plan
     assert not m["success"]
     assert m["contacts"] == 0 and m["self_contacts"] == 0
-    assert m["reason"].startswith("stalled"), m["reason"]
+    assert m["reason"].startswith("stalled") and "the local strategy does not plan" in m["reason"], m["reason"]
+
+
+def test_the_global_strategy_plans_round_what_holds_the_local_method_back(across):
+    m = simulation.run(across, "global").metrics
+    assert m["success"], m["reason"]
+    assert m["contacts"] == 0 and m["self_contacts"] == 0
+    assert m["strategy"]["drivers"] == ["end_effector", "joint_path"]
+    assert m["motion_plan_time"] > 0.0
 
 
 def test_the_cli_writes_a_spatial_run_folder(tmp_path):
