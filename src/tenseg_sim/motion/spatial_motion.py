@@ -1,0 +1,216 @@
+"""Whole-body joint-space planning for the spatial chain: the global layer in 3D.
+
+:func:`plan_spatial_motion` is :func:`tenseg_sim.motion.motion_planning.plan_motion` for a
+:class:`~tenseg_sim.config.spatial_scenario.SpatialScenario`: OMPL's RRT-Connect (or another
+OMPL planner ``settings.planners`` names; tip-following has no 3D version yet and is skipped) in the
+box of every hinge's working limit, from the pose to plan from to several goal configurations
+(:mod:`tenseg_sim.motion.spatial_goals`). A state is valid when every link keeps ``margin`` from
+every obstacle and links two or more apart keep it from each other (exact triangle distances), a
+straight motion when conservative advancement (:func:`.spatial_advance.motion_clear`) proves that
+every state in between keeps ``margin / 2``. OMPL's shortcutting uses the same checks.
+
+Budgets count work (motions checked: ``settings.motions``, ``attempts``, ``growth``,
+``simplify``), ``settings.wall_cap`` only guards (:mod:`tenseg_sim.motion.budget`); OMPL's seed
+generator restarts from the plan's seed before each planner is made, so a plan repeats. The
+OMPL problem, its seeding and its termination are the planar module's.
+
+Documentation: *The global layer*, *In 3D* (``docs/global-layer.md``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tenseg_sim.config.settings import MotionPlannerSettings
+from tenseg_sim.config.spatial_scenario import SpatialScenario
+from tenseg_sim.errors import PlanningError, ScenarioError
+from tenseg_sim.motion import spatial_advance
+from tenseg_sim.motion.budget import WallCap
+from tenseg_sim.motion.motion_planning import (
+    LIMIT_TOLERANCE,
+    OMPL_PLANNERS,
+    JointPath,
+    _Run,
+    _seed_ompl,
+    _setup,
+    _vector,
+)
+from tenseg_sim.motion.spatial_goals import SpatialGoals
+from tenseg_sim.robot import spatial_kinematics
+
+#: Smallest margin a plan from a pose inside the setting's margin keeps [m].
+MIN_MARGIN = 1e-4
+
+
+class SpatialSpace:
+    """The spatial scene as OMPL sees it: validity and motion checks at ``margin``, counted.
+
+    Args:
+        scenario: Robot and obstacles.
+        margin: Clearance every checked state keeps [m] (half of it in between).
+
+    Attributes:
+        states: Validity checks so far.
+        motions: Motion checks so far.
+    """
+
+    def __init__(self, scenario: SpatialScenario, margin: float) -> None:
+        r = scenario.robot
+        self.a, self.b, self.n, self.q_max = float(r.a), float(r.b), r.segments, r.working_limit
+        self.obstacles = scenario.arrays()
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        self.margin = margin
+        self.states = self.motions = 0
+
+    def valid(self, q: NDArray) -> bool:
+        """Whether ``q`` is within the working limit and keeps the margin (exact)."""
+        self.states += 1
+        if np.abs(q).max() > self.q_max:
+            return False
+        obstacle, itself = spatial_advance.clearances(q, self.a, self.b, *self.obstacles, self.margin)
+        return bool(obstacle >= self.margin and itself >= self.margin)
+
+    def motion(self, q1: NDArray, q2: NDArray) -> bool:
+        """Whether the straight motion ``q1 -> q2`` keeps the margin at its checked states, half of it between."""
+        self.motions += 1
+        return bool(spatial_advance.motion_clear(q1, q2, self.a, self.b, *self.obstacles, self.margin))
+
+
+def plan_spatial_motion(scenario: SpatialScenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0,
+                        stats: dict | None = None) -> JointPath:
+    """A valid joint-space path from ``q_from`` to a configuration with the end effector on the goal.
+
+    Args:
+        scenario: Robot, obstacles, goal.
+        q_from: The pose to plan from [rad]; it may lie inside the margin (the current pose): the
+            plan then keeps 0.9 of its clearance, at least :data:`MIN_MARGIN`.
+        settings: Planners, budgets, margin, goal configurations, wall-time cap (``[motion]``).
+        seed: Seed of OMPL and of the goal configurations' random starts
+            (:func:`tenseg_sim.motion.budget.plan_seed`).
+        stats: Filled in place with what the planner did, also when it fails (``JointPath.stats``).
+
+    Returns:
+        The :class:`~tenseg_sim.motion.motion_planning.JointPath`: waypoints from ``q_from`` to a
+        goal configuration (end effector within :data:`.spatial_goals.ON_GOAL`), ``length`` the
+        largest travel of a body point (``sum_s |dq_s| max_i L[s, i]``) [m].
+
+    Raises:
+        ScenarioError: ``settings.planners`` names no OMPL planner.
+        PlanningError: ``q_from`` lies beyond the working limit, no clear goal configuration was
+            found, or no path within the work budgets or the wall-time cap (the message says which).
+    """
+    t0 = time.perf_counter()
+    cap = WallCap(settings.wall_cap)
+    planners = [name for name in settings.planners if name in OMPL_PLANNERS]
+    if not planners:
+        raise ScenarioError("motion.planners", f"names no OMPL planner for a spatial scenario (allowed: "
+                                               f"{', '.join(OMPL_PLANNERS)}), got {list(settings.planners)}")
+    q_from = _within_limit(np.asarray(q_from, dtype=float), scenario.robot.working_limit)
+    space = SpatialSpace(scenario, settings.margin)
+    obstacle, itself = spatial_advance.clearances(q_from, space.a, space.b, *space.obstacles, np.inf)
+    space.margin = max(MIN_MARGIN, min(settings.margin, 0.9 * obstacle, 0.9 * itself))
+    stats = {} if stats is None else stats
+    stats.update(margin=space.margin, seed=seed, wall_capped="")
+    search = SpatialGoals(scenario, space.margin, [q_from, np.asarray(scenario.start, dtype=float)], seed)
+    goals = _goals(search, settings.goals, stats)
+    failures = []
+    for planner in planners:
+        run = _Run(space, planner, settings.simplify, stats, cap)
+        try:
+            waypoints = _planned(run, q_from, search, goals, settings, seed)
+        except PlanningError as exc:
+            failures.append(str(exc))
+            continue
+        finally:
+            stats.update(states_checked=space.states, motions_checked=space.motions, wall_capped=cap.ended)
+        stats["planner"] = planner
+        return _path(waypoints, space, stats, t0)
+    raise PlanningError("; then ".join(failures))
+
+
+def _within_limit(q: NDArray, q_max: float) -> NDArray:
+    """``q`` clipped to the working limit, which it may exceed by rounding only."""
+    excess = float(np.abs(q).max()) - q_max
+    if excess > LIMIT_TOLERANCE:
+        raise PlanningError(f"the pose to plan from lies {excess:.3g} rad beyond the working limit {q_max:.4f} rad")
+    return np.clip(q, -q_max, q_max)
+
+
+def _goals(search: SpatialGoals, count: int, stats: dict) -> list[NDArray]:
+    """The first ``count`` goal configurations; a :class:`PlanningError` naming the blocker where none is found."""
+    t = time.perf_counter()
+    goals = search.take(count)
+    stats.update(goal_configurations=len(goals), goal_search_s=time.perf_counter() - t)
+    if not goals:
+        raise PlanningError(f"no goal configurations: no pose within the working limit puts the end effector on "
+                            f"the goal {search.goal.tolist()} with {1e3 * search.margin:.1f} mm of clearance; "
+                            f"{len(search.tried)} starts tried, blocked by {search.blocker()} "
+                            f"(searched {stats['goal_search_s']:.2f} s)")
+    return goals
+
+
+def _planned(run: _Run, q_from: NDArray, search: SpatialGoals, goals: list[NDArray],
+             settings: MotionPlannerSettings, seed: int) -> list[NDArray]:
+    """Searches with growing budgets, then one more towards ``settings.goals`` further goal configurations."""
+    budgets = [round(settings.motions * settings.growth**k) for k in range(settings.attempts)]
+    try:
+        return _search(run, q_from, goals, budgets, seed)
+    except PlanningError as exc:
+        if run.cap.ended:
+            raise
+        failure = str(exc)
+    t = time.perf_counter()
+    more = search.take(settings.goals)
+    run.stats["goal_search_s"] += time.perf_counter() - t
+    run.stats["goal_configurations"] += len(more)
+    if not more:
+        raise PlanningError(f"{failure}; no further goal configuration found")
+    try:
+        return _search(run, q_from, search.found, [round(budgets[-1] * settings.growth)], seed + 1)
+    except PlanningError as exc:
+        raise PlanningError(f"{failure}; then with {len(more)} more goal configurations: {exc}") from None
+
+
+def _search(run: _Run, q_from: NDArray, goals: list[NDArray], budgets: list[int], seed: int) -> list[NDArray]:
+    """OMPL's searches, each from fresh trees with its budget (motions checked), then shortcutting; the waypoints."""
+    space, stats = run.space, run.stats
+    _seed_ompl(seed)  # before the planner, its sampler and the shortcutting exist
+    setup, _validator = _setup(space, q_from, goals, run.planner)  # the validator is kept alive here
+    t = time.perf_counter()
+    for k, budget in enumerate(budgets):
+        if k:
+            setup.clear()  # fresh trees: the start and goals stay
+        until, capped = run.until(budget)
+        setup.solve(until)
+        if setup.haveExactSolutionPath() or capped[0]:
+            break
+    stats["search_s"] = stats.get("search_s", 0.0) + time.perf_counter() - t
+    stats["searches"] = stats.get("searches", 0) + k + 1
+    if not setup.haveExactSolutionPath():
+        ended = f", {run.cap.end(f'{run.planner} search')}" if capped[0] else ""
+        searched = f"{k + 1} of {len(budgets)}" if capped[0] else f"{len(budgets)}"
+        raise PlanningError(f"search budget spent: OMPL {run.planner} found no joint-space path in {searched} "
+                            f"searches of {', '.join(map(str, budgets))} motions checked{ended} ({space.states} "
+                            f"states and {space.motions} motions checked in all, {len(goals)} goal configurations, "
+                            f"margin {1e3 * space.margin:.1f} mm)")
+    t = time.perf_counter()
+    until, capped = run.until(run.simplify)
+    setup.simplifySolution(until)
+    if capped[0]:
+        run.cap.end("shortcutting")
+    stats["simplify_s"] = stats.get("simplify_s", 0.0) + time.perf_counter() - t
+    result = setup.getSolutionPath()
+    return [_vector(result.getState(i), space.n) for i in range(result.getStateCount())]
+
+
+def _path(waypoints: list[NDArray], space: SpatialSpace, stats: dict, t0: float) -> JointPath:
+    """The :class:`JointPath` through ``waypoints``, planned since ``t0``."""
+    array = np.array(waypoints)
+    lever = spatial_advance.levers(space.n, space.a, space.b).max(axis=1)
+    length = float(np.abs(np.diff(array, axis=0)).sum(axis=0) @ lever)
+    ee = spatial_kinematics.forward(array[-1], space.b)[1]
+    stats["goal_error"] = float(np.linalg.norm(ee - space.goal))
+    return JointPath(array, length, time.perf_counter() - t0, stats)
