@@ -79,6 +79,19 @@ class SpatialSpace:
         return bool(spatial_advance.motion_clear(q1, q2, self.a, self.b, *self.obstacles, self.margin))
 
 
+def path_clear(scenario: SpatialScenario, waypoints: NDArray, margin: float) -> bool:
+    """Whether a joint path (a witness) keeps ``margin`` at its waypoints and ``margin / 2`` along every edge.
+
+    Args:
+        scenario: Robot and obstacles.
+        waypoints: Configurations, shape (k, n) [rad]; straight motions in between.
+        margin: Clearance [m].
+    """
+    space = SpatialSpace(scenario, margin)
+    q = np.asarray(waypoints, dtype=float)
+    return all(space.valid(p) for p in q) and all(space.motion(p1, p2) for p1, p2 in zip(q[:-1], q[1:], strict=True))
+
+
 def plan_spatial_motion(scenario: SpatialScenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0,
                         stats: dict | None = None) -> JointPath:
     """A valid joint-space path from ``q_from`` to a configuration with the end effector on the goal.
