@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_spatial_simulation import ACROSS
 
 from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.config.spatial_scenario import SpatialScenario
@@ -11,7 +12,6 @@ from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.motion import spatial_advance, spatial_motion
 from tenseg_sim.motion.spatial_goals import ON_GOAL, SpatialGoals
 from tenseg_sim.robot import spatial_body, spatial_kinematics
-from test_spatial_simulation import ACROSS
 
 pytestmark = pytest.mark.xdist_group("spatial")
 
@@ -169,7 +169,7 @@ def test_a_spent_search_budget_is_a_planning_error_that_says_so(across):
 def test_the_wall_time_cap_is_reported_as_such(across):
     stats = {}
     with pytest.raises(PlanningError, match="wall-time cap"):
-        spatial_motion.plan_spatial_motion(across, np.asarray(across.start), replace(SETTINGS, wall_cap=0.0),
+        spatial_motion.plan_spatial_motion(across, np.asarray(across.start), replace(SETTINGS, wall_cap=1e-9),
                                            stats=stats)
     assert stats["wall_capped"] == "rrtconnect search"
 

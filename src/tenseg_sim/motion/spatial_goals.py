@@ -1,10 +1,11 @@
 """Goal configurations of the spatial chain: the end effector on the goal, clear of obstacles and of itself.
 
-Bounded least squares (``scipy.optimize.least_squares``, bounds at the working limit) on
-``[(ee - goal) / 1 mm, 30 (want - gap)^+ ...]``, one clearance residual per link (its smallest
-obstacle gap) and per pair of links two or more apart (:func:`.spatial_advance.link_gaps`), where
-``want`` is 1.5 times the margin plus 1 mm; then the end effector alone, from there, with the
-analytic Jacobian, so that it lies on the goal within :data:`ON_GOAL`. A pose counts when its exact
+Bounded least squares (``scipy.optimize.least_squares``, bounds at the working limit) of the end
+effector onto the goal (analytic Jacobian, on the goal within :data:`ON_GOAL`); where that pose
+does not keep the margin, from there on ``[(ee - goal) / 1 mm, 30 (want - gap)^+ ...]``, one
+clearance residual per link (its smallest obstacle gap) and per pair of links two or more apart
+(:func:`.spatial_advance.link_gaps`), ``want`` 1.5 times the margin plus 1 mm, then the end effector
+alone again. A pose counts when its exact
 clearances keep the margin. Starts: given poses (the current one, the start pose), the straight
 chain, then seeded random poses.
 
@@ -21,7 +22,7 @@ from scipy.optimize import least_squares
 
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.motion import spatial_advance
-from tenseg_sim.robot import spatial_kinematics
+from tenseg_sim.robot import spatial_body, spatial_kinematics
 
 #: The end effector is on the goal within this distance [m].
 ON_GOAL = 1e-6
@@ -82,18 +83,26 @@ class SpatialGoals:
         return self.found[before:]
 
     def solve(self, q0: NDArray) -> Attempt:
-        """The penalised solve from ``q0``, then the end effector alone (module docstring)."""
-        lim, want = self.q_max, 1.5 * self.margin + 1e-3
-        bounds = (-lim, lim)
+        """The end effector onto the goal from ``q0``; where that pose is not clear, the penalised solve from there.
 
-        def residual(q: NDArray) -> NDArray:
-            obstacle, itself = spatial_advance.link_gaps(q, self.a, self.b, *self.obstacles, want)
-            deficits = np.maximum(want - np.append(obstacle, itself[self._pairs]), 0.0)
-            return np.concatenate((1e3 * self._error(q), 30.0 * deficits))
+        Then the end effector alone again (module docstring).
+        """
+        lim = self.q_max
+        q = self._on_goal(np.clip(q0, -lim * (1 - 1e-9), lim * (1 - 1e-9)))
+        attempt = self._attempt(q)
+        if min(attempt.obstacle, attempt.itself) >= self.margin:
+            return attempt
+        penalty = _Penalty(self, 1.5 * self.margin + 1e-3)
+        q = least_squares(penalty.residual, q, jac=penalty.jacobian, bounds=(-lim, lim), xtol=1e-10, ftol=1e-10,
+                          max_nfev=30 * self.n).x
+        return self._attempt(self._on_goal(q))
 
-        x0 = np.clip(q0, -lim * (1 - 1e-9), lim * (1 - 1e-9))
-        q = least_squares(residual, x0, bounds=bounds, xtol=1e-10, ftol=1e-10, max_nfev=60 * self.n).x
-        q = least_squares(self._error, q, jac=self._jacobian, bounds=bounds, xtol=1e-14, ftol=1e-14, gtol=1e-14).x
+    def _on_goal(self, q0: NDArray) -> NDArray:
+        """The end effector alone onto the goal from ``q0``, within the working limit [rad]."""
+        return least_squares(self._error, q0, jac=self._jacobian, bounds=(-self.q_max, self.q_max), method="dogbox",
+                             xtol=1e-14, ftol=1e-14, gtol=1e-14).x
+
+    def _attempt(self, q: NDArray) -> Attempt:
         obstacle, itself = spatial_advance.clearances(q, self.a, self.b, *self.obstacles, self.margin)
         return Attempt(q, float(np.linalg.norm(self._error(q))), float(obstacle), float(itself))
 
@@ -117,3 +126,57 @@ class SpatialGoals:
         """Largest distance between the joint centres of two poses [m]."""
         j1, j2 = spatial_kinematics.forward(q1, self.b)[0], spatial_kinematics.forward(q2, self.b)[0]
         return float(np.linalg.norm(j1 - j2, axis=1).max())
+
+
+class _Penalty:
+    """The penalised residual ``[(ee - goal) / 1 mm, 30 (want - gap)^+ per link and per pair]`` and its Jacobian.
+
+    A gap's gradient is ``normal . J_point`` at its witness point (``normal . (J_i - J_j)`` between
+    links, :mod:`tenseg_sim.robot.spatial_body`); rows whose gap is at least ``want`` are 0.
+    """
+
+    def __init__(self, goals: SpatialGoals, want: float) -> None:
+        self.g, self.want = goals, want
+        n1 = goals.n + 1
+        self.links = spatial_body.triangle_links(goals.n)
+        self.row = np.full((n1, n1), -1)
+        self.row[goals._pairs] = 3 + n1 + np.arange(goals._pairs.sum())
+        self.rows = 3 + n1 + int(goals._pairs.sum())
+        self._at: bytes = b""
+
+    def residual(self, q: NDArray) -> NDArray:
+        """The residual at ``q``."""
+        self._evaluate(q)
+        return self._residual
+
+    def jacobian(self, q: NDArray) -> NDArray:
+        """Its Jacobian at ``q``, shape (rows, n)."""
+        self._evaluate(q)
+        return self._jacobian
+
+    def _evaluate(self, q: NDArray) -> None:
+        if q.tobytes() == self._at:
+            return
+        g, want = self.g, self.want
+        q = np.ascontiguousarray(q, dtype=float)
+        joints, _, ee, axes, jee = spatial_kinematics.kernel(q, g.b)
+        res, jac = np.zeros(self.rows), np.zeros((self.rows, g.n))
+        res[:3], jac[:3] = 1e3 * (ee - g.goal), 1e3 * jee
+        tris = spatial_body.triangles(q, g.a, g.b)
+        if g.obstacles[2].size:
+            gaps, points, normals = spatial_body.obstacle_distances(tris, *g.obstacles, want)
+            for t, o in zip(*np.nonzero(gaps < want), strict=True):
+                link = self.links[t]
+                if 30.0 * (want - gaps[t, o]) > res[3 + link]:
+                    res[3 + link] = 30.0 * (want - gaps[t, o])
+                    jac[3 + link] = -30.0 * normals[t, o] @ spatial_kinematics.point_jacobian(joints, axes,
+                                                                                         points[t, o], link)
+        pairs, gaps, pi, pj, normals = spatial_body.self_distances(tris, self.links, want, near_only=True)
+        for r in np.nonzero(gaps < want)[0]:
+            li, lj = self.links[pairs[r]]
+            row = self.row[min(li, lj), max(li, lj)]
+            if 30.0 * (want - gaps[r]) > res[row]:
+                res[row] = 30.0 * (want - gaps[r])
+                jac[row] = -30.0 * normals[r] @ (spatial_kinematics.point_jacobian(joints, axes, pi[r], li)
+                                                 - spatial_kinematics.point_jacobian(joints, axes, pj[r], lj))
+        self._at, self._residual, self._jacobian = q.tobytes(), res, jac
