@@ -152,7 +152,7 @@ def test_no_clear_goal_configuration_is_a_planning_error_that_says_so(across):
     tight = {**ACROSS, "goal": {"position": [0.8, -0.35, 0.2]},
              "obstacles": [*ACROSS["obstacles"], {"center": [0.8, -0.35, 0.2 + 0.03 + 0.005 + 0.004], "radius": 0.03}]}
     sc = SpatialScenario.from_dict(tight)  # the end triangle carries the goal: 4 mm from a ball, never 15
-    with pytest.raises(PlanningError, match="no goal configurations"):
+    with pytest.raises(PlanningError, match=r"no goal configurations: .* blocked by obstacles\[3\]"):
         spatial_motion.plan_spatial_motion(sc, np.asarray(sc.start), SETTINGS)
 
 

@@ -33,12 +33,13 @@ DISTINCT = 0.02
 
 
 class Attempt(NamedTuple):
-    """A pose found from one start: the pose [rad], its end-effector error [m], smallest gaps [m]."""
+    """A pose found from one start: the pose [rad], its end-effector error [m], smallest gaps [m], nearest obstacle."""
 
     q: NDArray
     error: float
     obstacle: float
     itself: float
+    nearest: int
 
 
 class SpatialGoals:
@@ -104,16 +105,20 @@ class SpatialGoals:
 
     def _attempt(self, q: NDArray) -> Attempt:
         obstacle, itself = spatial_advance.clearances(q, self.a, self.b, *self.obstacles, self.margin)
-        return Attempt(q, float(np.linalg.norm(self._error(q))), float(obstacle), float(itself))
+        nearest = -1
+        if self.obstacles[2].size:
+            gaps = spatial_body.obstacle_distances(spatial_body.triangles(q, self.a, self.b), *self.obstacles)[0]
+            nearest = int(np.argmin(gaps.min(axis=0)))
+        return Attempt(q, float(np.linalg.norm(self._error(q))), float(obstacle), float(itself), nearest)
 
     def blocker(self) -> str:
-        """What keeps the best attempt on the goal from being clear (``"obstacles"``, ``"itself"``, the limit)."""
+        """What keeps the best attempt on the goal from being clear (``"obstacles[k]"``, ``"itself"``, the limit)."""
         on_goal = [t for t in self.tried if t.error <= ON_GOAL]
         if not on_goal:
             best = min((t.error for t in self.tried), default=np.inf)
             return f"the working limit (no attempt reached the goal; the nearest ended {best:.3g} m from it)"
         best = max(on_goal, key=lambda t: min(t.obstacle, t.itself))
-        what = "itself" if best.itself < best.obstacle else "the obstacles"
+        what = "itself" if best.itself < best.obstacle else f"obstacles[{best.nearest}]"
         return f"{what} (the clearest attempt on the goal keeps {1e3 * min(best.obstacle, best.itself):.1f} mm)"
 
     def _error(self, q: NDArray) -> NDArray:
