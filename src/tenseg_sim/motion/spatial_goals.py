@@ -2,10 +2,10 @@
 
 Bounded least squares (``scipy.optimize.least_squares``, bounds at the working limit) of the end
 effector onto the goal (analytic Jacobian, on the goal within :data:`ON_GOAL`); where that pose
-does not keep the margin, from there on ``[(ee - goal) / 1 mm, 30 (want - gap)^+ ...]``, one
-clearance residual per link (its smallest obstacle gap) and per pair of links two or more apart
-(:func:`.spatial_advance.link_gaps`), ``want`` 1.5 times the margin plus 1 mm, then the end effector
-alone again. A pose counts when its exact
+does not keep the margin, from there on ``[(ee - goal) / 1 mm, 30 (want - gap)^+ ...]``, two
+clearance residuals per link (its smallest obstacle gap, its smallest gap to a link two or more
+further on), each with its analytic gradient, ``want`` 1.5 times the margin plus 1 mm, then the end
+effector alone again. A pose counts when its exact
 clearances keep the margin. Starts: given poses (the current one, the start pose), the straight
 chain, then seeded random poses.
 
@@ -65,7 +65,6 @@ class SpatialGoals:
         rng = np.random.default_rng(seed)
         randoms = [rng.uniform(-self.q_max, self.q_max, self.n) * rng.uniform(0.2, 1.0) for _ in range(RANDOM_STARTS)]
         self._starts = iter([*first, np.zeros(self.n), *randoms])
-        self._pairs = np.triu(np.ones((self.n + 1, self.n + 1), dtype=bool), 2)
         self.found: list[NDArray] = []
         self.tried: list[Attempt] = []
 
@@ -134,19 +133,18 @@ class SpatialGoals:
 
 
 class _Penalty:
-    """The penalised residual ``[(ee - goal) / 1 mm, 30 (want - gap)^+ per link and per pair]`` and its Jacobian.
+    """The penalised residual and its Jacobian (module docstring).
 
-    A gap's gradient is ``normal . J_point`` at its witness point (``normal . (J_i - J_j)`` between
-    links, :mod:`tenseg_sim.robot.spatial_body`); rows whose gap is at least ``want`` are 0.
+    Rows: ``(ee - goal) / 1 mm``, then per link ``30 (want - gap)^+`` of its smallest obstacle gap,
+    then per link ``i`` that of its smallest gap to a link ``j >= i + 2``. A gap's gradient is
+    ``normal . J_point`` at its witness point (``normal . (J_i - J_j)`` between links,
+    :mod:`tenseg_sim.robot.spatial_body`); rows whose gap is at least ``want`` are 0.
     """
 
     def __init__(self, goals: SpatialGoals, want: float) -> None:
         self.g, self.want = goals, want
-        n1 = goals.n + 1
         self.links = spatial_body.triangle_links(goals.n)
-        self.row = np.full((n1, n1), -1)
-        self.row[goals._pairs] = 3 + n1 + np.arange(goals._pairs.sum())
-        self.rows = 3 + n1 + int(goals._pairs.sum())
+        self.rows = 3 + 2 * (goals.n + 1)
         self._at: bytes = b""
 
     def residual(self, q: NDArray) -> NDArray:
@@ -179,7 +177,7 @@ class _Penalty:
         pairs, gaps, pi, pj, normals = spatial_body.self_distances(tris, self.links, want, near_only=True)
         for r in np.nonzero(gaps < want)[0]:
             li, lj = self.links[pairs[r]]
-            row = self.row[min(li, lj), max(li, lj)]
+            row = 3 + self.g.n + 1 + min(li, lj)
             if 30.0 * (want - gaps[r]) > res[row]:
                 res[row] = 30.0 * (want - gaps[r])
                 jac[row] = -30.0 * normals[r] @ (spatial_kinematics.point_jacobian(joints, axes, pi[r], li)
