@@ -179,3 +179,15 @@ def test_bad_requests_are_refused(across):
         spatial_motion.plan_spatial_motion(across, np.asarray(across.start), replace(SETTINGS, planners=("x",)))
     with pytest.raises(PlanningError, match="beyond the working limit"):
         spatial_motion.plan_spatial_motion(across, np.full(12, 2.0), SETTINGS)
+
+
+def test_a_pose_inside_the_margin_is_planned_from_with_the_clearance_it_has(across):
+    q = np.asarray(across.start)
+    _, rot, ee, _, _ = spatial_kinematics.kernel(q, across.robot.b)
+    ball = {"center": (ee + 0.033 * rot[-1][:, 1]).tolist(), "radius": 0.02}  # 8 mm off the end triangle's plane
+    near = SpatialScenario.from_dict({**ACROSS, "obstacles": [*ACROSS["obstacles"], ball]})
+    assert _clearance(q, near) == pytest.approx(0.008, abs=1e-9)
+    path = spatial_motion.plan_spatial_motion(near, q, SETTINGS)
+    assert path.stats["margin"] == pytest.approx(0.9 * 0.008, abs=1e-9)
+    assert np.array_equal(path.waypoints[0], q)
+    assert _worst_along(path.waypoints[0], path.waypoints[1], near) >= 0.5 * path.stats["margin"] - 1e-9
