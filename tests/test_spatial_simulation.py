@@ -67,7 +67,10 @@ def test_the_contact_check_fires_on_a_controller_without_obstacle_rows(across):
 
 
 def test_a_body_the_rows_hold_back_stops_the_local_method_safely_and_says_why(across):
-    m = simulation.run(across, "paper").metrics  # the local strategy: no joint-space plan
+    from tenseg_sim.sim.resolve import resolve
+
+    sc, local = resolve(across, "global", {"strategy.name": "local"})  # the same rows, no joint-space plan
+    m = simulation.run(sc, local).metrics
     assert not m["success"]
     assert m["contacts"] == 0 and m["self_contacts"] == 0
     assert m["reason"].startswith("stalled") and "the local strategy does not plan" in m["reason"], m["reason"]
