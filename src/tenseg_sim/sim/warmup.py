@@ -7,7 +7,7 @@ runs the code paths a run can take on a three-segment scenario, the same calls w
 argument types as a real run: the end-effector planner (every grid method), a short closed-loop
 run with every shipped preset (the rollout, the step rows, every QP solver), and the joint-space
 planners and the infeasibility cover of the global layer, and a short spatial run with each preset
-the spatial step takes (the lattice planner, the 3D rows, GJK). ``make``'s set-up runs it
+the spatial step takes (the lattice planner, the 3D rows, GJK) and a spatial joint-space plan. ``make``'s set-up runs it
 (``tenseg-sim warmup``) right after installing, so the first ``make run`` compiles nothing.
 
 Where the cache lives (numba's rules): next to each source file (``__pycache__``) where that is
@@ -31,7 +31,7 @@ from tenseg_sim.config.settings import PLANNER_METHODS
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control.controller import Controller, available
 from tenseg_sim.errors import PlanningError
-from tenseg_sim.motion import feasibility, motion_planning, tip_following
+from tenseg_sim.motion import feasibility, motion_planning, spatial_motion, tip_following
 from tenseg_sim.path import planning
 from tenseg_sim.sim import simulation
 
@@ -67,8 +67,14 @@ def warm_up() -> float:
     for name in available():
         simulation.run(scenario, _short(Controller.load(name)))
     _joint_space(scenario, Controller.load("global"))
+    spatial = SpatialScenario.from_dict(TINY_SPATIAL)
     for name in SPATIAL_PRESETS:
-        simulation.run(SpatialScenario.from_dict(TINY_SPATIAL), _short(Controller.load(name)))
+        simulation.run(spatial, _short(Controller.load(name)))
+    motion = replace(Controller.load("global").motion, motions=SEARCH_MOTIONS, attempts=1, simplify=SEARCH_MOTIONS)
+    try:
+        spatial_motion.plan_spatial_motion(spatial, np.asarray(spatial.start), motion)
+    except PlanningError:
+        pass  # compiled all the same
     return time.perf_counter() - t0
 
 
