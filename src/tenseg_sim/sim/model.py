@@ -235,10 +235,19 @@ def scene_xml(scenario: Scenario, command: str) -> tuple[str, str]:
     scene_spec = mujoco.MjSpec()
     scene_spec.modelname = f"{scenario.name} scene"
     add_scene(scene_spec, scenario)
+    return included_scene(robot_spec, scene_spec, robot_filename(scenario.robot), command)
+
+
+def included_scene(robot_spec: mujoco.MjSpec, scene_spec: mujoco.MjSpec, robot_file: str, command: str
+                   ) -> tuple[str, str]:
+    """MJCF text of a robot file and of a scene file that includes it (``robot_file``), both with the header.
+
+    The scene's compiler and option elements are left to the robot file, which sets them.
+    """
     root = ET.fromstring(scene_spec.to_xml())
     for element in root.findall("compiler") + root.findall("option"):
         root.remove(element)  # the robot file sets them
-    root.insert(0, ET.Element("include", file=robot_filename(scenario.robot)))
+    root.insert(0, ET.Element("include", file=robot_file))
     ET.indent(root, space="  ")
     scene = ET.tostring(root, encoding="unicode") + "\n"
     return _with_header(robot_spec.to_xml(), command), _with_header(scene, command)
@@ -255,10 +264,20 @@ def write(scenario: Scenario, out: str | Path, command: str) -> ModelFiles:
     Returns:
         The :class:`ModelFiles` written.
     """
+    return write_files(out, scene_xml(scenario, command), robot_filename(scenario.robot))
+
+
+def write_files(out: str | Path, texts: tuple[str, str], robot_file: str) -> ModelFiles:
+    """Write the scene text to ``out`` and the robot text beside it as ``robot_file``.
+
+    Args:
+        out: Path of the scene file (``.xml``).
+        texts: ``(robot_xml, scene_xml)`` (:func:`scene_xml`).
+        robot_file: The robot file's name.
+    """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    robot_xml, scene = scene_xml(scenario, command)
-    robot_path = out.with_name(robot_filename(scenario.robot))
-    robot_path.write_text(robot_xml)
-    out.write_text(scene)
+    robot_path = out.with_name(robot_file)
+    robot_path.write_text(texts[0])
+    out.write_text(texts[1])
     return ModelFiles(out, robot_path)

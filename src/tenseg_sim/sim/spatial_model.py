@@ -17,7 +17,6 @@ Documentation: *The spatial manipulator* (``docs/spatial.md``).
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
@@ -233,13 +232,7 @@ def scene_xml(scenario: SpatialScenario, command: str) -> tuple[str, str]:
     scene_spec = mujoco.MjSpec()
     scene_spec.modelname = f"{scenario.name} scene"
     add_scene(scene_spec, scenario)
-    root = ET.fromstring(scene_spec.to_xml())
-    for element in root.findall("compiler") + root.findall("option"):
-        root.remove(element)  # the robot file sets them
-    root.insert(0, ET.Element("include", file=robot_filename(scenario.robot)))
-    ET.indent(root, space="  ")
-    scene = ET.tostring(root, encoding="unicode") + "\n"
-    return planar._with_header(robot_spec.to_xml(), command), planar._with_header(scene, command)
+    return planar.included_scene(robot_spec, scene_spec, robot_filename(scenario.robot), command)
 
 
 def write(scenario: SpatialScenario, out: str | Path, command: str) -> ModelFiles:
@@ -253,10 +246,4 @@ def write(scenario: SpatialScenario, out: str | Path, command: str) -> ModelFile
     Returns:
         The :class:`~tenseg_sim.sim.model.ModelFiles` written.
     """
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    robot_xml, scene = scene_xml(scenario, command)
-    robot_path = out.with_name(robot_filename(scenario.robot))
-    robot_path.write_text(robot_xml)
-    out.write_text(scene)
-    return ModelFiles(out, robot_path)
+    return planar.write_files(out, scene_xml(scenario, command), robot_filename(scenario.robot))
