@@ -240,29 +240,71 @@ def frame_times(t_end: float, fps: int) -> np.ndarray:
     return np.arange(0.0, t_end + 1e-9, 1.0 / fps)
 
 
-class _Panel:
-    """One run drawn into its part of the frame."""
+class Panel:
+    """One run drawn into its part of the frame: the model's camera ``top``, the plan and trail at z = 0.
 
-    def __init__(self, result, label: str | None) -> None:
+    Args:
+        result: The run.
+        label: Its name in the overlay, or ``None``.
+        plan: The plan drawn, shape (k, d) [m].
+    """
+
+    def __init__(self, result, label: str | None, plan: np.ndarray) -> None:
         self.result, self.label = result, label
         self.tr = result.trajectory.arrays()
-        plan = followed_plan(result)[0]
         self.path = plan[:: max(1, len(plan) // 60)]
-        self.goal = np.asarray(result.scenario.goal)
+        self.goal = np.asarray(result.scenario.goal, dtype=float)
 
     def index(self, t: float) -> int:
         """The last record at or before time ``t`` [s]."""
         return int(np.clip(np.searchsorted(self.tr["t"], t, side="right") - 1, 0, len(self.tr["t"]) - 1))
 
-    def draw(self, renderer, model, data, overlay: Overlay, t: float) -> np.ndarray:
+    def camera(self, share: float):
+        """The camera at ``share`` (0 to 1) of the video: the model's ``top``."""
+        return "top"
+
+    def decorate(self, scene, trail: np.ndarray) -> None:
+        """Draw the plan, the executed trail and the goal into ``scene``."""
+        _decorate(scene, self.path, self.goal, trail)
+
+    def draw(self, renderer, model, data, overlay: Overlay, t: float, share: float) -> np.ndarray:
+        """The frame of time ``t`` [s], at ``share`` of the video."""
         import mujoco
 
         i = self.index(t)
         data.qpos[:] = self.tr["q"][i]
         mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera="top")
-        _decorate(renderer.scene, self.path, self.goal, self.tr["ee"][: i + 1 : max(1, (i + 1) // 60)])
+        renderer.update_scene(data, camera=self.camera(share))
+        self.decorate(renderer.scene, self.tr["ee"][: i + 1 : max(1, (i + 1) // 60)])
         return overlay.draw(renderer.render(), status_lines(self.tr, self.result.metrics, self.goal, i, self.label))
+
+
+def render_panels(model, panels: Sequence[Panel], out: str | Path, width: int, height: int, fps: int,
+                  progress: bool) -> int:
+    """Render :class:`Panel` objects side by side into the MP4 ``out`` (each ``width`` x ``height``); the frame count.
+
+    Raises:
+        RenderError: No offscreen OpenGL backend works.
+    """
+    import mujoco
+    from tqdm import tqdm
+
+    data = mujoco.MjData(model)
+    renderer = offscreen_renderer(model, width, height)
+    overlay = Overlay(height)
+    times = frame_times(max(p.tr["t"][-1] for p in panels), fps)
+
+    def frames():
+        for k, t in enumerate(tqdm(times, desc="render", unit="frame", disable=not progress, leave=False,
+                                   mininterval=1.0)):
+            images = [p.draw(renderer, model, data, overlay, t, k / max(1, len(times) - 1)) for p in panels]
+            yield images[0] if len(images) == 1 else np.hstack(images)
+
+    try:
+        write_video(out, fps, frames())
+    finally:
+        renderer.close()
+    return len(times)
 
 
 def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None = None, width: int = 640,
@@ -287,28 +329,11 @@ def render_runs(results: Sequence, out: str | Path, labels: Sequence[str] | None
         RenderError: No offscreen OpenGL backend works.
         UnknownNameError: An unknown ``view``.
     """
-    import mujoco
-    from tqdm import tqdm
-
     check_view(view)
     model = render_model(results[0].spec)
     frame_camera(model, *scene_extent(results), width / height, view)
-    data = mujoco.MjData(model)
-    renderer = offscreen_renderer(model, width, height)
-    panels = [_Panel(r, None if labels is None else labels[k]) for k, r in enumerate(results)]
-    overlay = Overlay(height)
-    times = frame_times(max(p.tr["t"][-1] for p in panels), fps)
-
-    def frames():
-        for t in tqdm(times, desc="render", unit="frame", disable=not progress, leave=False, mininterval=1.0):
-            images = [p.draw(renderer, model, data, overlay, t) for p in panels]
-            yield images[0] if len(images) == 1 else np.hstack(images)
-
-    try:
-        write_video(out, fps, frames())
-    finally:
-        renderer.close()
-    return len(times)
+    panels = [Panel(r, None if labels is None else labels[k], followed_plan(r)[0]) for k, r in enumerate(results)]
+    return render_panels(model, panels, out, width, height, fps, progress)
 
 
 def render_video(result, out: str | Path, width: int = 640, height: int = 480, fps: int = 30,

@@ -17,16 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tenseg_sim.errors import UnknownNameError
-from tenseg_sim.outputs.render import (
-    PLAN_RGBA,
-    TRAIL_RGBA,
-    Overlay,
-    frame_times,
-    offscreen_renderer,
-    render_model,
-    status_lines,
-    write_video,
-)
+from tenseg_sim.outputs.render import PLAN_RGBA, TRAIL_RGBA, Panel, render_model, render_panels
 from tenseg_sim.robot import spatial_body
 
 #: Camera views of the spatial video.
@@ -99,25 +90,28 @@ def camera(points: np.ndarray, aspect: float):
     return cam
 
 
-class _Panel:
-    """One run drawn into its part of the frame."""
+class SpatialPanel(Panel):
+    """One spatial run in its part of the frame: a free camera shared by the panels, the plan and trail in 3D.
 
-    def __init__(self, result, label: str | None) -> None:
-        self.result, self.label = result, label
-        self.tr = result.trajectory.arrays()
-        self.goal = np.asarray(result.scenario.goal, dtype=float)
-        self.path = result.planned[:: max(1, len(result.planned) // 80)]
+    Args:
+        result: The run.
+        label: Its name in the overlay, or ``None``.
+        cam: The ``mujoco.MjvCamera`` (:func:`camera`).
+        orbit: Turn it by :data:`ORBIT` over the video.
+    """
 
-    def draw(self, renderer, model, data, overlay: Overlay, cam, t: float) -> np.ndarray:
-        import mujoco
+    def __init__(self, result, label: str | None, cam, orbit: bool) -> None:
+        super().__init__(result, label, result.planned)
+        self.cam, self.orbit = cam, orbit
 
-        tr = self.tr
-        i = int(np.clip(np.searchsorted(tr["t"], t, side="right") - 1, 0, len(tr["t"]) - 1))
-        data.qpos[:] = tr["q"][i]
-        mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera=cam)
-        _decorate(renderer.scene, self.path, self.goal, tr["ee"][: i + 1: max(1, (i + 1) // 80)])
-        return overlay.draw(renderer.render(), status_lines(tr, self.result.metrics, self.goal, i, self.label))
+    def camera(self, share: float):
+        """The free camera, turned by ``share`` of :data:`ORBIT` when orbiting."""
+        self.cam.azimuth = AZIMUTH + ORBIT * share * self.orbit
+        return self.cam
+
+    def decorate(self, scene, trail: np.ndarray) -> None:
+        """The plan, the trail and the goal in 3D."""
+        _decorate(scene, self.path, self.goal, trail)
 
 
 def render_runs(results, out: str | Path, labels=None, width: int = 640, height: int = 480, fps: int = 30,
@@ -141,29 +135,12 @@ def render_runs(results, out: str | Path, labels=None, width: int = 640, height:
         RenderError: No offscreen OpenGL backend works.
         UnknownNameError: An unknown ``view``.
     """
-    import mujoco
-    from tqdm import tqdm
-
     check_view(view)
     model = render_model(results[0].spec)
-    data = mujoco.MjData(model)
-    renderer = offscreen_renderer(model, width, height)
     cam = camera(np.vstack([scene_points(r) for r in results]), width / height)
-    panels = [_Panel(r, None if labels is None else labels[k]) for k, r in enumerate(results)]
-    overlay, times = Overlay(height), frame_times(max(p.tr["t"][-1] for p in panels), fps)
-
-    def frames():
-        for k, t in enumerate(tqdm(times, desc="render", unit="frame", disable=not progress, leave=False)):
-            if view == "orbit":
-                cam.azimuth = AZIMUTH + ORBIT * k / max(1, len(times) - 1)
-            images = [p.draw(renderer, model, data, overlay, cam, t) for p in panels]
-            yield images[0] if len(images) == 1 else np.hstack(images)
-
-    try:
-        write_video(out, fps, frames())
-    finally:
-        renderer.close()
-    return len(times)
+    panels = [SpatialPanel(r, None if labels is None else labels[k], cam, view == "orbit")
+              for k, r in enumerate(results)]
+    return render_panels(model, panels, out, width, height, fps, progress)
 
 
 def render_video(result, out: str | Path, width: int = 640, height: int = 480, fps: int = 30,
