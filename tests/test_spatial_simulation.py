@@ -155,3 +155,13 @@ def test_compare_takes_a_spatial_scenario(tmp_path):
     assert all(r["contacts"] == 0 for r in rows)
     assert (tmp_path / "compare.png").stat().st_size > 10_000
     assert "ee_z [m]" in (tmp_path / "global" / "trajectory.csv").read_text().splitlines()[0]
+
+
+def test_a_segments_override_resamples_a_spatial_start_axis_by_axis():
+    from tenseg_sim.sim.resolve import resolve
+
+    sc, _ = resolve("spatial-default", None, {"segments": 16})
+    assert sc.robot.segments == 16 and len(sc.start) == 16
+    q = np.asarray(sc.start)
+    assert np.all(q[1::2] == 0.0)  # the start's pitch hinges were straight: they stay so
+    assert np.isclose(q[0::2].sum(), 6 * 0.16)  # and its yaw curl keeps its whole turn

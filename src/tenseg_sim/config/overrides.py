@@ -150,19 +150,23 @@ def _resize(data: dict, robot_class: type, segments: Any) -> None:
     """``data`` (a scenario's tables) with ``segments`` segments, the start keeping its shape.
 
     A planar start is resampled along the chain (:meth:`Scenario.with_robot`); a spatial start
-    alternates two axes, so only a straight one is resized (to straight), and any other must be
-    given with the new length (``start.q``, after ``segments``).
+    alternates two axes, so its yaw angles (odd hinges) and its pitch angles (even hinges) are
+    resampled, each as a chain of its own.
     """
     from tenseg_sim.config.scenario import Robot, resampled_start
 
     robot = robot_class(**{**data["robot"], "segments": segments})
-    old = data["start"]["q"]
-    if robot.segments == len(old):
-        pass
-    elif robot_class is Robot:
-        data["start"]["q"] = list(resampled_start(old, robot.segments, robot.working_limit))
-    else:
-        data["start"]["q"] = [0.0] * robot.segments if not any(old) else old  # a bent one: start.q must follow
+    old, n, limit = data["start"]["q"], robot.segments, robot.working_limit
+    if n == len(old):
+        return
+    if robot_class is Robot:
+        data["start"]["q"] = list(resampled_start(old, n, limit))
+        return
+    q = [0.0] * n
+    for first in (0, 1):
+        axis = old[first::2]
+        q[first::2] = resampled_start(axis, len(q[first::2]), limit) if axis else [0.0] * len(q[first::2])
+    data["start"]["q"] = q
 
 
 def apply(scenario, controller, overrides: Iterable[tuple[str, Any]]):
