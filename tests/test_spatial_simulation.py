@@ -165,3 +165,13 @@ def test_a_segments_override_resamples_a_spatial_start_axis_by_axis():
     q = np.asarray(sc.start)
     assert np.all(q[1::2] == 0.0)  # the start's pitch hinges were straight: they stay so
     assert np.isclose(q[0::2].sum(), 6 * 0.16)  # and its yaw curl keeps its whole turn
+
+
+def test_with_gravity_on_the_tracker_holds_the_chain_along_the_same_motion(default_run):
+    from dataclasses import replace
+
+    sc = default_run.scenario
+    heavy = replace(sc, robot=replace(sc.robot, gravity=True))
+    m = simulation.run(heavy, default_run.controller).metrics
+    assert m["success"] and m["contacts"] == 0 and m["saturated_steps"] == 0
+    assert m["max_tracking_error"] < 2 * default_run.metrics["max_tracking_error"] + 1e-3
