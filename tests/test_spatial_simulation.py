@@ -175,3 +175,15 @@ def test_with_gravity_on_the_tracker_holds_the_chain_along_the_same_motion(defau
     m = simulation.run(heavy, default_run.controller).metrics
     assert m["success"] and m["contacts"] == 0 and m["saturated_steps"] == 0
     assert m["max_tracking_error"] < 2 * default_run.metrics["max_tracking_error"] + 1e-3
+
+
+def test_the_gate_holds_the_reference_while_the_body_lags_into_its_clearance():
+    from tenseg_sim.sim.resolve import resolve
+
+    fast = {"loop.speed": 1.0, "tracking.bandwidth": 1.0}  # a reference far faster than the body follows
+    loose = {**fast, "loop.slow_error": 0.97, "loop.stop_error": 0.98, "loop.fault_error": 0.99}
+    gated = simulation.run(*resolve("spatial-default", "global", fast)).metrics
+    ungated = simulation.run(*resolve("spatial-default", "global", loose)).metrics
+    assert gated["contacts"] == 0 and gated["step_status"]["held"] > 0
+    assert gated["min_clearance"] > 0.01  # the rows' margin kept by MuJoCo's body too
+    assert ungated["min_clearance"] < 0.006  # without the gate the lagging body eats into it

@@ -50,21 +50,24 @@ class SpatialDriver(abc.ABC):
         """The path point at arc length ``s``, interpolated between the samples."""
         return np.array([np.interp(s, self.arc, self.targets[:, k]) for k in range(self.targets.shape[1])])
 
-    def ahead(self) -> float:
-        """The arc length the target would reach this step."""
-        return min(float(self.arc[-1]), self.s + self.loop.speed * self.h)
+    def ahead(self, scale: float = 1.0) -> float:
+        """The arc length the target would reach this step at ``scale`` times ``loop.speed``."""
+        return min(float(self.arc[-1]), self.s + scale * self.loop.speed * self.h)
 
     @abc.abstractmethod
-    def command(self, q: NDArray, b: float) -> tuple[NDArray, NDArray | None]:
-        """``(dp [m], q_target [rad] or None)`` of the next step of the reference at ``q`` (link height ``b``)."""
+    def command(self, q: NDArray, b: float, scale: float) -> tuple[NDArray, NDArray | None]:
+        """``(dp [m], q_target [rad] or None)`` of the next step of the reference at ``q`` (link height ``b``).
+
+        ``scale`` (0 to 1) slows the target down (:mod:`tenseg_sim.control.spatial_gate`).
+        """
 
     @abc.abstractmethod
     def behind(self, q: NDArray, s: float) -> float:
         """How far the reference at ``q`` is from the target at ``s`` [m]."""
 
-    def advance(self, q: NDArray) -> None:
-        """Move the target on after a step that left the reference at ``q`` within ``lookahead`` of it."""
-        s = self.ahead()
+    def advance(self, q: NDArray, scale: float) -> None:
+        """Move the target on, at ``scale`` of the speed, if the reference at ``q`` is within ``lookahead`` of it."""
+        s = self.ahead(scale)
         if self.behind(q, s) <= self.loop.lookahead:
             self.s = s
 
@@ -94,10 +97,10 @@ class EndEffectorDriver(SpatialDriver):
         super().__init__(step, targets, arc, loop, rate)
         self.b = 0.0
 
-    def command(self, q: NDArray, b: float) -> tuple[NDArray, None]:
+    def command(self, q: NDArray, b: float, scale: float) -> tuple[NDArray, None]:
         """The displacement from the reference's end effector to the target ahead [m]."""
         self.b = b
-        return self.target(self.ahead()) - spatial_kinematics.forward(q, b)[1], None
+        return self.target(self.ahead(scale)) - spatial_kinematics.forward(q, b)[1], None
 
     def behind(self, q: NDArray, s: float) -> float:
         """The reference end effector's distance from the path point at ``s`` [m]."""
@@ -141,9 +144,9 @@ class JointPathDriver(SpatialDriver):
         """The largest distance a triangle vertex is apart between the configurations ``p`` and ``q`` [m]."""
         return float(np.linalg.norm(spatial_body.triangles(q, a, b) - spatial_body.triangles(p, a, b), axis=2).max())
 
-    def command(self, q: NDArray, b: float) -> tuple[NDArray, NDArray]:
+    def command(self, q: NDArray, b: float, scale: float) -> tuple[NDArray, NDArray]:
         """No end-effector displacement; the configuration ahead on the plan [rad]."""
-        return np.zeros(3), self.target(self.ahead())
+        return np.zeros(3), self.target(self.ahead(scale))
 
     def behind(self, q: NDArray, s: float) -> float:
         """The largest vertex distance of the reference from the plan's configuration at ``s`` [m]."""

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.spatial_scenario import SpatialScenario
+from tenseg_sim.control import spatial_gate
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.spatial_drivers import EndEffectorDriver, JointPathDriver, SpatialDriver, joint_step
 from tenseg_sim.control.tracking import Tracker
@@ -129,10 +130,18 @@ class _Loop:
         """The reference configuration's end effector [m]."""
         return spatial_kinematics.forward(self.q_ref, self.sc.robot.b)[1]
 
-    def advance(self) -> tuple[str, float]:
-        """One reference step towards the driver's targets; returns the solver status and the residual."""
+    def advance(self, q: NDArray) -> tuple[str, float]:
+        """One reference step towards the driver's targets, paced by the gate; the solver status and the residual.
+
+        The gate (:mod:`tenseg_sim.control.spatial_gate`) compares MuJoCo's body ``q`` with the
+        reference's: past ``loop.stop_error`` the reference holds (status ``held``).
+        """
         r = self.sc.robot
-        dp, q_target = self.driver.command(self.q_ref, r.b)
+        scale = spatial_gate.pace(spatial_gate.share(q, self.q_ref, r.a, r.b, *self.arrays), self.lp)
+        if scale == 0.0:
+            self.statuses["held"] = self.statuses.get("held", 0) + 1
+            return "held", 0.0
+        dp, q_target = self.driver.command(self.q_ref, r.b, scale)
         state = SpatialStepState.evaluate(self.q_ref, r.a, r.b, *self.arrays, dp, q_target)
         step = self.driver.step
         try:
@@ -143,7 +152,7 @@ class _Loop:
         except SolverError:  # no admissible step: the reference stays where every gap is kept
             status, residual = "failed", float(np.linalg.norm(dp))
         self.statuses[status] = self.statuses.get(status, 0) + 1
-        self.driver.advance(self.q_ref)
+        self.driver.advance(self.q_ref, scale)
         return status, residual
 
     def arrived(self) -> bool:
@@ -227,7 +236,7 @@ class _Loop:
             t0 = time.perf_counter()
             q, v = p.measure()
             q_prev = self.q_ref.copy()
-            status, ee_error = self.advance()
+            status, ee_error = self.advance(q)
             self.control(q, v, q_prev)
             self.control_s += time.perf_counter() - t0
             p.step()
