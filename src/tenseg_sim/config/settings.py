@@ -201,6 +201,9 @@ class TrackingSettings:
         velocity_cutoff: Cutoff of the low-pass filters of the state estimator [Hz], used when the
             scenario has faults (:mod:`tenseg_sim.control.estimation`; without faults the loop reads the
             exact state).
+        stiffness_uncertainty: Declared bound ``s`` of each spring's stiffness error, a fraction of the
+            nominal (within ``[1 - s, 1 + s]``): the process noise of the Kalman filter used when the
+            scenario has faults (:mod:`tenseg_sim.control.kalman`), in [0, 1).
         authority: Share of each hinge's restoring torque that a change of the reference's
             increment may demand (:mod:`tenseg_sim.control.governor`), in [0, 1]; 0 turns the governor off.
     """
@@ -210,6 +213,7 @@ class TrackingSettings:
     max_tension: float = 3.0
     integral_time: float = 0.5
     velocity_cutoff: float = 5.0
+    stiffness_uncertainty: float = 0.2
     authority: float = 0.5
 
     def __post_init__(self) -> None:
@@ -218,6 +222,9 @@ class TrackingSettings:
         check_number(self.max_tension, "tracking.max_tension", minimum=1.0)
         check_number(self.integral_time, "tracking.integral_time", minimum=0.0, strict=False)
         check_number(self.velocity_cutoff, "tracking.velocity_cutoff", minimum=0.0)
+        if not 0.0 <= check_number(self.stiffness_uncertainty, "tracking.stiffness_uncertainty") < 1.0:
+            raise ScenarioError("tracking.stiffness_uncertainty", f"must be in [0, 1) (a fraction of the stiffness), "
+                                                                  f"got {self.stiffness_uncertainty!r}")
         if not 0.0 <= check_number(self.authority, "tracking.authority") <= 1.0:
             raise ScenarioError("tracking.authority", f"must be in [0, 1] (a share of the restoring torque), got "
                                                       f"{self.authority!r}")

@@ -21,20 +21,24 @@ from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.settings import LoopSettings
 from tenseg_sim.control.drivers import Driver
 from tenseg_sim.control.estimation import K_SIGMA, follow_limit, noise_left
+from tenseg_sim.control.kalman import WINDOW, surprise_limit
 
 
 class Seen(NamedTuple):
     """One control step's state: MuJoCo's, what the controller sees of it, and how far off the reference it is.
 
-    ``q, v, ee, true_error, true_dist`` are MuJoCo's; ``y, v_seen`` the angles and velocities the
-    controller uses; ``error, share, link`` the deviation (tracking error, its share of the
-    clearance, the link) and ``dist`` the distance to the goal of the pose it sees [s, rad, rad/s, m].
+    ``q, v, ee, true_error, true_dist`` are MuJoCo's; ``y`` the measured angles, ``pose, v_seen``
+    the angles and velocities the controller uses; ``error, share, link`` the deviation (tracking
+    error, its share of the clearance, the link) and ``dist`` the distance to the goal of the pose
+    it sees [s, rad, rad/s, m]; ``surprise`` each hinge's chi-square of its recent innovations
+    (:meth:`tenseg_sim.control.kalman.HingeFilter.surprise`; zeros without faults).
     """
 
     t: float
     q: NDArray
     v: NDArray
     y: NDArray
+    pose: NDArray
     v_seen: NDArray
     ee: NDArray
     error: float
@@ -43,6 +47,7 @@ class Seen(NamedTuple):
     link: int
     dist: float
     true_dist: float
+    surprise: NDArray
 
 
 @dataclass
@@ -95,6 +100,7 @@ class Supervisor:
     Attributes:
         faulty: Whether faults are declared (the settling and follow rules apply).
         follow_limit: Largest hinge error of a following segment [rad].
+        surprise_limit: Largest surprise of a hinge that follows the model (:func:`~.kalman.surprise_limit`).
         following: Largest measured hinge error before a tendon failed [rad].
         limp: The segment found not following (index), made limp for the hold, or ``None``.
         speed_floor: Speed the velocity estimate's noise adds to ``settle_speed`` [rad/s].
@@ -105,6 +111,7 @@ class Supervisor:
     def __init__(self, loop: LoopSettings, faults: FaultSettings, rate: float, velocity_cutoff: float) -> None:
         self.loop, self.faulty = loop, faults.active
         self.follow_limit = follow_limit(faults.sensor_noise, faults.sensor_bias)
+        self.surprise_limit = surprise_limit()
         self.following = 0.0
         self.limp: int | None = None
         self.speed_floor = K_SIGMA * noise_left(faults.sensor_noise, rate, velocity_cutoff)[1]
@@ -142,14 +149,20 @@ class Supervisor:
         """
         lp, t = self.loop, seen.t
         if self.faulty and settled:
-            off = np.abs(seen.y - q_ref)
-            j = int(np.argmax(off))
+            off = np.abs(seen.pose - q_ref)
+            j, k = int(np.argmax(off)), int(np.argmax(seen.surprise))
             if not failed:
                 self.following = max(self.following, float(off[j]))
+            why = f"fault: segment {{}} is not following its command (tendon failure?) at t = {t:.3f} s: "
+            if seen.surprise[k] > self.surprise_limit:
+                self.limp = k
+                return why.format(k + 1) + (f"hinge_{k + 1} left the model's prediction (chi-square "
+                                            f"{seen.surprise[k]:.0f} over {WINDOW} periods, limit "
+                                            f"{self.surprise_limit:.0f})")
             if off[j] > self.follow_limit:
                 self.limp = j
-                return (f"fault: segment {j + 1} is not following its command (tendon failure?) at t = {t:.3f} s: "
-                        f"hinge_{j + 1} is {off[j]:.3f} rad off the reference (limit {self.follow_limit:.3f} rad)")
+                return why.format(j + 1) + (f"hinge_{j + 1} is {off[j]:.3f} rad off the reference "
+                                            f"(limit {self.follow_limit:.3f} rad)")
         if seen.share > lp.fault_error and settled:
             return (f"fault at t = {t:.3f} s: link_{seen.link} is off the reference by {seen.share:.0%} of the "
                     f"clearance it has (tracking error {1e3 * seen.error:.1f} mm)")

@@ -27,7 +27,7 @@ from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.diagnosis import diagnose
 from tenseg_sim.control.drivers import Driver
-from tenseg_sim.control.estimation import Estimator
+from tenseg_sim.control.kalman import HingeFilter
 from tenseg_sim.control.governor import make_governor
 from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import Seen, Supervisor
@@ -96,7 +96,9 @@ class _Loop:
         lp, tracking = controller.loop, controller.tracking
         self.plant = Plant(scenario, lp.rate)
         self.faulty = scenario.faults.active
-        self.estimator = Estimator(lp.rate, tracking.velocity_cutoff)
+        f = scenario.faults
+        self.estimator = HingeFilter(self.plant.m, scenario.robot, lp.rate, f.sensor_noise,
+                                     tracking.stiffness_uncertainty, f.delay)
         self.rules = Supervisor(lp, scenario.faults, lp.rate, tracking.velocity_cutoff)
         self.h = 1.0 / lp.rate
         m = self.plant.m
@@ -136,15 +138,16 @@ class _Loop:
         return float(e.max()), float(share[k]), k
 
     def sense(self, q: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        """What the controller sees of MuJoCo's state ``(q, v)``: ``(angles, velocities, pose)``.
+        """What the controller sees of MuJoCo's state ``(q, v)``: ``(measured angles, velocities, pose)``.
 
         Without faults all three are the exact state; with faults the angles are the sensor's and
-        the velocities and the pose (for the gate and the goal test) the estimator's.
+        the velocities and the pose (for the tracker, the gate and the goal test) the Kalman
+        filter's (:mod:`tenseg_sim.control.kalman`), told the command of the period that ended.
         """
         if not self.faulty:
             return q, v, q
         y = self.plant.sense(q)
-        v_hat, pose = self.estimator.update(y, self.reference.q)
+        pose, v_hat = self.estimator.update(self.plant.time, y, self.plant.command_u)
         return y, v_hat, pose
 
     def observe(self) -> Seen:
@@ -158,7 +161,9 @@ class _Loop:
         true_error = float(body.displacements(q, self.reference.q, r.a, r.b).max()) if self.faulty else error
         true_dist = float(np.linalg.norm(ee - goal))
         dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
-        seen = Seen(self.plant.time, q, v, y, v_seen, ee, error, true_error, share, link, dist, true_dist)
+        surprise = self.estimator.surprise() if self.faulty else np.zeros_like(q)
+        seen = Seen(self.plant.time, q, v, y, pose, v_seen, ee, error, true_error, share, link, dist, true_dist,
+                    surprise)
         self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop)
         self.rec.control_s += time.perf_counter() - t0
         return seen
@@ -238,7 +243,7 @@ class _Loop:
             if why:
                 return False, why
             try:
-                status, ee_error = self.step(seen.share if settled else np.inf, seen.y, seen.v_seen)
+                status, ee_error = self.step(seen.share if settled else np.inf, seen.pose, seen.v_seen)
             except SolverError as exc:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.plant.step()
@@ -266,7 +271,7 @@ class _Loop:
                 self.reference.advance(dp, q_target)
             except SolverError:
                 break
-            self._command(y, v_seen)
+            self._command(pose, v_seen)
             self.rec.control_s += time.perf_counter() - t0
             self.plant.step()
 
@@ -283,18 +288,18 @@ class _Loop:
         self.reference.hold()
         q_hold = self.reference.q
         if limp is not None:
-            y, v_seen, _ = self.sense(*self.plant.measure())
+            _, v_seen, pose = self.sense(*self.plant.measure())
             margin = self.ctl.step.margin or DEFAULT_MARGIN
-            q_hold = braking.hold_pose(self.tracker.model, q_hold, y, v_seen, limp, r, margin)
+            q_hold = braking.hold_pose(self.tracker.model, q_hold, pose, v_seen, limp, r, margin)
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             q, v = self.plant.measure()
-            y, v_seen, _ = self.sense(q, v)
+            y, v_seen, pose = self.sense(q, v)
             self.note(q, v, (y, v_seen))
             if limp is None:
-                self.command(y, v_seen)
+                self.command(pose, v_seen)
             else:
-                self.plant.actuate(self.tracker.command(y, v_seen, q_hold, np.zeros_like(y))[0])
-                pushing = braking.pushing_spring(y, self.reference.q, limp, r.a, r.b)
+                self.plant.actuate(self.tracker.command(pose, v_seen, q_hold, np.zeros_like(y))[0])
+                pushing = braking.pushing_spring(pose, self.reference.q, limp, r.a, r.b)
                 if pushing is not None:
                     self.plant.slacken(limp, pushing)
             self.plant.step()
