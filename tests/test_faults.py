@@ -1,9 +1,9 @@
 """Faults and model mismatch (``[faults]``): each fault reaches the simulation, the loop copes or stops safely.
 
 References are independent of the code under test: the statics' torque balance for the settled
-angle of mismatched springs, the undelayed response for the delay, a re-implementation of the
-documented filter for the velocity estimate, Monte Carlo of the filtered noise against the exact
-body displacement for the margin, and the closed form of the nominal phase margin.
+angle of mismatched springs, the undelayed response for the delay, Monte Carlo of the filtered
+noise against the exact body displacement for the margin, and the closed form of the nominal
+phase margin (the Kalman filter itself: ``tests/test_kalman.py``).
 """
 
 import json
@@ -17,7 +17,7 @@ from tenseg_sim.cli import commands
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.overrides import override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
-from tenseg_sim.control import adaptation, braking, estimation
+from tenseg_sim.control import adaptation, braking, estimation, supervisor
 from tenseg_sim.control.supervisor import Supervisor
 from tenseg_sim.control.tracking import PHASE_MARGIN, derated_bandwidth, phase_margin
 from tenseg_sim.errors import ScenarioError
@@ -126,7 +126,7 @@ def test_the_delay_of_the_scenario_delays_the_commands_of_the_closed_loop(monkey
     assert np.abs(u[1 + periods:] - np.array(spy.sent[periods:len(u) - 1])).max() > 1e-6
 
 
-def test_sensor_noise_and_bias_reach_the_controller_and_velocities_come_from_the_measurements(monkeypatch):
+def test_sensor_noise_and_bias_reach_the_controller_and_it_commands_from_the_filters_estimate(monkeypatch):
     spy = Spy(monkeypatch)
     result = simulation.run(faulty(SMALL, sensor_noise=0.002, sensor_bias=0.001, seed=3))
     tr, m = result.trajectory.arrays(), result.metrics
@@ -134,19 +134,15 @@ def test_sensor_noise_and_bias_reach_the_controller_and_velocities_come_from_the
     error = tr["q_measured"] - tr["q"]
     assert np.mean(error) == pytest.approx(0.001, abs=2e-4)
     assert np.std(error) == pytest.approx(0.002, rel=0.1)
-    # the loop commands from what it measured and estimated, not from MuJoCo's state; its last row commands
-    # nothing (the run ended), and the hold's rows follow (phase "hold")
+    # the loop commands from what the Kalman filter estimated of the measurements (tests/test_kalman.py),
+    # neither the measurements nor MuJoCo's state; its last row commands nothing (the run ended), and the
+    # hold's rows follow (phase "hold")
     rows = int(np.count_nonzero(tr["phase"] == "loop"))
-    np.testing.assert_array_equal(np.array([s[0] for s in spy.seen[:rows - 1]]), tr["q_measured"][:rows - 1])
+    q_seen = np.array([s[0] for s in spy.seen[:rows - 1]])
     np.testing.assert_array_equal(np.array([s[1] for s in spy.seen[:rows - 1]]), tr["qdot_estimated"][:rows - 1])
-    # the velocity is the documented filter of the measured angles' differences ...
-    h, alpha = 0.01, np.exp(-2.0 * np.pi * 5.0 * 0.01)
-    v = np.zeros((rows, SMALL.robot.segments))
-    for k in range(1, rows):
-        v[k] = alpha * v[k - 1] + (1.0 - alpha) * (tr["q_measured"][k] - tr["q_measured"][k - 1]) / h
-    np.testing.assert_allclose(tr["qdot_estimated"][:rows], v, atol=1e-9)
-    # ... which is not MuJoCo's qvel
-    assert np.abs(tr["qdot_estimated"] - tr["qdot"]).max() > 0.05
+    assert np.abs(q_seen - tr["q_measured"][:rows - 1]).max() > 0.002
+    assert np.abs(q_seen - tr["q"][:rows - 1]).max() > 0.0005  # the bias, which no filter can see
+    assert np.abs(tr["qdot_estimated"] - tr["qdot"]).max() > 1e-3
 
 
 def test_the_noise_margin_covers_the_filtered_noise_of_the_exact_body_and_the_bias_margin_bounds_the_bias():
@@ -269,6 +265,7 @@ def test_the_contact_check_fires_when_the_old_limp_hold_is_forced(monkeypatch):
     whole = Plant.slacken
     monkeypatch.setattr(Plant, "slacken", lambda self, segment, actuator=None: whole(self, segment))
     monkeypatch.setattr(braking, "compensated", lambda q_hold, *args: q_hold)
+    monkeypatch.setattr(supervisor, "surprise_limit", lambda: np.inf)  # the stop as late as the follow limit makes it
     m = simulation.run(BASE_BREAK).metrics
     assert m["reason"].startswith("fault: segment 1 is not following its command")
     assert m["contacts"] > 0 and not m["success"]

@@ -198,9 +198,10 @@ class TrackingSettings:
         max_tension: Largest spring tension commanded, as a fraction of the preload.
         integral_time: Integral time ``T_i`` of the tracker's integral action [s], used when the
             scenario has faults; 0 for none (:mod:`tenseg_sim.control.tracking`).
-        velocity_cutoff: Cutoff of the low-pass filters of the state estimator [Hz], used when the
-            scenario has faults (:mod:`tenseg_sim.control.estimation`; without faults the loop reads the
-            exact state).
+        velocity_cutoff: Cutoff [Hz] of the low-pass whose noise and lag the margins, the settle tests
+            and the derated bandwidth budget for the state estimate when the scenario has faults
+            (:mod:`tenseg_sim.control.estimation`; the Kalman filter leaves less; without faults the
+            loop reads the exact state).
         stiffness_uncertainty: Declared bound ``s`` of each spring's stiffness error, a fraction of the
             nominal (within ``[1 - s, 1 + s]``): the process noise of the Kalman filter used when the
             scenario has faults (:mod:`tenseg_sim.control.kalman`), in [0, 1).

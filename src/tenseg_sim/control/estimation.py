@@ -1,10 +1,12 @@
-"""State estimation from noisy joint angles, and the clearance its uncertainty costs.
+"""The clearance the uncertainty of the estimated state costs, and the follow limit.
 
 With faults (:mod:`tenseg_sim.config.faults`) the loop reads only the measured angles ``y_k``,
-through an :class:`Estimator`: the velocity is a finite difference through a first-order low-pass
-filter of cutoff ``f_c`` (``[tracking] velocity_cutoff``), ``alpha = exp(-2 pi f_c h)``; the pose
-the gate sees is ``q_ref`` plus the filtered tracking error. :func:`uncertainty_margin` is the
-clearance the true body may lack on top of the tracking error::
+through the Kalman filter of :mod:`tenseg_sim.control.kalman`. The margins and the speed floor of
+the settle tests budget the noise a first-order low-pass of cutoff ``f_c`` (``[tracking]
+velocity_cutoff``, ``alpha = exp(-2 pi f_c h)``) would leave (:func:`noise_left`; the derated
+bandwidth of :func:`tenseg_sim.control.tracking.derated_bandwidth` is computed for its lag too):
+the filter leaves less noise (``tests/test_kalman.py``), so they cover it.
+:func:`uncertainty_margin` is the clearance the true body may lack on top of the tracking error::
 
     B = K_SIGMA sigma_eps ||R||_2 + |b| ||R||_1 + (d / h) point_step
 
@@ -19,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
 from tenseg_sim.robot import body
 
@@ -73,40 +74,7 @@ def follow_limit(sigma: float, bias: float) -> float:
     """The measured hinge error ``|y - q_ref|`` [rad] beyond which a segment is not following its command.
 
     :data:`FOLLOW_LIMIT` plus what noise and bias can put in one measurement,
-    ``K_SIGMA sigma + |bias|``. The raw measurement, not the filtered error, is compared: the
-    filter would add its lag (32 ms at 5 Hz) to the detection, and at the noise levels accepted
-    :data:`FOLLOW_LIMIT` is already many standard deviations.
+    ``K_SIGMA sigma + |bias|`` (the estimate the limit is compared with has less noise than that;
+    a broken spring the chi-square test of :mod:`tenseg_sim.control.kalman` finds first).
     """
     return FOLLOW_LIMIT + K_SIGMA * sigma + abs(bias)
-
-
-class Estimator:
-    """Velocity and pose from the measured angles (see the module docstring).
-
-    Args:
-        rate: Control rate [Hz] (the measurements' rate).
-        cutoff: Cutoff of the low-pass filters [Hz].
-    """
-
-    def __init__(self, rate: float, cutoff: float) -> None:
-        self.alpha, self.h = smoothing(rate, cutoff), 1.0 / rate
-        self.last: NDArray | None = None
-        self.velocity: NDArray | None = None
-        self.error: NDArray | None = None
-
-    def update(self, y: NDArray, q_ref: NDArray) -> tuple[NDArray, NDArray]:
-        """Take the measurement ``y`` [rad] taken while the reference was ``q_ref`` [rad].
-
-        The first measurement starts the filters at rest, on it.
-
-        Returns:
-            ``(v [rad/s], pose [rad])``: the velocity estimate and ``q_ref + eps``.
-        """
-        a = self.alpha
-        if self.last is None:
-            self.velocity, self.error = np.zeros_like(y), y - q_ref
-        else:
-            self.velocity = a * self.velocity + (1.0 - a) * (y - self.last) / self.h
-            self.error = a * self.error + (1.0 - a) * (y - q_ref)
-        self.last = y.copy()
-        return self.velocity.copy(), q_ref + self.error

@@ -9,7 +9,8 @@ command that reaches the springs now, ``delay`` periods late)::
     M(q) qdd + C(q, v) + c v = tau_s(q, u) + tau_e,      tau_e a random walk,
 
 linearised each period about the estimate (the joint stiffness ``K = -d tau_s / dq``) and
-discretised exactly over the period, ``Phi = exp(A h)``. The process noise is the declared
+integrated over the period in backward-Euler steps of the physics' timestep (stable for the
+light distal hinges, whose damping acts within a millisecond). The process noise is the declared
 stiffness uncertainty ``s`` (uniform in ``[-s, s]`` per spring, standard deviation ``s / sqrt(3)``):
 a spring whose tension ``T`` is off by that fraction exerts ``s T A / sqrt(3)`` more torque, so
 ``tau_e`` starts with that standard deviation, and each period it changes by the same fraction of
@@ -34,7 +35,6 @@ import collections
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
 from scipy.stats import chi2
 
 from tenseg_sim.config.scenario import Robot
@@ -47,7 +47,7 @@ FALSE_ALARM = 1e-9
 #: Smallest declared noise the filter takes [rad] (a sensor declared exact is an encoder's resolution).
 SIGMA_FLOOR = 1e-5
 #: The share of the torque uncertainty the unknown torque may drift per second at rest [1/s].
-DRIFT = 0.1
+DRIFT = 0.01
 #: Standard deviation of the velocity at the first measurement [rad/s] (the body starts at rest).
 START_SPEED = 0.01
 
@@ -58,7 +58,7 @@ def surprise_limit(window: int = WINDOW, false_alarm: float = FALSE_ALARM) -> fl
 
 
 def spring_terms(q: NDArray, u: NDArray, robot: Robot) -> tuple[NDArray, NDArray, NDArray]:
-    """Each spring's torque magnitude ``T A`` (shape (2, n)), the hinge torque and the joint stiffness of the nominal springs.
+    """Each spring's torque ``T A`` (shape (2, n)), the hinge torque and the joint stiffness, nominal springs.
 
     Args:
         q: Joint angles, shape (n,) [rad].
@@ -99,6 +99,7 @@ class HingeFilter:
     def __init__(self, model: mujoco.MjModel, robot: Robot, rate: float, sigma: float, uncertainty: float,
                  delay: float = 0.0) -> None:
         self.model, self.robot, self.h = model, robot, 1.0 / rate
+        self.substeps = max(1, round(self.h / model.opt.timestep))
         self.data = mujoco.MjData(model)
         self.n = n = model.nv
         self.R = max(sigma, SIGMA_FLOOR) ** 2 * np.eye(n)
@@ -143,23 +144,26 @@ class HingeFilter:
         mass, bias = self._dynamics(q, v)
         inv = np.linalg.inv(mass)
         damping = self.model.dof_damping
-        big = np.zeros((3 * n + 1, 3 * n + 1))
-        big[:n, n:2 * n] = np.eye(n)
-        big[n:2 * n, :n] = -inv * stiffness
-        big[n:2 * n, n:2 * n] = -inv * damping
-        big[n:2 * n, 2 * n:3 * n] = inv
-        big[:n, -1] = v
-        big[n:2 * n, -1] = inv @ (tau_s - bias - damping * v + tau_e)
-        step = expm(big * h)
-        phi = step[:3 * n, :3 * n]
-        self.x = x + step[:3 * n, -1]
+        jac = np.zeros((3 * n, 3 * n))
+        jac[:n, n:2 * n] = np.eye(n)
+        jac[n:2 * n, :n] = -inv * stiffness
+        jac[n:2 * n, n:2 * n] = -inv * damping
+        jac[n:2 * n, 2 * n:] = inv
+        rate = np.concatenate([v, inv @ (tau_s - bias - damping * v + tau_e), np.zeros(n)])
+        dt = h / self.substeps
+        back = np.linalg.inv(np.eye(3 * n) - dt * jac)  # one backward-Euler step of the linearised dynamics
+        moved = np.zeros(3 * n)
+        for _ in range(self.substeps):
+            moved = back @ (moved + dt * rate)
+        phi = np.linalg.matrix_power(back, self.substeps)
+        self.x = x + moved
         change = (terms - self._terms) ** 2 + (DRIFT * h) * self._terms ** 2
         self._terms = terms
         self.P = phi @ self.P @ phi.T
         self.P[2 * n:, 2 * n:] += np.diag(self.share ** 2 * change.sum(axis=0))
 
     def update(self, t: float, y: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:
-        """Take the measurement ``y`` [rad] at ``t`` [s], the rest lengths ``u`` [m] commanded over the period that ended.
+        """Take the measurement ``y`` [rad] at ``t`` [s] and the rest lengths ``u`` [m] of the period that ended.
 
         The springs felt the command of ``delay`` periods before that; the first call starts the
         filter at rest on ``y``, ``u`` the command in force since before the start. A second

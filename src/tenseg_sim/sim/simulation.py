@@ -27,8 +27,8 @@ from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.diagnosis import diagnose
 from tenseg_sim.control.drivers import Driver
-from tenseg_sim.control.kalman import HingeFilter
 from tenseg_sim.control.governor import make_governor
+from tenseg_sim.control.kalman import HingeFilter
 from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import Seen, Supervisor
 from tenseg_sim.control.tracking import Tracker
@@ -96,12 +96,10 @@ class _Loop:
         lp, tracking = controller.loop, controller.tracking
         self.plant = Plant(scenario, lp.rate)
         self.faulty = scenario.faults.active
-        f = scenario.faults
-        self.estimator = HingeFilter(self.plant.m, scenario.robot, lp.rate, f.sensor_noise,
-                                     tracking.stiffness_uncertainty, f.delay)
+        self.estimator = HingeFilter(self.plant.m, scenario.robot, lp.rate, scenario.faults.sensor_noise,
+                                     tracking.stiffness_uncertainty, scenario.faults.delay)
         self.rules = Supervisor(lp, scenario.faults, lp.rate, tracking.velocity_cutoff)
-        self.h = 1.0 / lp.rate
-        m = self.plant.m
+        self.h, m = 1.0 / lp.rate, self.plant.m
         self.reference = Reference(scenario, controller.step, make_solver(controller.solver),
                                    make_governor(m, scenario.robot, tracking, lp.rate))
         self.tracker = Tracker(m, scenario.robot, tracking, self.h)
@@ -140,9 +138,8 @@ class _Loop:
     def sense(self, q: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """What the controller sees of MuJoCo's state ``(q, v)``: ``(measured angles, velocities, pose)``.
 
-        Without faults all three are the exact state; with faults the angles are the sensor's and
-        the velocities and the pose (for the tracker, the gate and the goal test) the Kalman
-        filter's (:mod:`tenseg_sim.control.kalman`), told the command of the period that ended.
+        Without faults all three are the exact state; with faults the sensor's angles, and the velocities and
+        the pose (tracker, gate, goal test) of the Kalman filter (:mod:`tenseg_sim.control.kalman`).
         """
         if not self.faulty:
             return q, v, q
@@ -161,9 +158,8 @@ class _Loop:
         true_error = float(body.displacements(q, self.reference.q, r.a, r.b).max()) if self.faulty else error
         true_dist = float(np.linalg.norm(ee - goal))
         dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
-        surprise = self.estimator.surprise() if self.faulty else np.zeros_like(q)
         seen = Seen(self.plant.time, q, v, y, pose, v_seen, ee, error, true_error, share, link, dist, true_dist,
-                    surprise)
+                    self.estimator.surprise())
         self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop)
         self.rec.control_s += time.perf_counter() - t0
         return seen
