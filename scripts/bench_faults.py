@@ -1,7 +1,7 @@
 """Faults and model mismatch: success and contacts against each fault's magnitude.
 
     python scripts/bench_faults.py [--out docs/faults] [--controllers global] [--seeds 0:29]
-                                   [--levels all|targets|past] [--workers 1]
+                                   [--levels all|targets|past] [--only AXIS[:MAGNITUDE],...] [--workers 1]
 
 Scenarios: the shipped ones (default, narrow-gap, free, curl: every one is a task) and the
 ``random`` generator's seeds (n = 10, 5 obstacles). Each fault is swept alone, the others off
@@ -19,7 +19,9 @@ delay):
 
 ``--levels past``: past the targets, where the loop may stop but must never touch: each fault at
 twice its target (+-40 %, 2 mm, 4 mrad, 40 ms) and 4 mm, all four at twice their targets, and
-the broken springs (no stuck one).
+the broken springs (no stuck one). ``--only sensor_noise:0.004,delay:0.04``: of those, only the
+settings named (an axis, or an axis at one magnitude; ``broken:1`` a failure by segment), with the
+``none`` case they are paired against.
 
 Episodes run through the sweep machinery (:func:`tenseg_sim.studies.sweep.run_episode`); rows are appended
 to ``OUT/results.jsonl`` as they finish (every metric; not committed), so a killed run resumes
@@ -87,15 +89,22 @@ def failures(n):
                                                              "time": FAILURE_TIME, "mode": "stuck"}),)
 
 
-def episodes(controllers, seeds, levels):
-    """Every ``(axis, magnitude, episode)``."""
+def chosen(setting, only):
+    """Whether ``(axis, magnitude, overrides)`` is among ``only`` (``AXIS`` or ``AXIS:MAGNITUDE`` names; none: all)."""
+    axis, magnitude = setting[0], setting[1]
+    return not only or axis == "none" or any(
+        name == axis and (value is None or abs(float(value) - magnitude) < 1e-12) for name, value in only)
+
+
+def episodes(controllers, seeds, levels, only=()):
+    """Every ``(axis, magnitude, episode)`` (of the settings ``only`` names, :func:`chosen`)."""
     from tenseg_sim.config.scenario import Scenario
 
     bases = [(name, (), Scenario.load(name).robot.segments) for name in SHIPPED]
     bases += [("random", (("seed", s),), 10) for s in seeds]
     for scenario, seed, n in bases:
         broken = [f for f in failures(n) if levels == "all" or f[0] == "broken"]
-        settings = list(cases(levels)) + (broken if levels != "targets" else [])
+        settings = [c for c in list(cases(levels)) + (broken if levels != "targets" else []) if chosen(c, only)]
         for c in controllers:
             for axis, magnitude, sets in settings:
                 yield axis, magnitude, Episode(scenario, (("controller", c), *sets, *seed))
@@ -377,12 +386,14 @@ def main():
     ap.add_argument("--controllers", default="global")
     ap.add_argument("--seeds", default="0:29")
     ap.add_argument("--levels", choices=("all", "targets", "past"), default="all")
+    ap.add_argument("--only", default="", help="AXIS[:MAGNITUDE],... (e.g. sensor_noise:0.004,delay:0.04)")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
+    only = [(*item.split(":", 1), None)[:2] for item in args.only.split(",") if item]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     controllers = args.controllers.split(",")
-    jobs = list(episodes(controllers, parse_range(args.seeds, "--seeds", integer=True), args.levels))
+    jobs = list(episodes(controllers, parse_range(args.seeds, "--seeds", integer=True), args.levels, only))
     rows = run_all(jobs, out / "results.jsonl", args.workers)
     table = sweep_table([r for r in rows if r["axis"] in ORDER], controllers)
     found = drops(table, controllers)
