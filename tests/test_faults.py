@@ -490,3 +490,13 @@ def test_a_new_fault_is_one_registered_class_and_a_run_picks_it_up(monkeypatch):
     tr = result.trajectory.arrays()
     assert result.metrics["faults"]["offset"] == 1e-4
     np.testing.assert_allclose(tr["q_measured"] - tr["q"], 1e-4, atol=1e-12)
+
+
+def test_a_hinge_whose_springs_cannot_hold_it_is_held_by_the_stop_rules_before_it_snaps():
+    # curl, 4 mm of rest-length error: hinge 9, at its working limit, saturates and runs off; stopped later
+    # for the tracking error it made, and held stiff, it snapped through into the body (2376 self-contact steps)
+    m = simulation.run(faulty(Scenario.load("curl"), rest_length_error=0.004)).metrics
+    assert m["reason"].startswith("fault: segment 9 is not following its command"), m["reason"]
+    assert "its command saturated" in m["reason"]
+    assert m["faults"]["limp_segment"] == 9
+    assert m["contacts"] == 0 and m["self_contacts"] == 0 and m["snap_throughs"] == 0

@@ -214,7 +214,7 @@ class TrackingSettings:
     max_tension: float = 3.0
     integral_time: float = 0.5
     velocity_cutoff: float = 5.0
-    stiffness_uncertainty: float = 0.2
+    stiffness_uncertainty: float = 0.4
     authority: float = 0.5
 
     def __post_init__(self) -> None:

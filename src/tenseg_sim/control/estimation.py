@@ -32,6 +32,11 @@ K_SIGMA = 3.0
 #: together (median 14 mrad), 20 mrad with a 40 ms delay alone, 25 mrad at 80 ms; a broken spring
 #: exceeds it within 10-20 ms.
 FOLLOW_LIMIT = 0.05
+#: The same for a hinge whose springs cannot exert the torque its tracker asks (a saturated command)
+#: [rad]: without the authority to pull it back it runs off (to a snap-through, at the working limit
+#: with a 4 mm rest-length error in ``curl``), so it is held by the stop rules of
+#: :mod:`tenseg_sim.control.braking` as soon as it leaves the noise. No fault-free run saturates.
+SATURATED_LIMIT = 0.01
 
 
 def smoothing(rate: float, cutoff: float) -> float:
@@ -70,11 +75,12 @@ def uncertainty_margin(sigma: float, bias: float, delay: float, robot, rate: flo
     return float(K_SIGMA * sigma_eps * np.linalg.norm(levers) + abs(bias) * levers.sum() + moved)
 
 
-def follow_limit(sigma: float, bias: float) -> float:
-    """The measured hinge error ``|y - q_ref|`` [rad] beyond which a segment is not following its command.
+def follow_limit(sigma: float, bias: float, limit: float = FOLLOW_LIMIT) -> float:
+    """The estimated hinge error ``|q - q_ref|`` [rad] beyond which a segment is not following its command.
 
-    :data:`FOLLOW_LIMIT` plus what noise and bias can put in one measurement,
-    ``K_SIGMA sigma + |bias|`` (the estimate the limit is compared with has less noise than that;
-    a broken spring the chi-square test of :mod:`tenseg_sim.control.kalman` finds first).
+    ``limit`` (:data:`FOLLOW_LIMIT`, or :data:`SATURATED_LIMIT` for a saturated hinge) plus what
+    noise and bias can put in one measurement, ``K_SIGMA sigma + |bias|`` (the estimate it is
+    compared with has less noise than that; a broken spring the chi-square test of
+    :mod:`tenseg_sim.control.kalman` finds first).
     """
-    return FOLLOW_LIMIT + K_SIGMA * sigma + abs(bias)
+    return limit + K_SIGMA * sigma + abs(bias)

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.settings import LoopSettings
 from tenseg_sim.control.drivers import Driver
-from tenseg_sim.control.estimation import K_SIGMA, follow_limit, noise_left
+from tenseg_sim.control.estimation import K_SIGMA, SATURATED_LIMIT, follow_limit, noise_left
 from tenseg_sim.control.kalman import WINDOW, surprise_limit
 
 
@@ -31,7 +31,8 @@ class Seen(NamedTuple):
     the angles and velocities the controller uses; ``error, share, link`` the deviation (tracking
     error, its share of the clearance, the link) and ``dist`` the distance to the goal of the pose
     it sees [s, rad, rad/s, m]; ``surprise`` each hinge's chi-square of its recent innovations
-    (:meth:`tenseg_sim.control.kalman.HingeFilter.surprise`; zeros without faults).
+    (:meth:`tenseg_sim.control.kalman.HingeFilter.surprise`; zeros without faults) and
+    ``saturated`` the hinges whose last command the springs could not exert (a mask).
     """
 
     t: float
@@ -48,6 +49,7 @@ class Seen(NamedTuple):
     dist: float
     true_dist: float
     surprise: NDArray
+    saturated: NDArray
 
 
 @dataclass
@@ -100,6 +102,7 @@ class Supervisor:
     Attributes:
         faulty: Whether faults are declared (the settling and follow rules apply).
         follow_limit: Largest hinge error of a following segment [rad].
+        saturated_limit: The same while its command is saturated [rad].
         surprise_limit: Largest surprise of a hinge that follows the model (:func:`~.kalman.surprise_limit`).
         following: Largest measured hinge error before a tendon failed [rad].
         limp: The segment found not following (index), made limp for the hold, or ``None``.
@@ -111,6 +114,7 @@ class Supervisor:
     def __init__(self, loop: LoopSettings, faults: FaultSettings, rate: float, velocity_cutoff: float) -> None:
         self.loop, self.faulty = loop, faults.active
         self.follow_limit = follow_limit(faults.sensor_noise, faults.sensor_bias)
+        self.saturated_limit = follow_limit(faults.sensor_noise, faults.sensor_bias, SATURATED_LIMIT)
         self.surprise_limit = surprise_limit()
         self.following = 0.0
         self.limp: int | None = None
@@ -150,19 +154,21 @@ class Supervisor:
         lp, t = self.loop, seen.t
         if self.faulty and settled:
             off = np.abs(seen.pose - q_ref)
-            j, k = int(np.argmax(off)), int(np.argmax(seen.surprise))
+            limit = np.where(seen.saturated, self.saturated_limit, self.follow_limit)
+            j, k = int(np.argmax(off / limit)), int(np.argmax(seen.surprise))
             if not failed:
-                self.following = max(self.following, float(off[j]))
+                self.following = max(self.following, float(off.max()))
             why = f"fault: segment {{}} is not following its command (tendon failure?) at t = {t:.3f} s: "
             if seen.surprise[k] > self.surprise_limit:
                 self.limp = k
                 return why.format(k + 1) + (f"hinge_{k + 1} left the model's prediction (chi-square "
                                             f"{seen.surprise[k]:.0f} over {WINDOW} periods, limit "
                                             f"{self.surprise_limit:.0f})")
-            if off[j] > self.follow_limit:
+            if off[j] > limit[j]:
                 self.limp = j
+                state = ", its command saturated" if seen.saturated[j] else ""
                 return why.format(j + 1) + (f"hinge_{j + 1} is {off[j]:.3f} rad off the reference "
-                                            f"(limit {self.follow_limit:.3f} rad)")
+                                            f"(limit {limit[j]:.3f} rad{state})")
         if seen.share > lp.fault_error and settled:
             return (f"fault at t = {t:.3f} s: link_{seen.link} is off the reference by {seen.share:.0%} of the "
                     f"clearance it has (tracking error {1e3 * seen.error:.1f} mm)")

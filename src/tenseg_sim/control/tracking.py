@@ -142,6 +142,11 @@ class Tracker:
         self._clamped = saturated
         return cmd.interleaved(), saturated
 
+    @property
+    def saturated(self) -> NDArray:
+        """The hinges whose last torque the springs could not exert (clamped by the tension limits), a mask."""
+        return self._clamped.copy()
+
 
 def acceleration_limit(robot: Robot, settings: TrackingSettings) -> float:
     """The largest body-point acceleration the springs can be trusted to hold back [m/s^2] (module docstring)."""

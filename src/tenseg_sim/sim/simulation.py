@@ -159,7 +159,7 @@ class _Loop:
         true_dist = float(np.linalg.norm(ee - goal))
         dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
         seen = Seen(self.plant.time, q, v, y, pose, v_seen, ee, error, true_error, share, link, dist, true_dist,
-                    self.estimator.surprise())
+                    self.estimator.surprise(), self.tracker.saturated)
         self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop)
         self.rec.control_s += time.perf_counter() - t0
         return seen
