@@ -24,7 +24,7 @@ from tenseg_sim.studies.random_scenario import random_scenario
 
 #: A short task (5 segments, 2 obstacles) for the closed-loop tests.
 SMALL = random_scenario(5, 2, 0)
-RATE, SIGMA, SHARE = 100.0, 0.004, 0.2
+RATE, SIGMA, SHARE = 100.0, 0.004, TrackingSettings().stiffness_uncertainty
 
 
 def faulty(scenario, **faults):
