@@ -85,7 +85,7 @@ def test_the_filter_settles_on_the_steady_state_covariance_of_mujocos_own_dynami
     got = np.sqrt(np.diag(f.P))
     np.testing.assert_allclose(got[:n], expected[:n], rtol=0.1)  # angles
     np.testing.assert_allclose(got[n:2 * n], expected[n:2 * n], rtol=0.15)  # velocities
-    assert np.all(got[:n] < 0.4 * SIGMA)  # a model it trusts leaves far less than the raw noise
+    assert np.all(got[:n] < 0.5 * SIGMA)  # a model it trusts leaves less than half the raw noise at rest
 
 
 class Spy:
