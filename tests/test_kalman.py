@@ -78,7 +78,8 @@ def test_the_filter_settles_on_the_steady_state_covariance_of_mujocos_own_dynami
     q_noise[2 * n:, 2 * n:] = np.diag((SHARE ** 2 / 3.0) * kalman.DRIFT / RATE * (torque ** 2).sum(axis=0))
     phi = transition(m, d, u, round(1.0 / RATE / m.opt.timestep))
     h = np.hstack([np.eye(n), np.zeros((n, 2 * n))])
-    prior = solve_discrete_are(phi.T, h.T, q_noise, SIGMA ** 2 * np.eye(n))
+    # the torque changes at the start of the period, before the dynamics carry it over the period
+    prior = solve_discrete_are(phi.T, h.T, phi @ q_noise @ phi.T, SIGMA ** 2 * np.eye(n))
     gain = prior @ h.T @ np.linalg.inv(h @ prior @ h.T + SIGMA ** 2 * np.eye(n))
     post = (np.eye(3 * n) - gain @ h) @ prior
     expected = np.sqrt(np.diag(post))

@@ -159,8 +159,8 @@ class HingeFilter:
         self.x = x + moved
         change = (terms - self._terms) ** 2 + (DRIFT * h) * self._terms ** 2
         self._terms = terms
+        self.P[2 * n:, 2 * n:] += np.diag(self.share ** 2 * change.sum(axis=0))  # the torques changed at the start
         self.P = phi @ self.P @ phi.T
-        self.P[2 * n:, 2 * n:] += np.diag(self.share ** 2 * change.sum(axis=0))
 
     def update(self, t: float, y: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:
         """Take the measurement ``y`` [rad] at ``t`` [s] and the rest lengths ``u`` [m] of the period that ended.
