@@ -5,7 +5,7 @@ through the Kalman filter of :mod:`tenseg_sim.control.kalman`. The margins and t
 the settle tests budget the noise a first-order low-pass of cutoff ``f_c`` (``[tracking]
 velocity_cutoff``, ``alpha = exp(-2 pi f_c h)``) would leave (:func:`noise_left`; the derated
 bandwidth of :func:`tenseg_sim.control.tracking.derated_bandwidth` is computed for its lag too):
-the filter leaves less noise (``tests/test_kalman.py``), so they cover it.
+the filter's error in the closed loop is below them (``tests/test_kalman.py``).
 :func:`uncertainty_margin` is the clearance the true body may lack on top of the tracking error::
 
     B = K_SIGMA sigma_eps ||R||_2 + |b| ||R||_1 + (d / h) point_step
