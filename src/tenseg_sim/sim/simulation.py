@@ -26,8 +26,8 @@ from tenseg_sim.control.adaptation import adapted, pace
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.diagnosis import diagnose
 from tenseg_sim.control.drivers import Driver
-from tenseg_sim.control.estimation import Estimator
 from tenseg_sim.control.governor import make_governor
+from tenseg_sim.control.kalman import HingeFilter
 from tenseg_sim.control.reference import Reference
 from tenseg_sim.control.supervisor import Seen, Supervisor
 from tenseg_sim.control.tracking import Tracker
@@ -96,10 +96,10 @@ class _Loop:
         lp, tracking = controller.loop, controller.tracking
         self.plant = Plant(scenario, lp.rate)
         self.faulty = scenario.faults.active
-        self.estimator = Estimator(lp.rate, tracking.velocity_cutoff)
+        self.estimator = HingeFilter(self.plant.m, scenario.robot, lp.rate, scenario.faults.sensor_noise,
+                                     tracking.stiffness_uncertainty, scenario.faults.delay)
         self.rules = Supervisor(lp, scenario.faults, lp.rate, tracking.velocity_cutoff)
-        self.h = 1.0 / lp.rate
-        m = self.plant.m
+        self.h, m = 1.0 / lp.rate, self.plant.m
         self.reference = Reference(scenario, controller.step, make_solver(controller.solver),
                                    make_governor(m, scenario.robot, tracking, lp.rate))
         self.tracker = Tracker(m, scenario.robot, tracking, self.h)
@@ -136,15 +136,15 @@ class _Loop:
         return float(e.max()), float(share[k]), k
 
     def sense(self, q: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        """What the controller sees of MuJoCo's state ``(q, v)``: ``(angles, velocities, pose)``.
+        """What the controller sees of MuJoCo's state ``(q, v)``: ``(measured angles, velocities, pose)``.
 
-        Without faults all three are the exact state; with faults the angles are the sensor's and
-        the velocities and the pose (for the gate and the goal test) the estimator's.
+        Without faults all three are the exact state; with faults the sensor's angles, and the velocities and
+        the pose (tracker, gate, goal test) of the Kalman filter (:mod:`tenseg_sim.control.kalman`).
         """
         if not self.faulty:
             return q, v, q
         y = self.plant.sense(q)
-        v_hat, pose = self.estimator.update(y, self.reference.q)
+        pose, v_hat = self.estimator.update(self.plant.time, y, self.plant.command_u)
         return y, v_hat, pose
 
     def observe(self) -> Seen:
@@ -158,7 +158,8 @@ class _Loop:
         true_error = float(body.displacements(q, self.reference.q, r.a, r.b).max()) if self.faulty else error
         true_dist = float(np.linalg.norm(ee - goal))
         dist = float(np.linalg.norm(kinematics.forward(pose, r.b)[1] - goal)) if self.faulty else true_dist
-        seen = Seen(self.plant.time, q, v, y, v_seen, ee, error, true_error, share, link, dist, true_dist)
+        seen = Seen(self.plant.time, q, v, y, pose, v_seen, ee, error, true_error, share, link, dist, true_dist,
+                    self.estimator.surprise(), self.tracker.saturated)
         self.rec.observed(seen.t, true_error, true_dist, self.ctl.loop)
         self.rec.control_s += time.perf_counter() - t0
         return seen
@@ -238,7 +239,7 @@ class _Loop:
             if why:
                 return False, why
             try:
-                status, ee_error = self.step(seen.share if settled else np.inf, seen.y, seen.v_seen)
+                status, ee_error = self.step(seen.share if settled else np.inf, seen.pose, seen.v_seen)
             except SolverError as exc:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.plant.step()
@@ -266,7 +267,7 @@ class _Loop:
                 self.reference.advance(dp, q_target)
             except SolverError:
                 break
-            self._command(y, v_seen)
+            self._command(pose, v_seen)
             self.rec.control_s += time.perf_counter() - t0
             self.plant.step()
 
@@ -283,18 +284,18 @@ class _Loop:
         self.reference.hold()
         q_hold = self.reference.q
         if limp is not None:
-            y, v_seen, _ = self.sense(*self.plant.measure())
+            _, v_seen, pose = self.sense(*self.plant.measure())
             margin = self.ctl.step.margin or DEFAULT_MARGIN
-            q_hold = braking.hold_pose(self.tracker.model, q_hold, y, v_seen, limp, r, margin)
+            q_hold = braking.hold_pose(self.tracker.model, q_hold, pose, v_seen, limp, r, margin)
         for _ in range(max(1, round(self.ctl.loop.hold_time / self.h))):
             q, v = self.plant.measure()
-            y, v_seen, _ = self.sense(q, v)
+            y, v_seen, pose = self.sense(q, v)
             self.note(q, v, (y, v_seen))
             if limp is None:
-                self.command(y, v_seen)
+                self.command(pose, v_seen)
             else:
-                self.plant.actuate(self.tracker.command(y, v_seen, q_hold, np.zeros_like(y))[0])
-                pushing = braking.pushing_spring(y, self.reference.q, limp, r.a, r.b)
+                self.plant.actuate(self.tracker.command(pose, v_seen, q_hold, np.zeros_like(y))[0])
+                pushing = braking.pushing_spring(pose, self.reference.q, limp, r.a, r.b)
                 if pushing is not None:
                     self.plant.slacken(limp, pushing)
             self.plant.step()
