@@ -2,13 +2,12 @@
 
 Main types: :func:`run` and its :class:`RunResult`; the loop wires the plant (:mod:`.plant`), the
 supervisor's rules (:mod:`tenseg_sim.control.supervisor`), the recorder (:mod:`.recorder`), the
-reference (:mod:`tenseg_sim.control.reference`), the tracker and the strategy's drivers. At the
-control rate it measures the joints, measures each link's tracking error against the clearance
-the reference leaves it, advances the reference by one QP step (slowed, then held, as that share
-grows), sets the rest lengths that track it, and steps the physics, counting contacts. It
-succeeds when the reference has finished, the end effector is within ``goal_tolerance`` and the
-joints have settled; otherwise it stops safely and says why. Why the body cannot touch an obstacle:
-*The closed loop* (``docs/closed-loop.md``); with faults: *Faults* (``docs/faults.md``).
+reference (:mod:`tenseg_sim.control.reference`), the tracker and the strategy's drivers. Each control
+period it measures each link's tracking error against the clearance the reference leaves it, advances
+the reference by one QP step (slowed, then held, as that share grows), sets the rest lengths that
+track it and steps the physics, counting contacts; it succeeds when the reference has finished, the
+end effector is within ``goal_tolerance`` and the joints have settled, else it stops safely, saying
+why. Why the body cannot touch: *The closed loop* (``docs/closed-loop.md``); faults: *Faults*.
 """
 
 from __future__ import annotations
