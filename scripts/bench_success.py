@@ -1,7 +1,12 @@
 """Success benchmark: seeded, witnessed scenarios in six categories, every preset on the same cases.
 
-    python scripts/bench_success.py [--presets global,paper] [--per-category 25] [--categories clutter,...]
-                                    [--seed 0] [--jobs 1] [--json FILE]
+    python scripts/bench_success.py [--kind planar] [--presets global,paper] [--per-category 25]
+                                    [--categories clutter,...] [--seed 0] [--jobs 1] [--json FILE]
+
+``--kind spatial`` runs the spatial categories instead (:mod:`tenseg_sim.studies.spatial_benchmark`:
+``clutter``, ``blocking``, ``tube``, ``curled``, ``long``, each case a ``SpatialScenario`` whose witness is
+checked with exact 3D geometry, :func:`~tenseg_sim.studies.spatial_witness.spatial_witness_ok`); the
+planning-time target is then the spatial issue's 2 s.
 
 Cases come from :mod:`tenseg_sim.studies.benchmark` (``clutter``, ``blocking``, ``corridor``, ``curled``,
 ``far-goal``, ``long``; case ``i`` of a category has seed ``1000 * seed + i``); each carries a
@@ -19,7 +24,7 @@ strategy's rollout and joint-space plans, replans included; a refusal's whole ti
 wall time of a run [s], with an overall row; then the median planning time for n <= 24, every
 failure with its reason, and for the first preset the issue's targets (>= 95 % overall, >= 90 % in
 every category, no contact in any run of a safe preset, every failure safe, median planning time
-<= 1 s for n <= 24). ``--jobs`` runs cases in a process pool (generation too).
+<= 1 s for n <= 24; 2 s for ``--kind spatial``). ``--jobs`` runs cases in a process pool (generation too).
 """
 
 import argparse
@@ -32,12 +37,15 @@ from tenseg_sim.control.controller import Controller
 from tenseg_sim.errors import TensegSimError
 from tenseg_sim.redundancy import make_solver
 from tenseg_sim.sim import simulation
-from tenseg_sim.studies import benchmark
+from tenseg_sim.studies import benchmark, spatial_benchmark
 from tenseg_sim.studies.stats import rate, wilson
 
+#: Categories by ``--kind``, and the target of the median planning time for n <= 24 [s].
+KINDS = {"planar": (benchmark.CATEGORIES, 1.0), "spatial": (spatial_benchmark.SPATIAL_CATEGORIES, 2.0)}
 
-def make_case(category, seed):
-    return benchmark.CATEGORIES[category].make(seed)
+
+def make_case(kind, category, seed):
+    return KINDS[kind][0][category].make(seed)
 
 
 def planning_time(m):
@@ -121,7 +129,7 @@ def failures(rows, presets):
             print(f"  {r['case']}{mark} n={r['segments']} m={r['obstacles']} [{r['outcome']}]: {r['reason']}")
 
 
-def targets(summary, rows, preset, categories):
+def targets(summary, rows, preset, categories, plan_target=1.0):
     s = summary[preset]
     mine = [r for r in rows if r["preset"] == preset]
     checks = [
@@ -129,7 +137,8 @@ def targets(summary, rows, preset, categories):
         (f"{preset}: >= 90 % in every category", all(s[c]["success"] >= 0.9 * s[c]["witnessed"] for c in categories)),
         (f"{preset}: every failure a safe stop or refusal with a reason",
          all(r["outcome"] in ("safe stop", "refused") and r["reason"] for r in mine if not r["success"])),
-        (f"{preset}: median planning time <= 1 s for n <= 24", s["median_planning_time_n_le_24"] <= 1.0),
+        (f"{preset}: median planning time <= {plan_target:g} s for n <= 24",
+         s["median_planning_time_n_le_24"] <= plan_target),
     ]
     for p, sp in summary.items():
         if make_solver(Controller.load(p).solver).safe:
@@ -142,18 +151,21 @@ def targets(summary, rows, preset, categories):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kind", choices=list(KINDS), default="planar")
     ap.add_argument("--presets", default="global,paper")
     ap.add_argument("--per-category", type=int, default=25)
-    ap.add_argument("--categories", default=",".join(benchmark.CATEGORIES))
+    ap.add_argument("--categories")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json")
     args = ap.parse_args()
-    presets, categories = args.presets.split(","), args.categories.split(",")
+    registry, plan_target = KINDS[args.kind]
+    presets = args.presets.split(",")
+    categories = args.categories.split(",") if args.categories else list(registry)
     for c in categories:
-        if c not in benchmark.CATEGORIES:
-            ap.error(f"unknown category {c!r}; known: {', '.join(benchmark.CATEGORIES)}")
-    jobs = [(c, 1000 * args.seed + i) for c in categories for i in range(args.per_category)]
+        if c not in registry:
+            ap.error(f"unknown category {c!r}; known: {', '.join(registry)}")
+    jobs = [(args.kind, c, 1000 * args.seed + i) for c in categories for i in range(args.per_category)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) if args.jobs > 1 else _Serial() as pool:
         cases = list(pool.map(make_case, *zip(*jobs, strict=True)))
@@ -168,11 +180,11 @@ def main():
                   f"wall {row['wall_time']:6.1f} s  {row['reason'][:90]}", flush=True)
     summary = table(rows, presets, categories)
     failures(rows, presets)
-    targets(summary, rows, presets[0], categories)
+    targets(summary, rows, presets[0], categories, plan_target)
     print(f"\n{len(rows)} runs; generation {t_gen:.0f} s, total {time.perf_counter() - t0:.0f} s")
     if args.json:
-        doc = {"presets": presets, "categories": categories, "per_category": args.per_category, "seed": args.seed,
-               "generation_time": t_gen, "summary": summary, "runs": rows,
+        doc = {"kind": args.kind, "presets": presets, "categories": categories, "per_category": args.per_category,
+               "seed": args.seed, "generation_time": t_gen, "summary": summary, "runs": rows,
                "cases": [{"case": c.scenario.name, "category": c.category, "seed": c.seed,
                           "witnessed": c.witness is not None, "facts": c.facts} for c in cases]}
         with open(args.json, "w") as f:
