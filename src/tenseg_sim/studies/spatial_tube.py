@@ -151,7 +151,9 @@ class Tube(SpatialCategory):
     checked shortcuts. Seeds ``3k`` and ``3k + 1`` are wide (``inner_radius`` 1.1-1.5 x
     :func:`cover_radius`), seeds ``3k + 2`` narrow (below :func:`cover_radius`: a chain of spheres
     covering the links does not fit, exact geometry does). ``facts``: ``inner_radius``,
-    ``cover_radius``, ``narrow``, ``rho``, ``wall_spheres``.
+    ``passage_radius`` (the smallest distance to a wall sphere's surface from the centreline between
+    one link length in and where the last hinge ends, ``b`` short of the goal: the way every hinge
+    of the distal body passes), ``cover_radius``, ``narrow``, ``rho``, ``wall_spheres``.
     """
 
     name = "tube"
@@ -181,9 +183,18 @@ class Tube(SpatialCategory):
             raise _Retry("the witness touches itself")
         walls = _walls(rng, curve, inner, depth + tail, 2 * b, sweep)
         sc, _, facts = _finish(f"{self.name}-{seed:03d}", sweep, walls, {
-            "inner_radius": inner, "cover_radius": cover, "narrow": narrow, "rho": rho, "wall_spheres": len(walls)})
+            "inner_radius": inner, "passage_radius": _passage(curve, walls[:-1], 2 * b, depth - b),
+            "cover_radius": cover, "narrow": narrow, "rho": rho, "wall_spheres": len(walls)})
         witness = _shorten(sc, sweep.controls)
         return sc, witness, {**facts, "witness_waypoints": len(witness)}
+
+
+def _passage(curve: _Centreline, walls: list[Sphere], start: float, end: float) -> float:
+    """Narrowest passage: the smallest distance from the centreline between ``start`` and ``end`` to a wall [m]."""
+    line = curve.p[(curve.s >= start) & (curve.s <= end)]
+    centres = np.array([w.center for w in walls])
+    radii = np.array([w.radius for w in walls])
+    return float((np.linalg.norm(line[:, None] - centres[None], axis=2) - radii[None]).min())
 
 
 def _walls(rng: np.random.Generator, curve: _Centreline, inner: float, length: float, entry: float,
