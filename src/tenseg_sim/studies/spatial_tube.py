@@ -157,7 +157,7 @@ class Tube(SpatialCategory):
     """
 
     name = "tube"
-    attempts = 60  # the narrow tubes' following often strays too far
+    attempts = 150  # the narrow tubes' following often strays too far
 
     def build(self, rng: np.random.Generator, seed: int) -> tuple[SpatialScenario, NDArray, dict]:
         """See the class docstring."""
@@ -167,7 +167,7 @@ class Tube(SpatialCategory):
         rho = rng.uniform(0.6, 1.2) if narrow else rng.uniform(0.35, 0.8)
         cover = cover_radius(robot)
         body = a + 0.5 * THICKNESS + WITNESS_MARGIN + SWEEP_STEP + 0.001 + b * b / (2 * rho)  # the body's need [m]
-        inner = rng.uniform(body + 0.002, 0.98 * cover) if narrow else cover * rng.uniform(1.1, 1.5)
+        inner = rng.uniform(body + 0.003, 0.98 * cover) if narrow else cover * rng.uniform(1.1, 1.5)
         torsion = rng.uniform(-1.0, 1.0) if narrow else rng.uniform(-2.0, 2.0)
         depth, tail = rng.uniform(2.5, 4.0) * 2 * b, rng.uniform(0.6, 1.0) * 2 * b
         q_entry = _entry(rng, robot)
@@ -175,7 +175,7 @@ class Tube(SpatialCategory):
         direction = rot[-1][:, 0]
         normal = np.cross(direction, rng.normal(size=3))
         curve = _Centreline(entrance, direction, normal / np.linalg.norm(normal), rho, torsion, depth + tail, 2 * b)
-        states = _tip_follow(robot, curve, q_entry, depth, max(0.002, 0.6 * (inner - body)))
+        states = _tip_follow(robot, curve, q_entry, depth, max(0.003, inner - body))
         bend = _pose(rng, robot, *rng.uniform(-0.8, 0.8, 2), rng.uniform(0.05, 0.2), tuple(rng.uniform(-0.3, 0.3, 2)))
         q0 = np.clip(q_entry + rng.uniform(0.3, 1.0) * bend, -0.95 * lim, 0.95 * lim)
         sweep = _Sweep3(np.vstack(([q0], states)), robot, SWEEP_STEP)
