@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from tenseg_sim.config.faults import FaultSettings
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control import spatial_gate
+from tenseg_sim.control.adaptation import held_back
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.spatial_drivers import EndEffectorDriver, JointPathDriver, SpatialDriver, joint_step
 from tenseg_sim.control.tracking import Tracker
@@ -337,6 +338,7 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         ScenarioError: The preset has a task or limit the spatial step does not support.
     """
     ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
+    ctl = held_back(ctl, scenario)  # as the planar loop: the acceleration a long chain's springs hold back
     wall = time.perf_counter()
     progress("plan", 0.0, 0.0, "")
     path = plan(scenario, ctl)
