@@ -1,16 +1,18 @@
 """The closed loop of the spatial manipulator: :func:`run` plans a 3D path, then drives MuJoCo along it.
 
-The loop is the planar one's local method (docs/spatial.md, *The closed loop*): the lattice
-planner (:mod:`tenseg_sim.path.lattice`) gives the end-effector path; at the control rate the
-reference's target moves along it at the preset's speed, one step QP
-(:mod:`tenseg_sim.redundancy.spatial_step`) moves the reference configuration towards it keeping
-every link clear of the obstacles and of the other links, and the computed-torque tracker
-(:class:`~tenseg_sim.control.tracking.Tracker`, on the spatial model: gravity is in its bias
-term) sets the rest lengths that make MuJoCo's body follow. MuJoCo counts every contact. The run
-succeeds when the reference has reached the goal, the end effector is within ``goal_tolerance``
-and the joints have settled; it stops safely, saying why, when the reference stalls (its target
-out of reach of a step that keeps clearance for ``stall_time``) or the time runs out
-(``time_factor`` times the path's duration at ``speed`` plus ``time_margin``, at most ``timeout``).
+The planar loop's method in 3D (``docs/spatial.md``, *The closed loop*): the lattice planner
+(:mod:`tenseg_sim.path.lattice`) gives the end-effector path; at the control rate the driver's
+target (:mod:`tenseg_sim.control.spatial_drivers`) moves along it, paced by the gate
+(:mod:`tenseg_sim.control.spatial_gate`), one step QP (:mod:`tenseg_sim.redundancy.spatial_step`)
+moves the reference configuration towards it keeping every link clear of the obstacles and of the
+other links, and the computed-torque tracker (:class:`~tenseg_sim.control.tracking.Tracker`, on the
+spatial model: gravity is in its bias term) sets the rest lengths that make MuJoCo's body follow;
+MuJoCo counts every contact. The run succeeds when the reference has reached the goal, the end
+effector is within ``goal_tolerance`` and the joints have settled. When the target has not moved
+for ``stall_time``, the ``global`` strategy plans a joint-space path from the reference's pose
+(:mod:`tenseg_sim.motion.spatial_motion`) and follows it; otherwise, or when it finds none, or the
+time runs out (``time_factor`` times the path's duration at ``speed`` plus ``time_margin``, at
+most ``timeout``), the run stops safely, saying why.
 """
 
 from __future__ import annotations
