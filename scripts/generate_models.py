@@ -8,7 +8,7 @@ writes now.
 import sys
 
 from tenseg_sim import cli
-from tenseg_sim.config.scenario import shipped
+from tenseg_sim.config.scenario_file import shipped
 
 COMMANDS = [["model", "--scenario", name, "--out", f"models/{name}/scene.xml"] for name in shipped()] + [
     ["model", "--segments", str(n), "--out", f"models/tenseg_{n}/scene.xml"] for n in (4, 8, 16)

@@ -4,7 +4,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tenseg_sim.config.scenario import Scenario, shipped
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.scenario_file import shipped
 from tenseg_sim.errors import ScenarioError, TensegSimError
 from tenseg_sim.robot import geometry, inverse_kinematics, kinematics
 

@@ -47,7 +47,7 @@ SET_HELP = ("override a scenario or preset field, validated like the TOML files;
 
 
 def _shipped() -> str:
-    from tenseg_sim.config.scenario import shipped
+    from tenseg_sim.config.scenario_file import shipped
     from tenseg_sim.control.controller import Controller, available
 
     presets = ", ".join(f"{n} ({Controller.load(n).description})" for n in available())

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tenseg_sim.config.scenario import Scenario, read, shipped
+from tenseg_sim.config.scenario import Scenario
+from tenseg_sim.config.scenario_file import read, shipped
 from tenseg_sim.config.spatial_scenario import SpatialScenario, is_spatial
 from tenseg_sim.errors import UnknownNameError
 

@@ -13,17 +13,16 @@ Documentation: *Scenarios* (``docs/scenarios.md``).
 from __future__ import annotations
 
 import functools
-import tomllib
 from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tenseg_sim.config.faults import FaultSettings
+from tenseg_sim.config.scenario_file import ScenarioFile, common_keys
 from tenseg_sim.config.settings import PlannerTable, RenderSettings
 from tenseg_sim.config.toml_values import toml_value
-from tenseg_sim.config.validation import check_keys, check_number
+from tenseg_sim.config.validation import check_keys, check_number, table_number, table_vector
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.robot import body, geometry, inverse_kinematics, kinematics, segment, statics
 
@@ -42,20 +41,6 @@ REACH_MARGIN = 0.02
 GOAL_REACH_TOL = 1e-4
 #: Clearance from obstacles and between links that some configuration on the goal must have [m].
 GOAL_CLEARANCE = 1e-4
-
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-
-
-def _number(table: dict, key: str, prefix: str, *, positive: bool = True) -> float:
-    return check_number(table[key], f"{prefix}{key}", minimum=0.0 if positive else None)
-
-
-def _vector(table: dict, key: str, prefix: str, length: int) -> tuple[float, ...]:
-    value = table[key]
-    name = f"{prefix}{key}"
-    if not isinstance(value, (list, tuple)) or len(value) != length:
-        raise ScenarioError(name, f"must be a list of {length} numbers, got {value!r}")
-    return tuple(check_number(v, f"{name}[{i}]") for i, v in enumerate(value))
 
 
 @dataclass(frozen=True)
@@ -86,7 +71,7 @@ class Robot:
         if isinstance(self.segments, bool) or not isinstance(self.segments, int) or self.segments < 1:
             raise ScenarioError("robot.segments", f"must be an integer >= 1, got {self.segments!r}")
         for key in ("a", "b", "stiffness", "preload", "damping"):
-            _number({key: getattr(self, key)}, key, "robot.")
+            table_number({key: getattr(self, key)}, key, "robot.")
         check_number(self.damping_ratio, "robot.damping_ratio", strict=False, minimum=0.0)
         try:
             statics.inverse([0.0, self.working_limit, -self.working_limit], self.a, self.b,
@@ -123,12 +108,12 @@ class Obstacle:
     radius: float
 
     def __post_init__(self) -> None:
-        _vector({"center": list(self.center)}, "center", "obstacles.", 2)
-        _number({"radius": self.radius}, "radius", "obstacles.")
+        table_vector({"center": list(self.center)}, "center", "obstacles.", 2)
+        table_number({"radius": self.radius}, "radius", "obstacles.")
 
 
 @dataclass(frozen=True)
-class Scenario:
+class Scenario(ScenarioFile):
     """A validated task: robot, start pose, goal and obstacles.
 
     Attributes:
@@ -154,21 +139,7 @@ class Scenario:
     faults: FaultSettings = FaultSettings()
     source: str | None = field(default=None, compare=False)
 
-    def __post_init__(self) -> None:
-        if not self.start:
-            object.__setattr__(self, "start", (0.0,) * self.robot.segments)
-        self._validate()
-
     # -- construction -----------------------------------------------------
-    @classmethod
-    def load(cls, path: str | Path) -> Scenario:
-        """Read a scenario file (TOML), or a shipped scenario by name (``default``): :func:`read`, :meth:`from_dict`.
-
-        Raises:
-            ScenarioError: The file is missing, a folder, malformed or invalid.
-        """
-        return cls.from_dict(*read(path))
-
     @classmethod
     def for_robot(cls, robot: Robot, name: str | None = None) -> Scenario:
         """A scenario for ``robot`` alone: straight start, no obstacles, a reachable goal.
@@ -182,43 +153,20 @@ class Scenario:
         return cls(name or f"tenseg_{robot.segments}", robot, (float(goal[0]), float(goal[1])))
 
     @classmethod
-    def from_dict(cls, data: dict, source: str | None = None) -> Scenario:
-        """Build a scenario from parsed TOML.
-
-        Raises:
-            ScenarioError: Unknown, missing or invalid fields.
-        """
-        try:
-            return cls._from_dict(data, source)
-        except ScenarioError as exc:
-            if exc.source is None and source is not None:
-                raise ScenarioError(exc.key, exc.detail, source) from None
-            raise
-
-    @classmethod
     def _from_dict(cls, data: dict, source: str | None) -> Scenario:
         check_keys(data, {"name", "robot", "start", "goal", "obstacles", *TABLES},
                     {"robot", "goal"}, "")
-        name = data.get("name", Path(source).stem if source else "scenario")
-        if not isinstance(name, str) or not name:
-            raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
         allowed = {"kind", *(f.name for f in fields(Robot))}
         rt = dict(check_keys(data["robot"], allowed, {"segments", "a", "b"}, "robot"))
         if rt.pop("kind", "planar") != "planar":
             raise ScenarioError("robot.kind", f'must be "planar" or "spatial", got {data["robot"]["kind"]!r}')
         robot = Robot(**rt)
-        st = check_keys(data.get("start", {}), {"q"}, set(), "start")
-        start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
-        gt = check_keys(data["goal"], {"position"}, {"position"}, "goal")
-        goal = _vector(gt, "position", "goal.", 2)
-        obstacles_raw = data.get("obstacles", [])
-        if not isinstance(obstacles_raw, list):
-            raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
+        name, start, goal, obstacles_raw = common_keys(data, source, robot.segments, 2)
         obstacles = []
         for i, ot in enumerate(obstacles_raw):
             key = f"obstacles[{i}]"
             check_keys(ot, {"center", "radius"}, {"center", "radius"}, key)
-            obstacles.append(Obstacle(_vector(ot, "center", f"{key}.", 2), _number(ot, "radius", f"{key}.")))
+            obstacles.append(Obstacle(table_vector(ot, "center", f"{key}.", 2), table_number(ot, "radius", f"{key}.")))
         tables = {key: TABLES[key].from_dict(data[key]) for key in TABLES if key in data}
         return cls(name, robot, goal, start, tuple(obstacles), source=source, **tables)
 
@@ -357,26 +305,6 @@ class Scenario:
         return "\n".join(lines) + "\n"
 
 
-def read(path: str | Path) -> tuple[dict, str]:
-    """The parsed TOML of a scenario file, or of a shipped scenario by name, and the file's path.
-
-    Raises:
-        ScenarioError: The file is missing, a folder or malformed.
-    """
-    p = Path(path)
-    if not p.exists() and (SCENARIO_DIR / f"{path}.toml").exists():
-        p = SCENARIO_DIR / f"{path}.toml"
-    try:
-        return tomllib.loads(p.read_text()), str(p)
-    except FileNotFoundError:
-        raise ScenarioError("file", f"no such file {str(p)!r}; shipped: {', '.join(shipped())}") from None
-    except IsADirectoryError:
-        raise ScenarioError("file", f"{str(p)!r} is a folder; give a scenario file (TOML) or a shipped name: "
-                                    f"{', '.join(shipped())}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError("toml", f"malformed TOML: {exc}", str(p)) from None
-
-
 def resampled_start(start: Any, segments: int, limit: float) -> tuple[float, ...]:
     """A start pose resampled to ``segments`` joints, keeping its shape (:meth:`Scenario.with_robot`).
 
@@ -389,11 +317,6 @@ def resampled_start(start: Any, segments: int, limit: float) -> tuple[float, ...
     s_old = np.linspace(0.0, 1.0, len(theta))
     resampled = np.interp(np.linspace(0.0, 1.0, segments + 1), s_old, theta)
     return tuple(np.clip(np.diff(resampled), -limit, limit).tolist())
-
-
-def shipped() -> list[str]:
-    """Names of the scenarios shipped with the package."""
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
 #: Optional tables: key in the file -> settings class (also the Scenario field).

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,13 +27,11 @@ from tenseg_sim.config.scenario import (
     GOAL_CLEARANCE,
     GOAL_REACH_TOL,
     Robot,
-    _number,
-    _vector,
-    read,
 )
+from tenseg_sim.config.scenario_file import ScenarioFile, common_keys
 from tenseg_sim.config.settings import RenderSettings
 from tenseg_sim.config.toml_values import toml_value
-from tenseg_sim.config.validation import check_keys
+from tenseg_sim.config.validation import check_keys, table_number, table_vector
 from tenseg_sim.errors import ScenarioError, StaticsError
 from tenseg_sim.robot import spatial_body, spatial_kinematics, spatial_statics
 from tenseg_sim.robot.segment import THICKNESS
@@ -106,8 +103,8 @@ class Sphere:
     radius: float
 
     def __post_init__(self) -> None:
-        _vector({"center": list(self.center)}, "center", "obstacles.", 3)
-        _number({"radius": self.radius}, "radius", "obstacles.")
+        table_vector({"center": list(self.center)}, "center", "obstacles.", 3)
+        table_number({"radius": self.radius}, "radius", "obstacles.")
 
     def ends(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The centre twice [m]: a sphere is a capsule of zero length."""
@@ -129,9 +126,9 @@ class Capsule:
     radius: float
 
     def __post_init__(self) -> None:
-        _vector({"from": list(self.start)}, "from", "obstacles.", 3)
-        _vector({"to": list(self.end)}, "to", "obstacles.", 3)
-        _number({"radius": self.radius}, "radius", "obstacles.")
+        table_vector({"from": list(self.start)}, "from", "obstacles.", 3)
+        table_vector({"to": list(self.end)}, "to", "obstacles.", 3)
+        table_number({"radius": self.radius}, "radius", "obstacles.")
         if tuple(self.start) == tuple(self.end):
             raise ScenarioError("obstacles.to", f"must differ from `from` (a ball is a sphere: center, radius), "
                                                 f"got {list(self.end)}")
@@ -150,11 +147,11 @@ def is_spatial(data: dict) -> bool:
 def _obstacle(table: dict, key: str) -> Sphere | Capsule:
     if not isinstance(table, dict) or "center" in table or "to" not in table and "from" not in table:
         check_keys(table, {"center", "radius"}, {"center", "radius"}, key)
-        return Sphere(_vector(table, "center", f"{key}.", 3), _number(table, "radius", f"{key}."))
+        return Sphere(table_vector(table, "center", f"{key}.", 3), table_number(table, "radius", f"{key}."))
     check_keys(table, {"from", "to", "radius"}, {"from", "to", "radius"}, key)
     try:
-        return Capsule(_vector(table, "from", f"{key}.", 3), _vector(table, "to", f"{key}.", 3),
-                       _number(table, "radius", f"{key}."))
+        return Capsule(table_vector(table, "from", f"{key}.", 3), table_vector(table, "to", f"{key}.", 3),
+                       table_number(table, "radius", f"{key}."))
     except ScenarioError as exc:
         raise ScenarioError(exc.key.replace("obstacles.", f"{key}.", 1), exc.detail) from None
 
@@ -167,7 +164,7 @@ def _segment_distance(point: NDArray, start: NDArray, end: NDArray) -> float:
 
 
 @dataclass(frozen=True)
-class SpatialScenario:
+class SpatialScenario(ScenarioFile):
     """A validated spatial task: robot, start pose, goal and obstacles.
 
     Attributes:
@@ -188,50 +185,13 @@ class SpatialScenario:
     render: RenderSettings = RenderSettings()
     source: str | None = field(default=None, compare=False)
 
-    def __post_init__(self) -> None:
-        if not self.start:
-            object.__setattr__(self, "start", (0.0,) * self.robot.segments)
-        self._validate()
-
     # -- construction -----------------------------------------------------
-    @classmethod
-    def load(cls, path: str | Path) -> SpatialScenario:
-        """Read a spatial scenario file, or a shipped one by name (``spatial-default``).
-
-        Raises:
-            ScenarioError: The file is missing, a folder, malformed or invalid.
-        """
-        return cls.from_dict(*read(path))
-
-    @classmethod
-    def from_dict(cls, data: dict, source: str | None = None) -> SpatialScenario:
-        """Build a spatial scenario from parsed TOML.
-
-        Raises:
-            ScenarioError: Unknown, missing or invalid fields (naming the file, if ``source``).
-        """
-        try:
-            return cls._from_dict(data, source)
-        except ScenarioError as exc:
-            if exc.source is None and source is not None:
-                raise ScenarioError(exc.key, exc.detail, source) from None
-            raise
-
     @classmethod
     def _from_dict(cls, data: dict, source: str | None) -> SpatialScenario:
         check_keys(data, {"name", "robot", "start", "goal", "obstacles", "render"}, {"robot", "goal"}, "")
-        name = data.get("name", Path(source).stem if source else "scenario")
-        if not isinstance(name, str) or not name:
-            raise ScenarioError("name", f"must be a non-empty string, got {name!r}")
         rt = check_keys(data["robot"], {f.name for f in fields(SpatialRobot)}, {"segments", "a", "b"}, "robot")
         robot = SpatialRobot(**rt)
-        st = check_keys(data.get("start", {}), {"q"}, set(), "start")
-        start = _vector(st, "q", "start.", robot.segments) if "q" in st else ()
-        gt = check_keys(data["goal"], {"position"}, {"position"}, "goal")
-        goal = _vector(gt, "position", "goal.", 3)
-        raw = data.get("obstacles", [])
-        if not isinstance(raw, list):
-            raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
+        name, start, goal, raw = common_keys(data, source, robot.segments, 3)
         obstacles = tuple(_obstacle(table, f"obstacles[{i}]") for i, table in enumerate(raw))
         render = RenderSettings.from_dict(data["render"]) if "render" in data else RenderSettings()
         return cls(name, robot, goal, start, obstacles, render, source=source)

@@ -60,3 +60,17 @@ def check_keys(table: Any, allowed: set[str], required: set[str], name: str) -> 
     if missing:
         raise ScenarioError(f"{prefix}{missing[0]}", f"missing required key in {where}")
     return table
+
+
+def table_number(table: dict, key: str, prefix: str, *, positive: bool = True) -> float:
+    """``table[key]`` as a finite number, > 0 unless ``positive`` is false; named ``prefix + key``."""
+    return check_number(table[key], f"{prefix}{key}", minimum=0.0 if positive else None)
+
+
+def table_vector(table: dict, key: str, prefix: str, length: int) -> tuple[float, ...]:
+    """``table[key]`` as a list of ``length`` finite numbers; named ``prefix + key`` (items ``[i]``)."""
+    value = table[key]
+    name = f"{prefix}{key}"
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise ScenarioError(name, f"must be a list of {length} numbers, got {value!r}")
+    return tuple(check_number(v, f"{name}[{i}]") for i, v in enumerate(value))
