@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from scipy.stats import chi2
 
 from tenseg_sim.config.scenario import Robot
+from tenseg_sim.control.dynamics import ChainDynamics
 from tenseg_sim.robot import segment, statics
 
 #: Periods of innovations a hinge's surprise sums (50 ms at 100 Hz).
@@ -100,7 +101,7 @@ class HingeFilter:
                  delay: float = 0.0) -> None:
         self.model, self.robot, self.h = model, robot, 1.0 / rate
         self.substeps = max(1, round(self.h / model.opt.timestep))
-        self.data = mujoco.MjData(model)
+        self.dynamics = ChainDynamics(model)
         self.n = n = model.nv
         self.R = max(sigma, SIGMA_FLOOR) ** 2 * np.eye(n)
         self.share = uncertainty / np.sqrt(3.0)
@@ -112,20 +113,6 @@ class HingeFilter:
         self.S = self.R.copy()
         self.nis: collections.deque = collections.deque(maxlen=WINDOW)
         self._terms: NDArray | None = None
-        self._mass = np.empty((n, n))
-        self._bias = np.empty(n)
-
-    def _dynamics(self, q: NDArray, v: NDArray) -> tuple[NDArray, NDArray]:
-        """The mass matrix and the bias forces (Coriolis, centrifugal) at ``(q, v)``."""
-        m, d = self.model, self.data
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
-        mujoco.mj_fullM(m, d, self._mass)
-        mujoco.mj_comVel(m, d)
-        mujoco.mj_rne(m, d, 0, self._bias)
-        return self._mass, self._bias
 
     def _start(self, y: NDArray, u: NDArray) -> None:
         """The first estimate: at rest on ``y``, the unknown torque within the declared uncertainty."""
@@ -141,7 +128,7 @@ class HingeFilter:
         n, h, x = self.n, self.h, self.x
         q, v, tau_e = x[:n], x[n:2 * n], x[2 * n:]
         terms, tau_s, stiffness = spring_terms(q, u, self.robot)
-        mass, bias = self._dynamics(q, v)
+        mass, bias = self.dynamics.at(q, v)
         inv = np.linalg.inv(mass)
         damping = self.model.dof_damping
         jac = np.zeros((3 * n, 3 * n))

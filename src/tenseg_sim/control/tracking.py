@@ -23,6 +23,7 @@ from scipy.optimize import brentq
 
 from tenseg_sim.config.scenario import Robot
 from tenseg_sim.config.settings import TrackingSettings
+from tenseg_sim.control.dynamics import ChainDynamics
 from tenseg_sim.robot import segment, statics
 
 #: Phase margin the tracker keeps with its velocity estimate and the declared delay [rad] (30 deg).
@@ -93,11 +94,9 @@ class Tracker:
 
     def __init__(self, model: mujoco.MjModel, robot: Robot, settings: TrackingSettings, period: float = 0.01) -> None:
         self.model, self.robot, self.settings, self.period = model, robot, settings, period
-        self.data = mujoco.MjData(model)
+        self.dynamics = ChainDynamics(model)
         self.damping = model.dof_damping.copy()
         n = model.nv
-        self._mass = np.empty((n, n))
-        self._bias = np.empty(n)
         self.integral = np.zeros(n)
         self._clamped = np.zeros(n, dtype=bool)
 
@@ -111,14 +110,8 @@ class Tracker:
             v_ref: Reference velocities over the coming control period [rad/s].
             a_ref: Reference accelerations [rad/s^2] (default none).
         """
-        m, d, r = self.model, self.data, self.robot
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
-        mujoco.mj_fullM(m, d, self._mass)
-        mujoco.mj_comVel(m, d)
-        mujoco.mj_rne(m, d, 0, self._bias)
+        r = self.robot
+        mass, bias = self.dynamics.at(q, v)
         w = self.settings.bandwidth
         e = q_ref - q
         acc = 2.0 * w * (v_ref - v) + w * w * e
@@ -127,10 +120,10 @@ class Tracker:
         ratio = (r.b / r.a) * np.tan(0.5 * q)
         stiffness = statics.joint_stiffness(q, r.a, r.b, r.stiffness, r.preload * (1 - ratio), r.preload * (1 + ratio))
         if self.settings.integral_time > 0:
-            grow = (self.period / self.settings.integral_time) * (w * w * (self._mass @ e) + stiffness * e)
+            grow = (self.period / self.settings.integral_time) * (w * w * (mass @ e) + stiffness * e)
             self.integral += np.where(self._clamped, 0.0, grow)
-            return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e + self.integral
-        return self._mass @ acc + self._bias + self.damping * v_ref + stiffness * e
+            return mass @ acc + bias + self.damping * v_ref + stiffness * e + self.integral
+        return mass @ acc + bias + self.damping * v_ref + stiffness * e
 
     def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray,
                 a_ref: NDArray | None = None) -> tuple[NDArray, NDArray]:
