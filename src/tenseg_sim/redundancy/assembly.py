@@ -220,20 +220,26 @@ class Step:
 
 
 @numba.njit(cache=True, nogil=True)
-def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, ee_jac, half_width, height, q_max,
-              body_radius, centers, radii, activation, H, c, w, rows, lower, upper, slots, groups):
-    """Every block's kernel in order: boxes, then rows (returning their count), then tasks."""
-    n, k_eq = q.size, w.size
-    lb, ub = lower[:n], upper[:n]
+def box_bounds(codes, starts, params, q, q_max, lb, ub):
+    """The box blocks' kernels in order (the working limit's and plain boxes) into ``lb``, ``ub``, reset first."""
     lb[:] = -INF
     ub[:] = INF
-    A, b, G, h = rows[:k_eq], lower[n:n + k_eq], rows[k_eq:], lower[n + k_eq:]
     for i in range(codes.size):
         p = params[starts[i]:starts[i + 1]]
         if codes[i] == WORKING:
             working_kernel(q, q_max, p[0], lb, ub)
         elif codes[i] == BOX:
             box_kernel(p, lb, ub)
+
+
+@numba.njit(cache=True, nogil=True)
+def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, ee_jac, half_width, height, q_max,
+              body_radius, centers, radii, activation, H, c, w, rows, lower, upper, slots, groups):
+    """Every block's kernel in order: boxes, then rows (returning their count), then tasks."""
+    n, k_eq = q.size, w.size
+    lb, ub = lower[:n], upper[:n]
+    box_bounds(codes, starts, params, q, q_max, lb, ub)
+    A, b, G, h = rows[:k_eq], lower[n:n + k_eq], rows[k_eq:], lower[n + k_eq:]
     k = 0
     for i in range(codes.size):
         p = params[starts[i]:starts[i + 1]]

@@ -17,6 +17,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from tenseg_sim.redundancy.assembly import box_bounds
 from tenseg_sim.redundancy.limits import (
     JointWorkingLimit,
     Limit,
@@ -24,10 +25,10 @@ from tenseg_sim.redundancy.limits import (
     ObstacleDistance,
     StepBound,
 )
-from tenseg_sim.redundancy.limits.joint_working import WORKING, working_kernel
+from tenseg_sim.redundancy.limits.joint_working import WORKING
 from tenseg_sim.redundancy.limits.obstacle_distance import DISKS
 from tenseg_sim.redundancy.limits.self_distance import SELF
-from tenseg_sim.redundancy.limits.step_bound import BOX, box_kernel
+from tenseg_sim.redundancy.limits.step_bound import BOX
 from tenseg_sim.redundancy.qp import INF
 from tenseg_sim.redundancy.spatial_rows import lever_sums, obstacle_rows, self_rows
 from tenseg_sim.redundancy.tasks import Task
@@ -106,15 +107,8 @@ def assemble(codes, starts, params, offsets, q, q_target, dp, joints, axes, ee_j
     """Every block's kernel in order: boxes, then rows (returning their count), then tasks."""
     n, k_eq = q.size, w.size
     lb, ub = lower[:n], upper[:n]
-    lb[:] = -INF
-    ub[:] = INF
+    box_bounds(codes, starts, params, q, q_max, lb, ub)
     A, b, G, h = rows[:k_eq], lower[n:n + k_eq], rows[k_eq:], lower[n + k_eq:]
-    for i in range(codes.size):
-        p = params[starts[i]:starts[i + 1]]
-        if codes[i] == WORKING:
-            working_kernel(q, q_max, p[0], lb, ub)
-        elif codes[i] == BOX:
-            box_kernel(p, lb, ub)
     box = np.maximum(-lb, ub)
     sums = lever_sums(box)
     k = 0

@@ -10,8 +10,10 @@ rules in full: the documentation's *Conventions* page (``docs/conventions.md``, 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -37,7 +39,7 @@ HEADER = (
 
 @dataclass(frozen=True)
 class ModelFiles:
-    """Paths written by :func:`write`.
+    """Paths written by :meth:`Generator.write`.
 
     Attributes:
         scene: The scene file (includes the robot) [path].
@@ -53,7 +55,8 @@ def robot_filename(robot: Robot) -> str:
     return f"tenseg_{robot.segments}.xml"
 
 
-def _add_defaults(spec: mujoco.MjSpec, robot: Robot) -> None:
+def add_defaults(spec: mujoco.MjSpec, robot: Robot) -> None:
+    """Add the ``tenseg`` default classes (joint range, sites, springs, actuators) both robot kinds use."""
     main = spec.add_default("tenseg", spec.default)
     main.joint.range = [-geometric_limit(robot.a, robot.b), geometric_limit(robot.a, robot.b)]
     main.site.size = [0.004, 0.004, 0.004]
@@ -98,7 +101,7 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, home: np.ndarray | None = None)
     spec.compiler.autolimits = True
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.timestep = TIMESTEP
-    _add_defaults(spec, robot)
+    add_defaults(spec, robot)
     h = 0.5 * THICKNESS
     spec.add_mesh(name="triangle", uservert=[0, 0, -h, b, a, -h, b, -a, -h, 0, 0, h, b, a, h, b, -a, h])
     main = spec.find_default("tenseg")
@@ -200,19 +203,6 @@ def add_scene(spec: mujoco.MjSpec, scenario: Scenario) -> None:
         holder.add_geom(name=f"obstacle_{j}", default=obst, size=[ob.radius, OBSTACLE_HEIGHT / 2, 0])
 
 
-def build(scenario: Scenario) -> mujoco.MjSpec:
-    """The complete model (robot and scene) as one spec, home = start pose."""
-    spec = mujoco.MjSpec()
-    add_robot(spec, scenario.robot, np.asarray(scenario.start))
-    add_scene(spec, scenario)
-    return spec
-
-
-def compile_model(scenario: Scenario) -> mujoco.MjModel:
-    """Compile :func:`build` of ``scenario``."""
-    return build(scenario).compile()
-
-
 def _with_header(xml: str, command: str) -> str:
     from tenseg_sim import __version__
 
@@ -220,25 +210,7 @@ def _with_header(xml: str, command: str) -> str:
     return comment + xml
 
 
-def scene_xml(scenario: Scenario, command: str) -> tuple[str, str]:
-    """MJCF text of the robot file and of the scene file that includes it.
-
-    Args:
-        scenario: Robot, start pose (``home``) and obstacles.
-        command: Shell command that regenerates the files (for the header).
-
-    Returns:
-        ``(robot_xml, scene_xml)``.
-    """
-    robot_spec = mujoco.MjSpec()
-    add_robot(robot_spec, scenario.robot, np.asarray(scenario.start))
-    scene_spec = mujoco.MjSpec()
-    scene_spec.modelname = f"{scenario.name} scene"
-    add_scene(scene_spec, scenario)
-    return included_scene(robot_spec, scene_spec, robot_filename(scenario.robot), command)
-
-
-def included_scene(robot_spec: mujoco.MjSpec, scene_spec: mujoco.MjSpec, robot_file: str, command: str
+def _included_scene(robot_spec: mujoco.MjSpec, scene_spec: mujoco.MjSpec, robot_file: str, command: str
                    ) -> tuple[str, str]:
     """MJCF text of a robot file and of a scene file that includes it (``robot_file``), both with the header.
 
@@ -253,26 +225,12 @@ def included_scene(robot_spec: mujoco.MjSpec, scene_spec: mujoco.MjSpec, robot_f
     return _with_header(robot_spec.to_xml(), command), _with_header(scene, command)
 
 
-def write(scenario: Scenario, out: str | Path, command: str) -> ModelFiles:
-    """Write the scene file ``out`` and the robot file beside it.
-
-    Args:
-        scenario: What to model.
-        out: Path of the scene file (``.xml``).
-        command: Regeneration command recorded in the file headers.
-
-    Returns:
-        The :class:`ModelFiles` written.
-    """
-    return write_files(out, scene_xml(scenario, command), robot_filename(scenario.robot))
-
-
-def write_files(out: str | Path, texts: tuple[str, str], robot_file: str) -> ModelFiles:
+def _write_files(out: str | Path, texts: tuple[str, str], robot_file: str) -> ModelFiles:
     """Write the scene text to ``out`` and the robot text beside it as ``robot_file``.
 
     Args:
         out: Path of the scene file (``.xml``).
-        texts: ``(robot_xml, scene_xml)`` (:func:`scene_xml`).
+        texts: ``(robot_xml, scene_xml)`` (:meth:`Generator.scene_xml`).
         robot_file: The robot file's name.
     """
     out = Path(out)
@@ -281,3 +239,64 @@ def write_files(out: str | Path, texts: tuple[str, str], robot_file: str) -> Mod
     robot_path.write_text(texts[0])
     out.write_text(texts[1])
     return ModelFiles(out, robot_path)
+
+
+@dataclass(frozen=True)
+class Generator:
+    """The MJCF generator of one robot kind: how it adds its robot and its scene, and names the robot file.
+
+    Attributes:
+        add_robot: ``add_robot(spec, robot, home)`` adds the robot to ``spec`` (keyframe ``home``).
+        add_scene: ``add_scene(spec, scenario)`` adds the floor, lights, cameras and obstacles.
+        robot_filename: ``robot_filename(robot)``, the robot file's name.
+    """
+
+    add_robot: Callable[[mujoco.MjSpec, Any, np.ndarray | None], None]
+    add_scene: Callable[[mujoco.MjSpec, Any], None]
+    robot_filename: Callable[[Any], str]
+
+    def build(self, scenario: Any) -> mujoco.MjSpec:
+        """The complete model (robot and scene) as one spec, home = start pose."""
+        spec = mujoco.MjSpec()
+        self.add_robot(spec, scenario.robot, np.asarray(scenario.start))
+        self.add_scene(spec, scenario)
+        return spec
+
+    def compile_model(self, scenario: Any) -> mujoco.MjModel:
+        """Compile :meth:`build` of ``scenario``."""
+        return self.build(scenario).compile()
+
+    def scene_xml(self, scenario: Any, command: str) -> tuple[str, str]:
+        """MJCF text of the robot file and of the scene file that includes it.
+
+        Args:
+            scenario: Robot, start pose (``home``) and obstacles.
+            command: Shell command that regenerates the files (for the header).
+
+        Returns:
+            ``(robot_xml, scene_xml)``.
+        """
+        robot_spec = mujoco.MjSpec()
+        self.add_robot(robot_spec, scenario.robot, np.asarray(scenario.start))
+        scene_spec = mujoco.MjSpec()
+        scene_spec.modelname = f"{scenario.name} scene"
+        self.add_scene(scene_spec, scenario)
+        return _included_scene(robot_spec, scene_spec, self.robot_filename(scenario.robot), command)
+
+    def write(self, scenario: Any, out: str | Path, command: str) -> ModelFiles:
+        """Write the scene file ``out`` and the robot file beside it.
+
+        Args:
+            scenario: What to model.
+            out: Path of the scene file (``.xml``).
+            command: Regeneration command recorded in the file headers.
+
+        Returns:
+            The :class:`ModelFiles` written.
+        """
+        return _write_files(out, self.scene_xml(scenario, command), self.robot_filename(scenario.robot))
+
+
+#: The planar generator; the module's :func:`build`, :func:`compile_model`, :func:`scene_xml` and :func:`write`.
+PLANAR = Generator(add_robot, add_scene, robot_filename)
+build, compile_model, scene_xml, write = PLANAR.build, PLANAR.compile_model, PLANAR.scene_xml, PLANAR.write

@@ -17,8 +17,6 @@ Documentation: *The spatial manipulator* (``docs/spatial.md``).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 
@@ -26,7 +24,7 @@ from tenseg_sim.config.spatial_scenario import Capsule, SpatialRobot, SpatialSce
 from tenseg_sim.robot import spatial_kinematics, spatial_statics
 from tenseg_sim.robot.segment import THICKNESS
 from tenseg_sim.sim import model as planar
-from tenseg_sim.sim.model import OFFSCREEN, TIMESTEP, ModelFiles
+from tenseg_sim.sim.model import OFFSCREEN, TIMESTEP, Generator
 
 #: Direction from the scene's centre to the ``oblique`` camera (front left, above).
 OBLIQUE = (-0.55, -0.65, 0.55)
@@ -93,7 +91,7 @@ def add_robot(spec: mujoco.MjSpec, robot: SpatialRobot, home: np.ndarray | None 
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.timestep = TIMESTEP
     spec.option.gravity = [0.0, 0.0, -spatial_statics.GRAVITY if robot.gravity else 0.0]
-    planar._add_defaults(spec, robot)
+    planar.add_defaults(spec, robot)
     h = 0.5 * THICKNESS
     spec.add_mesh(name="triangle", uservert=[0, 0, -h, b, a, -h, b, -a, -h, 0, 0, h, b, a, h, b, -a, h])
     main = spec.find_default("tenseg")
@@ -204,46 +202,7 @@ def add_scene(spec: mujoco.MjSpec, scenario: SpatialScenario) -> None:
     _add_obstacles(spec, scenario)
 
 
-def build(scenario: SpatialScenario) -> mujoco.MjSpec:
-    """The complete model (robot and scene) as one spec, home = start pose."""
-    spec = mujoco.MjSpec()
-    add_robot(spec, scenario.robot, np.asarray(scenario.start))
-    add_scene(spec, scenario)
-    return spec
-
-
-def compile_model(scenario: SpatialScenario) -> mujoco.MjModel:
-    """Compile :func:`build` of ``scenario``."""
-    return build(scenario).compile()
-
-
-def scene_xml(scenario: SpatialScenario, command: str) -> tuple[str, str]:
-    """MJCF text of the robot file and of the scene file that includes it (as :func:`tenseg_sim.sim.model.scene_xml`).
-
-    Args:
-        scenario: Robot, start pose (``home``) and obstacles.
-        command: Shell command that regenerates the files (for the header).
-
-    Returns:
-        ``(robot_xml, scene_xml)``.
-    """
-    robot_spec = mujoco.MjSpec()
-    add_robot(robot_spec, scenario.robot, np.asarray(scenario.start))
-    scene_spec = mujoco.MjSpec()
-    scene_spec.modelname = f"{scenario.name} scene"
-    add_scene(scene_spec, scenario)
-    return planar.included_scene(robot_spec, scene_spec, robot_filename(scenario.robot), command)
-
-
-def write(scenario: SpatialScenario, out: str | Path, command: str) -> ModelFiles:
-    """Write the scene file ``out`` and the robot file beside it.
-
-    Args:
-        scenario: What to model.
-        out: Path of the scene file (``.xml``).
-        command: Regeneration command recorded in the file headers.
-
-    Returns:
-        The :class:`~tenseg_sim.sim.model.ModelFiles` written.
-    """
-    return planar.write_files(out, scene_xml(scenario, command), robot_filename(scenario.robot))
+#: The spatial generator; the module's :func:`build`, :func:`compile_model`, :func:`scene_xml` and :func:`write`
+#: (:class:`tenseg_sim.sim.model.Generator`).
+SPATIAL = Generator(add_robot, add_scene, robot_filename)
+build, compile_model, scene_xml, write = SPATIAL.build, SPATIAL.compile_model, SPATIAL.scene_xml, SPATIAL.write
