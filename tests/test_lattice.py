@@ -227,9 +227,10 @@ def test_no_monotone_path_falls_back_to_the_full_lattice():
 
 
 def test_a_goal_cut_off_from_the_start_raises():
-    """With the gap closed no path exists on the full lattice either: a PlanningError says so."""
-    with pytest.raises(PlanningError, match="no path on the full 41x41x3 lattice either"):
-        lattice.plan_path(np.zeros(3), [1.0, 0.0, 0.0], *s_bend(gap=False), 10.0, S_SETTINGS)
+    """With the gap closed no path exists on the full lattice either, nor refined: a PlanningError says so."""
+    with pytest.raises(PlanningError, match="no path on the full 41x41x3 lattice either, refinements included"):
+        lattice.plan_path(np.zeros(3), [1.0, 0.0, 0.0], *s_bend(gap=False), 10.0,
+                          dataclasses.replace(S_SETTINGS, refine_nodes=50_000))
 
 
 def test_without_obstacles_the_path_is_the_straight_segment():
@@ -316,3 +317,41 @@ def test_a_goal_inside_only_the_margin_is_reached():
                              lattice.LatticeSettings((11, 5, 5), margin=0.02))
     assert np.allclose(path.points[-1], goal, atol=1e-12)
     assert path.method == "dp"
+
+
+def slot(width: float | None = 0.02):
+    """A wall at x = 0.3 across the reach: rows of capsules along y (radius 3 cm, 4 cm apart in z), each cut at
+    y = -0.125 so that a slit ``width`` wide (at the rows' axes; under 3.5 cm between them) runs along z;
+    ``None``: no slit."""
+    y0, r = -0.125, 0.03
+    z = np.arange(-1.0, 1.0 + 1e-9, 0.04)
+    cut = (y0, y0) if width is None else (y0 - width / 2 - r, y0 + width / 2 + r)
+    starts = [[0.3, y, h] for h in z for y in (-2.0, cut[1])]
+    ends = [[0.3, y, h] for h in z for y in (cut[0], 2.0)]
+    return np.array(starts), np.array(ends), np.full(len(starts), r)
+
+
+def test_a_passage_narrower_than_the_cells_is_found_on_a_refined_lattice():
+    """The default lattice's 5 cm transverse cells have no node in the 2 cm slot; the ladder's first refinement
+    (2.5 cm, a node on the slot's middle) passes it, every edge clear at dense samples. Without refinement the
+    same search refuses."""
+    start, goal = np.zeros(3), np.array([0.6, 0.0, 0.0])
+    s = lattice.LatticeSettings(margin=0.0)
+    with pytest.raises(PlanningError, match=r"no path on the full 101x41x41 lattice either"):
+        lattice.plan_path(start, goal, *slot(), 1.0, dataclasses.replace(s, refine_nodes=0))
+    path = lattice.plan_path(start, goal, *slot(), 1.0, s)
+    assert path.method == "shortest" and "planned on the refined 101x81x81" in path.fallback
+    assert np.allclose(path.points[[0, -1]], [start, goal], atol=1e-12)
+    starts, ends, radii = slot()
+    assert_edges_clear(path.points, starts, ends, radii - MARGIN)
+    assert np.abs(path.points[:, 1] + 0.125).min() < 0.01  # through the slot
+
+
+def test_a_closed_passage_is_refused_naming_every_resolution_tried():
+    """With the slot closed every refinement fails too; the error lists each lattice with its cells."""
+    s = lattice.LatticeSettings(margin=0.0, refine_nodes=100_000, refine_spacing=0.01)
+    with pytest.raises(PlanningError) as err:
+        lattice.plan_path(np.zeros(3), [0.6, 0.0, 0.0], *slot(width=None), 1.0, s)
+    message = str(err.value)
+    assert "tried 101x41x41 (cells 6.0 x 50.0 mm, +-1 m); 101x31x31 (cells 6.0 x 25.0 mm, +-0.375 m)" in message
+    assert "x 12.5 mm" in message and "raise planner.refine_nodes" in message

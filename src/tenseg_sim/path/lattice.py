@@ -17,7 +17,6 @@ More: the documentation's *End-effector path* page (``docs/path-planning.md``, *
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +26,7 @@ from tenseg_sim.config.scenario import REACH_MARGIN
 from tenseg_sim.config.validation import check_number
 from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.path import lattice_kernels as kernels
+from tenseg_sim.path.lattice_input import distances, obstacle_arrays, positive, vector
 
 #: The monotone methods of :class:`LatticeSettings` (``shortest`` is the fallback's).
 METHODS = ("dp", "dp-coarse-to-fine")
@@ -51,6 +51,9 @@ class LatticeSettings:
             transverse reach is ``ceil(max_slope du / dv)`` cells per column, at least 1).
         band: Half-width of coarse-to-fine's band about the coarse path, in coarse cells (doubled until a path
             is found).
+        refine_nodes: Node budget of each finer lattice tried where the full lattice has no path
+            (:func:`refinements`); ``0``: none.
+        refine_spacing: Finest transverse spacing the refinement tries [m].
     """
 
     shape: tuple[int, int, int] = (101, 41, 41)
@@ -60,6 +63,8 @@ class LatticeSettings:
     coarse_factor: int = 4
     max_slope: float = 2.0
     band: float = 1.0
+    refine_nodes: int = 1_000_000
+    refine_spacing: float = 0.002
 
     def __post_init__(self) -> None:
         if not isinstance(self.shape, tuple) or len(self.shape) != 3:
@@ -73,6 +78,8 @@ class LatticeSettings:
         check_number(self.coarse_factor, "planner.coarse_factor", integer=True, minimum=1, strict=False)
         check_number(self.max_slope, "planner.max_slope", minimum=0.0)
         check_number(self.band, "planner.band", minimum=0.0)
+        check_number(self.refine_nodes, "planner.refine_nodes", integer=True, minimum=0, strict=False)
+        check_number(self.refine_spacing, "planner.refine_spacing", minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -181,7 +188,7 @@ def plan_path(start: ArrayLike, goal: ArrayLike, starts: ArrayLike, ends: ArrayL
     if found is not None:
         return LatticePath(lattice.points(np.arange(lattice.shape[0]), found[1][:, 0], found[1][:, 1]),
                            found[0], s.method)
-    return _shortest(lattice, caps, transverse_reach(lattice, s.max_slope))
+    return _shortest(lattice, caps, transverse_reach(lattice, s.max_slope), s)
 
 
 def prepare(start: ArrayLike, goal: ArrayLike, starts: ArrayLike, ends: ArrayLike, radii: ArrayLike, reach: float,
@@ -192,9 +199,9 @@ def prepare(start: ArrayLike, goal: ArrayLike, starts: ArrayLike, ends: ArrayLik
     Raises:
         PlanningError: As :func:`plan_path`, except for a missing path.
     """
-    p0, pg = _vector("start", start), _vector("goal", goal)
-    check = _obstacle_arrays(starts, ends, radii, base_center, base_radius)
-    reach = _positive("reach", reach)
+    p0, pg = vector("start", start), vector("goal", goal)
+    check = obstacle_arrays(starts, ends, radii, base_center, base_radius)
+    reach = positive("reach", reach)
     for name, p in (("start", p0), ("goal", pg)):
         if np.linalg.norm(p) > reach:
             raise PlanningError(f"{name} {np.round(p, 4).tolist()} is beyond the reach {reach:.4g} m "
@@ -217,50 +224,6 @@ def make_lattice(start: NDArray, goal: NDArray, settings: LatticeSettings, reach
     return Lattice(start, axes(start, goal), settings.shape, spacing, rmax)
 
 
-def _vector(name: str, value: ArrayLike) -> NDArray:
-    p = np.asarray(value, dtype=float)
-    if p.shape != (3,) or not np.isfinite(p).all():
-        raise PlanningError(f"{name}: must be 3 finite coordinates [m], got {np.asarray(value).tolist()!r}")
-    return p
-
-
-def _positive(name: str, value: float) -> float:
-    if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
-        raise PlanningError(f"{name}: must be a finite number > 0 [m], got {value!r}")
-    return float(value)
-
-
-def _obstacle_arrays(starts, ends, radii, base_center, base_radius):
-    """Obstacles and base as axis starts, ends (m, 3), radii (m,) and labels; validated."""
-    a, b = (np.asarray(x, dtype=float) for x in (starts, ends))
-    r = np.asarray(radii, dtype=float)
-    if a.size == b.size == r.size == 0:  # no obstacles, however spelled ([], (0, 3))
-        a, b, r = np.empty((0, 3)), np.empty((0, 3)), np.empty(0)
-    if a.ndim != 2 or a.shape[1:] != (3,) or b.shape != a.shape or r.shape != a.shape[:1]:
-        raise PlanningError(f"obstacles: starts and ends must be (m, 3) and radii (m,), got {a.shape}, {b.shape}, "
-                            f"{r.shape}")
-    bad = ~(np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1) & np.isfinite(r) & (r >= 0))
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise PlanningError(f"obstacles[{k}]: start, end must be finite and radius finite >= 0 [m], got "
-                            f"{a[k].tolist()}, {b[k].tolist()}, {r[k]!r}")
-    labels = [f"obstacles[{k}]" for k in range(len(r))]
-    if base_radius:
-        c = _vector("base_center", base_center)
-        a, b = np.vstack((a, c)), np.vstack((b, c))
-        r = np.append(r, _positive("base_radius", base_radius))
-        labels.append("base")
-    return a, b, r, labels
-
-
-def _distances(point: NDArray, a: NDArray, b: NDArray) -> NDArray:
-    """Distances from a point to every capsule axis, shape (m,) [m]."""
-    e = b - a
-    ee = np.einsum("ij,ij->i", e, e)
-    t = np.clip(np.einsum("ij,ij->i", point - a, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
-    return np.linalg.norm(point - (a + t[:, None] * e), axis=1)
-
-
 def _capsules(lattice: Lattice, goal: NDArray, a: NDArray, b: NDArray, r: NDArray, labels: list[str],
               margin: float) -> NDArray:
     """The kernels' capsule rows ``[a, b, r_inflated, u_min, u_max]``.
@@ -270,7 +233,7 @@ def _capsules(lattice: Lattice, goal: NDArray, a: NDArray, b: NDArray, r: NDArra
     """
     grown = r + margin
     for name, p in (("start", lattice.start), ("goal", goal)):
-        dist = _distances(p, a, b)
+        dist = distances(p, a, b)
         inside = dist <= r
         if inside.any():
             k = int(np.argmax(inside))
@@ -361,17 +324,51 @@ def _band(fine: Lattice, coarse: Lattice, path: NDArray, band: float) -> NDArray
     return box
 
 
-def _shortest(lattice: Lattice, caps: NDArray, reach_cells: int) -> LatticePath:
+def refinements(lattice: Lattice, settings: LatticeSettings) -> list[Lattice]:
+    """Finer lattices to search where ``lattice`` has no path: a passage narrower than its cells is not refused.
+
+    Level ``k`` halves the transverse spacing ``k`` times, down to ``settings.refine_spacing``, with columns
+    no farther apart than that; its box about the start-goal line is as wide as ``settings.refine_nodes``
+    nodes allow, at most ``lattice``'s. The ladder ends where a box would hold no node beside the line.
+    """
+    length, extent = lattice.spacing[0] * (lattice.shape[0] - 1), lattice.spacing[1] * (lattice.shape[1] - 1) / 2
+    out, h = [], min(lattice.spacing[1:]) / 2
+    while settings.refine_nodes and h >= settings.refine_spacing * (1 - 1e-9):
+        cols = math.ceil(length / min(lattice.spacing[0], h) - 1e-9) + 1
+        half = min(math.floor(extent / h + 1e-9), int((math.sqrt(settings.refine_nodes / cols) - 1) // 2))
+        if half < 1:
+            break
+        shape = (cols, 2 * half + 1, 2 * half + 1)
+        out.append(Lattice(lattice.start, lattice.frame, shape, (length / (cols - 1), h, h), lattice.rmax))
+        h /= 2
+    return out
+
+
+def _describe(lattice: Lattice) -> str:
+    """``101x41x41 (cells 3.0 x 45.0 mm, +-0.9 m)``."""
+    cols, nv, nw = lattice.shape
+    du, dv, _ = lattice.spacing
+    return f"{cols}x{nv}x{nw} (cells {1e3 * du:.1f} x {1e3 * dv:.1f} mm, +-{dv * (nv - 1) / 2:.3g} m)"
+
+
+def _shortest(lattice: Lattice, caps: NDArray, reach_cells: int, settings: LatticeSettings) -> LatticePath:
+    """The full lattice's shortest path, else that of the first of its :func:`refinements` that has one."""
     cols, nv, nw = lattice.shape
     why = (f"no monotone path on the {cols}x{nv}x{nw} lattice (at most {reach_cells} transverse cells per "
            "column); planned on the full lattice (26-neighbourhood) instead")
-    length, chain = kernels.shortest(lattice.geo(), caps, cols, nv, nw)
-    if not np.isfinite(length):
-        raise PlanningError(f"no path on the full {cols}x{nv}x{nw} lattice either: the obstacles (inflated by the "
-                            "margin), the base and the reach sphere cut the goal off from the start within "
-                            "+-extent; widen planner.extent, refine planner.shape or move obstacles")
-    idx = np.unravel_index(chain, lattice.shape)
-    return LatticePath(lattice.points(*idx), float(length), "shortest", why)
+    tried = []
+    for k, grid in enumerate([lattice, *refinements(lattice, settings)]):
+        length, chain = kernels.shortest(grid.geo(), caps, *grid.shape)
+        if np.isfinite(length):
+            if k:
+                why = (f"no path on the full {tried[0]} lattice{''.join(f' nor on {t}' for t in tried[1:])}; "
+                       f"planned on the refined {_describe(grid)} lattice (26-neighbourhood)")
+            return LatticePath(grid.points(*np.unravel_index(chain, grid.shape)), float(length), "shortest", why)
+        tried.append(_describe(grid))
+    raise PlanningError(f"no path on the full {cols}x{nv}x{nw} lattice either, refinements included (tried "
+                        f"{'; '.join(tried)}): the obstacles (inflated by the margin), the base and the reach "
+                        "sphere cut the goal off from the start within +-extent; widen planner.extent, raise "
+                        "planner.refine_nodes or move obstacles")
 
 
 _WARM = False

@@ -232,16 +232,12 @@ def _pop(heap: NDArray, pos: NDArray, key: NDArray, size: int) -> int:
 
 
 @numba.njit(**_JIT)
-def _clearances(geo: NDArray, caps: NDArray, cols: int, nv: int, nw: int) -> NDArray:
-    # Clearance of every node against every capsule, flat index (l nv + i) nw + j.
-    act = np.arange(caps.shape[0])
-    out = np.empty(cols * nv * nw)
-    for col in range(cols):
-        for i in range(nv):
-            for j in range(nw):
-                x, y, z = node(geo, col, i, j)
-                out[(col * nv + i) * nw + j] = clearance(geo, caps, act, caps.shape[0], x, y, z)
-    return out
+def _node_clearance(geo: NDArray, caps: NDArray, act: NDArray, c: NDArray, m: int, nv: int, nw: int) -> float:
+    # Clearance of node m (flat index (l nv + i) nw + j) against every capsule, computed once (NaN: not yet).
+    if np.isnan(c[m]):
+        x, y, z = node(geo, m // (nv * nw), (m // nw) % nv, m % nw)
+        c[m] = clearance(geo, caps, act, caps.shape[0], x, y, z)
+    return c[m]
 
 
 @numba.njit(**_JIT)
@@ -249,14 +245,16 @@ def shortest(geo: NDArray, caps: NDArray, cols: int, nv: int, nw: int):
     """A* on the full lattice, 26-neighbourhood, from ``L(0, i0, j0)`` to ``L(cols - 1, i0, j0)``.
 
     Edges join nodes whose indices differ by at most 1 on each axis, both free, clear segment; cost the Euclidean
-    length; heuristic the straight distance to the goal (consistent, so the result is Dijkstra's).
+    length; heuristic the straight distance to the goal (consistent, so the result is Dijkstra's). A node's
+    clearance is computed when the search first reaches it, so a search that finds the goal early touches
+    few of a large lattice's nodes.
 
     Returns:
         ``(length, path)``: the shortest length [m] (``inf``: no path) and the flat node indices
         ``(l nv + i) nw + j`` from start to goal (empty without a path).
     """
     n_all = cols * nv * nw
-    c = _clearances(geo, caps, cols, nv, nw)
+    c = np.full(n_all, np.nan)
     act = np.arange(caps.shape[0])
     g = np.full(n_all, np.inf)
     key = np.full(n_all, np.inf)
@@ -267,6 +265,7 @@ def shortest(geo: NDArray, caps: NDArray, cols: int, nv: int, nw: int):
     i0, j0 = int(geo[15]), int(geo[16])
     start, goal = i0 * nw + j0, ((cols - 1) * nv + i0) * nw + j0
     gx, gy, gz = node(geo, cols - 1, i0, j0)
+    _node_clearance(geo, caps, act, c, start, nv, nw)
     g[start], key[start], heap[0], pos[start], size = 0.0, 0.0, start, 0, 1
     while size > 0:
         n = _pop(heap, pos, key, size)
@@ -283,7 +282,7 @@ def shortest(geo: NDArray, caps: NDArray, cols: int, nv: int, nw: int):
                     if (dl == 0 and di == 0 and dj == 0) or not (0 <= a < cols and 0 <= b < nv and 0 <= e < nw):
                         continue
                     m = (a * nv + b) * nw + e
-                    if done[m] or c[m] <= 0.0:
+                    if done[m] or _node_clearance(geo, caps, act, c, m, nv, nw) <= 0.0:
                         continue
                     length = np.sqrt((dl * geo[12]) ** 2 + (di * geo[13]) ** 2 + (dj * geo[14]) ** 2)
                     if g[n] + length >= g[m]:
