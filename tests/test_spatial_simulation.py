@@ -84,6 +84,29 @@ def test_the_global_strategy_plans_round_what_holds_the_local_method_back(across
     assert m["motion_plan_time"] > 0.0
 
 
+def test_without_an_end_effector_path_global_plans_in_joint_space_from_the_start_and_paper_refuses(
+        across, monkeypatch):
+    """As the planar ``_plan``: a lattice that finds no path ends the local method's run before it starts; the
+    global strategy records why and plans the whole body from the start, and reaches the goal."""
+    from tenseg_sim.errors import PlanningError
+    from tenseg_sim.sim import spatial_simulation
+
+    def no_path(scenario, ctl):
+        raise PlanningError("no path on the full 101x41x41 lattice either (a stand-in)")
+
+    monkeypatch.setattr(spatial_simulation, "plan", no_path)
+    with pytest.raises(PlanningError, match="a stand-in"):
+        simulation.run(across, "paper")
+    result = simulation.run(across, "global")
+    m = result.metrics
+    assert m["success"], m["reason"]
+    assert m["contacts"] == 0 and m["self_contacts"] == 0
+    assert m["strategy"]["drivers"] == ["joint_path"] and len(m["strategy"]["plans"]) == 1
+    assert m["strategy"]["plans"][0]["from"] == 0.0
+    assert m["planned_length"] is None and m["planner"]["fallback"].startswith("no end-effector path (no path on")
+    assert result.planned.shape == (0, 3)
+
+
 def test_the_cli_writes_a_spatial_run_folder(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "spatial-default", "--out", str(out), "--no-video", "--quiet"]) == 0

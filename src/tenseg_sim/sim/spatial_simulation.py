@@ -10,9 +10,10 @@ spatial model: gravity is in its bias term) sets the rest lengths that make MuJo
 MuJoCo counts every contact. The run succeeds when the reference has reached the goal, the end
 effector is within ``goal_tolerance`` and the joints have settled. When the target has not moved
 for ``stall_time``, the ``global`` strategy plans a joint-space path from the reference's pose
-(:mod:`tenseg_sim.motion.spatial_motion`) and follows it; otherwise, or when it finds none, or the
-time runs out (``time_factor`` times the path's duration at ``speed`` plus ``time_margin``, at
-most ``timeout``), the run stops safely, saying why.
+(:mod:`tenseg_sim.motion.spatial_motion`) and follows it; where the lattice finds no end-effector
+path, it plans one from the start at once (the reason recorded), as the planar ``_plan``; otherwise,
+or when it finds none, or the time runs out (``time_factor`` times the path's duration at ``speed``
+plus ``time_margin``, at most ``timeout``), the run stops safely, saying why.
 """
 
 from __future__ import annotations
@@ -85,7 +86,8 @@ class SpatialRunResult:
     Attributes:
         scenario: The task.
         controller: The preset used.
-        path: The planned end-effector path (:class:`~tenseg_sim.path.lattice.LatticePath`).
+        path: The planned end-effector path (:class:`~tenseg_sim.path.lattice.LatticePath`); ``None`` where
+            the lattice found none and the ``global`` strategy planned in joint space from the start.
         trajectory: Per-control-step records.
         metrics: The ``metrics.json`` document (the planar schema, :data:`~tenseg_sim.sim.recorder.METRICS`).
         spec: The exact model simulated.
@@ -93,21 +95,21 @@ class SpatialRunResult:
 
     scenario: SpatialScenario
     controller: Controller
-    path: lattice.LatticePath
+    path: lattice.LatticePath | None
     trajectory: SpatialTrajectory
     metrics: dict
     spec: mujoco.MjSpec
 
     @property
     def planned(self) -> NDArray:
-        """The planned end-effector path's waypoints, shape (k, 3) [m]."""
-        return self.path.points
+        """The planned end-effector path's waypoints, shape (k, 3) [m] (none without a path)."""
+        return np.empty((0, 3)) if self.path is None else self.path.points
 
 
 class _Loop:
     """One closed-loop run of a spatial scenario (see the module docstring)."""
 
-    def __init__(self, scenario: SpatialScenario, ctl: Controller, path: lattice.LatticePath,
+    def __init__(self, scenario: SpatialScenario, ctl: Controller, path: lattice.LatticePath | None,
                  progress: Progress) -> None:
         self.sc, self.ctl, self.progress = scenario, ctl, progress
         self.lp = ctl.loop
@@ -117,8 +119,10 @@ class _Loop:
         self.tracker = Tracker(self.plant.m, scenario.robot, ctl.tracking, self.h)
         self.arrays = scenario.arrays()
         self.solver = make_solver(ctl.solver)
-        self.driver: SpatialDriver = EndEffectorDriver(SpatialStep.of(ctl.step), path.points, self.lp, self.lp.rate)
-        self.drivers = [self.driver.name]
+        self.step = SpatialStep.of(ctl.step)
+        self.driver: SpatialDriver | None = None if path is None else EndEffectorDriver(self.step, path.points,
+                                                                                         self.lp, self.lp.rate)
+        self.drivers = [] if path is None else [self.driver.name]
         self.plans: list[dict] = []
         self.motion_plan_s = 0.0
         self.q_ref = np.asarray(scenario.start, dtype=float).copy()
@@ -190,7 +194,7 @@ class _Loop:
         finally:
             self.motion_plan_s += time.perf_counter() - t0
         r = self.sc.robot
-        self.driver = JointPathDriver(joint_step(self.driver.step), path.waypoints, r.a, r.b, self.lp, self.lp.rate)
+        self.driver = JointPathDriver(joint_step(self.step), path.waypoints, r.a, r.b, self.lp, self.lp.rate)
         self.drivers.append(self.driver.name)
         return ""
 
@@ -298,6 +302,20 @@ def plan(scenario: SpatialScenario, ctl: Controller) -> lattice.LatticePath:
                              settings, base_center=(0.5 * r.b, 0.0, 0.0), base_radius=float(np.hypot(r.a, 0.5 * r.b)))
 
 
+def _plan(scenario: SpatialScenario, ctl: Controller) -> tuple[lattice.LatticePath | None, str]:
+    """The end-effector path (:func:`plan`), or ``(None, why)`` where a non-local strategy goes on without it.
+
+    Raises:
+        PlanningError: No end-effector path and the ``local`` strategy.
+    """
+    try:
+        return plan(scenario, ctl), ""
+    except PlanningError as exc:
+        if ctl.strategy.name == "local":
+            raise
+        return None, f"no end-effector path ({exc})"
+
+
 def _motion(lp: _Loop) -> dict:
     """The metrics of what the body did (the planar schema's; null where the spatial loop has no such part)."""
     tr, mon, p = lp.tr.arrays(), lp.plant.monitor, lp.plant
@@ -336,17 +354,19 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         The :class:`SpatialRunResult`.
 
     Raises:
-        PlanningError: No end-effector path exists.
+        PlanningError: No end-effector path exists and the strategy is ``local`` (the others plan in
+            joint space from the start, :func:`_plan`).
         ScenarioError: The preset has a task or limit the spatial step does not support.
     """
     ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
     ctl = held_back(ctl, scenario)  # as the planar loop: the acceleration a long chain's springs hold back
     wall = time.perf_counter()
     progress("plan", 0.0, 0.0, "")
-    path = plan(scenario, ctl)
+    path, why = _plan(scenario, ctl)
     plan_s = time.perf_counter() - wall
     lp = _Loop(scenario, ctl, path, progress)
-    success, reason = lp.loop()
+    failed = "" if path is not None else lp.replan()  # no end-effector path: a joint-space plan from the start
+    success, reason = (False, f"{why}; {failed}") if failed else lp.loop()
     lp.hold()
     mon, plant = lp.plant.monitor, lp.plant
     touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [
@@ -360,9 +380,12 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         **motion, **times,
         "success": bool(success and not touched),
         "reason": f"{reason}; but {' and '.join(touched)}" if touched else reason,
-        "planned_length": path.length, "planner": {"method": path.method, "fallback": path.fallback},
+        "planned_length": None if path is None else path.length,
+        "planner": {"method": None, "fallback": why} if path is None else {"method": path.method,
+                                                                            "fallback": path.fallback},
         "strategy": {"name": ctl.strategy.name, "drivers": lp.drivers, "plans": lp.plans},
-        "diagnosis": None if success else {"reason": reason, "driver": lp.driver.name, "plans": lp.plans},
+        "diagnosis": None if success else {"reason": reason, "driver": lp.driver and lp.driver.name,
+                                           "plans": lp.plans},
         "faults": None, "controller": ctl.name, "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments, "scenario": scenario.name,
     })
