@@ -1,13 +1,15 @@
 """Whole-body joint-space planning for the spatial chain: the global layer in 3D.
 
 :func:`plan_spatial_motion` is :func:`tenseg_sim.motion.motion_planning.plan_motion` for a
-:class:`~tenseg_sim.config.spatial_scenario.SpatialScenario`: OMPL's RRT-Connect (or another
-OMPL planner ``settings.planners`` names; tip-following has no 3D version yet and is skipped) in the
-box of every hinge's working limit, from the pose to plan from to several goal configurations
-(:mod:`tenseg_sim.motion.spatial_goals`). A state is valid when every link keeps ``margin`` from
-every obstacle and links two or more apart keep it from each other (exact triangle distances), a
-straight motion when conservative advancement (:func:`.spatial_advance.motion_clear`) proves that
-every state in between keeps ``margin / 2``. OMPL's shortcutting uses the same checks.
+:class:`~tenseg_sim.config.spatial_scenario.SpatialScenario`: the planners ``settings.planners``
+names, in order. ``tip-following`` slides the distal body along behind its tip on the end-effector
+path it is given (:mod:`tenseg_sim.motion.spatial_tip_following`); OMPL's RRT-Connect (or another
+OMPL planner) searches the box of every hinge's working limit, from the pose to plan from to
+several goal configurations (:mod:`tenseg_sim.motion.spatial_goals`). A state is valid when every
+link keeps ``margin`` from every obstacle and links two or more apart keep it from each other
+(exact triangle distances), a straight motion when conservative advancement
+(:func:`.spatial_advance.motion_clear`) proves that every state in between keeps ``margin / 2``;
+both planners and OMPL's shortcutting use these checks.
 
 Budgets count work (motions checked: ``settings.motions``, ``attempts``, ``growth``,
 ``simplify``), ``settings.wall_cap`` only guards (:mod:`tenseg_sim.motion.budget`); OMPL's seed
@@ -27,7 +29,7 @@ from numpy.typing import NDArray
 from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.errors import PlanningError, ScenarioError
-from tenseg_sim.motion import spatial_advance
+from tenseg_sim.motion import spatial_advance, spatial_tip_following
 from tenseg_sim.motion.budget import WallCap
 from tenseg_sim.motion.motion_planning import (
     LIMIT_TOLERANCE,
@@ -41,6 +43,8 @@ from tenseg_sim.motion.motion_planning import (
 from tenseg_sim.motion.spatial_goals import SpatialGoals
 from tenseg_sim.robot import spatial_kinematics
 
+#: The name of tip-following in ``motion.planners`` (as the planar registry's).
+TIP_FOLLOWING = "tip-following"
 #: Smallest margin a plan from a pose inside the setting's margin keeps [m].
 MIN_MARGIN = 1e-4
 
@@ -93,7 +97,7 @@ def path_clear(scenario: SpatialScenario, waypoints: NDArray, margin: float) -> 
 
 
 def plan_spatial_motion(scenario: SpatialScenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0,
-                        stats: dict | None = None) -> JointPath:
+                        stats: dict | None = None, tip_path: NDArray | None = None) -> JointPath:
     """A valid joint-space path from ``q_from`` to a configuration with the end effector on the goal.
 
     Args:
@@ -104,23 +108,27 @@ def plan_spatial_motion(scenario: SpatialScenario, q_from: NDArray, settings: Mo
         seed: Seed of OMPL and of the goal configurations' random starts
             (:func:`tenseg_sim.motion.budget.plan_seed`).
         stats: Filled in place with what the planner did, also when it fails (``JointPath.stats``).
+        tip_path: The end-effector path tip-following slides along, shape (k, 3) [m], ending on the
+            goal; ``None``: tip-following has none and fails.
 
     Returns:
         The :class:`~tenseg_sim.motion.motion_planning.JointPath`: waypoints from ``q_from`` to a
-        goal configuration (end effector within :data:`.spatial_goals.ON_GOAL`), ``length`` the
-        largest travel of a body point (``sum_s |dq_s| max_i L[s, i]``) [m].
+        goal configuration (end effector within :data:`.spatial_goals.ON_GOAL`; within
+        :data:`.spatial_tip_following.ARRIVAL` where tip-following planned, ``stats["planner"]``),
+        ``length`` the largest travel of a body point (``sum_s |dq_s| max_i L[s, i]``) [m].
 
     Raises:
-        ScenarioError: ``settings.planners`` names no OMPL planner.
+        ScenarioError: ``settings.planners`` names neither ``tip-following`` nor an OMPL planner.
         PlanningError: ``q_from`` lies beyond the working limit, no clear goal configuration was
             found, or no path within the work budgets or the wall-time cap (the message says which).
     """
     t0 = time.perf_counter()
     cap = WallCap(settings.wall_cap)
-    planners = [name for name in settings.planners if name in OMPL_PLANNERS]
+    planners = [name for name in settings.planners if name in (TIP_FOLLOWING, *OMPL_PLANNERS)]
     if not planners:
-        raise ScenarioError("motion.planners", f"names no OMPL planner for a spatial scenario (allowed: "
-                                               f"{', '.join(OMPL_PLANNERS)}), got {list(settings.planners)}")
+        raise ScenarioError("motion.planners", f"names no planner for a spatial scenario (allowed: "
+                                               f"{', '.join((TIP_FOLLOWING, *OMPL_PLANNERS))}), got "
+                                               f"{list(settings.planners)}")
     q_from = _within_limit(np.asarray(q_from, dtype=float), scenario.robot.working_limit)
     space = SpatialSpace(scenario, settings.margin)
     obstacle, itself = spatial_advance.clearances(q_from, space.a, space.b, *space.obstacles, np.inf)
@@ -128,20 +136,36 @@ def plan_spatial_motion(scenario: SpatialScenario, q_from: NDArray, settings: Mo
     stats = {} if stats is None else stats
     stats.update(margin=space.margin, seed=seed, wall_capped="")
     search = SpatialGoals(scenario, space.margin, [q_from, np.asarray(scenario.start, dtype=float)], seed)
-    goals = _goals(search, settings.goals, stats)
-    failures = []
+    failures, goals = [], None
     for planner in planners:
-        run = _Run(space, planner, settings.simplify, stats, cap)
         try:
-            waypoints = _planned(run, q_from, search, goals, settings, seed)
+            if planner == TIP_FOLLOWING:
+                waypoints = _tip_following(scenario, q_from, tip_path, space, settings, cap, stats)
+            else:
+                goals = _goals(search, settings.goals, stats) if goals is None else goals
+                waypoints = _planned(_Run(space, planner, settings.simplify, stats, cap), q_from, search, goals,
+                                     settings, seed)
         except PlanningError as exc:
-            failures.append(str(exc))
+            failures.append(f"{TIP_FOLLOWING}: {exc}" if planner == TIP_FOLLOWING else str(exc))
+            stats[planner.replace("-", "_")] = str(exc)
             continue
         finally:
             stats.update(states_checked=space.states, motions_checked=space.motions, wall_capped=cap.ended)
         stats["planner"] = planner
         return _path(waypoints, space, stats, t0)
     raise PlanningError("; then ".join(failures))
+
+
+def _tip_following(scenario: SpatialScenario, q_from: NDArray, tip_path: NDArray | None, space: SpatialSpace,
+                   settings: MotionPlannerSettings, cap: WallCap, stats: dict) -> list[NDArray]:
+    """Tip-following's poses along ``tip_path``, within ``settings.tip_steps`` advances."""
+    if tip_path is None or len(tip_path) < 2:
+        raise PlanningError("no end-effector path to follow")
+    t = time.perf_counter()
+    try:
+        return spatial_tip_following.follow_tip(scenario, q_from, tip_path, space, settings.tip_steps, cap, stats)
+    finally:
+        stats["tip_following_s"] = time.perf_counter() - t
 
 
 def _within_limit(q: NDArray, q_max: float) -> NDArray:

@@ -123,6 +123,7 @@ class _Loop:
         self.driver: SpatialDriver | None = None if path is None else EndEffectorDriver(self.step, path.points,
                                                                                          self.lp, self.lp.rate)
         self.drivers = [] if path is None else [self.driver.name]
+        self.ee_path = None if path is None else path.points  # what tip-following slides along
         self.plans: list[dict] = []
         self.motion_plan_s = 0.0
         self.q_ref = np.asarray(scenario.start, dtype=float).copy()
@@ -186,7 +187,7 @@ class _Loop:
         seed = plan_seed(self.sc, self.ctl.name, self.ctl.motion.seed, len(self.plans))
         self.progress("motion plan", 0.0, 0.0, "")
         try:
-            path = plan_spatial_motion(self.sc, self.q_ref, self.ctl.motion, seed)
+            path = plan_spatial_motion(self.sc, self.q_ref, self.ctl.motion, seed, tip_path=self.ee_path)
             self.plans.append({"from": float(self.plant.time), "waypoints": len(path.waypoints), **path.stats})
         except PlanningError as exc:
             self.plans.append({"from": float(self.plant.time), "failed": str(exc)})

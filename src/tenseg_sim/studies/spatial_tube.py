@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from tenseg_sim.config.spatial_scenario import SpatialRobot, SpatialScenario, Sphere
+from tenseg_sim.motion.spatial_tip_following import behind, slide
 from tenseg_sim.robot import spatial_kinematics
 from tenseg_sim.robot.segment import THICKNESS
 from tenseg_sim.studies.spatial_categories import SpatialCategory, _robot
@@ -102,10 +102,11 @@ def _tip_follow(robot: SpatialRobot, curve: _Centreline, q_entry: NDArray, depth
                 ) -> NDArray:
     """Configurations sliding the distal body along the centreline from the entrance to ``depth`` [rad].
 
-    Bounded least squares per tip step (warm-started): the end effector on the centreline at the
-    tip's arclength, the joints behind it at ``b, 3b, 5b, ...`` back along it as far as the lead-in
-    reaches (:data:`HELD` modules back from the entrance), a small pull to the previous pose. One
-    hinge per joint cannot keep every joint on a curve with torsion, so they stray a little.
+    The motion layer's tip-following core per tip step (:func:`~tenseg_sim.motion.spatial_tip_following.slide`,
+    warm-started): the end effector on the centreline at the tip's arclength, the joints behind it at
+    ``b, 3b, 5b, ...`` back along it as far as the lead-in reaches (:data:`HELD` modules back from
+    the entrance), a small pull to the previous pose. One hinge per joint cannot keep every joint on
+    a curve with torsion, so they stray a little.
 
     Raises:
         _Retry: A held joint strays more than ``tolerance`` [m] from its place on the centreline.
@@ -113,20 +114,8 @@ def _tip_follow(robot: SpatialRobot, curve: _Centreline, q_entry: NDArray, depth
     n, b, lim = robot.segments, robot.b, 0.95 * robot.working_limit
     states, q = [q_entry], q_entry.copy()
     for s_tip in np.arange(TIP_STEP, depth + 1e-9, TIP_STEP):
-        back = [j for j in range(n) if s_tip - b - 2 * b * j >= -(2 * HELD - 1) * b]
-        targets = np.array([curve.at(s_tip - b - 2 * b * j) for j in back])
-        tip = curve.at(s_tip)
-        prev = q.copy()
-
-        rows = [n - 1 - j for j in back]
-
-        def residual(x: NDArray, prev: NDArray = prev, targets: NDArray = targets, tip: NDArray = tip,
-                     rows: list = rows) -> NDArray:
-            joints, ee = spatial_kinematics.forward(x, b)
-            held = joints[rows] - targets
-            return np.concatenate((10.0 * (ee - tip), held.ravel(), 0.01 * (x - prev)))
-
-        q = least_squares(residual, np.clip(prev, -lim, lim), bounds=(-lim, lim), xtol=1e-10).x
+        tip, rows, targets = behind(curve.at, s_tip, -(2 * HELD - 1) * b, n, b)
+        q = slide(q, tip, rows, targets, b, lim)
         joints, _ = spatial_kinematics.forward(q, b)
         if np.linalg.norm(joints[rows] - targets, axis=1).max() > tolerance:
             raise _Retry("the body cannot follow the centreline")
