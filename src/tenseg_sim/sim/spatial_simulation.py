@@ -29,14 +29,15 @@ from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control import spatial_gate
 from tenseg_sim.control.adaptation import held_back
 from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.governor import make_governor
 from tenseg_sim.control.spatial_drivers import EndEffectorDriver, JointPathDriver, SpatialDriver, joint_step
+from tenseg_sim.control.spatial_reference import SpatialReference
 from tenseg_sim.control.tracking import Tracker
-from tenseg_sim.errors import PlanningError, SolverError
+from tenseg_sim.errors import PlanningError
 from tenseg_sim.motion.budget import plan_seed
 from tenseg_sim.motion.strategy import Progress, quiet
 from tenseg_sim.path import lattice
 from tenseg_sim.redundancy import make_solver
-from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.spatial_step import SpatialStep
 from tenseg_sim.robot import spatial_body, spatial_kinematics
 from tenseg_sim.sim import spatial_model
@@ -117,17 +118,24 @@ class _Loop:
         self.tracker = Tracker(self.plant.m, scenario.robot, ctl.tracking, self.h)
         self.arrays = scenario.arrays()
         self.solver = make_solver(ctl.solver)
+        self.reference = SpatialReference(scenario.start, self.solver,
+                                          make_governor(self.plant.m, scenario.robot, ctl.tracking, self.lp.rate),
+                                          self.arrays, scenario.robot.a, scenario.robot.b)
         self.driver: SpatialDriver = EndEffectorDriver(SpatialStep.of(ctl.step), path.points, self.lp, self.lp.rate)
         self.drivers = [self.driver.name]
         self.plans: list[dict] = []
         self.motion_plan_s = 0.0
-        self.q_ref = np.asarray(scenario.start, dtype=float).copy()
         self.tr = SpatialTrajectory()
         self.statuses: dict[str, int] = {}
         self.control_s = self.record_s = 0.0
-        self.saturated = 0
+        self.saturated = self.governed = self.forced = 0
         self.time_to_goal: float | None = None
         self.tracking = 0.0
+
+    @property
+    def q_ref(self) -> NDArray:
+        """The reference configuration [rad]."""
+        return self.reference.q
 
     def ee_ref(self) -> NDArray:
         """The reference configuration's end effector [m]."""
@@ -145,21 +153,17 @@ class _Loop:
         if self.solver.safe:
             scale = spatial_gate.pace(spatial_gate.share(q, self.q_ref, r.a, r.b, *self.arrays), self.lp)
         if scale == 0.0:
+            self.reference.hold()
             self.statuses["held"] = self.statuses.get("held", 0) + 1
             return "held", 0.0
         dp, q_target = self.driver.command(self.q_ref, r.b, scale)
-        state = SpatialStepState.evaluate(self.q_ref, r.a, r.b, *self.arrays, dp, q_target)
-        step = self.driver.step
-        try:
-            result = (step.solve(self.solver, state) if self.solver.safe  # the exact check
-                      else self.solver.solve(step.build(state)))  # pinv: as the planar reference, none
-            self.q_ref = self.q_ref + result.dq
-            status, residual = result.status, result.ee_error
-        except SolverError:  # no admissible step: the reference stays where every gap is kept
-            status, residual = "failed", float(np.linalg.norm(dp))
+        outcome = self.reference.advance(self.driver.step, dp, q_target)
+        self.governed += int(outcome.governed < 1.0)
+        self.forced += int(outcome.forced)
+        status = outcome.status
         self.statuses[status] = self.statuses.get(status, 0) + 1
         self.driver.advance(self.q_ref, scale)
-        return status, residual
+        return status, outcome.ee_error
 
     def arrived(self) -> bool:
         """Whether the reference has finished what its driver follows (the goal, or the plan's last pose)."""
@@ -315,9 +319,9 @@ def _motion(lp: _Loop) -> dict:
         "path_length": float(travelled[-1]),
         "joint_motion": float(np.sum(np.diff(tr["q"], axis=0) ** 2)), "max_tracking_error": lp.tracking,
         "max_ee_step_error": float(np.max(tr["ee_error"])), "step_status": lp.statuses,
-        "steps": int(sum(lp.statuses.values())), "corrected_steps": 0, "shortened_steps": 0, "governed_steps": 0,
-        "forced_steps": 0, "saturated_steps": lp.saturated, "sim_time": p.time, "control_time": lp.control_s,
-        "physics_time": p.physics_s, "record_time": lp.record_s,
+        "steps": int(sum(lp.statuses.values())), "corrected_steps": 0, "shortened_steps": 0,
+        "governed_steps": lp.governed, "forced_steps": lp.forced, "saturated_steps": lp.saturated,
+        "sim_time": p.time, "control_time": lp.control_s, "physics_time": p.physics_s, "record_time": lp.record_s,
         "control_step_us": 1e6 * lp.control_s / max(1, int(np.count_nonzero(tr["phase"] == "loop")) - 1),
     }
 
