@@ -68,3 +68,22 @@ def test_a_forced_spatial_step_slows_the_reference_down(scene):
     out = ref.advance(step, np.zeros(3), None)
     assert out.forced and out.governed < 1.0 and ref.pace < 1.0
     assert spatial_body.clearance(ref.q, sc.robot.a, sc.robot.b, *near.arrays()) > 0.0
+
+
+def test_a_spatial_reference_brakes_within_what_its_springs_exert_back_where_holding_at_once_would_not(scene):
+    sc, gov = scene
+    step = SpatialStep(limits=(JointWorkingLimit(), ObstacleDistance(), SelfDistance()))
+    ref = SpatialReference(sc.start, make_solver("daqp"), gov, sc.arrays(), sc.robot.a, sc.robot.b)
+    for _ in range(100):  # up to speed, sideways
+        ref.advance(step, np.array([0.0, 2e-3, 0.0]), None)
+    assert gov.excess(ref.q, -ref.dq) > 3.0  # a stop at once: three times what the springs exert back
+    ratios = []
+    for _ in range(200):
+        q, prev = ref.q.copy(), ref.dq.copy()
+        out = ref.brake(step)
+        ratios.append(float(gov.excess(q, ref.dq - prev)))
+        assert out.status == "held" and not out.forced
+        if not ref.dq.any():
+            break
+    assert max(ratios) <= 1.0 + 1e-6 and len(ratios) > 3  # gently, over several steps
+    assert not ref.dq.any()  # to a stop

@@ -68,8 +68,26 @@ class SpatialReference:
         self.pace = 1.0
 
     def hold(self) -> None:
-        """Take no step (the reference stands still at once: the gate's stop needs it)."""
+        """Take no step: the reference stands still at once."""
         self.dq = np.zeros_like(self.q)
+
+    def brake(self, step: SpatialStep) -> SpatialStepOutcome:
+        """One step of a stop: the increment cut towards 0 within the governor's bound, exactly checked.
+
+        Held at once, a long chain whose body moves as a whole demands of its base hinges several
+        times the torque their springs can exert (``long-002``, 46 modules: 4.2 N m at hinge 1, the
+        odd hinges saturated, the base snapped through within 60 ms). The braking step
+        ``(1 - s) dq`` keeps every gap as a solved step does (the exact check, the box of
+        ``step``); where none passes, the admissible candidate with the least torque demand (at
+        worst no step). Without a governor the reference holds at once.
+        """
+        if self.governor is None or not self.dq.any():
+            self.hold()
+            return SpatialStepOutcome("held", 0.0)
+        state = SpatialStepState.evaluate(self.q, self.a, self.b, *self.obstacles, np.zeros(3), self.q)
+        dq, governed, forced = self._within_authority(step, state, step.build(state), np.zeros_like(self.dq))
+        self._take(dq)
+        return SpatialStepOutcome("held", 0.0, governed, forced)
 
     def advance(self, step: SpatialStep, dp: NDArray, q_target: NDArray | None) -> SpatialStepOutcome:
         """Solve, check, pace and govern one step towards ``dp`` [m] (or ``q_target`` [rad]), and take it."""

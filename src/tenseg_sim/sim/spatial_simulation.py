@@ -145,15 +145,17 @@ class _Loop:
         """One reference step towards the driver's targets, paced by the gate; the solver status and the residual.
 
         The gate (:mod:`tenseg_sim.control.spatial_gate`) compares MuJoCo's body ``q`` with the
-        reference's: past ``loop.stop_error`` the reference holds (status ``held``); a solver that
-        is not ``safe`` (pinv) has none.
+        reference's: past ``loop.stop_error`` the reference brakes to a stop within the governor's
+        bound (status ``held``, :meth:`~tenseg_sim.control.spatial_reference.SpatialReference.brake`);
+        a solver that is not ``safe`` (pinv) has none.
         """
         r = self.sc.robot
         scale = 1.0  # pinv, the baseline without rows, has no gate either
         if self.solver.safe:
             scale = spatial_gate.pace(spatial_gate.share(q, self.q_ref, r.a, r.b, *self.arrays), self.lp)
-        if scale == 0.0:
-            self.reference.hold()
+        if scale == 0.0:  # the reference brakes within what its hinges' springs exert back
+            outcome = self.reference.brake(self.driver.step)
+            self.governed += int(outcome.governed < 1.0)
             self.statuses["held"] = self.statuses.get("held", 0) + 1
             return "held", 0.0
         dp, q_target = self.driver.command(self.q_ref, r.b, scale)
