@@ -66,15 +66,17 @@ def run_case(case, preset):
     except Exception as exc:  # noqa: BLE001 - a crash is recorded as one, not taken for a refusal
         wall = time.perf_counter() - t
         return {**row, "outcome": "refused" if isinstance(exc, TensegSimError) else "error", "success": False,
-                "reason": f"{type(exc).__name__}: {exc}", "contacts": 0, "self_contacts": 0, "planning_time": wall,
+                "reason": f"{type(exc).__name__}: {exc}", "contacts": 0, "self_contacts": 0, "snap_throughs": 0,
+                "planning_time": wall,
                 "wall_time": wall}
     wall = time.perf_counter() - t
-    touched = m["contacts"] > 0 or m["self_contacts"] > 0
+    touched = m["contacts"] > 0 or m["self_contacts"] > 0 or m["snap_throughs"] > 0
     outcome = "unsafe" if touched else "success" if m["success"] else "safe stop"
     strategy = m["strategy"] or {}
     return {**row, "outcome": outcome, "success": m["success"], "reason": m["reason"], "contacts": m["contacts"],
-            "self_contacts": m["self_contacts"], "min_clearance": m["min_clearance"],
-            "min_self_clearance": m["min_self_clearance"], "planning_time": planning_time(m), "wall_time": wall,
+            "self_contacts": m["self_contacts"], "snap_throughs": m["snap_throughs"],
+            "min_clearance": m["min_clearance"], "min_self_clearance": m["min_self_clearance"],
+            "planning_time": planning_time(m), "wall_time": wall,
             "sim_time": m["sim_time"], "drivers": strategy.get("drivers"),
             "rollout": strategy.get("rollout", {}).get("outcome"), "plans": len(strategy.get("plans", [])),
             "planner": m["planner"]}
@@ -93,6 +95,7 @@ def summarise(rows):
     return {"runs": len(rows), "witnessed": len(witnessed), "success": ok, "ci": [lo, hi],
             "rate": rate(ok, len(witnessed)), "contacts": sum(r["contacts"] for r in rows),
             "self_contacts": sum(r["self_contacts"] for r in rows),
+            "snap_throughs": sum(r["snap_throughs"] for r in rows),
             "median_planning_time": median([r["planning_time"] for r in rows]),
             "median_wall_time": median([r["wall_time"] for r in rows]),
             "refusal_only": len(only),
@@ -100,8 +103,8 @@ def summarise(rows):
 
 
 def table(rows, presets, categories):
-    head = (f"{'preset':8} {'category':9} {'success (95 % CI)':36} {'contacts':>8} {'self':>5} {'plan [s]':>8} "
-            f"{'wall [s]':>8}  refusal-only")
+    head = (f"{'preset':8} {'category':9} {'success (95 % CI)':36} {'contacts':>8} {'self':>5} {'snaps':>6} "
+            f"{'plan [s]':>8} {'wall [s]':>8}  refusal-only")
     print("\n" + head + "\n" + "-" * len(head))
     out = {}
     for p in presets:
@@ -109,7 +112,7 @@ def table(rows, presets, categories):
             mine = [r for r in rows if r["preset"] == p and cat in (r["category"], "overall")]
             s = out.setdefault(p, {})[cat] = summarise(mine)
             only = f"{s['refusal_only_right']}/{s['refusal_only']} right" if s["refusal_only"] else "-"
-            print(f"{p:8} {cat:9} {s['rate']:36} {s['contacts']:>8} {s['self_contacts']:>5} "
+            print(f"{p:8} {cat:9} {s['rate']:36} {s['contacts']:>8} {s['self_contacts']:>5} {s['snap_throughs']:>6} "
                   f"{s['median_planning_time']:>8.2f} {s['median_wall_time']:>8.1f}  {only}")
         small = [r["planning_time"] for r in rows if r["preset"] == p and r["segments"] <= 24]
         out[p]["median_planning_time_n_le_24"] = median(small)
