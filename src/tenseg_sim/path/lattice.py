@@ -367,8 +367,8 @@ def _shortest(lattice: Lattice, caps: NDArray, reach_cells: int, settings: Latti
         tried.append(_describe(grid))
     raise PlanningError(f"no path on the full {cols}x{nv}x{nw} lattice either, refinements included (tried "
                         f"{'; '.join(tried)}): the obstacles (inflated by the margin), the base and the reach "
-                        "sphere cut the goal off from the start within +-extent; widen planner.extent, raise "
-                        "planner.refine_nodes or move obstacles")
+                        "sphere cut the goal off from the start within +-extent; move the obstacles (or, in the "
+                        "Python API, widen LatticeSettings.extent or raise its refine_nodes)")
 
 
 _WARM = False
