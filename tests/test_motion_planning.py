@@ -127,7 +127,7 @@ def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_con
     # more restart (growth times the last budget) must also aim at new ones, and its plan is returned
     sc = Scenario.load(CREEP)
     settings = replace(Controller.load("global").motion, planners=("rrtconnect",), goals=2)
-    calls, real = [], motion_planning._search
+    calls, real = [], motion_planning.ompl_search
 
     def first_fails(run, q_from, goals, budgets, *rest):
         calls.append(([g.copy() for g in goals], list(budgets)))
@@ -135,7 +135,7 @@ def test_after_the_restarts_fail_one_more_search_also_heads_for_further_goal_con
             raise PlanningError("OMPL rrtconnect found no joint-space path (stand-in)")
         return real(run, q_from, goals, budgets, *rest)
 
-    monkeypatch.setattr(motion_planning, "_search", first_fails)
+    monkeypatch.setattr(motion_planning, "ompl_search", first_fails)
     path = motion_planning.plan_motion(sc, np.asarray(sc.start), settings)
     (first, budgets), (widened, last) = calls
     m = settings.motions

@@ -159,8 +159,8 @@ def test_no_clear_goal_configuration_is_a_planning_error_that_says_so(across):
 def test_a_spent_search_budget_is_a_planning_error_that_says_so(across):
     starved = replace(SETTINGS, motions=1, attempts=1, goals=1)
     stats = {}
-    with pytest.raises(PlanningError, match="search budget spent: OMPL rrtconnect found no joint-space path in 1 "
-                                            "searches of 1 motions checked") as caught:
+    with pytest.raises(PlanningError, match="OMPL rrtconnect found no joint-space path in 1 search of 1 "
+                                            "motions checked") as caught:
         spatial_motion.plan_spatial_motion(across, np.asarray(across.start), starved, stats=stats)
     assert "then with 1 more goal configurations" in str(caught.value)  # the widened search ran too
     assert stats["motions_checked"] <= 8 and stats["wall_capped"] == ""

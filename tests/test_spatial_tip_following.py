@@ -64,7 +64,7 @@ def test_tip_following_slides_the_body_into_the_tube_clear_where_rrt_connect_alo
     # default budgets it took 34,639 motion checks and 193 s where tip-following took 173 and 8 s)
     assert stats["motions_checked"] < 250
     alone = replace(SETTINGS, planners=("rrtconnect",), motions=500, attempts=1, goals=1)
-    with pytest.raises(PlanningError, match="search budget spent"):
+    with pytest.raises(PlanningError, match="OMPL rrtconnect found no joint-space path in 1 search of 500 motions"):
         spatial_motion.plan_spatial_motion(sc, np.asarray(sc.start), alone, 0)
 
 

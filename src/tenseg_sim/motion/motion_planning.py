@@ -14,9 +14,9 @@ infeasible. A plan is never executed open-loop: the closed loop tracks it with t
 
 Budgets count work (motions checked, tip advances) and the wall-time cap only guards
 (:mod:`tenseg_sim.motion.budget`). OMPL draws every seed of its samplers and shortcutting from one
-process-wide generator; :func:`_search` restarts that generator from the plan's seed just before it
-makes the planner, so a plan repeats in any process, after any other run (single-threaded
-planners: PRM checks for a solution in a second thread, so its plans may vary).
+process-wide generator; :func:`~tenseg_sim.motion.ompl_search.ompl_search` (OMPL's side of a plan)
+restarts that generator from the plan's seed just before it makes the planner, so a plan repeats in
+any process, after any other run.
 
 More: the documentation's *The global layer* page (``docs/global-layer.md``).
 """
@@ -30,26 +30,17 @@ from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
-from ompl import base as ob
-from ompl import geometric as og
-from ompl import util as ou
 
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.motion import feasibility, tip_following
 from tenseg_sim.motion.budget import WallCap
+from tenseg_sim.motion.ompl_search import OMPL_PLANNERS, OmplRun, ompl_search
 from tenseg_sim.robot import body, inverse_kinematics, kinematics
-
-ou.setLogLevel(ou.LOG_WARN)
 
 #: Rounding by which a pose held at the working limit may exceed it [rad].
 LIMIT_TOLERANCE = 1e-9
-
-#: OMPL's planner classes by name. Not PRM: it grows its roadmap in a thread of its own that calls the Python
-#: validity checker while the solving thread holds the interpreter lock, and waits for it for ever.
-OMPL_PLANNERS = {"rrtconnect": og.RRTConnect, "bkpiece": og.BKPIECE1, "kpiece": og.KPIECE1, "bitstar": og.BITstar}
-
 
 @dataclass(frozen=True)
 class JointPath:
@@ -90,21 +81,9 @@ class _Space:
         self.motions += 1
         return bool(body.motion_clear(q1, q2, self.a, self.b, self.centers, self.radii, self.margin, self.margin))
 
-
-def _vector(state, n: int) -> NDArray:
-    return np.fromiter((state[i] for i in range(n)), dtype=float, count=n)
-
-
-class _Validator(ob.MotionValidator):
-    """OMPL motion validator calling :meth:`_Space.motion` (conservative advancement)."""
-
-    def __init__(self, si: ob.SpaceInformation, space: _Space) -> None:
-        super().__init__(si)
-        self.space = space
-
-    def checkMotion(self, s1, s2, *last_valid) -> bool:  # noqa: N802 - OMPL's name
-        """Whether the straight motion between two states is valid."""
-        return self.space.motion(_vector(s1, self.space.n), _vector(s2, self.space.n))
+    def end_effector(self, q: NDArray) -> NDArray:
+        """The end effector of ``q`` [m]."""
+        return kinematics.forward(q, self.b)[1]
 
 
 def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
@@ -233,9 +212,9 @@ class Ompl(JointPlanner):
                                 f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                                 f"(searched {stats['goal_search_s']:.2f} s)")
         budgets = [round(settings.motions * settings.growth**k) for k in range(settings.attempts)]
-        run = _Run(space, self.name, settings.simplify, stats, cap)
+        run = OmplRun(space, self.name, settings.simplify, stats, cap)
         try:
-            path = _search(run, q_from, goals, budgets, seed)
+            path = ompl_search(run, q_from, goals, budgets, seed)
         except PlanningError as exc:
             path, failure = _widened(run, q_from, search, round(budgets[-1] * settings.growth), settings, str(exc),
                                      seed + 1)
@@ -263,32 +242,7 @@ def planner_named(name: str) -> JointPlanner:
     return PLANNERS[name]
 
 
-@dataclass
-class _Run:
-    """What the OMPL searches of one plan share.
-
-    The checks, the planner (:data:`OMPL_PLANNERS`), the shortcutting's budget (motions checked), the
-    plan's record and its wall-time cap.
-    """
-
-    space: _Space
-    planner: str
-    simplify: int
-    stats: dict
-    cap: WallCap
-
-    def until(self, motions: int) -> tuple[ob.PlannerTerminationCondition, list[bool]]:
-        """OMPL's termination: ``motions`` more motions checked (the budget) or the cap; whether the cap ended it."""
-        limit, capped = self.space.motions + motions, [False]
-
-        def done() -> bool:
-            capped[0] = self.space.motions < limit and self.cap.passed()
-            return self.space.motions >= limit or capped[0]
-
-        return ob.PlannerTerminationCondition(done), capped
-
-
-def _widened(run: _Run, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: int,
+def _widened(run: OmplRun, q_from: NDArray, search: inverse_kinematics.ClearConfigurations, budget: int,
              settings: MotionPlannerSettings, failure: str, seed: int) -> tuple[list[NDArray] | None, str]:
     """One more restart, ``budget`` motions checked, towards ``settings.goals`` further goal configurations too.
 
@@ -306,7 +260,7 @@ def _widened(run: _Run, q_from: NDArray, search: inverse_kinematics.ClearConfigu
         return None, f"{failure}; no further goal configuration found"
     run.stats["goal_configurations"] += len(more)
     try:
-        return _search(run, q_from, search.found, [budget], seed), ""
+        return ompl_search(run, q_from, search.found, [budget], seed), ""
     except PlanningError as exc:
         return None, f"{failure}; then with {len(more)} more: {exc}"
 
@@ -316,84 +270,3 @@ def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> Joi
     array = np.array(waypoints)
     length = float(sum(np.abs(np.diff(array, axis=0)) @ body.levers(robot.segments, robot.a, robot.b)))
     return JointPath(array, length, time.perf_counter() - t0, stats)
-
-
-def _seed_ompl(seed: int) -> None:
-    """Restart OMPL's seed generator from ``seed`` (module docstring); OMPL's error that it restarts is muted."""
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    ou.RNG.setSeed(seed % (2**31 - 1) + 1)  # 0 would be ignored
-    ou.setLogLevel(level)
-
-
-def _setup(space: _Space, q_from: NDArray, goals: list[NDArray], planner: str) -> tuple[og.SimpleSetup, _Validator]:
-    """OMPL's problem: the joint box, the checks, the start and the goal configurations, and the planner."""
-    n = space.n
-    states = ob.RealVectorStateSpace(n)
-    bounds = ob.RealVectorBounds(n)
-    bounds.setLow(-space.q_max)
-    bounds.setHigh(space.q_max)
-    states.setBounds(bounds)
-    setup = og.SimpleSetup(states)
-    setup.setStateValidityChecker(lambda s: space.valid(_vector(s, n)))
-    si = setup.getSpaceInformation()
-    validator = _Validator(si, space)
-    si.setMotionValidator(validator)
-    start = states.allocState()
-    for i in range(n):
-        start[i] = q_from[i]
-    setup.setStartState(start)
-    goal = ob.GoalStates(si)
-    for q in goals:
-        g = states.allocState()
-        for i in range(n):
-            g[i] = q[i]
-        goal.addState(g)
-    setup.setGoal(goal)
-    setup.setPlanner(OMPL_PLANNERS[planner](si))
-    return setup, validator
-
-
-def _search(run: _Run, q_from: NDArray, goals: list[NDArray], budgets: list[int], seed: int) -> list[NDArray]:
-    """OMPL's searches, each from fresh trees with its budget (motions checked), then shortcutting; the waypoints."""
-    space, stats = run.space, run.stats
-    _seed_ompl(seed)  # before the planner, its sampler and the shortcutting exist
-    setup, _validator = _setup(space, q_from, goals, run.planner)  # the validator is kept alive here
-    t = time.perf_counter()
-    for k, budget in enumerate(budgets):
-        if k:
-            setup.clear()  # fresh trees: the start and goals stay
-        until, capped = run.until(budget)
-        setup.solve(until)
-        if setup.haveExactSolutionPath() or capped[0]:
-            break
-    stats["search_s"] = stats.get("search_s", 0.0) + time.perf_counter() - t
-    stats["searches"] = stats.get("searches", 0) + k + 1
-    if not setup.haveExactSolutionPath():
-        raise PlanningError(_no_path(run, setup, budgets, k + 1, len(goals), capped[0]))
-    t = time.perf_counter()
-    until, capped = run.until(run.simplify)
-    setup.simplifySolution(until)
-    if capped[0]:
-        run.cap.end("shortcutting")
-    stats["simplify_s"] = time.perf_counter() - t
-    result = setup.getSolutionPath()
-    return [_vector(result.getState(k), space.n) for k in range(result.getStateCount())]
-
-
-def _no_path(run: _Run, setup: og.SimpleSetup, budgets: list[int], searched: int, goals: int, capped: bool) -> str:
-    """What a failed series of searches says: budgets, work done, what ended it, the nearest explored state."""
-    space = run.space
-    nearest = ""
-    if setup.haveSolutionPath():  # approximate: up to the explored state nearest a goal configuration
-        approximate = setup.getSolutionPath()
-        last = _vector(approximate.getState(approximate.getStateCount() - 1), space.n)
-        gap = np.linalg.norm(kinematics.forward(last, space.b)[1] - space.goal)
-        nearest = f"; the explored state nearest a goal configuration puts the end effector {gap:.3f} m from it"
-    tries = ", ".join(f"{b:d}" for b in budgets)
-    searches = f"{len(budgets)} searches" if len(budgets) > 1 else "1 search"
-    searches = f"{searched} of {searches}" if capped else searches
-    ended = f", {run.cap.end(f'{run.planner} search')}" if capped else ""
-    return (f"OMPL {run.planner} found no joint-space path in {searches} of {tries} motions checked{ended} "
-            f"({space.states} states and {space.motions} motions checked in all, {goals} goal configurations, "
-            f"margin {1e3 * space.margin:.1f} mm){nearest}")

@@ -14,7 +14,8 @@ both planners and OMPL's shortcutting use these checks.
 Budgets count work (motions checked: ``settings.motions``, ``attempts``, ``growth``,
 ``simplify``), ``settings.wall_cap`` only guards (:mod:`tenseg_sim.motion.budget`); OMPL's seed
 generator restarts from the plan's seed before each planner is made, so a plan repeats. The
-OMPL problem, its seeding and its termination are the planar module's.
+OMPL problem, its seeding and its termination are :mod:`tenseg_sim.motion.ompl_search`'s, as the planar
+planner's.
 
 Documentation: *The global layer*, *In 3D* (``docs/global-layer.md``).
 """
@@ -31,15 +32,8 @@ from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.errors import PlanningError, ScenarioError
 from tenseg_sim.motion import spatial_advance, spatial_tip_following
 from tenseg_sim.motion.budget import WallCap
-from tenseg_sim.motion.motion_planning import (
-    LIMIT_TOLERANCE,
-    OMPL_PLANNERS,
-    JointPath,
-    _Run,
-    _seed_ompl,
-    _setup,
-    _vector,
-)
+from tenseg_sim.motion.motion_planning import LIMIT_TOLERANCE, JointPath
+from tenseg_sim.motion.ompl_search import OMPL_PLANNERS, OmplRun, ompl_search
 from tenseg_sim.motion.spatial_goals import SpatialGoals
 from tenseg_sim.robot import spatial_kinematics
 
@@ -81,6 +75,10 @@ class SpatialSpace:
         """Whether the straight motion ``q1 -> q2`` keeps the margin at its checked states, half of it between."""
         self.motions += 1
         return bool(spatial_advance.motion_clear(q1, q2, self.a, self.b, *self.obstacles, self.margin))
+
+    def end_effector(self, q: NDArray) -> NDArray:
+        """The end effector of ``q`` [m]."""
+        return spatial_kinematics.forward(q, self.b)[1]
 
 
 def path_clear(scenario: SpatialScenario, waypoints: NDArray, margin: float) -> bool:
@@ -143,7 +141,7 @@ def plan_spatial_motion(scenario: SpatialScenario, q_from: NDArray, settings: Mo
                 waypoints = _tip_following(scenario, q_from, tip_path, space, settings, cap, stats)
             else:
                 goals = _goals(search, settings.goals, stats) if goals is None else goals
-                waypoints = _planned(_Run(space, planner, settings.simplify, stats, cap), q_from, search, goals,
+                waypoints = _planned(OmplRun(space, planner, settings.simplify, stats, cap), q_from, search, goals,
                                      settings, seed)
         except PlanningError as exc:
             failures.append(f"{TIP_FOLLOWING}: {exc}" if planner == TIP_FOLLOWING else str(exc))
@@ -189,12 +187,12 @@ def _goals(search: SpatialGoals, count: int, stats: dict) -> list[NDArray]:
     return goals
 
 
-def _planned(run: _Run, q_from: NDArray, search: SpatialGoals, goals: list[NDArray],
+def _planned(run: OmplRun, q_from: NDArray, search: SpatialGoals, goals: list[NDArray],
              settings: MotionPlannerSettings, seed: int) -> list[NDArray]:
     """Searches with growing budgets, then one more towards ``settings.goals`` further goal configurations."""
     budgets = [round(settings.motions * settings.growth**k) for k in range(settings.attempts)]
     try:
-        return _search(run, q_from, goals, budgets, seed)
+        return ompl_search(run, q_from, goals, budgets, seed)
     except PlanningError as exc:
         if run.cap.ended:
             raise
@@ -206,41 +204,9 @@ def _planned(run: _Run, q_from: NDArray, search: SpatialGoals, goals: list[NDArr
     if not more:
         raise PlanningError(f"{failure}; no further goal configuration found")
     try:
-        return _search(run, q_from, search.found, [round(budgets[-1] * settings.growth)], seed + 1)
+        return ompl_search(run, q_from, search.found, [round(budgets[-1] * settings.growth)], seed + 1)
     except PlanningError as exc:
         raise PlanningError(f"{failure}; then with {len(more)} more goal configurations: {exc}") from None
-
-
-def _search(run: _Run, q_from: NDArray, goals: list[NDArray], budgets: list[int], seed: int) -> list[NDArray]:
-    """OMPL's searches, each from fresh trees with its budget (motions checked), then shortcutting; the waypoints."""
-    space, stats = run.space, run.stats
-    _seed_ompl(seed)  # before the planner, its sampler and the shortcutting exist
-    setup, _validator = _setup(space, q_from, goals, run.planner)  # the validator is kept alive here
-    t = time.perf_counter()
-    for k, budget in enumerate(budgets):
-        if k:
-            setup.clear()  # fresh trees: the start and goals stay
-        until, capped = run.until(budget)
-        setup.solve(until)
-        if setup.haveExactSolutionPath() or capped[0]:
-            break
-    stats["search_s"] = stats.get("search_s", 0.0) + time.perf_counter() - t
-    stats["searches"] = stats.get("searches", 0) + k + 1
-    if not setup.haveExactSolutionPath():
-        ended = f", {run.cap.end(f'{run.planner} search')}" if capped[0] else ""
-        searched = f"{k + 1} of {len(budgets)}" if capped[0] else f"{len(budgets)}"
-        raise PlanningError(f"search budget spent: OMPL {run.planner} found no joint-space path in {searched} "
-                            f"searches of {', '.join(map(str, budgets))} motions checked{ended} ({space.states} "
-                            f"states and {space.motions} motions checked in all, {len(goals)} goal configurations, "
-                            f"margin {1e3 * space.margin:.1f} mm)")
-    t = time.perf_counter()
-    until, capped = run.until(run.simplify)
-    setup.simplifySolution(until)
-    if capped[0]:
-        run.cap.end("shortcutting")
-    stats["simplify_s"] = stats.get("simplify_s", 0.0) + time.perf_counter() - t
-    result = setup.getSolutionPath()
-    return [_vector(result.getState(i), space.n) for i in range(result.getStateCount())]
 
 
 def _path(waypoints: list[NDArray], space: SpatialSpace, stats: dict, t0: float) -> JointPath:
