@@ -187,3 +187,14 @@ def test_the_gate_holds_the_reference_while_the_body_lags_into_its_clearance():
     assert gated["contacts"] == 0 and gated["step_status"]["held"] > 0
     assert gated["min_clearance"] > 0.01  # the rows' margin kept by MuJoCo's body too
     assert ungated["min_clearance"] < 0.006  # without the gate the lagging body eats into it
+
+
+def test_the_spatial_loop_brakes_its_reference_to_a_stop_before_it_holds_at_the_goal():
+    """clutter-1008 (23 modules) ends with hinge 1 at its working limit: stopped at once, hinge 1 snapped through."""
+    from tenseg_sim.studies.spatial_benchmark import SPATIAL_CATEGORIES
+
+    result = simulation.run(SPATIAL_CATEGORIES["clutter"].make(1008).scenario, "global")
+    m, tr = result.metrics, result.trajectory.arrays()
+    assert m["success"] and m["snap_throughs"] == 0 and m["contacts"] == 0 and m["self_contacts"] == 0
+    steps = np.abs(np.diff(tr["q_ref"][tr["phase"] == "hold"], axis=0)).max(axis=1)
+    assert steps[0] > 0.0 and steps[-1] == 0.0  # it braked, then stood

@@ -79,9 +79,9 @@ class SpatialReference:
         odd hinges saturated, the base snapped through within 60 ms). The braking step
         ``(1 - s) dq`` keeps every gap as a solved step does (the exact check, the box of
         ``step``); where none passes, the admissible candidate with the least torque demand (at
-        worst no step). Without a governor the reference holds at once.
+        worst no step). Without a governor, or with a solver that is not ``safe`` (pinv), it holds at once.
         """
-        if self.governor is None or not self.dq.any():
+        if self.governor is None or not self.solver.safe or not self.dq.any():
             self.hold()
             return SpatialStepOutcome("held", 0.0)
         state = SpatialStepState.evaluate(self.q, self.a, self.b, *self.obstacles, np.zeros(3), self.q)

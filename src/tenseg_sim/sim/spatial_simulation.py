@@ -49,6 +49,8 @@ __all__ = ["SpatialRunResult", "SpatialTrajectory", "run"]
 
 #: A joint-space plan is followed to its end when no triangle vertex is farther than this from its last pose [m].
 ARRIVED = 5e-4
+#: Control steps the reference may take to brake to a stop after the loop (then it holds at once).
+BRAKE_STEPS = 500
 #: The parts of ``wall_time`` that are measured; ``other_time`` is the rest.
 _PARTS = ("plan_time", "control_time", "physics_time", "record_time")
 
@@ -278,7 +280,21 @@ class _Loop:
                     and np.abs(v).max() <= self.lp.settle_speed)
 
     def hold(self) -> None:
-        """Hold the reference for ``hold_time`` after the loop (recorded as ``hold``)."""
+        """Brake the reference to a stop, then hold it for ``hold_time`` after the loop (recorded as ``hold``).
+
+        Stopped at once at the goal, a 23-module chain whose reference still crept at 0.02 rad/s
+        asked hinge 1, at its working limit, for 0.17 N m its springs could not give, and hinge 1
+        snapped through (``clutter-1008``); the brake takes at most :data:`BRAKE_STEPS`.
+        """
+        for _ in range(BRAKE_STEPS):
+            if not self.reference.dq.any():
+                break
+            q, v = self.plant.measure()
+            q_prev = self.q_ref.copy()
+            self.reference.brake(self.driver.step)
+            self.control(q, v, q_prev)
+            self.plant.step()
+            self.record("", 0.0, "hold")
         for _ in range(max(1, round(self.lp.hold_time * self.lp.rate))):
             q, v = self.plant.measure()
             self.control(q, v, self.q_ref)
