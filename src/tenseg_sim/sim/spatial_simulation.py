@@ -19,7 +19,7 @@ plus ``time_margin``, at most ``timeout``), the run stops safely, saying why.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -45,39 +45,16 @@ from tenseg_sim.sim import spatial_model
 from tenseg_sim.sim.plant import Plant
 from tenseg_sim.sim.recorder import document
 from tenseg_sim.sim.spatial_monitor import SpatialContactMonitor
+from tenseg_sim.sim.spatial_recorder import SpatialTrajectory, motion_metrics
 
 __all__ = ["SpatialRunResult", "SpatialTrajectory", "run"]
 
 #: A joint-space plan is followed to its end when no triangle vertex is farther than this from its last pose [m].
 ARRIVED = 5e-4
+#: Control steps the reference may take to brake to a stop after the loop (then it holds at once).
+BRAKE_STEPS = 500
 #: The parts of ``wall_time`` that are measured; ``other_time`` is the rest.
 _PARTS = ("plan_time", "control_time", "physics_time", "record_time")
-
-
-@dataclass
-class SpatialTrajectory:
-    """Per-control-step records (the planar :class:`~tenseg_sim.sim.recorder.Trajectory`'s columns, ``ee`` in 3D)."""
-
-    t: list = field(default_factory=list)
-    q: list = field(default_factory=list)
-    qdot: list = field(default_factory=list)
-    q_ref: list = field(default_factory=list)
-    ee: list = field(default_factory=list)
-    ee_ref: list = field(default_factory=list)
-    u: list = field(default_factory=list)
-    tracking_error: list = field(default_factory=list)
-    clearance: list = field(default_factory=list)
-    self_clearance: list = field(default_factory=list)
-    ref_clearance: list = field(default_factory=list)
-    ee_error: list = field(default_factory=list)
-    status: list = field(default_factory=list)
-    phase: list = field(default_factory=list)
-
-    def arrays(self) -> dict[str, NDArray]:
-        """Every column as an array; the controller reads MuJoCo's state, so ``q_measured`` is ``q``."""
-        out = {name: np.asarray(values) for name, values in vars(self).items()}
-        out["q_measured"], out["qdot_estimated"] = out["q"], out["qdot"]
-        return out
 
 
 @dataclass(frozen=True)
@@ -283,7 +260,21 @@ class _Loop:
                     and np.abs(v).max() <= self.lp.settle_speed)
 
     def hold(self) -> None:
-        """Hold the reference for ``hold_time`` after the loop (recorded as ``hold``)."""
+        """Brake the reference to a stop, then hold it for ``hold_time`` after the loop (recorded as ``hold``).
+
+        Stopped at once at the goal, a 23-module chain whose reference still crept at 0.02 rad/s
+        asked hinge 1, at its working limit, for 0.17 N m its springs could not give, and hinge 1
+        snapped through (``clutter-1008``); the brake takes at most :data:`BRAKE_STEPS`.
+        """
+        for _ in range(BRAKE_STEPS):
+            if not self.reference.dq.any():
+                break
+            q, v = self.plant.measure()
+            q_prev = self.q_ref.copy()
+            self.reference.brake(self.driver.step)
+            self.control(q, v, q_prev)
+            self.plant.step()
+            self.record("", 0.0, "hold")
         for _ in range(max(1, round(self.lp.hold_time * self.lp.rate))):
             q, v = self.plant.measure()
             self.control(q, v, self.q_ref)
@@ -323,30 +314,6 @@ def _plan(scenario: SpatialScenario, ctl: Controller) -> tuple[lattice.LatticePa
         return None, f"no end-effector path ({exc})"
 
 
-def _motion(lp: _Loop) -> dict:
-    """The metrics of what the body did (the planar schema's; null where the spatial loop has no such part)."""
-    tr, mon, p = lp.tr.arrays(), lp.plant.monitor, lp.plant
-    travelled = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
-    arrived = None if lp.time_to_goal is None else int(np.searchsorted(tr["t"], lp.time_to_goal))
-    return {
-        "contacts": mon.contacts, "first_contact": mon.first_contact,
-        "self_contacts": mon.self_contacts, "first_self_contact": mon.first_self_contact,
-        "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
-        "min_self_clearance": float(np.min(tr["self_clearance"])) if np.isfinite(tr["self_clearance"]).any() else None,
-        "min_reference_clearance": float(np.min(tr["ref_clearance"])) if mon.has_obstacles else None,
-        "snap_throughs": p.snaps, "first_snap_through": p.first_snap, "time_to_goal": lp.time_to_goal,
-        "speed": None if arrived is None else float(travelled[arrived] / max(lp.time_to_goal, 1e-9)),
-        "final_error": float(np.linalg.norm(tr["ee"][-1] - np.asarray(lp.sc.goal))),
-        "path_length": float(travelled[-1]),
-        "joint_motion": float(np.sum(np.diff(tr["q"], axis=0) ** 2)), "max_tracking_error": lp.tracking,
-        "max_ee_step_error": float(np.max(tr["ee_error"])), "step_status": lp.statuses,
-        "steps": int(sum(lp.statuses.values())), "corrected_steps": 0, "shortened_steps": 0,
-        "governed_steps": lp.governed, "forced_steps": lp.forced, "saturated_steps": lp.saturated,
-        "sim_time": p.time, "control_time": lp.control_s, "physics_time": p.physics_s, "record_time": lp.record_s,
-        "control_step_us": 1e6 * lp.control_s / max(1, int(np.count_nonzero(tr["phase"] == "loop")) - 1),
-    }
-
-
 def run(scenario: SpatialScenario, controller: Controller | str = "global", progress: Progress = quiet
         ) -> SpatialRunResult:
     """Plan the end-effector path in 3D, then drive the simulated spatial robot along it.
@@ -379,7 +346,7 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
     touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [
         f"{mon.self_contacts} self-contacts"] * bool(mon.self_contacts) + [
         f"{plant.snaps} snap-through steps"] * bool(plant.snaps)
-    motion = _motion(lp)
+    motion = motion_metrics(lp)
     times = {"plan_time": plan_s + lp.motion_plan_s, "motion_plan_time": lp.motion_plan_s, "rollout_time": 0.0,
              "wall_time": time.perf_counter() - wall}
     times["other_time"] = times["wall_time"] - sum({**motion, **times}[k] for k in _PARTS)
