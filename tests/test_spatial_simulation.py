@@ -61,7 +61,10 @@ def across():
 
 
 def test_the_contact_check_fires_on_a_controller_without_obstacle_rows(across):
-    m = simulation.run(across, "pinv").metrics
+    from tenseg_sim.control.controller import Controller
+
+    # 5 s simulated, not the 40 s budget: the first contact comes at 3.3 s (the rest of the run only adds contacts)
+    m = simulation.run(across, Controller.load("pinv").override("loop.timeout", 5.0)).metrics
     assert m["contacts"] > 0 and not m["success"]
     assert "contacts" in m["reason"] and m["first_contact"] is not None
 

@@ -44,7 +44,8 @@ def test_spec_file_expands_to_the_cartesian_product(tmp_path):
 def test_process_pool_and_dask_give_identical_rows(tmp_path):
     spec = SweepSpec("random", 2, (0, 1), (("segments", (5,)), ("controller", ("daqp", "pinv"))))  # 4 episodes
     pool = read_results(sweep(spec, tmp_path / "pool", workers=2, progress=False))
-    dask = read_results(sweep(spec, tmp_path / "dask", workers=2, dask="local", progress=False))
+    # one Dask worker process: the rows are what is compared, and each process pays the import and kernel load
+    dask = read_results(sweep(spec, tmp_path / "dask", workers=1, dask="local", progress=False))
     assert len(pool) == len(dask) == 4
     assert comparable(pool) == comparable(dask)
     assert all(r["git_revision"] and r["version_mujoco"] for r in pool)
