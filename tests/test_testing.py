@@ -84,22 +84,36 @@ def test_a_hinge_beyond_the_tension_limit_fails_naming_it():
         assert_no_snap_through(_fake([np.zeros(4)], {"snap_throughs": 2}))
 
 
-def test_the_pytest_plugin_is_registered_and_parametrises_over_shipped_names(tmp_path):
-    assert "tenseg_sim.testing.pytest_plugin" in {e.value for e in importlib.metadata.entry_points(group="pytest11")}
-    (tmp_path / "test_names.py").write_text(
+@pytest.fixture(scope="module")
+def user_session(tmp_path_factory):
+    """A user's pytest session in a fresh process: a file of plugin fixtures and the README's example, run together.
+
+    One process for both files: each start pays the import and the kernel load. ``-rA`` lists each test's outcome.
+    """
+    folder = tmp_path_factory.mktemp("user")
+    (folder / "test_names.py").write_text(
         "def test_s(tenseg_scenario):\n    assert tenseg_scenario.robot.segments > 0\n\n"
         "def test_c(tenseg_controller):\n    assert tenseg_controller.loop.rate > 0\n\n"
         "def test_safe(tenseg_safe_controller):\n    assert tenseg_safe_controller.solver != 'pinv'\n")
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_names.py"],
-                          cwd=tmp_path, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "13 passed" in proc.stdout  # 4 scenarios + 5 presets + 4 safe presets
-
-
-def test_the_readme_pytest_example_passes_under_pytest(tmp_path):
     (block,) = [b for b in re.findall(r"```python\n(.*?)```", README, re.S) if b.startswith("# not run: a pytest")]
-    (tmp_path / "test_my_controller.py").write_text(block)
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_my_controller.py"],
-                          cwd=tmp_path, capture_output=True, text=True)
+    (folder / "test_my_controller.py").write_text(block)
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rA", "-p", "no:cacheprovider", "test_names.py",
+                           "test_my_controller.py"], cwd=folder, capture_output=True, text=True)
+    outcomes = {}  # file -> outcome -> count, from the short summary's "PASSED test_x.py::test_y[...]" lines
+    for outcome, file in re.findall(r"^(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS) (test_\w+\.py)", proc.stdout, re.M):
+        outcomes.setdefault(file, {}).setdefault(outcome, 0)
+        outcomes[file][outcome] += 1
+    return proc, outcomes
+
+
+def test_the_pytest_plugin_is_registered_and_parametrises_over_shipped_names(user_session):
+    assert "tenseg_sim.testing.pytest_plugin" in {e.value for e in importlib.metadata.entry_points(group="pytest11")}
+    proc, outcomes = user_session
+    # 4 scenarios + 5 presets + 4 safe presets
+    assert outcomes.get("test_names.py") == {"PASSED": 13}, proc.stdout + proc.stderr
+
+
+def test_the_readme_pytest_example_passes_under_pytest(user_session):
+    proc, outcomes = user_session
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert re.search(r"\d+ passed", proc.stdout) and "failed" not in proc.stdout
+    assert set(outcomes.get("test_my_controller.py", {})) == {"PASSED"}, proc.stdout + proc.stderr
