@@ -58,12 +58,12 @@ def test_witnesses_keep_half_the_margin_at_dense_states(cases):
 
 
 def test_cases_are_seeded_and_reproducible(cases):
-    first = cases["curled"][0]
-    again = SPATIAL_CATEGORIES["curled"].make(0)
+    first = cases["curled"][0]  # SPATIAL_CATEGORIES["curled"].make(0)
+    again = spatial_benchmark.spatial_cases(1, categories=["curled"])[0]  # made afresh, from seed 0 again
+    assert again.seed == first.seed == 0
     assert again.scenario == first.scenario and np.array_equal(again.witness, first.witness)
     assert again.facts == first.facts
     assert cases["clutter"][0].scenario != cases["clutter"][1].scenario
-    assert spatial_benchmark.spatial_cases(1, categories=["curled"])[0].scenario == first.scenario
     with pytest.raises(UnknownNameError):
         spatial_benchmark.spatial_cases(1, categories=["maze"])
 
