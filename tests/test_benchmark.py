@@ -9,9 +9,10 @@ from tenseg_sim.robot import body, geometry, kinematics
 from tenseg_sim.studies import benchmark
 from tenseg_sim.studies.benchmark import WITNESS_CLEARANCE, WITNESS_SELF, witness_ok
 
-#: Seeds generated per category (few: corridors and long chains take seconds each; corridor seed 1 is wide, 2 narrow,
-#: and seed 0, the slowest to generate, adds no kind).
-SEEDS = {"clutter": range(3), "blocking": range(2), "corridor": range(1, 3), "curled": range(2), "far-goal": range(2),
+#: Seeds generated per category (few: corridors and long chains take seconds each). Corridor seed 6 is wide, 8
+#: narrow (seeds 3k + 2): one of each kind, the quickest to generate of seeds 1-8 (2 s and 3 s; seeds 1 and 2: 5 s
+#: and 10 s; seed 0, the slowest, adds no kind).
+SEEDS = {"clutter": range(3), "blocking": range(2), "corridor": (6, 8), "curled": range(2), "far-goal": range(2),
          "long": range(1)}
 
 
