@@ -15,7 +15,7 @@ def test_polygon_distance_matches_dense_edge_sampling():
     rng = np.random.default_rng(3)
     a, b = 0.03, 0.05
     checked = 0
-    for _ in range(30):  # 128 pairs checked
+    for _ in range(60):
         polys = body.polygons(rng.uniform(-0.5, 0.5, 10), a, b)
         for k, ll in rng.integers(0, 11, size=(6, 2)):
             if abs(k - ll) < 2:

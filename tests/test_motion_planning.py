@@ -44,7 +44,7 @@ def test_a_valid_motion_keeps_half_the_margin_everywhere_between_its_checked_sta
     space = motion_planning._Space(sc, 0.01)
     rng = np.random.default_rng(1)
     accepted = 0
-    for _ in range(75):  # 32 accepted motions, each checked at 200 states
+    for _ in range(150):
         q1 = rng.uniform(-0.5, 0.5, 20) * 0.6
         q2 = q1 + rng.normal(0, 0.08, 20)
         if not (space.valid(q1) and space.valid(q2)) or not space.motion(q1, q2):

@@ -32,9 +32,7 @@ def _drive(sc, solver, steps, rng):
         yield before[0], ref.gaps(ref.q)[0], before[1], ref.clearances(ref.q), report
 
 
-# 15 scenes of 60 steps each (derandomised in CI), and the one that found the DAQP bug: the property is checked
-# per step, the count is not what is tested
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), solver=st.sampled_from(["daqp", "paper", "osqp"]))
 @example(seed=4061, solver="daqp")  # DAQP called a relaxed step infeasible at 1e-11 (see daqp_solver)
 def test_reference_steps_keep_every_exact_distance_at_or_above_its_floor(seed, solver):

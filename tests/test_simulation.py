@@ -145,9 +145,7 @@ def test_the_creep_fixture_has_no_contacts_with_any_safe_preset(controller, ship
     assert m["min_clearance"] > 0 and m["min_reference_clearance"] > 0
 
 
-# 6 scenes (derandomised in CI: the same 6 each run; about 2.7 s each): the property is checked per scene, the
-# count is not what is tested
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 100_000), controller=st.sampled_from(["paper", "daqp"]))
 def test_closed_loop_in_random_dense_scenes_never_touches_an_obstacle(seed, controller):
     sc = generate("dense", seed, segments=int(np.random.default_rng(seed).integers(4, 16)))
