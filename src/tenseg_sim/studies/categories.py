@@ -17,21 +17,20 @@ from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
-from tenseg_sim.errors import ScenarioError
 from tenseg_sim.robot import body, kinematics
 from tenseg_sim.studies.witness import (
     WITNESS_SELF,
+    Retry,
     _chord_points,
     _fill,
     _finish,
     _free_pose,
     _place,
     _pose,
-    _Refused,
-    _Retry,
     _smooth,
     _Sweep,
     _via,
+    draw,
     witness_ok,
 )
 
@@ -77,27 +76,12 @@ class Category(abc.ABC):
             ScenarioError: No draw gave a valid scenario, witnessed or not.
         """
         rng = np.random.default_rng([zlib.crc32(self.name.encode()), seed])
-        fallback, why, refused = None, "no draw gave a valid scenario", 0
-        for attempt in range(ATTEMPTS):
-            try:
-                sc, witness, facts = self.build(rng, seed)
-            except _Refused as exc:
-                why, refused = str(exc), refused + 1
-                continue
-            except (_Retry, ScenarioError) as exc:
-                why = str(exc)
-                continue
-            facts = {**facts, "attempts": attempt + 1, "refused_by_validation": refused}
-            if witness_ok(sc, witness):
-                return Case(self.name, seed, sc, witness, facts)
-            fallback, why = fallback or (sc, facts), "the witness failed its check"
-        if fallback is None:
-            raise ScenarioError("benchmark", f"{self.name} seed {seed}: {why}")
-        return Case(self.name, seed, fallback[0], None, {**fallback[1], "why": why})
+        sc, witness, facts = draw(lambda: self.build(rng, seed), witness_ok, ATTEMPTS, f"{self.name} seed {seed}")
+        return Case(self.name, seed, sc, witness, facts)
 
     @abc.abstractmethod
     def build(self, rng: np.random.Generator, seed: int) -> tuple[Scenario, NDArray, dict]:
-        """One draw: the scenario, its witness and the facts; raises ``_Retry`` or ScenarioError to draw again."""
+        """One draw: the scenario, its witness and the facts; raises ``Retry`` or ScenarioError to draw again."""
 
 
 def _robot(rng: np.random.Generator, lo: int, hi: int) -> Robot:
@@ -128,7 +112,7 @@ class Clutter(Category):
         vias = [_via(rng, robot, q0, qg) for _ in range(int(rng.integers(0, 3)))]
         sweep = _Sweep(_smooth([q0, *vias, qg], robot.a, robot.b), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list[Obstacle] = []
         _fill(rng, sweep, placed, int(rng.integers(self.obstacles[0], self.obstacles[1] + 1)), q0, qg)
         return _finish(name, robot, sweep, placed, {"vias": len(vias)})
@@ -168,14 +152,14 @@ class Blocking(Category):
         controls = [q0, 0.5 * (q0 + curled), curled, 0.5 * (curled + qg), qg]
         sweep = _Sweep(_smooth(controls, a, b), robot)
         if not sweep.self_clear() or min(body.self_clearance(q, a, b) for q in (q0, qg)) < 0.04:
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list[Obstacle] = []
         blockers = int(rng.integers(1, 3))
         for _ in range(blockers):
             if not _place(rng, sweep, _chord_points(rng, p0, pg, 64), placed):
                 break
         if not placed:
-            raise _Retry("no room on the straight segment")
+            raise Retry("no room on the straight segment")
         on_chord = len(placed)
         _fill(rng, sweep, placed, int(rng.integers(1, 4)), q0, qg, straight=0.3)
         return _finish(name, robot, sweep, placed, {"blockers": on_chord, "ee_apart": float(apart)})
@@ -193,7 +177,7 @@ def _extended_pair(rng: np.random.Generator, robot: Robot) -> tuple[NDArray, NDA
         apart = abs(np.angle(complex(*pg) / complex(*p0)))
         if 0.6 <= extent.min() and extent.max() <= 0.92 and 0.5 <= apart <= 1.7:
             return q0, qg, float(apart)
-    raise _Retry("no extended pair of poses")
+    raise Retry("no extended pair of poses")
 
 
 class Curled(Category):
@@ -225,12 +209,12 @@ class Curled(Category):
         q0 = np.clip(q0, -0.95 * lim, 0.95 * lim)
         fraction = float(np.abs(q0).sum() / (n * lim))
         if fraction < 0.7 or body.self_clearance(q0, a, b) < WITNESS_SELF + 0.012:
-            raise _Retry("the curl is too weak or closes on itself")
+            raise Retry("the curl is too weak or closes on itself")
         qg = _free_pose(rng, robot, 0.35, 0.85)
         via = np.clip(0.5 * (q0 + qg) + 0.3 * _pose(rng, robot, 0.0, 0.3, 0.0), -0.95 * lim, 0.95 * lim)
         sweep = _Sweep(_smooth([q0, via, qg], a, b), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list[Obstacle] = []
         _fill(rng, sweep, placed, int(rng.integers(2, 5)), q0, qg)
         return _finish(name, robot, sweep, placed, {"shape": shape, "curl_fraction": fraction})
@@ -265,12 +249,12 @@ class FarGoal(Category):
             return float(np.linalg.norm(kinematics.forward(pose(lam), b)[1]) / reach - want)
 
         if gap(0.0) <= 0 or gap(0.95 * lim) >= 0:
-            raise _Retry("the pose family does not span the goal's distance")
+            raise Retry("the pose family does not span the goal's distance")
         qg = pose(brentq(gap, 0.0, 0.95 * lim, xtol=1e-12))
         q0 = _free_pose(rng, robot, 0.3, 0.9)
         sweep = _Sweep(_smooth([q0, _via(rng, robot, q0, qg), qg], a, b), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list[Obstacle] = []
         _fill(rng, sweep, placed, int(rng.integers(2, 7)), q0, qg, straight=0.3, late=0.6)
         fraction = float(np.linalg.norm(kinematics.forward(qg, b)[1]) / reach)

@@ -15,7 +15,7 @@ from scipy.optimize import least_squares
 from tenseg_sim.config.scenario import Obstacle, Robot, Scenario
 from tenseg_sim.robot import body, kinematics
 from tenseg_sim.studies.categories import Category, _robot
-from tenseg_sim.studies.witness import WITNESS_CLEARANCE, _densify, _finish, _pose, _Retry, _Sweep
+from tenseg_sim.studies.witness import WITNESS_CLEARANCE, Retry, _densify, _finish, _pose, _Sweep
 
 #: Tip following holds the joints on the corridor's centreline back to this many ``b`` before its entrance.
 _HELD = 6
@@ -62,10 +62,10 @@ class Corridor(Category):
         tail = rng.uniform(1.0, 1.5) * 2 * b
         spare = reach - b - length - _HELD * b  # the proximal chain's length at the goal [m]
         if spare < 2 * b:
-            raise _Retry("the chain is too short for the corridor")
+            raise Retry("the chain is too short for the corridor")
         curve = _Centreline(rng, reach, length + tail, rho, b + rng.uniform(0.6, 0.95) * spare + 0.8 * _HELD * b)
         if not curve.ok:
-            raise _Retry("the corridor leaves the workspace")
+            raise Retry("the corridor leaves the workspace")
         states = _tip_follow(rng, robot, curve, length)
         q_entry = states[0]
         bend = _pose(rng, robot, rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.25), rng.uniform(-0.3, 0.3))
@@ -73,7 +73,7 @@ class Corridor(Category):
         sweep = _Sweep(np.vstack((_densify(np.array([q0, q_entry]), a, b, 0.002)[:-1],
                                   _densify(states, a, b, 0.002))), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         r_wall = rng.uniform(0.025, 0.045)
         s = np.arange(0.0, length + tail, 1.1 * r_wall)
         p, nrm = curve.at(s)
@@ -88,7 +88,7 @@ class Corridor(Category):
         keep &= base_ok
         where = np.concatenate((s, s, [length + tail]))
         if (~keep & (where > 0.3 * length)).any():
-            raise _Retry("a wall disk deep in the corridor is in the witness's way")
+            raise Retry("a wall disk deep in the corridor is in the witness's way")
         radii = np.append(np.full(2 * len(s), r_wall), 0.5 * width + r_wall)
         centres = np.vstack((left, right, cap[None]))
         placed = [Obstacle((float(c[0]), float(c[1])), float(r)) for c, r, k in zip(centres, radii, keep, strict=True)
@@ -98,7 +98,7 @@ class Corridor(Category):
         measured = float(gaps.min())
         ratio = measured / cover
         if not (((2 * a + 2 * WITNESS_CLEARANCE) / cover <= ratio < 1.0) if narrow else 1.1 <= ratio <= 1.6):
-            raise _Retry("the walls' gap is outside the category's range")
+            raise Retry("the walls' gap is outside the category's range")
         return _finish(name, robot, sweep, placed,
                        {"narrow": narrow, "width": measured, "width_ratio": ratio, "cover_width": cover,
                         "min_radius_of_curvature": curve.min_radius, "length": length,
@@ -200,7 +200,7 @@ def _tip_follow(rng: np.random.Generator, robot: Robot, curve: _Centreline, leng
         sol = least_squares(res, q, jac=jac, bounds=(-lim, lim), xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=60)
         full = np.repeat(w[:, 0] >= 1e3, 2)
         if np.abs(sol.fun[:2 * len(tg)][full]).max() > 0.5:  # [mm]
-            raise _Retry("the chain cannot follow the corridor")
+            raise Retry("the chain cannot follow the corridor")
         return sol.x
 
     sigma0 = -rng.uniform(0.3, 1.0) * 2 * b
@@ -208,13 +208,13 @@ def _tip_follow(rng: np.random.Generator, robot: Robot, curve: _Centreline, leng
     for c in rng.permutation(np.linspace(-0.6, 0.6, 7)):
         try:
             q = solve(np.full(n, c * lim / 2), sigma0, 1e-3)
-        except _Retry:
+        except Retry:
             continue
         if body.self_clearance(q, a, b) > 0.05:
             best = q
             break
     if best is None:
-        raise _Retry("no configuration enters the corridor")
+        raise Retry("no configuration enters the corridor")
     states = [best]
     for sigma in np.arange(sigma0 + 0.005, length + 1e-9, 0.005):
         states.append(solve(states[-1], sigma, 0.05))

@@ -21,7 +21,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tenseg_sim.config.spatial_scenario import SpatialRobot, SpatialScenario
-from tenseg_sim.errors import ScenarioError
 from tenseg_sim.robot import spatial_kinematics
 from tenseg_sim.studies.categories import SHAPES
 from tenseg_sim.studies.spatial_witness import (
@@ -35,7 +34,7 @@ from tenseg_sim.studies.spatial_witness import (
     _via,
     spatial_witness_ok,
 )
-from tenseg_sim.studies.witness import _Refused, _Retry
+from tenseg_sim.studies.witness import Retry, draw
 
 #: Draws per case before it is given up as witness-less (by default).
 ATTEMPTS = 30
@@ -78,27 +77,13 @@ class SpatialCategory(abc.ABC):
             ScenarioError: No draw gave a valid scenario, witnessed or not.
         """
         rng = np.random.default_rng([zlib.crc32(f"spatial-{self.name}".encode()), seed])
-        fallback, why, refused = None, "no draw gave a valid scenario", 0
-        for attempt in range(self.attempts):
-            try:
-                sc, witness, facts = self.build(rng, seed)
-            except _Refused as exc:
-                why, refused = str(exc), refused + 1
-                continue
-            except (_Retry, ScenarioError) as exc:
-                why = str(exc)
-                continue
-            facts = {**facts, "attempts": attempt + 1, "refused_by_validation": refused}
-            if spatial_witness_ok(sc, witness):
-                return SpatialCase(self.name, seed, sc, witness, facts)
-            fallback, why = fallback or (sc, facts), "the witness failed its check"
-        if fallback is None:
-            raise ScenarioError("benchmark", f"spatial {self.name} seed {seed}: {why}")
-        return SpatialCase(self.name, seed, fallback[0], None, {**fallback[1], "why": why})
+        sc, witness, facts = draw(lambda: self.build(rng, seed), spatial_witness_ok, self.attempts,
+                                  f"spatial {self.name} seed {seed}")
+        return SpatialCase(self.name, seed, sc, witness, facts)
 
     @abc.abstractmethod
     def build(self, rng: np.random.Generator, seed: int) -> tuple[SpatialScenario, NDArray, dict]:
-        """One draw: the scenario, its witness and the facts; raises ``_Retry`` or ScenarioError to draw again."""
+        """One draw: the scenario, its witness and the facts; raises ``Retry`` or ScenarioError to draw again."""
 
 
 def _robot(rng: np.random.Generator, lo: int, hi: int) -> SpatialRobot:
@@ -128,7 +113,7 @@ class Clutter(SpatialCategory):
         vias = [_via(rng, robot, q0, qg) for _ in range(int(rng.integers(0, 3)))]
         sweep = _Sweep3(np.array([q0, *vias, qg]), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list = []
         _fill(rng, sweep, placed, int(rng.integers(self.obstacles[0], self.obstacles[1] + 1)), q0, qg)
         return _finish(f"{self.name}-{seed:03d}", sweep, placed, {"vias": len(vias)})
@@ -165,14 +150,14 @@ class Blocking(SpatialCategory):
         via = np.clip(0.5 * (q0 + qg) + lift, -0.95 * lim, 0.95 * lim)
         sweep = _Sweep3(np.array([q0, 0.5 * (q0 + via), via, 0.5 * (via + qg), qg]), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list = []
         for _ in range(int(rng.integers(1, 3))):
             chord = p0 + rng.uniform(0.2, 0.8, 48)[:, None] * (pg - p0)
             if not _place(rng, sweep, chord, placed, capsule=0.0, radius=(0.03, 0.1)):
                 break
         if not placed:
-            raise _Retry("no room on the straight segment")
+            raise Retry("no room on the straight segment")
         blockers = len(placed)
         _fill(rng, sweep, placed, int(rng.integers(1, 4)), q0, qg, straight=0.0)
         return _finish(f"{self.name}-{seed:03d}", sweep, placed, {"blockers": blockers, "ee_apart": apart})
@@ -191,7 +176,7 @@ def _extended_pair(rng: np.random.Generator, robot: SpatialRobot) -> tuple[NDArr
         if 0.55 <= extent.min() and extent.max() <= 0.9 and 0.5 <= apart <= 1.6 and min(
                 _self_gap(q0, robot), _self_gap(qg, robot)) > 0.04:
             return q0, qg, apart
-    raise _Retry("no extended pair of poses")
+    raise Retry("no extended pair of poses")
 
 
 class Curled(SpatialCategory):
@@ -224,12 +209,12 @@ class Curled(SpatialCategory):
         q0 = np.clip(q0, -0.95 * lim, 0.95 * lim)
         fraction = float(np.abs(q0).sum() / (n * lim))
         if fraction < 0.7 or _self_gap(q0, robot) < 0.03:
-            raise _Retry("the curl is too weak or closes on itself")
+            raise Retry("the curl is too weak or closes on itself")
         qg = _free_pose(rng, robot, 0.35, 0.85)
         via = np.clip(0.5 * (q0 + qg) + 0.3 * _pose(rng, robot, 0.0, 0.0, 0.3), -0.95 * lim, 0.95 * lim)
         sweep = _Sweep3(np.array([q0, via, qg]), robot)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         placed: list = []
         _fill(rng, sweep, placed, int(rng.integers(3, 7)), q0, qg)
         return _finish(f"{self.name}-{seed:03d}", sweep, placed, {"shape": shape, "curl_fraction": fraction})

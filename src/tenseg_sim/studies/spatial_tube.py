@@ -18,7 +18,7 @@ from tenseg_sim.robot import spatial_kinematics
 from tenseg_sim.robot.segment import THICKNESS
 from tenseg_sim.studies.spatial_categories import SpatialCategory, _robot
 from tenseg_sim.studies.spatial_witness import WITNESS_MARGIN, _finish, _pose, _shorten, _Sweep3
-from tenseg_sim.studies.witness import _Retry
+from tenseg_sim.studies.witness import Retry
 
 #: Modules at the tip kept straight in the entry configuration, on the tube's lead-in.
 HELD = 4
@@ -95,7 +95,7 @@ def _entry(rng: np.random.Generator, robot: SpatialRobot) -> NDArray:
         d = np.linalg.norm(spatial_kinematics.forward(q, robot.b)[1])
         if 0.4 * robot.reach <= d <= 0.75 * robot.reach:
             return q
-    raise _Retry("no entry pose")
+    raise Retry("no entry pose")
 
 
 def _tip_follow(robot: SpatialRobot, curve: _Centreline, q_entry: NDArray, depth: float, tolerance: float
@@ -109,7 +109,7 @@ def _tip_follow(robot: SpatialRobot, curve: _Centreline, q_entry: NDArray, depth
     a curve with torsion, so they stray a little.
 
     Raises:
-        _Retry: A held joint strays more than ``tolerance`` [m] from its place on the centreline.
+        Retry: A held joint strays more than ``tolerance`` [m] from its place on the centreline.
     """
     n, b, lim = robot.segments, robot.b, 0.95 * robot.working_limit
     states, q = [q_entry], q_entry.copy()
@@ -118,7 +118,7 @@ def _tip_follow(robot: SpatialRobot, curve: _Centreline, q_entry: NDArray, depth
         q = slide(q, tip, rows, targets, b, lim)
         joints, _ = spatial_kinematics.forward(q, b)
         if np.linalg.norm(joints[rows] - targets, axis=1).max() > tolerance:
-            raise _Retry("the body cannot follow the centreline")
+            raise Retry("the body cannot follow the centreline")
         states.append(q)
     return np.array(states)
 
@@ -169,7 +169,7 @@ class Tube(SpatialCategory):
         q0 = np.clip(q_entry + rng.uniform(0.3, 1.0) * bend, -0.95 * lim, 0.95 * lim)
         sweep = _Sweep3(np.vstack(([q0], states)), robot, SWEEP_STEP)
         if not sweep.self_clear():
-            raise _Retry("the witness touches itself")
+            raise Retry("the witness touches itself")
         walls = _walls(rng, curve, inner, depth + tail, 2 * b, sweep)
         sc, _, facts = _finish(f"{self.name}-{seed:03d}", sweep, walls, {
             "inner_radius": inner, "passage_radius": _passage(curve, walls[:-1], 2 * b, depth - b),
@@ -191,7 +191,7 @@ def _walls(rng: np.random.Generator, curve: _Centreline, inner: float, length: f
     """The tube's wall spheres and end cap (see :class:`Tube`).
 
     Raises:
-        _Retry: The swept body comes too close to a wall sphere deeper than ``entry`` [m] into the tube.
+        Retry: The swept body comes too close to a wall sphere deeper than ``entry`` [m] into the tube.
     """
     r_wall = rng.uniform(0.035, 0.05)
     ring = inner + r_wall
@@ -207,9 +207,9 @@ def _walls(rng: np.random.Generator, curve: _Centreline, inner: float, length: f
     centres, depths = np.array(centres), np.array(depths)
     room = sweep.room(centres, centres)
     if np.any((room < r_wall + sweep.need) & (depths > entry)):
-        raise _Retry("the swept body meets the tube's wall")
+        raise Retry("the swept body meets the tube's wall")
     if sweep.room(cap[None], cap[None])[0] < ring + sweep.need:
-        raise _Retry("the swept body meets the tube's end")
+        raise Retry("the swept body meets the tube's end")
     keep = room >= r_wall + sweep.need
     return [Sphere(tuple(float(v) for v in c), float(r_wall)) for c in centres[keep]] + [
         Sphere(tuple(float(v) for v in cap), float(ring))]

@@ -25,7 +25,7 @@ from tenseg_sim.motion import spatial_advance
 from tenseg_sim.motion.spatial_motion import SpatialSpace, path_clear
 from tenseg_sim.robot import spatial_body, spatial_kinematics
 from tenseg_sim.robot.segment import THICKNESS
-from tenseg_sim.studies.witness import _Refused, _Retry
+from tenseg_sim.studies.witness import Refused, Retry
 
 #: Clearance every witness waypoint keeps (half of it in between) [m]: the ``global`` preset's ``motion.margin``.
 WITNESS_MARGIN = MotionPlannerSettings().margin
@@ -146,7 +146,7 @@ def _free_pose(rng: np.random.Generator, robot: SpatialRobot, lo: float = 0.3, h
         d = np.linalg.norm(spatial_kinematics.forward(q, robot.b)[1])
         if lo * robot.reach <= d <= hi * robot.reach and _self_gap(q, robot) > 0.04:
             return q
-    raise _Retry("no pose")
+    raise Retry("no pose")
 
 
 def _via(rng: np.random.Generator, robot: SpatialRobot, q0: NDArray, qg: NDArray, spread: float = 0.4) -> NDArray:
@@ -229,7 +229,7 @@ def _fill(rng: np.random.Generator, sweep: _Sweep3, placed: list[Sphere | Capsul
             if _place(rng, sweep, pts, placed):
                 break
         else:
-            raise _Retry("no room for an obstacle")
+            raise Retry("no room for an obstacle")
 
 
 def _finish(name: str, sweep: _Sweep3, placed: list[Sphere | Capsule], facts: dict,
@@ -239,7 +239,7 @@ def _finish(name: str, sweep: _Sweep3, placed: list[Sphere | Capsule], facts: di
     The witness is ``witness`` or else the sweep's control waypoints.
 
     Raises:
-        _Refused: The scenario's validation (or ``check_reachable``) refused it; draw again.
+        Refused: The scenario's validation (or ``check_reachable``) refused it; draw again.
     """
     robot = sweep.robot
     q0, qg = sweep.q[0], sweep.q[-1]
@@ -248,7 +248,7 @@ def _finish(name: str, sweep: _Sweep3, placed: list[Sphere | Capsule], facts: di
     try:
         sc = SpatialScenario(name, robot, goal, tuple(float(v) for v in q0), tuple(placed)).check_reachable()
     except ScenarioError as exc:
-        raise _Refused(f"the scenario's validation refused a witnessed draw: {exc}") from None
+        raise Refused(f"the scenario's validation refused a witnessed draw: {exc}") from None
     space = SpatialSpace(sc, WITNESS_MARGIN)
     p0 = spatial_kinematics.forward(q0, robot.b)[1]
     facts = {"segments": robot.segments, "a": robot.a, "b": robot.b, "obstacles": len(placed),
@@ -273,14 +273,14 @@ def _shorten(sc: SpatialScenario, states: NDArray) -> NDArray:
     """Greedy shortcut of a dense witness: from each kept state, the farthest later one a checked motion reaches.
 
     Raises:
-        _Retry: A motion between neighbouring samples fails its check.
+        Retry: A motion between neighbouring samples fails its check.
     """
     space = SpatialSpace(sc, WITNESS_MARGIN)
     keep, i, last = [0], 0, len(states) - 1
     while i < last:
         lo, hi = i + 1, last
         if not space.motion(states[i], states[lo]):
-            raise _Retry("a sampled motion fails its check")
+            raise Retry("a sampled motion fails its check")
         if space.motion(states[i], states[hi]):
             lo = hi
         while hi - lo > 1:

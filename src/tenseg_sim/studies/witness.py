@@ -11,6 +11,9 @@ Documentation: *Benchmarks* (``docs/benchmarks.md``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -148,7 +151,7 @@ def _free_pose(rng: np.random.Generator, robot: Robot, lo: float = 0.3, hi: floa
         d = np.linalg.norm(kinematics.forward(q, robot.b)[1])
         if lo * robot.reach <= d <= hi * robot.reach and body.self_clearance(q, robot.a, robot.b) > 0.04:
             return q
-    raise _Retry("no pose")
+    raise Retry("no pose")
 
 
 def _via(rng: np.random.Generator, robot: Robot, q0: NDArray, qg: NDArray, spread: float = 0.5) -> NDArray:
@@ -159,12 +162,48 @@ def _via(rng: np.random.Generator, robot: Robot, q0: NDArray, qg: NDArray, sprea
     return np.clip((1 - t) * q0 + t * qg + rng.uniform(0.3, 1.0) * bend, -0.95 * lim, 0.95 * lim)
 
 
-class _Retry(Exception):
+class Retry(Exception):
     """This draw failed; draw again."""
 
 
-class _Refused(_Retry):
+class Refused(Retry):
     """The scenario's validation refused a draw whose witness passes its check; draw again."""
+
+
+def draw(build: Callable[[], tuple[Any, NDArray, dict]], check: Callable[[Any, NDArray], bool], attempts: int,
+         label: str) -> tuple[Any, NDArray | None, dict]:
+    """The first of ``attempts`` draws whose witness passes ``check``, else the first valid draw, witness-less.
+
+    A draw that raises :class:`Retry` (:class:`Refused`: validation refused it) or ``ScenarioError`` is
+    drawn again. ``facts`` gains ``attempts`` (draws made) and ``refused_by_validation``; a witness-less
+    case's, ``why``.
+
+    Args:
+        build: One draw: ``(scenario, witness, facts)``.
+        check: Whether a draw's witness passes.
+        attempts: Draws at most.
+        label: The case, for the error.
+
+    Raises:
+        ScenarioError: No draw gave a valid scenario, witnessed or not.
+    """
+    fallback, why, refused = None, "no draw gave a valid scenario", 0
+    for attempt in range(attempts):
+        try:
+            sc, witness, facts = build()
+        except Refused as exc:
+            why, refused = str(exc), refused + 1
+            continue
+        except (Retry, ScenarioError) as exc:
+            why = str(exc)
+            continue
+        facts = {**facts, "attempts": attempt + 1, "refused_by_validation": refused}
+        if check(sc, witness):
+            return sc, witness, facts
+        fallback, why = fallback or (sc, facts), "the witness failed its check"
+    if fallback is None:
+        raise ScenarioError("benchmark", f"{label}: {why}")
+    return fallback[0], None, {**fallback[1], "why": why}
 
 
 # -- obstacles --------------------------------------------------------------
@@ -234,7 +273,7 @@ def _fill(rng: np.random.Generator, sweep: _Sweep, placed: list[Obstacle], count
             if _place(rng, sweep, pts, placed):
                 break
         else:
-            raise _Retry("no room for an obstacle")
+            raise Retry("no room for an obstacle")
 
 
 
@@ -243,7 +282,7 @@ def _finish(name: str, robot: Robot, sweep: _Sweep, placed: list[Obstacle], fact
     """The scenario (goal: the last sample's end effector), the shortened witness, and the common facts.
 
     Raises:
-        _Refused: The scenario's validation refused it although the witness passes its check.
+        Refused: The scenario's validation refused it although the witness passes its check.
     """
     q0, qg = sweep.q[0], sweep.q[-1]
     a, b = robot.a, robot.b
@@ -256,7 +295,7 @@ def _finish(name: str, robot: Robot, sweep: _Sweep, placed: list[Obstacle], fact
                       tuple(placed)).check_reachable()
     except ScenarioError as exc:
         if _witness_clear(robot, q0, goal, centers, radii, witness):
-            raise _Refused(f"the scenario's validation refused a witnessed draw: {exc}") from None
+            raise Refused(f"the scenario's validation refused a witnessed draw: {exc}") from None
         raise
     p0 = kinematics.forward(q0, b)[1]
     straight = _clearances(np.linspace(q0, qg, 200), a, b, centers, radii, 1.0)
@@ -280,7 +319,7 @@ def _shorten(states: NDArray, robot: Robot, centers: NDArray, radii: NDArray) ->
     while i < last:
         lo, hi = i + 1, min(last, i + 400)
         if not clear(i, lo):
-            raise _Retry("a sampled motion fails its check")
+            raise Retry("a sampled motion fails its check")
         if clear(i, hi):
             lo = hi
         while hi - lo > 1:
