@@ -237,26 +237,9 @@ class Reference:
         self.dq = np.zeros_like(self.q)
 
     def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:
-        """``(step, share, forced)``: ``dq`` brought within the governor's bound where the checks allow.
-
-        ``share`` is the governor's; ``forced`` says that the step taken exceeds it.
-        """
-        change = dq - self.dq
-        bound = self.governor.share(self.q, change)
-        if bound >= 1.0:
-            return dq, 1.0, False
-        share = bound
-        for _ in range(RELEASES + 1):
-            step = np.clip(self.dq + share * change, problem.lb, problem.ub)
-            if floors is None or self._admissible(*floors, step):
-                return step, bound, share > bound
-            share = 0.5 * (1.0 + share)
-        governed = np.clip(self.dq + bound * change, problem.lb, problem.ub)
-        shortened = (np.clip(f * governed, problem.lb, problem.ub) for f in SHORTENINGS)
-        candidates = [dq, *(step for step in shortened if self._admissible(*floors, step))]
-        excess = self.governor.excess(self.q, np.array(candidates) - self.dq)
-        best = int(np.argmin(excess))
-        return candidates[best], bound, excess[best] > 1.0
+        """:func:`within_authority` of ``dq`` under the exact floors (none: every step is admissible)."""
+        return within_authority(self.governor, self.q, self.dq, dq, problem.lb, problem.ub,
+                                lambda step: floors is None or self._admissible(*floors, step))
 
     def _governed(self, dq: NDArray) -> NDArray:
         """``dq`` scaled down until no body point moves by more than ``point_step``."""
@@ -311,3 +294,39 @@ def _carried(active: QP, full: QP) -> NDArray:
     h = full.h.copy()
     h[np.searchsorted(full.slots, active.slots)] = active.h
     return h
+
+
+def within_authority(governor: Governor, q: NDArray, dq_prev: NDArray, dq: NDArray, lb: NDArray, ub: NDArray,
+                     admissible: Callable[[NDArray], bool]) -> tuple[NDArray, float, bool]:
+    """``(step, share, forced)``: the step ``dq`` brought within the governor's bound where ``admissible`` allows.
+
+    The change of the increment from ``dq_prev`` is cut to the governor's share; a cut step the exact
+    check refuses has its share raised towards 1 (:data:`RELEASES` times), then the governed step is
+    shortened (:data:`SHORTENINGS`); of the admissible candidates and ``dq`` itself, the one that
+    exceeds the bound least is taken. ``share`` is the governor's; ``forced`` says that the step
+    taken exceeds it. Both references, planar and spatial, use it.
+
+    Args:
+        governor: The acceleration governor.
+        q: The reference pose [rad].
+        dq_prev: The last increment [rad].
+        dq: The step the solver proposes [rad].
+        lb: Lower bounds of the step [rad].
+        ub: Upper bounds of the step [rad].
+        admissible: Whether a step passes the exact check.
+    """
+    change = dq - dq_prev
+    bound = governor.share(q, change)
+    if bound >= 1.0:
+        return dq, 1.0, False
+    share = bound
+    for _ in range(RELEASES + 1):
+        step = np.clip(dq_prev + share * change, lb, ub)
+        if admissible(step):
+            return step, bound, share > bound
+        share = 0.5 * (1.0 + share)
+    governed = np.clip(dq_prev + bound * change, lb, ub)
+    candidates = [dq, *(c for c in (np.clip(f * governed, lb, ub) for f in SHORTENINGS) if admissible(c))]
+    excess = governor.excess(q, np.array(candidates) - dq_prev)
+    best = int(np.argmin(excess))
+    return candidates[best], bound, bool(excess[best] > 1.0)

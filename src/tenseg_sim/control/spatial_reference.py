@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from tenseg_sim.control.adaptation import pace
 from tenseg_sim.control.governor import Governor
-from tenseg_sim.control.reference import RELEASES, SHORTENINGS, StepReport
+from tenseg_sim.control.reference import StepReport, within_authority
 from tenseg_sim.errors import SolverError
 from tenseg_sim.redundancy.base import Solver
 from tenseg_sim.redundancy.spatial_state import SpatialStepState
@@ -130,19 +130,5 @@ class SpatialReference:
     def _within_authority(self, step: SpatialStep, state: SpatialStepState, problem, dq: NDArray
                           ) -> tuple[NDArray, float, bool]:
         """``(step, share, forced)``: ``dq`` brought within the governor's bound where the exact check allows."""
-        change = dq - self.dq
-        bound = self.governor.share(self.q, change)
-        if bound >= 1.0:
-            return dq, 1.0, False
-        share = bound
-        for _ in range(RELEASES + 1):
-            candidate = np.clip(self.dq + share * change, problem.lb, problem.ub)
-            if self._admissible(step, state, candidate):
-                return candidate, bound, share > bound
-            share = 0.5 * (1.0 + share)
-        governed = np.clip(self.dq + bound * change, problem.lb, problem.ub)
-        shortened = (np.clip(f * governed, problem.lb, problem.ub) for f in SHORTENINGS)
-        candidates = [dq, *(c for c in shortened if self._admissible(step, state, c))]
-        excess = self.governor.excess(self.q, np.array(candidates) - self.dq)
-        best = int(np.argmin(excess))
-        return candidates[best], bound, bool(excess[best] > 1.0)
+        return within_authority(self.governor, self.q, self.dq, dq, problem.lb, problem.ub,
+                                lambda candidate: self._admissible(step, state, candidate))
