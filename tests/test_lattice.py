@@ -354,4 +354,4 @@ def test_a_closed_passage_is_refused_naming_every_resolution_tried():
         lattice.plan_path(np.zeros(3), [0.6, 0.0, 0.0], *slot(width=None), 1.0, s)
     message = str(err.value)
     assert "tried 101x41x41 (cells 6.0 x 50.0 mm, +-1 m); 101x31x31 (cells 6.0 x 25.0 mm, +-0.375 m)" in message
-    assert "x 12.5 mm" in message and "raise planner.refine_nodes" in message
+    assert "x 12.5 mm" in message and "raise its refine_nodes" in message
