@@ -92,7 +92,7 @@ class SpatialGoals:
         attempt = self._attempt(q)
         if min(attempt.obstacle, attempt.itself) >= self.margin:
             return attempt
-        penalty = _Penalty(self, 1.5 * self.margin + 1e-3)
+        penalty = ClearancePenalty(self, 1.5 * self.margin + 1e-3)
         q = least_squares(penalty.residual, q, jac=penalty.jacobian, bounds=(-lim, lim), xtol=1e-10, ftol=1e-10,
                           max_nfev=30 * self.n).x
         return self._attempt(self._on_goal(q))
@@ -132,7 +132,7 @@ class SpatialGoals:
         return float(np.linalg.norm(j1 - j2, axis=1).max())
 
 
-class _Penalty:
+class ClearancePenalty:
     """The penalised residual and its Jacobian (module docstring).
 
     Rows: ``(ee - goal) / 1 mm``, then per link ``30 (want - gap)^+`` of its smallest obstacle gap,

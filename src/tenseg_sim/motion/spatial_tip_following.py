@@ -27,7 +27,7 @@ from scipy.optimize import least_squares
 from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.errors import PlanningError
 from tenseg_sim.motion.budget import WallCap
-from tenseg_sim.motion.spatial_goals import SpatialGoals, _Penalty
+from tenseg_sim.motion.spatial_goals import ClearancePenalty, SpatialGoals
 from tenseg_sim.robot import spatial_kinematics
 
 #: Advance of the tip per pose [m].
@@ -177,7 +177,7 @@ class _Clear:
     """The clearance deficits of :class:`~tenseg_sim.motion.spatial_goals.SpatialGoals`' penalty, as an ``Extra``."""
 
     def __init__(self, scenario: SpatialScenario, want: float) -> None:
-        self.penalty = _Penalty(SpatialGoals(scenario, want, []), want)
+        self.penalty = ClearancePenalty(SpatialGoals(scenario, want, []), want)
 
     def residual(self, q: NDArray) -> NDArray:
         return self.penalty.residual(q)[3:]
