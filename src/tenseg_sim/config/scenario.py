@@ -173,20 +173,7 @@ class Scenario(ScenarioFile):
     # -- validation -------------------------------------------------------
     def _validate(self) -> None:
         r = self.robot
-        if len(self.start) != r.segments:
-            raise ScenarioError("start.q", f"must have length robot.segments = {r.segments}, got {len(self.start)}")
-        q = np.asarray(self.start, dtype=float)
-        lim = r.working_limit
-        if not np.all(np.isfinite(q)) or np.any(np.abs(q) > lim):
-            raise ScenarioError("start.q",
-                                f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
-        goal = np.asarray(self.goal, dtype=float)
-        if not np.isfinite(goal).all() or np.linalg.norm(goal) > r.reach:
-            raise ScenarioError("goal.position",
-                                f"{list(self.goal)} is beyond the reach: |goal| must be <= 2*b*n = {r.reach:.4f} m")
-        if np.linalg.norm(goal) <= r.b:
-            raise ScenarioError("goal.position",
-                                f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
+        q, goal = self._start_and_goal()
         self._validate_self(q)
         self._validate_obstacles(goal, q)
         self.faults.check(r)

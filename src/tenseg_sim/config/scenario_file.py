@@ -16,6 +16,8 @@ import tomllib
 from pathlib import Path
 from typing import Any, Self
 
+import numpy as np
+
 from tenseg_sim.config.validation import check_keys, table_vector
 from tenseg_sim.errors import ScenarioError
 
@@ -83,6 +85,7 @@ class ScenarioFile(abc.ABC):
 
     robot: Any
     start: tuple[float, ...]
+    goal: tuple[float, ...]
 
     def __post_init__(self) -> None:
         if not self.start:
@@ -92,6 +95,29 @@ class ScenarioFile(abc.ABC):
     @abc.abstractmethod
     def _validate(self) -> None:
         """Raise a :class:`ScenarioError` where the scenario is invalid (cheap checks only)."""
+
+    def _start_and_goal(self) -> tuple[np.ndarray, np.ndarray]:
+        """The start pose [rad] and the goal [m] as arrays, checked: length, working limit, reach, base.
+
+        Raises:
+            ScenarioError: ``start.q`` or ``goal.position`` out of its range, naming the range.
+        """
+        r = self.robot
+        if len(self.start) != r.segments:
+            raise ScenarioError("start.q", f"must have length robot.segments = {r.segments}, got {len(self.start)}")
+        q = np.asarray(self.start, dtype=float)
+        lim = r.working_limit
+        if not np.all(np.isfinite(q)) or np.any(np.abs(q) > lim):
+            raise ScenarioError("start.q",
+                                f"every angle must lie in [-{lim:.4f}, {lim:.4f}] rad, got {list(self.start)}")
+        goal = np.asarray(self.goal, dtype=float)
+        if not np.isfinite(goal).all() or np.linalg.norm(goal) > r.reach:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is beyond the reach: |goal| must be <= 2*b*n = {r.reach:.4f} m")
+        if np.linalg.norm(goal) <= r.b:
+            raise ScenarioError("goal.position",
+                                f"{list(self.goal)} is on the fixed base: |goal| must be > b = {r.b:.4f} m")
+        return q, goal
 
     @classmethod
     @abc.abstractmethod
