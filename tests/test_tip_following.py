@@ -95,7 +95,8 @@ def test_tip_following_settings_are_validated():
 def test_joint_space_planners_are_one_registry_named_by_the_preset():
     from tenseg_sim.sim.resolve import resolve
 
-    assert list(motion_planning.PLANNERS) == ["tip-following", "rrtconnect", "bkpiece", "kpiece", "bitstar"]
+    assert list(motion_planning.PLANNERS) == ["tip-following", "rrtconnect", "bkpiece", "kpiece", "bitstar",
+                                              "gate-passing"]
     _, ctl = resolve("free", "global", [("motion.planners", ["bkpiece"])])
     assert ctl.motion.planners == ("bkpiece",)
     with pytest.raises(ScenarioError, match=r"^--set: motion.planners: unknown planner 'rrt'; allowed: tip-following"):

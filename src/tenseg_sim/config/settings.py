@@ -261,11 +261,11 @@ class MotionPlannerSettings:
 
     Attributes:
         planners: The joint-space planners tried in turn, by registered name
-            (:data:`tenseg_sim.motion.motion_planning.PLANNERS`: ``tip-following`` and the OMPL planners
-            ``rrtconnect``, ``bkpiece``, ``kpiece``, ``bitstar``); the names are checked by
-            :func:`tenseg_sim.sim.resolve.resolve`, which knows the registry. By default tip-following
-            (no sampling: the distal body slides along the tip's own path), and OMPL's RRT-Connect
-            where it fails.
+            (:data:`tenseg_sim.motion.motion_planning.PLANNERS`: ``tip-following``, the OMPL planners
+            ``rrtconnect``, ``bkpiece``, ``kpiece``, ``bitstar``, and ``gate-passing``, planar only);
+            the names are checked by :func:`tenseg_sim.sim.resolve.resolve`, which knows the registry.
+            By default tip-following (no sampling: the distal body slides along the tip's own path),
+            and OMPL's RRT-Connect where it fails; the ``global`` preset tries gate passing last.
         motions: Work budget of the first OMPL search: motions checked [-].
         attempts: Searches towards the first ``goals`` goal configurations, each from fresh
             trees with ``growth`` times the previous one's budget (sampling planners' work has

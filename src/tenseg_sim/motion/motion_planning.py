@@ -3,8 +3,9 @@
 :func:`plan_motion` searches a joint-space path from a configuration to one of several goal
 configurations (:func:`goal_configurations`, by :mod:`tenseg_sim.robot.inverse_kinematics`) with the
 registered planners that ``settings.planners`` names, in order (:data:`PLANNERS`, one class each:
-``"tip-following"``, :mod:`tenseg_sim.motion.tip_following`, and the OMPL planners ``"rrtconnect"``,
-``"bkpiece"``, ``"kpiece"``, ``"bitstar"``). A configuration is valid when every link
+``"tip-following"``, :mod:`tenseg_sim.motion.tip_following`, the OMPL planners ``"rrtconnect"``,
+``"bkpiece"``, ``"kpiece"``, ``"bitstar"``, and ``"gate-passing"``,
+:mod:`tenseg_sim.motion.gate_passing`). A configuration is valid when every link
 keeps ``margin`` from every obstacle and non-adjacent links keep it from each other (exact link
 shapes); a motion between two is checked by conservative advancement
 (:func:`tenseg_sim.robot.body.motion_clear`), so a valid edge keeps at least ``margin / 2``
@@ -34,7 +35,7 @@ from numpy.typing import NDArray
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.config.settings import MotionPlannerSettings
 from tenseg_sim.errors import PlanningError, ScenarioError
-from tenseg_sim.motion import feasibility, tip_following
+from tenseg_sim.motion import feasibility, gate_passing, tip_following
 from tenseg_sim.motion.budget import WallCap
 from tenseg_sim.motion.ompl_search import OMPL_PLANNERS, OmplRun, ompl_search
 from tenseg_sim.robot import body, inverse_kinematics, kinematics
@@ -211,7 +212,7 @@ class Ompl(JointPlanner):
                                 f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
                                 f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                                 f"(searched {stats['goal_search_s']:.2f} s)")
-        budgets = [round(settings.motions * settings.growth**k) for k in range(settings.attempts)]
+        budgets = _budgets(settings)
         run = OmplRun(space, self.name, settings.simplify, stats, cap)
         try:
             path = ompl_search(run, q_from, goals, budgets, seed)
@@ -227,8 +228,45 @@ class Ompl(JointPlanner):
         return path
 
 
+class GatePassing(JointPlanner):
+    """Through the gate between joint 1 and an obstacle, proximal joints first, then RRT-Connect.
+
+    See :mod:`tenseg_sim.motion.gate_passing`.
+    """
+
+    name = "gate-passing"
+
+    def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
+             stats: dict, cap: WallCap) -> list[NDArray]:
+        """The keyframes through the first gate that lets the body across, then RRT-Connect to the goal."""
+        run = OmplRun(space, "rrtconnect", settings.simplify, stats, cap)
+        budgets = _budgets(settings)
+        gates = gate_passing.gates(scenario, q_from)
+        failures = []
+        for j in gates:
+            try:
+                frames = gate_passing.keyframes(scenario, q_from, j, space.margin, seed, cap)
+                path = frames[:1]
+                for q in frames[1:]:  # OMPL joins two keyframes whose straight motion fails the check
+                    path += [q] if space.motion(path[-1], q) else ompl_search(run, path[-1], [q], budgets[:1],
+                                                                              seed)[1:]
+                goals = goal_configurations(scenario, settings, seed, near=frames[-1]).take(settings.goals)
+                if not goals:
+                    raise PlanningError("no goal configuration keeps the margin")
+                path += ompl_search(run, frames[-1], goals, budgets, seed)[1:]
+            except PlanningError as exc:
+                failures.append(str(exc))
+                continue
+            stats.update(planner=self.name, gate=f"obstacles[{j}]", keyframes=len(frames) - 1)
+            return path
+        if not gates:
+            raise PlanningError("no obstacle's line from joint 1 has the end effector and the goal on opposite sides")
+        raise PlanningError("; ".join(failures))
+
+
 #: Joint-space planners by name (``motion.planners`` lists those to try, in order).
-PLANNERS: dict[str, JointPlanner] = {p.name: p for p in (TipFollowing(), *(Ompl(name) for name in OMPL_PLANNERS))}
+PLANNERS: dict[str, JointPlanner] = {p.name: p for p in (TipFollowing(), *(Ompl(name) for name in OMPL_PLANNERS),
+                                                         GatePassing())}
 
 
 def planner_named(name: str) -> JointPlanner:
@@ -263,6 +301,11 @@ def _widened(run: OmplRun, q_from: NDArray, search: inverse_kinematics.ClearConf
         return ompl_search(run, q_from, search.found, [budget], seed), ""
     except PlanningError as exc:
         return None, f"{failure}; then with {len(more)} more: {exc}"
+
+
+def _budgets(settings: MotionPlannerSettings) -> list[int]:
+    """The motions checked by each of OMPL's restarts, growing."""
+    return [round(settings.motions * settings.growth**k) for k in range(settings.attempts)]
 
 
 def _path(waypoints: list[NDArray], robot: Robot, stats: dict, t0: float) -> JointPath:
