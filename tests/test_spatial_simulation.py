@@ -67,6 +67,7 @@ def test_the_contact_check_fires_on_a_controller_without_obstacle_rows(across):
     m = simulation.run(across, Controller.load("pinv").override("loop.timeout", 5.0)).metrics
     assert m["contacts"] > 0 and not m["success"]
     assert "contacts" in m["reason"] and m["first_contact"] is not None
+    assert "the pinv solver enforces no rows" in m["reason"] and not m["diagnosis"]["active_rows"]
 
 
 def test_a_body_the_rows_hold_back_stops_the_local_method_safely_and_says_why(across):
@@ -77,6 +78,9 @@ def test_a_body_the_rows_hold_back_stops_the_local_method_safely_and_says_why(ac
     assert not m["success"]
     assert m["contacts"] == 0 and m["self_contacts"] == 0
     assert m["reason"].startswith("stalled") and "the local strategy does not plan" in m["reason"], m["reason"]
+    # the planar loop's diagnosis: the obstacles whose active rows held the last step, by link
+    assert m["diagnosis"]["reason"] == m["reason"] and "held back by obstacles[0] (link_" in m["reason"]
+    assert m["diagnosis"]["active_rows"]["obstacle_clearance"] and 0.0 < m["diagnosis"]["relaxed_share"] < 1.0
 
 
 def test_the_global_strategy_plans_round_what_holds_the_local_method_back(across):

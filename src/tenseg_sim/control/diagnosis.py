@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from tenseg_sim.control.reference import Reference, StepReport
+from tenseg_sim.redundancy.base import StepResult
+from tenseg_sim.redundancy.spatial_step import SpatialStep
 from tenseg_sim.redundancy.tasks.singularity import THRESHOLD, alignment
 
 #: A hinge this close to its working limit counts as at the limit [rad].
@@ -29,8 +31,7 @@ def _active(reference: Reference, report: StepReport | None, n: int, m: int) -> 
         owner = reference.step.limit(limit)  # None only if the driver changed the step since
         what, part = owner.describe(key, n, m) if owner is not None else (f"row {key}", "")
         held.setdefault(limit, {}).setdefault(what, []).append(part)
-    return {limit: [f"{what} ({', '.join(parts)})" if parts[0] else what for what, parts in items.items()]
-            for limit, items in held.items()}
+    return described(held)
 
 
 def _singular(reference: Reference, report: StepReport | None) -> str:
@@ -71,38 +72,104 @@ def diagnose(reason: str, reference: Reference, report: StepReport | None, statu
         reference back (without the last plan's error, which the chronology holds).
     """
     sc = reference.scenario
-    n, m, lim = sc.robot.segments, len(sc.obstacles), sc.robot.working_limit
-    at_limit = [f"hinge_{s + 1}" for s in np.flatnonzero(np.abs(reference.q) >= lim - AT_LIMIT)]
+    n, m = sc.robot.segments, len(sc.obstacles)
+    at_limit = hinges_at_limit(reference.q, sc.robot.working_limit)
     safe = reference.solver.safe  # pinv's rows are assembled but not enforced: none holds it back
     active = _active(reference, report, n, m) if safe else {}
     guarding = {lim.name: lim.guards for lim in reference.step.limits}
-    steps = sum(statuses.values())
-    relaxed = (statuses.get("relaxed", 0) + statuses.get("held", 0)) / steps if steps else 0.0
     plans = strategy.get("plans", [])
     failure = plans[-1].get("error") if plans else None
     head = reason.replace(f": {failure}", "") if failure else reason
-    doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed,
+    doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed_share(statuses),
            "plans": len(plans), "planning_time": float(sum(p.get("time_s", 0.0) for p in plans)),
            "chronology": chronology(strategy, head)}
     parts = [singular] if (singular := _singular(reference, report)) else []
+    parts += obstructions(active, guarding, at_limit, statuses, "" if safe else reference.solver.name)
+    if plans:
+        parts.append(f"{len(plans)} joint-space plan(s), the attempts in order in diagnosis.chronology")
+    return doc, f"{head}: {'; '.join(parts)}" if parts else head
+
+
+def hinges_at_limit(q: np.ndarray, working_limit: float) -> list[str]:
+    """The hinges within :data:`AT_LIMIT` of the working limit, by name."""
+    return [f"hinge_{s + 1}" for s in np.flatnonzero(np.abs(q) >= working_limit - AT_LIMIT)]
+
+
+def relaxed_share(statuses: dict[str, int]) -> float:
+    """The share of the steps that could not follow the path (relaxed, or held by the gate)."""
+    steps = sum(statuses.values())
+    return (statuses.get("relaxed", 0) + statuses.get("held", 0)) / steps if steps else 0.0
+
+
+def obstructions(active: dict[str, list[str]], guarding: dict[str, str], at_limit: list[str], statuses: dict[str, int],
+              unenforced: str = "") -> list[str]:
+    """What held the reference back, in words, for the planar and the spatial loop alike.
+
+    Args:
+        active: The last step's active rows in words, by limit name.
+        guarding: What each limit guards (``"obstacles"`` or ``"links"``), by name.
+        at_limit: The hinges at the working limit.
+        statuses: Solver statuses of every step, counted.
+        unenforced: The name of a solver that enforces no rows (pinv), else ``""``.
+    """
+    parts = [f"the {unenforced} solver enforces no rows"] if unenforced else []
     blockers = [row for name, rows in active.items() if guarding.get(name) == "obstacles" for row in rows]
     links = [row for name, rows in active.items() if guarding.get(name) == "links" for row in rows]
-    if not safe:
-        parts.append(f"the {reference.solver.name} solver enforces no rows")
     if blockers:
         parts.append(f"held back by {', '.join(blockers[:4])}")
     if links:
         parts.append(f"by its own links ({', '.join(links[:3])})")
     if at_limit:
         parts.append(f"{', '.join(at_limit[:6])} at the working limit")
+    steps = sum(statuses.values())
     if steps:
-        parts.append(f"{relaxed:.0%} of the steps could not follow the path (relaxed)")
+        parts.append(f"{relaxed_share(statuses):.0%} of the steps could not follow the path (relaxed)")
     if statuses.get("fallback", 0):
         parts.append(f"{statuses['fallback'] / steps:.0%} of the steps fell back from the paper's method to DAQP "
                      f"(fallback)")
-    if plans:
-        parts.append(f"{len(plans)} joint-space plan(s), the attempts in order in diagnosis.chronology")
-    return doc, f"{head}: {'; '.join(parts)}" if parts else head
+    return parts
+
+
+def described(rows: dict[str, dict[str, list[str]]]) -> dict[str, list[str]]:
+    """Active rows grouped by limit and by what they keep apart, in words: ``"obstacles[0] (link_3, link_4)"``."""
+    return {limit: [f"{what} ({', '.join(dict.fromkeys(parts))})" if parts[0] else what
+                    for what, parts in items.items()] for limit, items in rows.items()}
+
+
+def diagnose_spatial(reason: str, q: np.ndarray, working_limit: float, step: SpatialStep, last: StepResult | None,
+                     statuses: dict[str, int], governed: int, n: int, m: int, unenforced: str = "") -> tuple[dict, str]:
+    """A stopped spatial run's diagnosis, and its reason on one line, in the planar loop's terms.
+
+    Args:
+        reason: Why the loop stopped.
+        q: The reference where it stopped [rad].
+        working_limit: The hinges' working limit [rad].
+        step: The step of the driver that took the last step (its rows' slots).
+        last: The last solved step (``None`` if none was solved).
+        statuses: Solver statuses of every step, counted (``held``: braked by the gate).
+        governed: Steps the governor slowed (the springs' authority).
+        n: Joints.
+        m: Obstacles.
+        unenforced: The name of a solver that enforces no rows (pinv), else ``""``.
+
+    Returns:
+        ``(diagnosis, reason)``: the hinges at the limit, the last step's active rows in words, the
+        relaxed and governed shares; the reason with what held the reference back.
+    """
+    at_limit = hinges_at_limit(q, working_limit)
+    rows: dict[str, dict[str, list[str]]] = {}
+    for slot in [] if last is None or unenforced else last.active:
+        limit, _ = step.limit_of(int(slot), n, m)
+        what, part = step.describe(int(slot), n, m)
+        rows.setdefault(limit.name, {}).setdefault(what, []).append(part)
+    active = described(rows)
+    steps = sum(statuses.values())
+    doc = {"hinges_at_limit": at_limit, "active_rows": active, "relaxed_share": relaxed_share(statuses),
+           "governed_share": governed / steps if steps else 0.0}
+    parts = obstructions(active, {lim.name: lim.guards for lim in step.limits}, at_limit, statuses, unenforced)
+    if governed:
+        parts.append(f"{doc['governed_share']:.1%} of the steps slowed by the governor (the springs' authority)")
+    return doc, f"{reason}: {'; '.join(parts)}" if parts else reason
 
 
 def chronology(strategy: dict, reason: str) -> list[dict]:

@@ -26,7 +26,7 @@ from tenseg_sim.control.adaptation import pace
 from tenseg_sim.control.governor import Governor
 from tenseg_sim.control.reference import StepReport, within_authority
 from tenseg_sim.errors import SolverError
-from tenseg_sim.redundancy.base import Solver
+from tenseg_sim.redundancy.base import Solver, StepResult
 from tenseg_sim.redundancy.spatial_state import SpatialStepState
 from tenseg_sim.redundancy.spatial_step import HALVINGS, SpatialStep
 
@@ -66,6 +66,7 @@ class SpatialReference:
         self.dq = np.zeros_like(self.q)
         self.solver, self.governor, self.obstacles, self.a, self.b = solver, governor, obstacles, a, b
         self.pace = 1.0
+        self.last: StepResult | None = None  # the last step solved and checked (its active rows: the diagnosis)
 
     def hold(self) -> None:
         """Take no step: the reference stands still at once."""
@@ -97,7 +98,7 @@ class SpatialReference:
                 result = self.solver.solve(step.build(state))
                 self._take(result.dq)
                 return SpatialStepOutcome(result.status, result.ee_error)
-            result = step.solve(self.solver, state)  # the exact check
+            result = self.last = step.solve(self.solver, state)  # the exact check
         except SolverError:  # no admissible step: the reference stays where every gap is kept
             self.hold()
             return SpatialStepOutcome("failed", float(np.linalg.norm(dp)))

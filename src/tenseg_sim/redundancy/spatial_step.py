@@ -114,11 +114,15 @@ class SpatialStep:
         """The obstacle margin the step keeps [m] (the largest of its obstacle limits'; 0 without one)."""
         return max((lim.margin for lim in self.limits if isinstance(lim, OBSTACLE_LIMITS)), default=0.0)
 
-    def describe(self, slot: int, n: int, m: int) -> tuple[str, str]:
-        """What row ``slot`` keeps apart, for ``n`` joints and ``m`` obstacles: ``(what, which part)``."""
+    def limit_of(self, slot: int, n: int, m: int) -> tuple[Limit, int]:
+        """The limit that row ``slot`` belongs to, for ``n`` joints and ``m`` obstacles, and the row's key in it."""
         offsets = self.offsets(n, m)
         index = int(np.searchsorted(offsets, slot, side="right")) - 1
-        limit, key = self.limits[index], int(slot - offsets[index])
+        return self.limits[index], int(slot - offsets[index])
+
+    def describe(self, slot: int, n: int, m: int) -> tuple[str, str]:
+        """What row ``slot`` keeps apart, for ``n`` joints and ``m`` obstacles: ``(what, which part)``."""
+        limit, key = self.limit_of(slot, n, m)
         links = (np.arange(2 * n) + 1) // 2  # spatial_body.triangle_links
         if isinstance(limit, SelfDistance):
             return f"link_{links[key // (2 * n)]}", f"link_{links[key % (2 * n)]}"

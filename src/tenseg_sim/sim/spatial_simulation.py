@@ -30,6 +30,7 @@ from tenseg_sim.config.spatial_scenario import SpatialScenario
 from tenseg_sim.control import spatial_gate
 from tenseg_sim.control.adaptation import held_back
 from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.diagnosis import diagnose_spatial
 from tenseg_sim.control.governor import make_governor
 from tenseg_sim.control.spatial_drivers import EndEffectorDriver, JointPathDriver, SpatialDriver, joint_step
 from tenseg_sim.control.spatial_reference import SpatialReference
@@ -243,14 +244,21 @@ class _Loop:
                 return True, "goal reached"
             if not done and p.time - best_t > lp.stall_time:
                 stall = (f"stalled: the {self.driver.name.replace('_', ' ')} reference made no progress for "
-                         f"{lp.stall_time:g} s at {best:.3f} of {self.driver.length:.3f} m (the clearance rows hold "
-                         f"it back)")
+                         f"{lp.stall_time:g} s at {best:.3f} of {self.driver.length:.3f} m")
                 why = self.replan()
                 if why:
                     return False, f"{stall}; {why}"
                 budget, best, best_t = self.budget(), 0.0, p.time
             if p.time > budget:
                 return False, f"timeout after {p.time:.1f} s (budget {budget:.1f} s)"
+
+    def diagnose(self, reason: str) -> dict:
+        """Why the run stopped (:func:`~tenseg_sim.control.diagnosis.diagnose_spatial`): the ``diagnosis`` document."""
+        r, step = self.sc.robot, self.driver.step if self.driver is not None else self.step
+        doc, said = diagnose_spatial(reason, self.q_ref, r.working_limit, step, self.reference.last, self.statuses,
+                                     self.governed, r.segments, len(self.sc.obstacles),
+                                     "" if self.solver.safe else self.solver.name)
+        return {"reason": said, "driver": self.driver and self.driver.name, "plans": self.plans, **doc}
 
     def _settled(self) -> bool:
         """The end effector within ``goal_tolerance`` of the goal and every joint slower than ``settle_speed``."""
@@ -341,6 +349,8 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
     lp = _Loop(scenario, ctl, path, progress)
     failed = "" if path is not None else lp.replan()  # no end-effector path: a joint-space plan from the start
     success, reason = (False, f"{why}; {failed}") if failed else lp.loop()
+    diagnosis = None if success else lp.diagnose(reason)
+    reason = reason if diagnosis is None else diagnosis["reason"]
     lp.hold()
     mon, plant = lp.plant.monitor, lp.plant
     touched = [f"{mon.contacts} contacts"] * bool(mon.contacts) + [
@@ -358,8 +368,7 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         "planner": {"method": None, "fallback": why} if path is None else {"method": path.method,
                                                                             "fallback": path.fallback},
         "strategy": {"name": ctl.strategy.name, "drivers": lp.drivers, "plans": lp.plans},
-        "diagnosis": None if success else {"reason": reason, "driver": lp.driver and lp.driver.name,
-                                           "plans": lp.plans},
+        "diagnosis": diagnosis,
         "faults": None, "controller": ctl.name, "controller_preset": ctl.to_dict(),
         "segments": scenario.robot.segments, "scenario": scenario.name,
     })
