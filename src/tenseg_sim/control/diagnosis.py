@@ -102,7 +102,7 @@ def relaxed_share(statuses: dict[str, int]) -> float:
 
 
 def obstructions(active: dict[str, list[str]], guarding: dict[str, str], at_limit: list[str], statuses: dict[str, int],
-              unenforced: str = "") -> list[str]:
+                 unenforced: str = "") -> list[str]:
     """What held the reference back, in words, for the planar and the spatial loop alike.
 
     Args:
