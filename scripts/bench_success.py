@@ -29,6 +29,7 @@ every category, no contact in any run of a safe preset, every failure safe, medi
 
 import argparse
 import json
+import math
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -118,7 +119,9 @@ def table(rows, presets, categories):
         out[p]["median_planning_time_n_le_24"] = median(small)
     print()
     for p in presets:
-        print(f"median planning time of {p} for n <= 24: {out[p]['median_planning_time_n_le_24']:.2f} s")
+        small = out[p]["median_planning_time_n_le_24"]
+        print(f"median planning time of {p} for n <= 24: "
+              f"{'no case with n <= 24' if math.isnan(small) else f'{small:.2f} s'}")
     return out
 
 
@@ -141,15 +144,16 @@ def targets(summary, rows, preset, categories, plan_target=1.0):
         (f"{preset}: every failure a safe stop or refusal with a reason",
          all(r["outcome"] in ("safe stop", "refused") and r["reason"] for r in mine if not r["success"])),
         (f"{preset}: median planning time <= {plan_target:g} s for n <= 24",
-         s["median_planning_time_n_le_24"] <= plan_target),
+         None if math.isnan(s["median_planning_time_n_le_24"]) else s["median_planning_time_n_le_24"] <= plan_target),
     ]
     for p, sp in summary.items():
         if make_solver(Controller.load(p).solver).safe:
-            checks.append((f"{p} (safe): 0 contacts and 0 self-contacts in every run",
-                           sp["overall"]["contacts"] == 0 and sp["overall"]["self_contacts"] == 0))
+            o = sp["overall"]
+            checks.append((f"{p} (safe): 0 contacts, 0 self-contacts and 0 snap-throughs in every run",
+                           o["contacts"] == 0 and o["self_contacts"] == 0 and o["snap_throughs"] == 0))
     print("\ntargets")
-    for what, met in checks:
-        print(f"  {'met   ' if met else 'MISSED'} {what}")
+    for what, met in checks:  # None: nothing to judge (no case with n <= 24)
+        print(f"  {'n/a   ' if met is None else 'met   ' if met else 'MISSED'} {what}")
 
 
 def main():
