@@ -72,6 +72,22 @@ def test_every_keyframe_keeps_the_cushion_and_draws_one_more_body_point_across(c
         assert np.all(s[:k] <= -gate_passing.SIDE + 1e-6) and np.all(s[k:] >= gate_passing.SIDE - 1e-6)
 
 
+def test_rrt_connect_joins_two_keyframes_whose_straight_motion_fails_the_check(curled, plan, monkeypatch):
+    real, calls = motion_planning._Space.motion, []
+
+    def first_fails(space, q1, q2):  # the first motion checked, keyframe 0 -> 1, is refused
+        calls.append((q1, q2))
+        return len(calls) > 1 and real(space, q1, q2)
+
+    monkeypatch.setattr(motion_planning._Space, "motion", first_fails)
+    joined = motion_planning.plan_motion(curled, np.asarray(curled.start, dtype=float), SETTINGS)
+    assert np.allclose(calls[0][0], curled.start)
+    assert joined.stats["searches"] == plan.stats["searches"] + 1  # one search for the join, the tail's as before
+    r = curled.robot
+    obstacle, itself = _clearances(_dense(joined.waypoints, r), r, curled.centers, curled.radii)
+    assert min(obstacle, itself) >= 0.5 * plan.stats["margin"] - 1e-4
+
+
 def test_a_keyframe_that_keeps_no_cushion_ends_gate_passing(curled, monkeypatch):
     monkeypatch.setattr(gate_passing, "_keyframe", lambda *args: None)
     with pytest.raises(PlanningError, match=r"gate passing between joint 1 and obstacles\[0\]: no configuration with "

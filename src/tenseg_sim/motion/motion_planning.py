@@ -239,29 +239,49 @@ class GatePassing(JointPlanner):
     def plan(self, scenario: Scenario, q_from: NDArray, space: _Space, settings: MotionPlannerSettings, seed: int,
              stats: dict, cap: WallCap) -> list[NDArray]:
         """The keyframes through the first gate that lets the body across, then RRT-Connect to the goal."""
-        run = OmplRun(space, "rrtconnect", settings.simplify, stats, cap)
-        budgets = _budgets(settings)
         gates = gate_passing.gates(scenario, q_from)
+        if not gates:
+            raise PlanningError("no obstacle's line from joint 1 has the end effector and the goal on opposite sides")
+        run = OmplRun(space, "rrtconnect", settings.simplify, stats, cap)
         failures = []
         for j in gates:
             try:
                 frames = gate_passing.keyframes(scenario, q_from, j, space.margin, seed, cap)
-                path = frames[:1]
-                for q in frames[1:]:  # OMPL joins two keyframes whose straight motion fails the check
-                    path += [q] if space.motion(path[-1], q) else ompl_search(run, path[-1], [q], budgets[:1],
-                                                                              seed)[1:]
+                path = _joined(frames, run, settings, seed, f"gate passing through obstacles[{j}]")
                 goals = goal_configurations(scenario, settings, seed, near=frames[-1]).take(settings.goals)
                 if not goals:
-                    raise PlanningError("no goal configuration keeps the margin")
-                path += ompl_search(run, frames[-1], goals, budgets, seed)[1:]
+                    raise PlanningError(f"gate passing through obstacles[{j}]: no goal configuration keeps the margin")
+                path += _tail(run, frames[-1], goals, settings, seed, f"gate passing through obstacles[{j}]")
             except PlanningError as exc:
                 failures.append(str(exc))
                 continue
             stats.update(planner=self.name, gate=f"obstacles[{j}]", keyframes=len(frames) - 1)
             return path
-        if not gates:
-            raise PlanningError("no obstacle's line from joint 1 has the end effector and the goal on opposite sides")
         raise PlanningError("; ".join(failures))
+
+
+def _joined(frames: list[NDArray], run: OmplRun, settings: MotionPlannerSettings, seed: int, what: str
+            ) -> list[NDArray]:
+    """The keyframes, OMPL's path (one search) between two whose straight motion fails the check."""
+    path = frames[:1]
+    for k, q in enumerate(frames[1:], start=1):
+        if run.space.motion(path[-1], q):
+            path.append(q)
+            continue
+        try:
+            path += ompl_search(run, path[-1], [q], _budgets(settings)[:1], seed)[1:]
+        except PlanningError as exc:
+            raise PlanningError(f"{what}: from keyframe {k - 1} to {k}: {exc}") from None
+    return path
+
+
+def _tail(run: OmplRun, q_from: NDArray, goals: list[NDArray], settings: MotionPlannerSettings, seed: int,
+          what: str) -> list[NDArray]:
+    """OMPL's path from the last keyframe to the goal configurations, without its first state."""
+    try:
+        return ompl_search(run, q_from, goals, _budgets(settings), seed)[1:]
+    except PlanningError as exc:
+        raise PlanningError(f"{what}: from the last keyframe to the goal: {exc}") from None
 
 
 #: Joint-space planners by name (``motion.planners`` lists those to try, in order).
