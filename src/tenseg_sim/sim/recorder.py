@@ -249,21 +249,9 @@ class Recorder:
 
     def motion(self, plant: Plant) -> dict[str, Any]:
         """The metrics of what the body did: contacts, clearances, snap-throughs, travel, the counters."""
-        tr, mon = self.traj.arrays(), plant.monitor
-        travelled = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
-        arrived = None if self.time_to_goal is None else int(np.searchsorted(tr["t"], self.time_to_goal))
+        tr = self.traj.arrays()
         return {
-            "contacts": mon.contacts, "first_contact": mon.first_contact,
-            "self_contacts": mon.self_contacts, "first_self_contact": mon.first_self_contact,
-            "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
-            "min_self_clearance": (float(np.min(tr["self_clearance"]))
-                                   if np.isfinite(tr["self_clearance"]).any() else None),
-            "min_reference_clearance": float(np.min(tr["ref_clearance"])) if mon.has_obstacles else None,
-            "snap_throughs": plant.snaps, "first_snap_through": plant.first_snap,
-            "time_to_goal": self.time_to_goal,
-            "speed": None if arrived is None else float(travelled[arrived] / max(self.time_to_goal, 1e-9)),
-            "final_error": float(np.linalg.norm(tr["ee"][-1] - np.asarray(self.sc.goal))),
-            "path_length": float(travelled[-1]),
+            **body_metrics(tr, plant, self.time_to_goal, self.sc.goal),
             "joint_motion": self.joint_motion, "max_tracking_error": self.tracking,
             "max_ee_step_error": float(np.max(tr["ee_error"])),
             "step_status": self.statuses, "steps": self.steps,
@@ -272,3 +260,28 @@ class Recorder:
             "sim_time": plant.time, "control_time": self.control_s, "physics_time": plant.physics_s,
             "record_time": self.record_s, "control_step_us": 1e6 * self.loop_control_s / max(1, self.control_steps),
         }
+
+
+def body_metrics(tr: dict[str, NDArray], plant: Plant, time_to_goal: float | None, goal: Any) -> dict[str, Any]:
+    """The metrics both kinds of run share: contacts, clearances, snap-throughs, arrival, speed, travel.
+
+    Args:
+        tr: The trajectory's columns (``t``, ``ee``, ``clearance``, ``self_clearance``, ``ref_clearance``).
+        plant: The plant: its monitor's contact counts and its snap-through counts.
+        time_to_goal: When the end effector first came within the goal tolerance [s], or ``None``.
+        goal: The goal [m].
+    """
+    mon = plant.monitor
+    travelled = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
+    arrived = None if time_to_goal is None else int(np.searchsorted(tr["t"], time_to_goal))
+    return {
+        "contacts": mon.contacts, "first_contact": mon.first_contact,
+        "self_contacts": mon.self_contacts, "first_self_contact": mon.first_self_contact,
+        "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
+        "min_self_clearance": float(np.min(tr["self_clearance"])) if np.isfinite(tr["self_clearance"]).any() else None,
+        "min_reference_clearance": float(np.min(tr["ref_clearance"])) if mon.has_obstacles else None,
+        "snap_throughs": plant.snaps, "first_snap_through": plant.first_snap, "time_to_goal": time_to_goal,
+        "speed": None if arrived is None else float(travelled[arrived] / max(time_to_goal, 1e-9)),
+        "final_error": float(np.linalg.norm(tr["ee"][-1] - np.asarray(goal))),
+        "path_length": float(travelled[-1]),
+    }

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tenseg_sim.sim.recorder import body_metrics
+
 
 @dataclass
 class SpatialTrajectory:
@@ -46,19 +48,9 @@ def motion_metrics(lp) -> dict:
     Args:
         lp: The finished run's loop (``spatial_simulation._Loop``): its trajectory, plant and counters.
     """
-    tr, mon, p = lp.tr.arrays(), lp.plant.monitor, lp.plant
-    travelled = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tr["ee"], axis=0), axis=1))))
-    arrived = None if lp.time_to_goal is None else int(np.searchsorted(tr["t"], lp.time_to_goal))
+    tr, p = lp.tr.arrays(), lp.plant
     return {
-        "contacts": mon.contacts, "first_contact": mon.first_contact,
-        "self_contacts": mon.self_contacts, "first_self_contact": mon.first_self_contact,
-        "min_clearance": float(np.min(tr["clearance"])) if mon.has_obstacles else None,
-        "min_self_clearance": float(np.min(tr["self_clearance"])) if np.isfinite(tr["self_clearance"]).any() else None,
-        "min_reference_clearance": float(np.min(tr["ref_clearance"])) if mon.has_obstacles else None,
-        "snap_throughs": p.snaps, "first_snap_through": p.first_snap, "time_to_goal": lp.time_to_goal,
-        "speed": None if arrived is None else float(travelled[arrived] / max(lp.time_to_goal, 1e-9)),
-        "final_error": float(np.linalg.norm(tr["ee"][-1] - np.asarray(lp.sc.goal))),
-        "path_length": float(travelled[-1]),
+        **body_metrics(tr, p, lp.time_to_goal, lp.sc.goal),
         "joint_motion": float(np.sum(np.diff(tr["q"], axis=0) ** 2)), "max_tracking_error": lp.tracking,
         "max_ee_step_error": float(np.max(tr["ee_error"])), "step_status": lp.statuses,
         "steps": int(sum(lp.statuses.values())), "corrected_steps": 0, "shortened_steps": 0,
