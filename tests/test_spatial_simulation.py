@@ -87,7 +87,10 @@ def test_the_global_strategy_plans_round_what_holds_the_local_method_back(across
     m = simulation.run(across, "global").metrics
     assert m["success"], m["reason"]
     assert m["contacts"] == 0 and m["self_contacts"] == 0
-    assert m["strategy"]["drivers"] == ["end_effector", "joint_path"]
+    # the end-effector driver first, then joint paths: a stall on the way is recovered by planning again, and
+    # whether one comes depends on the last bits of numpy's and OpenBLAS's kernels (AVX2 or AVX-512 machines)
+    drivers = m["strategy"]["drivers"]
+    assert drivers[0] == "end_effector" and len(drivers) > 1 and set(drivers[1:]) == {"joint_path"}, drivers
     assert m["motion_plan_time"] > 0.0
 
 

@@ -18,7 +18,7 @@ first, as a rope is drawn back through a ring:
    previous keyframe. A keyframe must keep :data:`CUSHION` beyond the margin;
 3. (the planner, :class:`tenseg_sim.motion.motion_planning.GatePassing`) every motion between consecutive
    keyframes passes the plan's motion check (:func:`tenseg_sim.robot.body.motion_clear`), or OMPL's
-   RRT-Connect joins the two (one search, ``motion.motions`` motions checked);
+   RRT-Connect joins the two (``motion.attempts`` searches of growing budgets, as for the tail);
 4. from the last keyframe, the whole body across the line, RRT-Connect plans to the goal configurations.
 
 Registered in :data:`tenseg_sim.motion.motion_planning.PLANNERS` as ``"gate-passing"``; the ``global``

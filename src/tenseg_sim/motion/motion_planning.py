@@ -262,14 +262,14 @@ class GatePassing(JointPlanner):
 
 def _joined(frames: list[NDArray], run: OmplRun, settings: MotionPlannerSettings, seed: int, what: str
             ) -> list[NDArray]:
-    """The keyframes, OMPL's path (one search) between two whose straight motion fails the check."""
+    """The keyframes, OMPL's path (the restarts of growing budgets) between two whose straight motion fails the check."""
     path = frames[:1]
     for k, q in enumerate(frames[1:], start=1):
         if run.space.motion(path[-1], q):
             path.append(q)
             continue
         try:
-            path += ompl_search(run, path[-1], [q], _budgets(settings)[:1], seed)[1:]
+            path += ompl_search(run, path[-1], [q], _budgets(settings), seed)[1:]
         except PlanningError as exc:
             raise PlanningError(f"{what}: from keyframe {k - 1} to {k}: {exc}") from None
     return path
