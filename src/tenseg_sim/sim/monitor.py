@@ -14,7 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from tenseg_sim.robot import body
 
@@ -31,6 +33,57 @@ SELF_SLACK = 0.01
 
 def _link_index(name: str) -> int:
     return int(name.rsplit("_", 1)[1])
+
+
+@numba.njit(cache=True, nogil=True)
+def bounded_order(xpos: NDArray, first: NDArray, second: NDArray, reach_first: NDArray, reach_second: NDArray,
+                  dims: int) -> tuple[NDArray, NDArray]:
+    """Lower bounds of the distances of the geom pairs ``(first[i], second[i])``, and their ascending order.
+
+    Args:
+        xpos: Every geom's centre, shape (ngeom, 3) [m].
+        first, second: The geoms of each pair (indices).
+        reach_first, reach_second: How far each pair's geoms reach from their centres [m].
+        dims: The centres' distance is taken over the first ``dims`` coordinates (2: in the plane, for
+            the upright cylinders; 3: in space).
+
+    Returns:
+        ``(order, lower)``: the pairs' indices by increasing bound, and the bounds [m].
+    """
+    lower = np.empty(first.size)
+    for i in range(first.size):
+        sq = 0.0
+        for c in range(dims):
+            d = xpos[first[i], c] - xpos[second[i], c]
+            sq += d * d
+        lower[i] = np.sqrt(sq) - reach_first[i] - reach_second[i]
+    return np.argsort(lower), lower
+
+
+@numba.njit(cache=True, nogil=True)
+def close_pairs(gaps: NDArray, prune: float, geoms_of: NDArray) -> tuple[NDArray, NDArray]:
+    """The geom pairs of the link pairs ``k < l`` whose distance ``gaps[k, l]`` is within ``prune`` of the least.
+
+    Args:
+        gaps: Distances between links, shape (links, links) [m] (``inf`` for pairs that do not count).
+        prune: How far above the least distance a pair still counts [m].
+        geoms_of: Each link's geoms, padded with -1, shape (links, width).
+
+    Returns:
+        ``(first, second)``: each geom of link ``k`` against each geom of link ``l``, for every such pair.
+    """
+    bound = gaps.min() + prune
+    links, width = geoms_of.shape
+    first, second = [], []
+    for k in range(links):
+        for ll in range(k, links):
+            if gaps[k, ll] <= bound:
+                for g in geoms_of[k]:
+                    for h in geoms_of[ll]:
+                        if g >= 0 and h >= 0:
+                            first.append(g)
+                            second.append(h)
+    return np.array(first, dtype=np.int64), np.array(second, dtype=np.int64)
 
 
 @dataclass
@@ -70,6 +123,9 @@ class ContactMonitor:
         width = max((len(g) for g in self._link_geoms), default=0)  # each link's geoms, padded with -1
         self._geoms_of = np.array([g + [-1] * (width - len(g)) for g in self._link_geoms], dtype=int).reshape(
             links, width)
+        r, o = self._robot, self._obstacles  # every robot-obstacle pair, and how far each geom reaches
+        self._obstacle_pairs = (np.repeat(r, o.size), np.tile(o, r.size))
+        self._obstacle_reach = (np.repeat(m.geom_rbound[r], o.size), np.tile(m.geom_size[o, 0], r.size))
 
     @property
     def has_obstacles(self) -> bool:
@@ -104,17 +160,8 @@ class ContactMonitor:
         """
         if not self.has_obstacles:
             return float("inf")
-        m = self.model
-        r, o = self._robot, self._obstacles
-        centre = np.linalg.norm(data.geom_xpos[r][:, None, :2] - data.geom_xpos[o][None, :, :2], axis=-1)
-        lower = centre - m.geom_rbound[r][:, None] - m.geom_size[o, 0][None, :]
-        best = float("inf")
-        for flat in np.argsort(lower, axis=None):
-            i, j = divmod(int(flat), o.size)
-            if lower[i, j] > best:
-                break
-            best = min(best, mujoco.mj_geomDistance(m, data, int(r[i]), int(o[j]), 10.0, None))
-        return best
+        first, second = self._obstacle_pairs
+        return self._least(data, first, second, *self._obstacle_reach, dims=2)
 
     def self_clearance(self, data: mujoco.MjData, a: float, b: float) -> float:
         """Smallest distance between non-adjacent links [m] (``inf`` with fewer than three links).
@@ -139,25 +186,23 @@ class ContactMonitor:
         if not np.isfinite(gaps).any():
             return float("inf")
         self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
-        k, ll = np.nonzero(np.triu(gaps <= gaps.min() + SELF_PRUNE))
-        width = self._geoms_of.shape[1]
-        first = np.repeat(self._geoms_of[k], width, axis=1).reshape(-1)  # each geom of link k, against
-        second = np.tile(self._geoms_of[ll], (1, width)).reshape(-1)  # each geom of link l
-        real = (first >= 0) & (second >= 0)  # the table's padding is -1
-        return self._least(data, first[real], second[real])
+        return self._least(data, *close_pairs(gaps, SELF_PRUNE, self._geoms_of))
 
-    def _least(self, data: mujoco.MjData, first: np.ndarray, second: np.ndarray) -> float:
+    def _least(self, data: mujoco.MjData, first: NDArray, second: NDArray, reach_first: NDArray | None = None,
+               reach_second: NDArray | None = None, dims: int = 3) -> float:
         """The least ``mj_geomDistance`` over the geom pairs ``(first[i], second[i])`` [m].
 
-        Pairs are visited in order of a lower bound, their bounding spheres' distance, and the search
-        stops once that bound exceeds the best distance found, so the result equals the minimum over
-        every pair.
+        Pairs are visited in order of a lower bound (:func:`bounded_order`: the distance of their
+        centres less how far the geoms reach, their bounding spheres' radii by default), and the
+        search stops once that bound exceeds the best distance found, so the result equals the
+        minimum over every pair.
         """
         m = self.model
-        xpos = data.geom_xpos
-        lower = np.linalg.norm(xpos[first] - xpos[second], axis=1) - m.geom_rbound[first] - m.geom_rbound[second]
+        if reach_first is None:
+            reach_first, reach_second = m.geom_rbound[first], m.geom_rbound[second]
+        order, lower = bounded_order(data.geom_xpos, first, second, reach_first, reach_second, dims)
         best = float("inf")
-        for i in np.argsort(lower):
+        for i in order:
             if lower[i] > best:
                 break
             best = min(best, mujoco.mj_geomDistance(m, data, int(first[i]), int(second[i]), 10.0, None))
