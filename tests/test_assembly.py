@@ -139,3 +139,26 @@ def test_every_row_is_the_derivative_of_its_exact_distance(limit):
             assert qp.G[row] @ direction == pytest.approx((plus - minus) / 2, abs=1e-10), (limit.name, slot)
             checked += 1
     assert checked > 30
+
+
+@pytest.mark.parametrize("gain", [1.0, 0.02])
+def test_the_self_rows_cheap_test_drops_only_rows_the_exact_activation_rule_drops(gain):
+    """Activation keeps a self row exactly when ``gain (d - margin) <= sum_s |G_s| box_s`` (its exact reach)."""
+    from tenseg_sim.redundancy.limits import JointWorkingLimit, StepBound
+    from tenseg_sim.robot import body
+
+    robot = Robot(segments=30, a=0.03, b=0.05)
+    step = Step((MinimumMotion(), EndEffector()), (JointWorkingLimit(), StepBound(), SelfDistance(gain=gain)))
+    rng, checked = np.random.default_rng(4), 0
+    for _ in range(12):
+        q = rng.uniform(0.1, 0.45) * np.ones(30) + rng.normal(scale=0.05, size=30)  # curls: near and far pairs
+        state = StepState.evaluate(q, robot, np.empty((0, 2)), np.empty(0), np.zeros(2))
+        kept, full = step.build(state), step.build(state, activation=False)
+        box = np.maximum(-full.lb, full.ub)
+        gaps = body.self_gaps(q, robot.a, robot.b)
+        n1 = robot.segments + 1
+        exact = {int(key) for key, row in zip(full.slots, full.G, strict=True)
+                 if gain * (gaps[key // n1, key % n1] - step.limits[-1].margin) <= np.abs(row) @ box}
+        assert set(kept.slots.tolist()) == exact
+        checked += len(exact) > 0 and len(exact) < full.slots.size
+    assert checked  # poses where activation left rows out and kept others

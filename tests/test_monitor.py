@@ -4,7 +4,7 @@ import numpy as np
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.robot import body, geometry
 from tenseg_sim.sim import model
-from tenseg_sim.sim.monitor import ContactMonitor
+from tenseg_sim.sim.monitor import SELF_PRUNE, ContactMonitor
 
 
 def _robot_and_obstacle_geoms(m):
@@ -21,16 +21,19 @@ def test_pruned_clearance_equals_brute_force_and_the_analytic_body_distance():
     mon = ContactMonitor(m)
     _, robot, obstacles = _robot_and_obstacle_geoms(m)
     rng = np.random.default_rng(0)
-    for _ in range(20):
+    near = 0
+    for _ in range(40):  # poses clear of the obstacles (pairs pruned) and touching them (every pair measured)
         d.qpos[:] = rng.uniform(-0.5, 0.5, m.nq)
         mujoco.mj_forward(m, d)
         brute = min(mujoco.mj_geomDistance(m, d, r, o, 10.0, None) for r in robot for o in obstacles)
-        assert mon.clearance(d) == brute
+        assert mon.clearance(d, sc.robot.a, sc.robot.b) == brute
         analytic = geometry.body_clearance(d.qpos, sc.robot.a, sc.robot.b, sc.centers, sc.radii).min()
+        near += analytic < SELF_PRUNE
         if brute > 0:  # (penetration depths are defined differently)
             assert abs(brute - analytic) < 1e-6
         else:
             assert analytic <= 0
+    assert 0 < near < 40
 
 
 def test_self_clearance_equals_mujoco_over_all_non_adjacent_pairs_and_the_analytic_distance():

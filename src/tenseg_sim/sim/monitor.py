@@ -61,25 +61,28 @@ def bounded_order(xpos: NDArray, first: NDArray, second: NDArray, reach_first: N
 
 
 @numba.njit(cache=True, nogil=True)
-def close_pairs(gaps: NDArray, prune: float, geoms_of: NDArray) -> tuple[NDArray, NDArray]:
-    """The geom pairs of the link pairs ``k < l`` whose distance ``gaps[k, l]`` is within ``prune`` of the least.
+def close_pairs(gaps: NDArray, prune: float, geoms_of: NDArray, others_of: NDArray, symmetric: bool
+                ) -> tuple[NDArray, NDArray]:
+    """The geom pairs of the pairs ``(k, l)`` whose distance ``gaps[k, l]`` is within ``prune`` of the least.
 
     Args:
-        gaps: Distances between links, shape (links, links) [m] (``inf`` for pairs that do not count).
+        gaps: Distances between the bodies of two kinds, shape (rows, columns) [m] (``inf`` for pairs
+            that do not count).
         prune: How far above the least distance a pair still counts [m].
-        geoms_of: Each link's geoms, padded with -1, shape (links, width).
+        geoms_of: The geoms of each row's body, padded with -1, shape (rows, width).
+        others_of: The geoms of each column's body likewise, shape (columns, width').
+        symmetric: ``gaps`` is symmetric (links against links): only the pairs ``k < l`` count.
 
     Returns:
-        ``(first, second)``: each geom of link ``k`` against each geom of link ``l``, for every such pair.
+        ``(first, second)``: each geom of ``k`` against each geom of ``l``, for every such pair.
     """
     bound = gaps.min() + prune
-    links, width = geoms_of.shape
     first, second = [], []
-    for k in range(links):
-        for ll in range(k, links):
+    for k in range(gaps.shape[0]):
+        for ll in range(k + 1 if symmetric else 0, gaps.shape[1]):
             if gaps[k, ll] <= bound:
                 for g in geoms_of[k]:
-                    for h in geoms_of[ll]:
+                    for h in others_of[ll]:
                         if g >= 0 and h >= 0:
                             first.append(g)
                             second.append(h)
@@ -126,6 +129,7 @@ class ContactMonitor:
         r, o = self._robot, self._obstacles  # every robot-obstacle pair, and how far each geom reaches
         self._obstacle_pairs = (np.repeat(r, o.size), np.tile(o, r.size))
         self._obstacle_reach = (np.repeat(m.geom_rbound[r], o.size), np.tile(m.geom_size[o, 0], r.size))
+        self._obstacle_cap = 0.0  # exact link-obstacle clearances below this cap [m] (:meth:`clearance`)
 
     @property
     def has_obstacles(self) -> bool:
@@ -151,17 +155,37 @@ class ContactMonitor:
                 g = sorted(self._names[x] for x in data.contact.geom[int(np.argmax(between_links))])
                 self.first_self_contact = (float(data.time), g[0], g[1])
 
-    def clearance(self, data: mujoco.MjData) -> float:
+    def clearance(self, data: mujoco.MjData, a: float, b: float) -> float:
         """Minimum signed distance between robot geoms and obstacles [m] (``inf`` without obstacles).
 
-        Pairs are visited in order of a bounding-sphere lower bound and the search stops once that
-        bound exceeds the best distance found, so the result equals the minimum of
-        ``mj_geomDistance`` over all pairs.
+        MuJoCo's ``mj_geomDistance`` over the geoms of the link-obstacle pairs whose analytic clearance
+        (:func:`tenseg_sim.robot.body.obstacle_gaps`) is within :data:`SELF_PRUNE` of the analytic
+        minimum, the analytic clearances capped as in :meth:`self_clearance`. Where that minimum is
+        below :data:`SELF_PRUNE` (touching, or nearly), every pair is measured: penetration depths are
+        defined differently in the two. Otherwise the pairs selected hold MuJoCo's minimum, as both
+        distances agree to 1e-6 m (tested).
+
+        Args:
+            data: The simulation state (``qpos`` and the obstacles' ``geom_xpos`` are read).
+            a: Triangle half base width [m].
+            b: Triangle height [m].
         """
         if not self.has_obstacles:
             return float("inf")
-        first, second = self._obstacle_pairs
-        return self._least(data, first, second, *self._obstacle_reach, dims=2)
+        o = self._obstacles
+        q = np.ascontiguousarray(data.qpos, dtype=float)
+        centers, radii = np.ascontiguousarray(data.geom_xpos[o, :2]), self.model.geom_size[o, 0]
+        gaps = body.obstacle_gaps(q, a, b, centers, radii, self._obstacle_cap)
+        if not gaps.min() + SELF_PRUNE < self._obstacle_cap:  # a pair the cap left out may count
+            gaps = body.obstacle_gaps(q, a, b, centers, radii)
+        least = float(gaps.min())
+        self._obstacle_cap = least + SELF_PRUNE + SELF_SLACK
+        if least < SELF_PRUNE:
+            first, second = self._obstacle_pairs
+            return self._least(data, first, second, *self._obstacle_reach, dims=2)
+        first, second = close_pairs(gaps, SELF_PRUNE, self._geoms_of, o.reshape(-1, 1), False)
+        return self._least(data, first, second, self.model.geom_rbound[first], self.model.geom_size[second, 0],
+                           dims=2)
 
     def self_clearance(self, data: mujoco.MjData, a: float, b: float) -> float:
         """Smallest distance between non-adjacent links [m] (``inf`` with fewer than three links).
@@ -186,7 +210,7 @@ class ContactMonitor:
         if not np.isfinite(gaps).any():
             return float("inf")
         self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
-        return self._least(data, *close_pairs(gaps, SELF_PRUNE, self._geoms_of))
+        return self._least(data, *close_pairs(gaps, SELF_PRUNE, self._geoms_of, self._geoms_of, True))
 
     def _least(self, data: mujoco.MjData, first: NDArray, second: NDArray, reach_first: NDArray | None = None,
                reach_second: NDArray | None = None, dims: int = 3) -> float:

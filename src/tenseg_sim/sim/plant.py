@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 
 import mujoco
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -24,6 +25,15 @@ from tenseg_sim.robot.segment import tension_limit
 from tenseg_sim.sim import model
 from tenseg_sim.sim.faults import FAULTS, Fault
 from tenseg_sim.sim.monitor import ContactMonitor
+
+
+@numba.njit(cache=True, nogil=True)
+def past_limit(q: NDArray, limit: float) -> bool:
+    """Whether any ``|q_i|`` exceeds ``limit`` [rad] (a hinge past the tension limit: a snap-through)."""
+    for x in q:
+        if x > limit or -x > limit:
+            return True
+    return False
 
 
 class Plant:
@@ -109,18 +119,17 @@ class Plant:
         """
         t = time.perf_counter()
         m, d, qpos, limit = self.m, self.d, self.d.qpos, self.snap_limit
+        d.ctrl[:] = self.command_u  # MuJoCo does not write the controls: without faults they stay as set
         for _ in range(self.substeps if steps is None else steps):
             if self.acting:
                 ctrl = self.command_u.copy()
                 for fault in self.acting:
                     ctrl = fault.actuate(ctrl)
                 d.ctrl[:] = ctrl
-            else:
-                d.ctrl[:] = self.command_u
             mujoco.mj_step(m, d)
             if d.ncon:
                 self.monitor.count(d)
-            if max(qpos.max(), -qpos.min()) > limit:
+            if past_limit(qpos, limit):
                 self.snaps += 1
                 if self.first_snap is None:
                     self.first_snap = (float(d.time), f"hinge_{int(np.argmax(np.abs(qpos) > limit)) + 1}")
@@ -129,4 +138,4 @@ class Plant:
     def clearances(self, a: float, b: float) -> tuple[float, float]:
         """MuJoCo's robot-obstacle and robot-robot clearances at the current pose [m] (links ``a``, ``b`` [m])."""
         mujoco.mj_kinematics(self.m, self.d)  # geom poses of the current qpos (mj_step leaves the previous ones)
-        return self.monitor.clearance(self.d), self.monitor.self_clearance(self.d, a, b)
+        return self.monitor.clearance(self.d, a, b), self.monitor.self_clearance(self.d, a, b)

@@ -19,11 +19,12 @@ from tenseg_sim.sim.monitor import SELF_PRUNE, ContactMonitor
 class SpatialContactMonitor(ContactMonitor):
     """The contact counter and MuJoCo's clearances of a spatial scene."""
 
-    def clearance(self, data: mujoco.MjData) -> float:
+    def clearance(self, data: mujoco.MjData, a: float, b: float) -> float:
         """Minimum signed distance between robot geoms and obstacles [m] (``inf`` without obstacles).
 
         Pairs are visited in order of their bounding spheres' distance, a lower bound, until it
-        exceeds the best ``mj_geomDistance`` found: the result is the minimum over every pair.
+        exceeds the best ``mj_geomDistance`` found: the result is the minimum over every pair
+        (``a``, ``b``, the triangles' size [m], are not needed).
         """
         if not self.has_obstacles:
             return float("inf")

@@ -39,18 +39,22 @@ def self_rows(params, q, joints, a, b, lb, ub, activation, G, h, keys, groups):
     polys = body.polygons(q, a, b)
     circles = body.bounding_circles(polys)
     box = np.maximum(-lb, ub)
-    reach_of = np.zeros(n + 1)  # per link l: a bound of the linear term of any row with link l
+    # moved[l, s]: what joints 1 .. s (0-based 0 .. s - 1) can move a point of link l within the box, a
+    # bound of the lever times the box summed (the row of links k, l has the joints k + 1 .. l: the
+    # difference moved[l, l] - moved[l, k], with a relative allowance for the rounding of the sums)
+    moved = np.zeros((n + 1, n + 1))
     for ll in range(1, n + 1):
         for s in range(ll):
             dx, dy = circles[ll, 0] - joints[s, 0], circles[ll, 1] - joints[s, 1]
-            reach_of[ll] += (np.sqrt(dx * dx + dy * dy) + circles[ll, 2]) * box[s]
+            moved[ll, s + 1] = moved[ll, s] + (np.sqrt(dx * dx + dy * dy) + circles[ll, 2]) * box[s]
     k_out = 0
     for k in range(n + 1):
         for ll in range(k + 2, n + 1):
             # the cheap test first, squared: bounding circles farther apart than the radii, the
             # margin and what the box can close (reach / gain) leave the row a fortiori inactive
             dx, dy = circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]
-            far = circles[k, 2] + circles[ll, 2] + margin + reach_of[ll] / gain
+            bound = (moved[ll, ll] - moved[ll, k]) * (1.0 + 1e-9) + 1e-12
+            far = circles[k, 2] + circles[ll, 2] + margin + bound / gain
             if activation and dx * dx + dy * dy > far * far:
                 continue
             d, px, py, qx, qy = body.polygon_polygon(polys[k], polys[ll])
