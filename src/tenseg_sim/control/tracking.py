@@ -17,6 +17,7 @@ Derivation and measurements: the documentation's *The closed loop* page (``docs/
 from __future__ import annotations
 
 import mujoco
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
@@ -110,35 +111,77 @@ class Tracker:
             v_ref: Reference velocities over the coming control period [rad/s].
             a_ref: Reference accelerations [rad/s^2] (default none).
         """
-        r = self.robot
+        return self._torque(q, v, q_ref, v_ref, a_ref, *_half_angles(q))
+
+    def _torque(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray, a_ref: NDArray | None, c: NDArray,
+                s: NDArray, tan: NDArray) -> NDArray:
+        """:meth:`torque` with the cosines, sines and tangents of ``q / 2`` (numpy's, as the statics use)."""
+        r, w, ti = self.robot, self.settings.bandwidth, self.settings.integral_time
         mass, bias = self.dynamics.at(q, v)
-        w = self.settings.bandwidth
-        e = q_ref - q
-        acc = 2.0 * w * (v_ref - v) + w * w * e
+        e, acc, stiffness = _demand(c, s, tan, q, v, q_ref, v_ref, w, r.a, r.b, r.stiffness, r.preload)
         if a_ref is not None:
             acc = acc + a_ref
-        ratio = (r.b / r.a) * np.tan(0.5 * q)
-        stiffness = statics.joint_stiffness(q, r.a, r.b, r.stiffness, r.preload * (1 - ratio), r.preload * (1 + ratio))
-        if self.settings.integral_time > 0:
-            grow = (self.period / self.settings.integral_time) * (w * w * (mass @ e) + stiffness * e)
-            self.integral += np.where(self._clamped, 0.0, grow)
-            return mass @ acc + bias + self.damping * v_ref + stiffness * e + self.integral
-        return mass @ acc + bias + self.damping * v_ref + stiffness * e
+        if ti > 0:  # the matrix products by numpy (BLAS), the rest one hinge at a time
+            return _torques(mass @ acc, mass @ e, bias, self.damping, v_ref, stiffness, e, w, self.period / ti,
+                            self.integral, self._clamped)
+        return _torques(mass @ acc, e, bias, self.damping, v_ref, stiffness, e, w, 0.0, self.integral, self._clamped)
 
     def command(self, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray,
                 a_ref: NDArray | None = None) -> tuple[NDArray, NDArray]:
         """Actuator controls (rest lengths ``u_1_left, u_1_right, ...``) [m] and the clamped joints (:meth:`torque`)."""
-        r = self.robot
-        tau = self.torque(q, v, q_ref, v_ref, a_ref)
-        cmd, saturated = statics.torque_commands(q, tau, r.a, r.b, r.stiffness, r.preload,
-                                                 self.settings.min_tension, self.settings.max_tension)
+        r, half = self.robot, _half_angles(q)
+        tau = self._torque(q, v, q_ref, v_ref, a_ref, *half)
+        ctrl, saturated = statics.interleaved_commands(half[0], half[1], tau, r.a, r.b, r.stiffness, r.preload,
+                                                       self.settings.min_tension, self.settings.max_tension)
         self._clamped = saturated
-        return cmd.interleaved(), saturated
+        return ctrl, saturated
 
     @property
     def saturated(self) -> NDArray:
         """The hinges whose last torque the springs could not exert (clamped by the tension limits), a mask."""
         return self._clamped.copy()
+
+
+def _half_angles(q: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """``cos``, ``sin`` and ``tan`` of ``q / 2`` (numpy's: the statics' own, to the last bit)."""
+    h = 0.5 * q
+    return np.cos(h), np.sin(h), np.tan(h)
+
+
+@numba.njit(cache=True, nogil=True)
+def _demand(c: NDArray, s: NDArray, tan: NDArray, q: NDArray, v: NDArray, q_ref: NDArray, v_ref: NDArray, w: float,
+            a: float, b: float, k: float, preload: float) -> tuple[NDArray, NDArray, NDArray]:
+    """The error ``q_ref - q``, the feedback acceleration and the joint stiffness at the preload split.
+
+    The stiffness is :func:`tenseg_sim.robot.statics.joint_stiffness` with the tensions
+    ``P (1 -+ (b/a) tan(q/2))``, the operations in its order.
+    """
+    n = q.size
+    e, acc, stiffness = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        e[i] = q_ref[i] - q[i]
+        acc[i] = 2.0 * w * (v_ref[i] - v[i]) + w * w * e[i]
+        ratio = (b / a) * tan[i]
+        dl, dr = -(b * s[i] + a * c[i]), a * c[i] - b * s[i]  # segment.moment_arms
+        ll, lr = 2.0 * (b * c[i] - a * s[i]), 2.0 * (b * c[i] + a * s[i])  # segment.spring_lengths
+        stiffness[i] = k * (dl * dl + dr * dr) - (preload * (1.0 - ratio) * ll + preload * (1.0 + ratio) * lr) / 4.0
+    return e, acc, stiffness
+
+
+@numba.njit(cache=True, nogil=True)
+def _torques(mass_acc: NDArray, mass_e: NDArray, bias: NDArray, damping: NDArray, v_ref: NDArray, stiffness: NDArray,
+             e: NDArray, w: float, rate: float, integral: NDArray, clamped: NDArray) -> NDArray:
+    """``M acc + C + c v_ref + K e (+ tau_I)``; with ``rate = h / T_i > 0`` the integral grows (in place) first.
+
+    The integral of a clamped hinge holds (anti-windup): it grows by ``rate (w^2 M e + K e)`` elsewhere.
+    """
+    tau = np.empty(e.size)
+    for i in range(e.size):
+        tau[i] = mass_acc[i] + bias[i] + damping[i] * v_ref[i] + stiffness[i] * e[i]
+        if rate > 0.0:
+            integral[i] += 0.0 if clamped[i] else rate * (w * w * mass_e[i] + stiffness[i] * e[i])
+            tau[i] += integral[i]
+    return tau
 
 
 def acceleration_limit(robot: Robot, settings: TrackingSettings) -> float:

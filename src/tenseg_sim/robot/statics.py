@@ -142,6 +142,22 @@ def torque_commands(
 
 
 @numba.njit(cache=True, nogil=True)
+def interleaved_commands(c: NDArray, s: NDArray, tau: NDArray, a: float, b: float, k: float, preload: float,
+                         min_tension: float, max_tension: float) -> tuple[NDArray, NDArray]:
+    """:func:`torque_commands` at the half angles' cosines ``c`` and sines ``s``, in actuator order.
+
+    Returns:
+        ``(controls, saturated)``: the rest lengths ``u_1_left, u_1_right, u_2_left, ...`` [m]
+        (:meth:`Commands.interleaved`) and the mask of the clamped joints.
+    """
+    out, saturated = _tensions(c, s, tau, a, b, k, preload, min_tension, max_tension)
+    ctrl = np.empty(2 * c.size)
+    for i in range(c.size):
+        ctrl[2 * i], ctrl[2 * i + 1] = out[0, i], out[1, i]
+    return ctrl, saturated
+
+
+@numba.njit(cache=True, nogil=True)
 def _tensions(c: NDArray, s: NDArray, tau: NDArray, a: float, b: float, k: float, preload: float,
               min_tension: float, max_tension: float) -> tuple[NDArray, NDArray]:
     """:func:`torque_commands` at the half angles' cosines ``c`` and sines ``s``, one hinge at a time.
