@@ -18,6 +18,7 @@ More: the documentation's *The closed loop* page, *Long chains* (``docs/closed-l
 from __future__ import annotations
 
 import mujoco
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -78,11 +79,9 @@ class Governor:
         """
         if not change.any():
             return 0.0 if change.ndim == 1 else np.zeros(change.shape[0])
-        demand = np.abs(change @ self.mass(q).T)
-        allowed = self.capacity(q) * self.period ** 2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(demand > 0.0, demand / allowed, 0.0)
-        return float(ratio.max()) if change.ndim == 1 else ratio.max(axis=-1)
+        demand = change @ self.mass(q).T  # numpy's product (BLAS); the ratios compiled
+        ratios = _largest_ratios(np.atleast_2d(demand), self.capacity(q) * self.period ** 2)
+        return float(ratios[0]) if change.ndim == 1 else ratios
 
     def share(self, q: NDArray, change: NDArray) -> float:
         """The largest ``s`` in [0, 1] with ``|M(q) s change| <= capacity(q) h^2`` at every hinge.
@@ -93,6 +92,24 @@ class Governor:
         """
         excess = self.excess(q, change)
         return 1.0 if excess <= 1.0 else 1.0 / excess
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _largest_ratios(demand: NDArray, allowed: NDArray) -> NDArray:
+    """Per row of ``demand`` (k, n): the largest ``|demand_i| / allowed_i`` over the hinges with a demand (0 if none).
+
+    A zero ``allowed`` with a demand gives ``inf``, a NaN ratio NaN, as numpy's ``where`` and ``max`` would.
+    """
+    out = np.zeros(demand.shape[0])
+    for r in range(demand.shape[0]):
+        for i in range(demand.shape[1]):
+            d = abs(demand[r, i])
+            ratio = d / allowed[i] if d > 0.0 else 0.0
+            if ratio > out[r] or ratio != ratio:
+                out[r] = ratio
+                if ratio != ratio:
+                    break
+    return out
 
 
 def make_governor(model: mujoco.MjModel, robot: Robot, settings: TrackingSettings, rate: float) -> Governor | None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -22,6 +23,35 @@ from tenseg_sim.config.settings import LoopSettings
 from tenseg_sim.control.drivers import Driver
 from tenseg_sim.control.estimation import K_SIGMA, SATURATED_LIMIT, follow_limit, noise_left
 from tenseg_sim.control.kalman import WINDOW, surprise_limit
+
+
+@numba.njit(cache=True, nogil=True)
+def clearance_share(e: NDArray, clearances: NDArray, gaps: NDArray, margin: float, cost: float
+                    ) -> tuple[float, float, int]:
+    """The tracking error and the largest share of its clearance it takes, one link at a time.
+
+    Args:
+        e: Each link's largest distance from the reference body, shape (n + 1,) [m].
+        clearances: Each link's clearance to each obstacle at the reference, shape (n + 1, m) [m] (m may be 0).
+        gaps: Each link's distance to every other link at the reference, shape (n + 1, n + 1) or (n + 1, 0) [m].
+        margin: The room a link has at most [m].
+        cost: The clearance ``B`` the declared faults cost [m].
+
+    Returns:
+        ``(max e, share, link)``: ``share = e_k / (min(margin, c_k) - B)`` largest at ``link``, ``c_k`` link
+        ``k``'s least clearance and distance (the denominator at least 1e-12; the first link on ties).
+    """
+    best, link = -np.inf, 0
+    for k in range(e.size):
+        room = margin
+        for j in range(clearances.shape[1]):
+            room = min(room, clearances[k, j])
+        for j in range(gaps.shape[1]):
+            room = min(room, gaps[k, j])
+        share = e[k] / max(room - cost, 1e-12)
+        if share > best:
+            best, link = share, k
+    return e.max(), best, link
 
 
 class Seen(NamedTuple):

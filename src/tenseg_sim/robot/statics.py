@@ -200,10 +200,19 @@ def restoring_torque(q: ArrayLike, a: float, b: float, k: float, preload: float,
     """
     q = np.abs(np.asarray(q, dtype=float))
     h = 0.5 * np.atleast_1d(q).reshape(-1)
-    c, s = np.cos(h), np.sin(h)
-    out = _tensions(c, s, np.full(h.shape, -1e9), a, b, k, preload, min_tension, max_tension)[0]
-    dl, dr = -(b * s + a * c), a * c - b * s  # segment.moment_arms
-    return (out[2] * dl + out[3] * dr).reshape(q.shape)  # minus the springs' torque
+    return _restoring(np.cos(h), np.sin(h), a, b, k, preload, min_tension, max_tension).reshape(q.shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def _restoring(c: NDArray, s: NDArray, a: float, b: float, k: float, preload: float, min_tension: float,
+               max_tension: float) -> NDArray:
+    """:func:`restoring_torque` at the half angles' cosines ``c`` and sines ``s`` [N m]."""
+    out = _tensions(c, s, np.full(c.size, -1e9), a, b, k, preload, min_tension, max_tension)[0]
+    back = np.empty(c.size)
+    for i in range(c.size):
+        dl, dr = -(b * s[i] + a * c[i]), a * c[i] - b * s[i]  # segment.moment_arms
+        back[i] = out[2, i] * dl + out[3, i] * dr  # minus the springs' torque
+    return back
 
 
 def torque(q: ArrayLike, u_left: ArrayLike, u_right: ArrayLike, a: float, b: float, k: ArrayLike,

@@ -28,7 +28,7 @@ from tenseg_sim.control.drivers import Driver
 from tenseg_sim.control.governor import make_governor
 from tenseg_sim.control.kalman import HingeFilter
 from tenseg_sim.control.reference import Reference
-from tenseg_sim.control.supervisor import Seen, Supervisor
+from tenseg_sim.control.supervisor import Seen, Supervisor, clearance_share
 from tenseg_sim.control.tracking import Tracker
 from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.motion.strategy import Progress, Strategy, quiet, strategy_class
@@ -121,18 +121,15 @@ class _Loop:
         """
         r, ref = self.sc.robot, self.reference
         margin = self.ctl.step.margin or DEFAULT_MARGIN + self.margin  # without obstacle rows it was not raised
-        e = body.displacements(q, ref.q, r.a, r.b)
-        room = np.full(e.size, margin)
-        if ref.solver.safe:
-            if self.sc.obstacles:
-                room = np.minimum(room, ref.clearances(ref.q).min(axis=1))
-            if any(lim.guards == "links" for lim in ref.step.limits) and r.segments > 1:
-                # pairs at least ``margin`` apart by their bounding circles get that lower bound, which
-                # leaves ``min(margin, .)`` as it is: the exact distances of the far pairs are not needed
-                room = np.minimum(room, body.self_gaps(ref.q, r.a, r.b, margin).min(axis=1))
-        share = e / np.maximum(room - self.margin, 1e-12)
-        k = int(np.argmax(share))
-        return float(e.max()), float(share[k]), k
+        e, none = body.displacements(q, ref.q, r.a, r.b), np.empty((r.segments + 1, 0))
+        safe = ref.solver.safe
+        clearances = ref.clearances(ref.q) if safe and self.sc.obstacles else none
+        # pairs at least ``margin`` apart by their bounding circles get that lower bound, which leaves
+        # ``min(margin, .)`` as it is: the exact distances of the far pairs are not needed
+        links = safe and r.segments > 1 and any(lim.guards == "links" for lim in ref.step.limits)
+        gaps = body.self_gaps(ref.q, r.a, r.b, margin) if links else none
+        error, share, k = clearance_share(e, clearances, gaps, margin, self.margin)
+        return float(error), float(share), int(k)
 
     def sense(self, q: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """What the controller sees of MuJoCo's state ``(q, v)``: ``(measured angles, velocities, pose)``.
