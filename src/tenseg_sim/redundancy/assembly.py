@@ -178,15 +178,19 @@ class Step:
 
     def limit(self, name: str) -> Limit | None:
         """The limit called ``name``, or ``None``."""
-        return next((limit for limit in self.limits if limit.name == name), None)
+        return self._by_name.get(name)
 
-    @property
+    @functools.cached_property
+    def _by_name(self) -> dict[str, Limit]:
+        return {limit.name: limit for limit in self.limits}
+
+    @functools.cached_property
     def margin(self) -> float:
         """The obstacle margin the step keeps [m] (of the disk rows, else of the exact rows; 0 without either)."""
         limit = self.limit("obstacle_distance") or self.limit("obstacle_clearance")
         return limit.margin if limit is not None else 0.0
 
-    @property
+    @functools.cached_property
     def point_step(self) -> float:
         """The largest displacement of a body point per step [m] (``inf`` without a step bound)."""
         limit = self.limit("step_bound")
