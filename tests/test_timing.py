@@ -2,18 +2,15 @@
 
 import time
 
-import mujoco
 import numpy as np
 import pytest
 
-from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.control.reference import Reference, StepLog
 from tenseg_sim.errors import PlanningError, SolverError
 from tenseg_sim.motion import strategy as strategy_module
 from tenseg_sim.redundancy import make_solver
-from tenseg_sim.robot import body, statics
-from tenseg_sim.sim import model, monitor, simulation
-from tenseg_sim.sim.monitor import ContactMonitor
+from tenseg_sim.robot import body, nearest, statics
+from tenseg_sim.sim import simulation
 from tenseg_sim.sim.resolve import resolve
 from tenseg_sim.studies.generators import generate
 
@@ -68,25 +65,23 @@ def test_the_reference_computes_the_exact_values_of_a_pose_once(monkeypatch):
     assert len(calls) == before
 
 
-def test_the_monitor_computes_far_self_pairs_exactly_only_when_it_must(monkeypatch):
-    sc = Scenario.load("curl")
-    m = model.compile_model(sc)
-    d = mujoco.MjData(m)
-    poses = [np.asarray(sc.start) * (0.7 + 0.5 * t) for t in np.linspace(0.0, 1.0, 30)]  # a smooth motion
-    expected = []
-    for q in poses:
-        d.qpos[:] = q
-        mujoco.mj_forward(m, d)
-        expected.append(ContactMonitor(m).self_clearance(d, sc.robot.a, sc.robot.b))  # first call: every pair
-    caps = []
-    gaps = body.self_gaps
-    monkeypatch.setattr(monitor.body, "self_gaps", lambda q, a, b, cap=np.inf: caps.append(cap) or gaps(q, a, b, cap))
-    mon = ContactMonitor(m)
-    for q, want in zip(poses, expected, strict=True):
-        d.qpos[:] = q
-        mujoco.mj_forward(m, d)
-        assert mon.self_clearance(d, sc.robot.a, sc.robot.b) == want
-    assert caps.count(np.inf) == 1 and len(caps) == len(poses) + 1  # only the first call computed every pair
+@pytest.mark.parametrize("n", [3, 10, 30])
+def test_the_nearest_pairs_are_those_of_the_full_distance_matrices_at_few_exact_distances(n):
+    """:mod:`tenseg_sim.robot.nearest` against every pair's exact distance (``body.obstacle_gaps``, ``self_gaps``)."""
+    rng, a, b, prune = np.random.default_rng(n), 0.03, 0.05, 0.002
+    evaluated = []
+    for _ in range(60):
+        q = rng.uniform(0.0, 0.5) * np.ones(n) + rng.normal(scale=0.1, size=n)  # curls: pairs near and far
+        m = int(rng.integers(0, 10))
+        centers, radii = rng.uniform(-0.6, 0.6, (m, 2)), rng.uniform(0.02, 0.1, m)
+        least, near, count = nearest.near_obstacles(q, a, b, centers, radii, prune)
+        gaps = body.obstacle_gaps(q, a, b, centers, radii)
+        assert (least == gaps.min() and np.array_equal(near, gaps <= gaps.min() + prune)) if m else least == np.inf
+        least, near, count = nearest.near_links(q, a, b, prune)
+        gaps = body.self_gaps(q, a, b)
+        assert least == gaps.min() and np.array_equal(near, np.triu(gaps <= gaps.min() + prune))
+        evaluated.append(count / max(1, np.isfinite(gaps).sum() // 2))
+    assert n < 10 or np.median(evaluated) < 0.5  # the bounds spare most exact distances of a long chain
 
 
 def _torque_commands_in_numpy(q, tau, a, b, k, preload, min_tension, max_tension):

@@ -262,7 +262,7 @@ class GatePassing(JointPlanner):
 
 def _joined(frames: list[NDArray], run: OmplRun, settings: MotionPlannerSettings, seed: int, what: str
             ) -> list[NDArray]:
-    """The keyframes, OMPL's path (the restarts of growing budgets) between two whose straight motion fails the check."""
+    """The keyframes, OMPL's path (restarts of growing budgets) between two whose straight motion fails the check."""
     path = frames[:1]
     for k, q in enumerate(frames[1:], start=1):
         if run.space.motion(path[-1], q):

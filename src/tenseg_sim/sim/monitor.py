@@ -18,17 +18,14 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from tenseg_sim.robot import body
+from tenseg_sim.robot import nearest
 
 #: Group of the collision geoms (Menagerie convention).
 COLLISION_GROUP = 3
-#: Pairs of links whose analytic distance exceeds the analytic minimum by more than this are not
-#: measured by MuJoCo (they cannot hold the minimum: both distances agree to 1e-6 m, tested) [m].
+#: Pairs (of links, or a link and an obstacle) whose analytic distance exceeds the analytic minimum by
+#: more than this are not measured by MuJoCo (they cannot hold the minimum: both distances agree to
+#: 1e-6 m, tested) [m].
 SELF_PRUNE = 0.002
-#: How far the smallest self distance may fall between two calls of :meth:`ContactMonitor.self_clearance`
-#: before it computes every pair exactly (a control period moves no body point more than a few
-#: millimetres) [m].
-SELF_SLACK = 0.01
 
 
 def _link_index(name: str) -> int:
@@ -42,8 +39,10 @@ def bounded_order(xpos: NDArray, first: NDArray, second: NDArray, reach_first: N
 
     Args:
         xpos: Every geom's centre, shape (ngeom, 3) [m].
-        first, second: The geoms of each pair (indices).
-        reach_first, reach_second: How far each pair's geoms reach from their centres [m].
+        first: The first geom of each pair (indices).
+        second: The second geom of each pair.
+        reach_first: How far each first geom reaches from its centre [m].
+        reach_second: How far each second geom reaches likewise [m].
         dims: The centres' distance is taken over the first ``dims`` coordinates (2: in the plane, for
             the upright cylinders; 3: in space).
 
@@ -61,26 +60,21 @@ def bounded_order(xpos: NDArray, first: NDArray, second: NDArray, reach_first: N
 
 
 @numba.njit(cache=True, nogil=True)
-def close_pairs(gaps: NDArray, prune: float, geoms_of: NDArray, others_of: NDArray, symmetric: bool
-                ) -> tuple[NDArray, NDArray]:
-    """The geom pairs of the pairs ``(k, l)`` whose distance ``gaps[k, l]`` is within ``prune`` of the least.
+def close_pairs(near: NDArray, geoms_of: NDArray, others_of: NDArray) -> tuple[NDArray, NDArray]:
+    """The geom pairs of the body pairs ``(k, l)`` marked in ``near``.
 
     Args:
-        gaps: Distances between the bodies of two kinds, shape (rows, columns) [m] (``inf`` for pairs
-            that do not count).
-        prune: How far above the least distance a pair still counts [m].
+        near: The pairs to measure, shape (rows, columns) (:mod:`tenseg_sim.robot.nearest`).
         geoms_of: The geoms of each row's body, padded with -1, shape (rows, width).
         others_of: The geoms of each column's body likewise, shape (columns, width').
-        symmetric: ``gaps`` is symmetric (links against links): only the pairs ``k < l`` count.
 
     Returns:
-        ``(first, second)``: each geom of ``k`` against each geom of ``l``, for every such pair.
+        ``(first, second)``: each geom of ``k`` against each geom of ``l``, for every marked pair.
     """
-    bound = gaps.min() + prune
     first, second = [], []
-    for k in range(gaps.shape[0]):
-        for ll in range(k + 1 if symmetric else 0, gaps.shape[1]):
-            if gaps[k, ll] <= bound:
+    for k in range(near.shape[0]):
+        for ll in range(near.shape[1]):
+            if near[k, ll]:
                 for g in geoms_of[k]:
                     for h in others_of[ll]:
                         if g >= 0 and h >= 0:
@@ -122,14 +116,12 @@ class ContactMonitor:
         self._names = names
         links = max((_link_index(names[g]) for g in robot), default=-1) + 1
         self._link_geoms = [[g for g in robot if _link_index(names[g]) == k] for k in range(links)]
-        self._self_cap = 0.0  # exact self distances below this cap [m] (:meth:`self_clearance`)
         width = max((len(g) for g in self._link_geoms), default=0)  # each link's geoms, padded with -1
         self._geoms_of = np.array([g + [-1] * (width - len(g)) for g in self._link_geoms], dtype=int).reshape(
             links, width)
         r, o = self._robot, self._obstacles  # every robot-obstacle pair, and how far each geom reaches
         self._obstacle_pairs = (np.repeat(r, o.size), np.tile(o, r.size))
         self._obstacle_reach = (np.repeat(m.geom_rbound[r], o.size), np.tile(m.geom_size[o, 0], r.size))
-        self._obstacle_cap = 0.0  # exact link-obstacle clearances below this cap [m] (:meth:`clearance`)
 
     @property
     def has_obstacles(self) -> bool:
@@ -159,11 +151,10 @@ class ContactMonitor:
         """Minimum signed distance between robot geoms and obstacles [m] (``inf`` without obstacles).
 
         MuJoCo's ``mj_geomDistance`` over the geoms of the link-obstacle pairs whose analytic clearance
-        (:func:`tenseg_sim.robot.body.obstacle_gaps`) is within :data:`SELF_PRUNE` of the analytic
-        minimum, the analytic clearances capped as in :meth:`self_clearance`. Where that minimum is
-        below :data:`SELF_PRUNE` (touching, or nearly), every pair is measured: penetration depths are
-        defined differently in the two. Otherwise the pairs selected hold MuJoCo's minimum, as both
-        distances agree to 1e-6 m (tested).
+        is within :data:`SELF_PRUNE` of the analytic minimum (:func:`tenseg_sim.robot.nearest.near_obstacles`).
+        Where that minimum is below :data:`SELF_PRUNE` (touching, or nearly), every pair is measured:
+        penetration depths are defined differently in the two. Otherwise the pairs selected hold
+        MuJoCo's minimum, as both distances agree to 1e-6 m (tested).
 
         Args:
             data: The simulation state (``qpos`` and the obstacles' ``geom_xpos`` are read).
@@ -175,42 +166,30 @@ class ContactMonitor:
         o = self._obstacles
         q = np.ascontiguousarray(data.qpos, dtype=float)
         centers, radii = np.ascontiguousarray(data.geom_xpos[o, :2]), self.model.geom_size[o, 0]
-        gaps = body.obstacle_gaps(q, a, b, centers, radii, self._obstacle_cap)
-        if not gaps.min() + SELF_PRUNE < self._obstacle_cap:  # a pair the cap left out may count
-            gaps = body.obstacle_gaps(q, a, b, centers, radii)
-        least = float(gaps.min())
-        self._obstacle_cap = least + SELF_PRUNE + SELF_SLACK
+        least, near, _ = nearest.near_obstacles(q, a, b, centers, radii, SELF_PRUNE)
         if least < SELF_PRUNE:
             first, second = self._obstacle_pairs
             return self._least(data, first, second, *self._obstacle_reach, dims=2)
-        first, second = close_pairs(gaps, SELF_PRUNE, self._geoms_of, o.reshape(-1, 1), False)
+        first, second = close_pairs(near, self._geoms_of, o.reshape(-1, 1))
         return self._least(data, first, second, self.model.geom_rbound[first], self.model.geom_size[second, 0],
                            dims=2)
 
     def self_clearance(self, data: mujoco.MjData, a: float, b: float) -> float:
         """Smallest distance between non-adjacent links [m] (``inf`` with fewer than three links).
 
-        MuJoCo's ``mj_geomDistance`` over the geoms of the link pairs whose analytic distance
-        (:func:`tenseg_sim.robot.body.self_gaps`) is within :data:`SELF_PRUNE` of the analytic minimum.
-        The analytic distances are computed exactly only for pairs whose bounding circles are closer
-        than the last call's minimum plus :data:`SELF_PRUNE` and :data:`SELF_SLACK` (the others get
-        a lower bound above it); where the minimum found is not below that cap by :data:`SELF_PRUNE`,
-        every pair is computed exactly: the pairs selected, and so the result, are those of the
-        exact distances of every pair.
+        MuJoCo's ``mj_geomDistance`` over the geoms of the link pairs whose analytic distance is within
+        :data:`SELF_PRUNE` of the analytic minimum (:func:`tenseg_sim.robot.nearest.near_links`: the
+        pairs, and so the result, of the exact distances of every pair).
 
         Args:
             data: The simulation state (``qpos`` is read).
             a: Triangle half base width [m].
             b: Triangle height [m].
         """
-        q = np.ascontiguousarray(data.qpos, dtype=float)
-        gaps = body.self_gaps(q, a, b, self._self_cap)
-        if not gaps.min(initial=np.inf) + SELF_PRUNE < self._self_cap:  # a pair the cap left out may count
-            gaps = body.self_gaps(q, a, b)
-        if not np.isfinite(gaps).any():
+        least, near, _ = nearest.near_links(np.ascontiguousarray(data.qpos, dtype=float), a, b, SELF_PRUNE)
+        if not np.isfinite(least):
             return float("inf")
-        self._self_cap = float(gaps.min()) + SELF_PRUNE + SELF_SLACK
-        return self._least(data, *close_pairs(gaps, SELF_PRUNE, self._geoms_of, self._geoms_of, True))
+        return self._least(data, *close_pairs(near, self._geoms_of, self._geoms_of))
 
     def _least(self, data: mujoco.MjData, first: NDArray, second: NDArray, reach_first: NDArray | None = None,
                reach_second: NDArray | None = None, dims: int = 3) -> float:

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from tenseg_sim.config.scenario import Scenario
 from tenseg_sim.config.settings import LoopSettings
 from tenseg_sim.control.reference import StepReport
-from tenseg_sim.robot import body
+from tenseg_sim.robot import nearest
 from tenseg_sim.sim.plant import Plant
 
 
@@ -221,7 +221,7 @@ class Recorder:
         clearance, self_clearance = plant.clearances(r.a, r.b)
         tr.clearance.append(clearance)
         tr.self_clearance.append(self_clearance)
-        tr.ref_clearance.append(body.clearance(q_ref, r.a, r.b, self.sc.centers, self.sc.radii))
+        tr.ref_clearance.append(nearest.least_clearance(q_ref, r.a, r.b, self.sc.centers, self.sc.radii))
         tr.tracking_error.append(error)
         tr.status.append(status)
         tr.ee_error.append(ee_error)
