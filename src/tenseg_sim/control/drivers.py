@@ -11,6 +11,7 @@ Documentation: *The closed loop* (``docs/closed-loop.md``).
 from __future__ import annotations
 
 import abc
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,11 +79,11 @@ class EndEffectorDriver(Driver):
     def command(self, reference: Reference, scale: float) -> tuple[NDArray, None]:
         """The end effector's next displacement along the path [m]."""
         lp, ee = self.loop, reference.current.ee
-        while self.idx < len(self.targets) - 1 and np.linalg.norm(self.targets[self.idx] - ee) < lp.lookahead:
+        while self.idx < len(self.targets) - 1 and _length(self.targets[self.idx] - ee) < lp.lookahead:
             self.idx += 1
         dp = self.targets[self.idx] - ee
-        norm = float(np.linalg.norm(dp))
-        wanted = min(lp.speed * scale, np.sqrt(2.0 * lp.accel * (self.left[self.idx] + norm)))
+        norm = _length(dp)
+        wanted = min(lp.speed * scale, math.sqrt(2.0 * lp.accel * (self.left[self.idx] + norm)))
         self.speed = min(wanted, self.speed + lp.accel * self.h)
         step = self.speed * self.h
         return (dp * (step / norm) if norm > step else dp), None
@@ -94,11 +95,16 @@ class EndEffectorDriver(Driver):
     def finished(self, reference: Reference) -> bool:
         """The last target reached within 0.1 mm."""
         last = self.idx == len(self.targets) - 1
-        return last and float(np.linalg.norm(reference.current.ee - self.targets[-1])) < 1e-4
+        return last and _length(reference.current.ee - self.targets[-1]) < 1e-4
 
     def remaining(self) -> float:
         """Path length left [m]."""
         return float(self.left[self.idx])
+
+
+def _length(v: NDArray) -> float:
+    """``|v|`` [m] of a vector: ``np.linalg.norm(v)`` to the last bit (its ``sqrt(v . v)``), without its overhead."""
+    return math.sqrt(v @ v)
 
 
 def joint_step(step: Step) -> Step:

@@ -155,7 +155,7 @@ class Supervisor:
     def gate(self, share: float) -> float:
         """Speed factor from the share ``rho`` of its clearance a link's tracking error takes (1 to 0)."""
         lp = self.loop
-        return float(np.clip((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0, 1.0))
+        return min(max((lp.stop_error - share) / (lp.stop_error - lp.slow_error), 0.0), 1.0)  # clipped to [0, 1]
 
     def at_rest(self, v: NDArray) -> bool:
         """Whether every joint seen is slower than ``settle_speed`` (plus the noise's floor)."""
