@@ -102,3 +102,25 @@ def test_a_finer_cover_is_tried_only_where_the_coarser_one_proves_nothing(monkey
     assert refined.infeasible and refined.cells == 31  # stops at the first cover that proves it
     witnessed, q = _witnessed(3, 4)
     assert feasibility.certify(witnessed, q, MARGIN, TOLERANCE).cells == 41  # feasible: the finest, no proof
+
+
+@pytest.mark.parametrize(("n", "cells"), [(1, 301), (2, 61), (3, 17), (4, 9)])
+def test_the_cells_are_those_of_the_configuration_clearance_of_each_centre(n, cells):
+    """The row-wise classification (the last link added per cell) against the per-cell definition, exactly."""
+    robot = Robot(n, 0.045, 0.05)  # wide triangles: links two apart come within 5-10 cm as the joints fold
+    angles = np.linspace(0.3, 1.8, 4)  # disks on one side, where some cells' links meet them
+    far = 0.6 * robot.reach + 0.02
+    centers = np.array([(0.05 + far * np.cos(t), far * np.sin(t)) for t in angles])
+    radii = np.full(angles.size, 0.02)
+    h, floors, radius = 2.0 * robot.working_limit / cells, (0.01, 0.08), 0.05  # some cells fail each floor
+    goal = kinematics.forward(np.full(n, -robot.working_limit + (cells // 4 + 0.5) * h), robot.b)[1]  # a free cell's
+    opened, near = feasibility._classify(n, cells, robot.working_limit, h, robot.a, robot.b, centers, radii, goal,
+                                         *floors, radius)
+    axes = [-robot.working_limit + (np.arange(cells) + 0.5) * h] * n
+    cap = max(floors) + 1.0
+    for flat, q in enumerate(np.array(np.meshgrid(*axes, indexing="ij")).reshape(n, -1).T):
+        obstacle, itself = body.configuration_clearance(q, robot.a, robot.b, centers, radii, cap)
+        keeps = obstacle >= floors[0] and itself >= floors[1]
+        assert opened[flat] == keeps
+        assert near[flat] == (keeps and np.hypot(*(kinematics.forward(q, robot.b)[1] - goal)) <= radius)
+    assert 0 < opened.sum() < opened.size and near.any()

@@ -52,16 +52,26 @@ def polygons(q: NDArray, a: float, b: float) -> NDArray:
     theta = 0.0
     for k in range(1, n + 1):
         theta += q[k - 1]
-        ux, uy = np.cos(theta), np.sin(theta)
-        cx, cy = p[k - 1, 0] + b * ux, p[k - 1, 1] + b * uy
-        out[k, 0] = p[k - 1]
-        out[k, 1, 0], out[k, 1, 1] = cx - a * uy, cy + a * ux
-        out[k, 3, 0], out[k, 3, 1] = cx + a * uy, cy - a * ux
+        link_vertices(p[k - 1, 0], p[k - 1, 1], theta, a, b, out[k])
         if k < n:
             out[k, 2] = p[k]
-        else:
-            out[k, 2] = out[k, 3]
     return out
+
+
+@numba.njit(**_JIT)
+def link_vertices(px: float, py: float, theta: float, a: float, b: float, out: NDArray) -> tuple[float, float]:
+    """Link ``k``'s vertices into ``out`` (4, 2) from joint ``k``'s centre ``(px, py)`` and direction ``theta``.
+
+    Vertex 2, the next joint's centre, is the caller's; it is set to vertex 3 here (the last link's
+    triangle). Returns the base centre ``p + b u`` [m]: for the last link, the end effector.
+    """
+    ux, uy = np.cos(theta), np.sin(theta)
+    cx, cy = px + b * ux, py + b * uy
+    out[0, 0], out[0, 1] = px, py
+    out[1, 0], out[1, 1] = cx - a * uy, cy + a * ux
+    out[3, 0], out[3, 1] = cx + a * uy, cy - a * ux
+    out[2] = out[3]
+    return cx, cy
 
 
 @numba.njit(**_JIT)
@@ -310,12 +320,18 @@ def bounding_circles(polys: NDArray) -> NDArray:
     """Centre and radius of a circle holding each link, shape (links, 3) [m]."""
     out = np.empty((polys.shape[0], 3))
     for k in range(polys.shape[0]):
-        cx, cy = 0.5 * (polys[k, 0, 0] + polys[k, 2, 0]), 0.5 * (polys[k, 0, 1] + polys[k, 2, 1])
-        r2 = 0.0
-        for v in range(4):
-            r2 = max(r2, (polys[k, v, 0] - cx) ** 2 + (polys[k, v, 1] - cy) ** 2)
-        out[k, 0], out[k, 1], out[k, 2] = cx, cy, np.sqrt(r2)
+        out[k, 0], out[k, 1], out[k, 2] = circle_of(polys[k])
     return out
+
+
+@numba.njit(**_JIT)
+def circle_of(poly: NDArray) -> tuple[float, float, float]:
+    """Centre and radius of a circle holding one link's vertices (4, 2) [m]."""
+    cx, cy = 0.5 * (poly[0, 0] + poly[2, 0]), 0.5 * (poly[0, 1] + poly[2, 1])
+    r2 = 0.0
+    for v in range(4):
+        r2 = max(r2, (poly[v, 0] - cx) ** 2 + (poly[v, 1] - cy) ** 2)
+    return cx, cy, np.sqrt(r2)
 
 
 @numba.njit(**_JIT)
