@@ -131,8 +131,8 @@ def _classify(n: int, cells: int, q_max: float, h: float, a: float, b: float, ce
 
     A cell is open where ``body.configuration_clearance`` of its centre keeps both floors. The last
     joint varies fastest, and it moves the last link only: the clearances of the other links are
-    computed once per row of cells (a row they already block is skipped whole), then each cell
-    adds its last link's (:func:`_last_link`). Each is the least exact distance of the same
+    computed once per row of cells (``body.polygons_clearance``; a row they already block is skipped
+    whole), then each cell adds its last link's (:func:`_last_link`). Each is the least exact distance of the same
     polygons, so the cells are those of ``configuration_clearance``, bit for bit.
     """
     total, row = cells**n, cells ** (n - 1)
@@ -151,9 +151,10 @@ def _classify(n: int, cells: int, q_max: float, h: float, a: float, b: float, ce
             rest //= cells
         q[n - 1] = 0.0
         polys = body.polygons(q, a, b)  # links 0 .. n - 1 do not depend on the last joint
-        obstacle, itself = _first_links(polys, centers, radii, cap)
+        obstacle, itself = body.polygons_clearance(polys[:n], centers, radii, cap)
         if obstacle < obstacle_floor or itself < self_floor:
             continue
+        circles = body.bounding_circles(polys[:n - 1])  # the links the last one may meet
         count = 0
         for j in range(centers.shape[0]):
             if np.hypot(polys[n, 0, 0] - centers[j, 0], polys[n, 0, 1] - centers[j, 1]) - radii[j] - sweep < obstacle:
@@ -164,8 +165,8 @@ def _classify(n: int, cells: int, q_max: float, h: float, a: float, b: float, ce
             theta += q[s]
         for i in range(cells):
             q[n - 1] = -q_max + (i + 0.5) * h
-            ee, keeps = _last_link(polys, theta + q[n - 1], a, b, centers, radii, near[:count], obstacle, itself,
-                                   obstacle_floor, self_floor)
+            ee, keeps = _last_link(polys, circles, theta + q[n - 1], a, b, centers, radii, near[:count], obstacle,
+                                   itself, obstacle_floor, self_floor)
             if keeps:
                 opened[prefix * cells + i] = True
                 near_goal[prefix * cells + i] = np.hypot(ee[0] - goal[0], ee[1] - goal[1]) <= goal_radius
@@ -173,35 +174,15 @@ def _classify(n: int, cells: int, q_max: float, h: float, a: float, b: float, ce
 
 
 @numba.njit(cache=True, nogil=True)
-def _first_links(polys: NDArray, centers: NDArray, radii: NDArray, cap: float) -> tuple[float, float]:
-    """Links ``0 .. n - 1`` of ``polys``: their least obstacle clearance and their least self distance, capped [m].
-
-    As :func:`tenseg_sim.robot.body.configuration_clearance` computes them, over those links only.
-    """
-    links = polys.shape[0] - 1
-    circles = body.bounding_circles(polys[:links])
-    obstacle = itself = cap
-    for k in range(links):
-        for j in range(centers.shape[0]):
-            lower = np.hypot(circles[k, 0] - centers[j, 0], circles[k, 1] - centers[j, 1]) - circles[k, 2] - radii[j]
-            if lower < obstacle:
-                obstacle = min(obstacle, body.point_polygon(centers[j, 0], centers[j, 1], polys[k])[0] - radii[j])
-        for ll in range(k + 2, links):
-            lower = np.hypot(circles[k, 0] - circles[ll, 0], circles[k, 1] - circles[ll, 1]) - circles[k, 2] \
-                - circles[ll, 2]
-            if lower < itself:
-                itself = min(itself, body.polygon_polygon(polys[k], polys[ll])[0])
-    return obstacle, itself
-
-
-@numba.njit(cache=True, nogil=True)
-def _last_link(polys: NDArray, theta: float, a: float, b: float, centers: NDArray, radii: NDArray, near: NDArray,
-               obstacle: float, itself: float, obstacle_floor: float, self_floor: float) -> tuple[tuple, bool]:
+def _last_link(polys: NDArray, circles: NDArray, theta: float, a: float, b: float, centers: NDArray, radii: NDArray,
+               near: NDArray, obstacle: float, itself: float, obstacle_floor: float, self_floor: float
+               ) -> tuple[tuple, bool]:
     """The end effector at the last link's direction ``theta``, and whether the pose keeps both floors.
 
     ``polys`` holds links ``0 .. n`` of a pose with the same other joints (its last row is rewritten,
-    as :func:`tenseg_sim.robot.body.polygons` writes it); ``obstacle`` and ``itself`` are the other
-    links' minima, ``near`` the obstacles the last link may come closer to than ``obstacle``.
+    as :func:`tenseg_sim.robot.body.polygons` writes it), ``circles`` the bounding circles of links
+    ``0 .. n - 2``; ``obstacle`` and ``itself`` are the other links' minima, ``near`` the obstacles
+    the last link may come closer to than ``obstacle``.
     """
     n = polys.shape[0] - 1
     last = polys[n]
@@ -214,8 +195,7 @@ def _last_link(polys: NDArray, theta: float, a: float, b: float, centers: NDArra
             if obstacle < obstacle_floor:
                 return ee, False
     for k in range(n - 1):
-        other = body.circle_of(polys[k])
-        lower = np.hypot(other[0] - cx, other[1] - cy) - other[2] - r
+        lower = np.hypot(circles[k, 0] - cx, circles[k, 1] - cy) - circles[k, 2] - r
         if lower < itself:
             itself = min(itself, body.polygon_polygon(polys[k], last)[0])
     return ee, itself >= self_floor

@@ -62,8 +62,7 @@ def polygons(q: NDArray, a: float, b: float) -> NDArray:
 def link_vertices(px: float, py: float, theta: float, a: float, b: float, out: NDArray) -> tuple[float, float]:
     """Link ``k``'s vertices into ``out`` (4, 2) from joint ``k``'s centre ``(px, py)`` and direction ``theta``.
 
-    Vertex 2, the next joint's centre, is the caller's; it is set to vertex 3 here (the last link's
-    triangle). Returns the base centre ``p + b u`` [m]: for the last link, the end effector.
+    Vertex 2 (the next joint) is the caller's, here vertex 3; returns the base centre ``p + b u`` [m] (the tip's).
     """
     ux, uy = np.cos(theta), np.sin(theta)
     cx, cy = px + b * ux, py + b * uy
@@ -297,11 +296,8 @@ def displacements(q1: NDArray, q2: NDArray, a: float, b: float) -> NDArray:
 def clearance(q: ArrayLike, a: float, b: float, centers: ArrayLike, radii: ArrayLike) -> float:
     """Smallest signed clearance between the body and any circle [m] (``inf`` without circles)."""
     centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
-    if centers.shape[0] == 0:
-        return float("inf")
-    gaps = obstacle_gaps(np.ascontiguousarray(q, dtype=float), float(a), float(b), centers,
-                         np.ascontiguousarray(radii, dtype=float))
-    return float(gaps.min())
+    return float(obstacle_gaps(np.ascontiguousarray(q, dtype=float), float(a), float(b), centers,
+                               np.ascontiguousarray(radii, dtype=float).reshape(-1)).min(initial=np.inf))
 
 
 def self_clearance(q: ArrayLike, a: float, b: float) -> float:
@@ -337,13 +333,17 @@ def circle_of(poly: NDArray) -> tuple[float, float, float]:
 @numba.njit(**_JIT)
 def configuration_clearance(q: NDArray, a: float, b: float, centers: NDArray, radii: NDArray,
                             cap: float = np.inf) -> tuple[float, float]:
-    """Smallest link-obstacle clearance and smallest distance between non-adjacent links at ``q``, capped [m].
+    """Smallest link-obstacle clearance and smallest distance between non-adjacent links at ``q``, capped [m]."""
+    return polygons_clearance(polygons(q, a, b), centers, radii, cap)
 
-    Returns ``min(clearance, cap)`` of each: pairs whose bounding circles are already farther
-    apart than the best distance found or than ``cap`` are skipped, so the result is exact (up
-    to the cap) and usually costs a few pairs.
+
+@numba.njit(**_JIT)
+def polygons_clearance(polys: NDArray, centers: NDArray, radii: NDArray, cap: float) -> tuple[float, float]:
+    """:func:`configuration_clearance` of the links ``polys`` (all of a pose's, or its first ones) [m].
+
+    Returns ``min(clearance, cap)`` of each: pairs whose bounding circles are already farther apart
+    than the best distance found or than ``cap`` are skipped: exact up to the cap, a few pairs.
     """
-    polys = polygons(q, a, b)
     circles = bounding_circles(polys)
     n1 = polys.shape[0]
     obstacle = cap
