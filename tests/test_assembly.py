@@ -19,13 +19,13 @@ from tenseg_sim.redundancy import (
     register_solver,
 )
 from tenseg_sim.redundancy.assembly import DEFAULT_LIMITS
-from tenseg_sim.redundancy.limits import ObstacleClearance, ObstacleDistance, SelfDistance
+from tenseg_sim.redundancy.limits import AuthorityLimit, ObstacleClearance, ObstacleDistance, SelfDistance
 from tenseg_sim.redundancy.tasks import EndEffector, JointTarget, MinimumMotion, Posture
 from tenseg_sim.sim import simulation
 from tenseg_sim.studies.generators import generate
 
 ALL = Step((MinimumMotion(0.5), EndEffector(), Posture(1e-2, ()), JointTarget(0.1)),
-           (*DEFAULT_LIMITS, ObstacleClearance()))
+           (*DEFAULT_LIMITS, ObstacleClearance(), AuthorityLimit(0.5)))
 
 
 def _state(seed, q_target=True):

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from tenseg_sim.config.scenario import Robot
 from tenseg_sim.config.settings import (
     LoopSettings,
     MotionPlannerSettings,
@@ -167,6 +168,11 @@ class Controller:
         return replace(self, step=replace(self.step, limits=limits),
                        planner=replace(self.planner, margin=self.planner.margin + extra),
                        motion=replace(self.motion, margin=self.motion.margin + extra))
+
+    def resolved(self, robot: Robot) -> Controller:
+        """A copy whose limits are computed for ``robot`` and this preset's tracker and loop (``Limit.resolved``)."""
+        limits = tuple(lim.resolved(robot, self.tracking, self.loop) for lim in self.step.limits)
+        return replace(self, step=replace(self.step, limits=limits))
 
     def slowed(self, factor: float) -> Controller:
         """A copy whose reference moves ``factor`` (<= 1) times as fast: ``loop.speed``, the step bound, the push-outs.

@@ -64,16 +64,17 @@ class JointPath:
 class _Space:
     """The scene as OMPL sees it: validity and motion checks, counted."""
 
-    def __init__(self, scenario: Scenario, margin: float) -> None:
+    def __init__(self, scenario: Scenario, margin: float, usable: NDArray | None = None) -> None:
         r = scenario.robot
         self.a, self.b, self.centers, self.radii = r.a, r.b, scenario.centers, scenario.radii
         self.margin, self.q_max, self.n = margin, r.working_limit, r.segments
+        self.usable = np.full(r.segments, r.working_limit) if usable is None else np.minimum(usable, r.working_limit)
         self.goal = np.asarray(scenario.goal, dtype=float)
         self.states = self.motions = 0
 
     def valid(self, q: NDArray) -> bool:
         self.states += 1
-        if np.abs(q).max() > self.q_max:
+        if np.any(np.abs(q) > self.usable):
             return False
         obstacle, itself = body.configuration_clearance(q, self.a, self.b, self.centers, self.radii, self.margin)
         return bool(obstacle >= self.margin and itself >= self.margin)
@@ -109,7 +110,7 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
 
 
 def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0,
-                stats: dict | None = None) -> JointPath:
+                stats: dict | None = None, usable: NDArray | None = None) -> JointPath:
     """A valid joint-space path from ``q_from`` to the goal (see the module docstring).
 
     The path ends on the goal (within 0.1 mm) when OMPL planned it, within
@@ -123,6 +124,9 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
         seed: Seed of OMPL's sampler and shortcutting and of the goal search
             (:func:`tenseg_sim.motion.budget.plan_seed`).
         stats: Filled in place with what the planners did, also when they fail (``JointPath.stats``).
+        usable: The largest ``|q|`` of each hinge the path keeps [rad] (default the working limit;
+            :func:`tenseg_sim.motion.strategy.planning_range`), widened to ``q_from``'s where it lies beyond.
+            The range is a box, so a path whose waypoints keep it keeps it throughout.
 
     Raises:
         PlanningError: Tip-following failed and OMPL found no goal configuration, or no path
@@ -133,7 +137,7 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     cap = WallCap(settings.wall_cap)
     r = scenario.robot
     planners = [planner_named(name) for name in settings.planners]
-    space = _Space(scenario, settings.margin)
+    space = _Space(scenario, settings.margin, None if usable is None else np.maximum(usable, np.abs(q_from)))
     excess = float(np.abs(q_from).max()) - space.q_max
     if excess > LIMIT_TOLERANCE:
         raise PlanningError(f"the pose to plan from lies {excess:.3g} rad beyond the working limit "
@@ -147,13 +151,24 @@ def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSett
     failures: list[tuple[str, str]] = []
     for planner in planners:
         try:
-            return _path(planner.plan(scenario, q_from, space, settings, seed, stats, cap), r, stats, t0)
+            return _path(_kept(planner.plan(scenario, q_from, space, settings, seed, stats, cap), space), r, stats, t0)
         except PlanningError as exc:
             failures.append((planner.name, str(exc)))
             stats[planner.name.replace("-", "_")] = str(exc)
         finally:
             stats["wall_capped"] = cap.ended
     raise PlanningError("; then ".join(f"{name}: {why}" for name, why in failures))  # in the order tried
+
+
+def _kept(waypoints: list[NDArray], space: _Space) -> list[NDArray]:
+    """The waypoints, if every one keeps the space's usable range (OMPL's do: its validity check)."""
+    for k, q in enumerate(waypoints[1:], start=1):
+        over = np.abs(q) - space.usable
+        if over.max() > LIMIT_TOLERANCE:
+            i = int(np.argmax(over))
+            raise PlanningError(f"waypoint {k} takes hinge {i + 1} to {abs(q[i]):.4f} rad, beyond its usable range "
+                                f"{space.usable[i]:.4f} rad (the authority limit at the step bound's speed)")
+    return waypoints
 
 
 class JointPlanner(abc.ABC):

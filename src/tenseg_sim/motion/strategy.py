@@ -132,7 +132,7 @@ class Global(Strategy):
         t, tried = time.perf_counter(), {}
         seed = plan_seed(self.scenario, ctl.name, ctl.motion.seed, len(plans))
         try:
-            path = plan_motion(self.scenario, reference.q, ctl.motion, seed, tried)
+            path = plan_motion(self.scenario, reference.q, ctl.motion, seed, tried, planning_range(ctl, self.scenario))
         except PlanningError as exc:
             plans.append({"error": str(exc), "time_s": time.perf_counter() - t, **tried})
             self.reason = f"the joint-space planner failed: {exc}"
@@ -158,6 +158,21 @@ class Global(Strategy):
             self.reason = f"stalled after {done} joint-space plans"
             return None
         return self.plan(reference)
+
+
+def planning_range(ctl: Controller, scenario: Scenario) -> np.ndarray | None:
+    """The range of each hinge a joint-space plan keeps: where the authority limit lets it turn at full speed.
+
+    Full speed is the step bound's.
+
+    ``None`` without an ``authority`` limit (the working limit then).
+    """
+    authority, bound = ctl.step.limit("authority"), ctl.step.limit("step_bound")
+    if authority is None:
+        return None
+    r = scenario.robot
+    speed = bound.bound(r.segments, r.a, r.b) / authority.declared.period if bound is not None else np.zeros(r.segments)
+    return authority.planning_range(r, speed)
 
 
 #: Registered strategies by name.

@@ -36,6 +36,7 @@ from tenseg_sim.redundancy.limits import (
     StepBound,
     limit_class,
 )
+from tenseg_sim.redundancy.limits.authority import AUTHORITY, authority_kernel
 from tenseg_sim.redundancy.limits.joint_working import WORKING, working_kernel
 from tenseg_sim.redundancy.limits.obstacle_clearance import LINKS, clearance_rows
 from tenseg_sim.redundancy.limits.obstacle_distance import DISKS, disk_rows
@@ -225,7 +226,7 @@ class Step:
 
 @numba.njit(cache=True, nogil=True)
 def box_bounds(codes, starts, params, q, q_max, lb, ub):
-    """The box blocks' kernels in order (the working limit's and plain boxes) into ``lb``, ``ub``, reset first."""
+    """The box blocks' kernels in order (working limit, plain boxes, authority) into ``lb``, ``ub``, reset first."""
     lb[:] = -INF
     ub[:] = INF
     for i in range(codes.size):
@@ -234,6 +235,8 @@ def box_bounds(codes, starts, params, q, q_max, lb, ub):
             working_kernel(q, q_max, p[0], lb, ub)
         elif codes[i] == BOX:
             box_kernel(p, lb, ub)
+        elif codes[i] == AUTHORITY:
+            authority_kernel(p, q, lb, ub)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from tenseg_sim.redundancy.assembly import box_bounds
 from tenseg_sim.redundancy.limits import (
+    AuthorityLimit,
     JointWorkingLimit,
     Limit,
     ObstacleClearance,
@@ -78,6 +79,8 @@ def _block(item: Task | Limit, n: int, m: int, a: float, b: float) -> tuple[int,
         return WORKING, np.array([item.gain]), 0, 0
     if isinstance(item, StepBound):
         return BOX, item.bound(n, a, b), 0, 0
+    if isinstance(item, AuthorityLimit):  # the planar inertia bounds the spatial one: every triangle in the plane
+        return (*item.compiled(n, a, b), 0, 0)
     distance = np.array([item.margin, item.recovery, item.gain])
     if isinstance(item, OBSTACLE_LIMITS):
         return DISKS, distance, 2 * n * m, 2 * n * m

@@ -12,6 +12,9 @@
 - ``joint_working``: the planar box (every hinge is the planar segment's, with its working limit
   and the velocity-damper ``gain``); ``step_bound``: the planar box (``dq_max``, ``point_step``
   over the lever arm ``2b (n - s) + b + a``, a bound of every distance along the chain in 3D too);
+  ``authority``: the planar box (the distal inertia of the planar chain, every triangle in the plane
+  normal to the hinge axis, bounds the spatial one; with ``robot.gravity`` the weight's share of the
+  restoring torque is not counted);
 - ``obstacle_distance`` and ``obstacle_clearance``: both are the exact rows of every link triangle
   against every obstacle (:mod:`~tenseg_sim.redundancy.spatial_rows`; the planar joint-centre
   disks have no 3D counterpart: the exact distances replace them), with their ``margin``,
@@ -48,6 +51,7 @@ from tenseg_sim.errors import ScenarioError, SolverError
 from tenseg_sim.redundancy.assembly import DEFAULT_LIMITS, DEFAULT_TASKS, Step
 from tenseg_sim.redundancy.base import Solver, StepResult
 from tenseg_sim.redundancy.limits import (
+    AuthorityLimit,
     JointWorkingLimit,
     Limit,
     ObstacleClearance,
@@ -65,7 +69,7 @@ from tenseg_sim.redundancy.tasks.base import missing_target
 #: Tasks and limits a spatial step supports.
 SPATIAL_TASKS: tuple[type[Task], ...] = (MinimumMotion, EndEffector, Posture, JointTarget)
 SPATIAL_LIMITS: tuple[type[Limit], ...] = (JointWorkingLimit, StepBound, ObstacleDistance, ObstacleClearance,
-                                           SelfDistance)
+                                           SelfDistance, AuthorityLimit)
 #: Re-solves with raised rows before the step is halved instead.
 CORRECTIONS = 4
 #: Halvings of the step tried before it is dropped.

@@ -341,6 +341,7 @@ def run(scenario: SpatialScenario, controller: Controller | str = "global", prog
         ScenarioError: The preset has a task or limit the spatial step does not support.
     """
     ctl = controller if isinstance(controller, Controller) else Controller.load(controller)
+    ctl = ctl.resolved(scenario.robot.planar)  # the limits computed for the robot (the authority limit)
     ctl = held_back(ctl, scenario)  # as the planar loop: the acceleration a long chain's springs hold back
     wall = time.perf_counter()
     progress("plan", 0.0, 0.0, "")

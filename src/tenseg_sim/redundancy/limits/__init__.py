@@ -7,6 +7,7 @@ Documentation: *The step QP* (``docs/step-qp.md``).
 """
 
 from tenseg_sim.errors import UnknownNameError
+from tenseg_sim.redundancy.limits.authority import AuthorityLimit as AuthorityLimit
 from tenseg_sim.redundancy.limits.base import Limit as Limit
 from tenseg_sim.redundancy.limits.joint_working import JointWorkingLimit as JointWorkingLimit
 from tenseg_sim.redundancy.limits.obstacle_clearance import ObstacleClearance as ObstacleClearance
@@ -35,5 +36,5 @@ def limit_class(name: str) -> type[Limit]:
     return LIMITS[name]
 
 
-for _cls in (JointWorkingLimit, StepBound, ObstacleDistance, ObstacleClearance, SelfDistance):
+for _cls in (JointWorkingLimit, StepBound, ObstacleDistance, ObstacleClearance, SelfDistance, AuthorityLimit):
     register_limit(_cls)

@@ -38,6 +38,15 @@ class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overri
         """This limit for a reference ``factor`` (<= 1) times as fast: its per-step speeds scaled (default: none)."""
         return self
 
+    def resolved(self, robot: Any, tracking: Any, loop: Any) -> Limit:
+        """This limit for a run's robot and the preset's ``[tracking]`` and ``[loop]`` (default: itself).
+
+        A limit computed from what the run declares (the springs, the tension range, the period:
+        :class:`~tenseg_sim.redundancy.limits.AuthorityLimit`) takes it here
+        (:meth:`tenseg_sim.control.controller.Controller.resolved`).
+        """
+        return self
+
     def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
         """What row ``key`` keeps apart, for ``n`` joints and ``m`` obstacles: ``(what, which part)``."""
         return f"row {key}", ""

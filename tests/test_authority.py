@@ -1,0 +1,152 @@
+"""The authority limit (issue 26 section 1): outward hinge speeds the softest declared springs can stop.
+
+References: MuJoCo's mass matrix for the distal inertia, scipy's quadrature for the springs' work, and
+MuJoCo's dynamics for the stopping speed itself (a hinge below it is caught, one above it runs away).
+"""
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from tenseg_sim.config.scenario import Robot, Scenario
+from tenseg_sim.config.settings import LoopSettings, TrackingSettings
+from tenseg_sim.control.controller import Controller
+from tenseg_sim.errors import ScenarioError
+from tenseg_sim.motion.strategy import planning_range
+from tenseg_sim.redundancy import Step, StepState, make_solver
+from tenseg_sim.redundancy.limits import AuthorityLimit
+from tenseg_sim.redundancy.tasks import JointTarget, MinimumMotion
+from tenseg_sim.robot import authority, statics
+from tenseg_sim.sim import model
+
+A, B, K, P = 0.025, 0.05, 2000.0, 20.0
+
+
+def mass_matrix(robot: Robot, q: np.ndarray) -> np.ndarray:
+    spec = mujoco.MjSpec()
+    model.PLANAR.add_robot(spec, robot)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    d.qpos[:] = q
+    mujoco.mj_forward(m, d)
+    out = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, out)
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 3, 12])
+def test_the_distal_inertia_is_mujocos_in_the_straight_pose_and_bounds_it_elsewhere(n):
+    robot = Robot(n, A, B)
+    inertia = authority.distal_inertia(n, A, B)
+    straight = np.diag(mass_matrix(robot, np.zeros(n)))
+    np.testing.assert_allclose(inertia, straight, rtol=1e-6)  # MuJoCo's mesh inertia in float32 vertices
+    rng = np.random.default_rng(n)
+    for _ in range(5):
+        q = rng.uniform(-robot.working_limit, robot.working_limit, n)
+        assert np.all(np.diag(mass_matrix(robot, q)) <= straight * (1 + 1e-9))
+
+
+def test_the_work_table_is_the_integral_of_the_restoring_torque_to_its_zero():
+    top, table = authority.work_table(A, B, K, P)
+    back = lambda x: float(statics.restoring_torque(x, A, B, K, P))  # noqa: E731
+    assert back(top - 1e-6) > 0.0 > back(top + 1e-6)  # the point of no return
+    assert 0.8346 < top < 0.9273  # between the working and the tension limit
+    grid = np.linspace(0.0, top, table.size)
+    for x in (0.0, 0.4, 0.8, 0.86):
+        exact = quad(back, x, top, limit=200)[0]
+        assert np.interp(x, grid, table) ** 2 == pytest.approx(exact, rel=1e-5, abs=1e-9)
+
+
+def stop_overshoot(speed_factor: float, q0: float, uncertainty: float = 0.4) -> float:
+    """MuJoCo: one hinge at ``q0`` turning outwards at ``speed_factor`` times its stopping speed, its springs
+    ``1 - uncertainty`` as stiff as the statics assume, pulled back with all the statics command (updated every
+    10 us, so that the commands keep up with the fast light link): the largest angle."""
+    nominal = Robot(1, A, B, K, P, damping=1e-9)
+    soft = replace(nominal, stiffness=(1.0 - uncertainty) * K)
+    spec = mujoco.MjSpec()
+    model.PLANAR.add_robot(spec, soft)
+    spec.option.timestep = 1e-5
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    inertia = authority.distal_inertia(1, A, B)
+    w = float(authority.stopping_speed(np.array([q0]), inertia, uncertainty, A, B, K, P)[0])
+    d.qpos[0], d.qvel[0] = q0, speed_factor * w
+    most = q0
+    for _ in range(200_000):
+        commands, _ = statics.torque_commands(d.qpos[:1], -1e9, A, B, K, P)  # the most it can pull back
+        d.ctrl[:] = commands.interleaved()
+        mujoco.mj_step(m, d)
+        most = max(most, float(d.qpos[0]))
+        if d.qvel[0] < 0.0 or d.qpos[0] > 1.2:
+            break
+    return most
+
+
+@pytest.mark.parametrize("q0", [0.5, 0.8])
+def test_mujoco_stops_a_hinge_below_its_stopping_speed_and_not_above_it(q0):
+    """The bound is tight to a few per cent, and the check fires: 5 % over the stopping speed the hinge passes
+    the point of no return and runs away (to the geometric limit)."""
+    top = authority.work_table(A, B, K, P)[0]
+    assert stop_overshoot(0.95, q0) < top
+    assert stop_overshoot(1.05, q0) > 1.1
+
+
+def _limit(robot: Robot) -> AuthorityLimit:
+    return AuthorityLimit().resolved(robot, TrackingSettings(), LoopSettings())
+
+
+def test_the_limit_bounds_outward_steps_by_the_stopping_speed_and_leaves_inward_ones_free():
+    robot = Robot(20, A, B)
+    limit = _limit(robot)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.9, 0.9, 20)
+    state = StepState.evaluate(q, robot, np.empty((0, 2)), np.empty(0))
+    lb, ub = np.full(20, -np.inf), np.full(20, np.inf)
+    limit.bounds(state, lb, ub)
+    speed = authority.stopping_speed(q, authority.distal_inertia(20, A, B), 0.4, A, B, K, P)
+    outward = np.where(q > 0, ub, -lb)
+    np.testing.assert_allclose(outward, 0.01 * speed, rtol=1e-4, atol=1e-12)
+    assert np.all(np.where(q > 0, lb, ub) == np.where(q > 0, -np.inf, np.inf))
+    assert np.all(outward >= 0.0) and np.all(outward[np.abs(q) >= authority.work_table(A, B, K, P)[0]] == 0.0)
+
+
+def test_a_reference_driven_outwards_keeps_the_stopping_speed_only_with_the_limit():
+    """The check fires: the joint-target task pulls hinge 1 of a 20-segment chain past its working limit."""
+    robot = Robot(20, A, B)
+    target = np.zeros(20)
+    target[0] = 0.9
+    for limits, keeps in (((_limit(robot),), True), ((), False)):
+        step = Step((MinimumMotion(), JointTarget(1.0)), limits)
+        q, worst = np.zeros(20), 0.0
+        inertia = authority.distal_inertia(20, A, B)
+        for _ in range(400):
+            state = StepState.evaluate(q, robot, np.empty((0, 2)), np.empty(0), q_target=target)
+            dq = make_solver("daqp").solve(step.build(state)).dq
+            dq[0] = min(dq[0], 0.002)  # the step bound of hinge 1
+            w = authority.stopping_speed(q, inertia, 0.4, A, B, K, P)[0]
+            worst = max(worst, dq[0] / (0.01 * w) if w > 0 else np.inf * (dq[0] > 0))
+            q = q + dq
+        assert (worst <= 1.0 + 1e-6) == keeps, worst
+
+
+def test_the_planning_range_is_where_the_step_bound_speed_is_within_the_stopping_speed():
+    sc = Scenario.load("default")
+    ctl = Controller.load("global").resolved(sc.robot)
+    usable = planning_range(ctl, sc)
+    r = sc.robot
+    speed = ctl.step.limit("step_bound").bound(r.segments, r.a, r.b) / 0.01
+    inertia = authority.distal_inertia(r.segments, r.a, r.b)
+    inside = authority.stopping_speed(usable - 1e-4, inertia, 0.4, r.a, r.b, r.stiffness, r.preload)
+    assert np.all(usable <= r.working_limit) and np.all((inside >= speed) | (usable == r.working_limit))
+
+
+def test_a_preset_sets_only_the_share():
+    with pytest.raises(ScenarioError, match="limits.authority.share"):
+        AuthorityLimit(share=0.0)
+    with pytest.raises(ScenarioError, match="limits.authority.declared"):
+        Step.from_tables(None, {"authority": {"declared": [1.0, 2.0]}})
+    ctl = Controller.load("daqp")
+    assert ctl.override("limits.authority.share", 0.5).step.limit("authority").share == 0.5
