@@ -57,7 +57,7 @@ def authority_kernel(p: NDArray, q: NDArray, lb: NDArray, ub: NDArray) -> None:
     last = table.size - 1
     for s in range(n):
         t = abs(q[s]) / top * last
-        if t >= last:
+        if not t < last:  # at or past q* (or NaN: no index from it)
             root = 0.0
         else:
             j = int(t)
