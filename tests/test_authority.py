@@ -14,13 +14,16 @@ from scipy.integrate import quad
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.config.settings import LoopSettings, TrackingSettings
 from tenseg_sim.control.controller import Controller
+from tenseg_sim.control.drivers import JointPathDriver, joint_step
 from tenseg_sim.errors import ScenarioError
+from tenseg_sim.motion import strategy
 from tenseg_sim.motion.strategy import planning_range
 from tenseg_sim.redundancy import Step, StepState, make_solver
 from tenseg_sim.redundancy.limits import AuthorityLimit
 from tenseg_sim.redundancy.tasks import JointTarget, MinimumMotion
-from tenseg_sim.robot import authority, statics
-from tenseg_sim.sim import model
+from tenseg_sim.robot import authority, kinematics, statics
+from tenseg_sim.sim import model, simulation
+from tenseg_sim.studies.generators import generate
 
 A, B, K, P = 0.025, 0.05, 2000.0, 20.0
 
@@ -49,8 +52,18 @@ def test_the_distal_inertia_is_mujocos_in_the_straight_pose_and_bounds_it_elsewh
         assert np.all(np.diag(mass_matrix(robot, q)) <= straight * (1 + 1e-9))
 
 
+@pytest.mark.parametrize("n", [1, 2, 7, 20])
+def test_the_mass_matrix_is_mujocos(n):
+    robot = Robot(n, 0.03, 0.05)
+    q = np.random.default_rng(n).uniform(-0.9, 0.9, n)
+    joints, ee, _, _ = kinematics.kernel(q, robot.b)
+    reference = mass_matrix(robot, q)
+    error = np.abs(authority.mass_matrix(joints, ee, robot.a, robot.b) - reference).max()
+    assert error <= 1e-6 * np.abs(reference).max()  # MuJoCo's mesh inertia from float32 vertices
+
+
 def test_the_work_table_is_the_integral_of_the_restoring_torque_to_its_zero():
-    top, table = authority.work_table(A, B, K, P)
+    top, table, back_table = authority.work_table(A, B, K, P)
     back = lambda x: float(statics.restoring_torque(x, A, B, K, P))  # noqa: E731
     assert back(top - 1e-6) > 0.0 > back(top + 1e-6)  # the point of no return
     assert 0.8346 < top < 0.9273  # between the working and the tension limit
@@ -150,3 +163,34 @@ def test_a_preset_sets_only_the_share():
         Step.from_tables(None, {"authority": {"declared": [1.0, 2.0]}})
     ctl = Controller.load("daqp")
     assert ctl.override("limits.authority.share", 0.5).step.limit("authority").share == 0.5
+
+
+def test_a_chain_held_at_once_near_a_hinge_limit_snaps_through_without_the_stop_rows():
+    """The check fires, in MuJoCo: hinge 1 of a 20-segment chain (springs at 0.7) driven to its working
+    limit at 0.2 m/s without the joint limit's damper. The reference comes to rest there, the tracker
+    asks hinge 1 for more than its springs can pull back and the other hinges push it out: it snaps
+    through. With the authority limit the stop is within its springs' authority, and nothing snaps."""
+    n = 20
+    sc = generate("random", 0, n, 0)
+    start = np.zeros(n)
+    start[0] = 0.5
+    target = start.copy()
+    target[0] = sc.robot.working_limit
+    sc = replace(sc, start=tuple(start), faults=replace(sc.faults, stiffness_scale=0.7))
+
+    def begin(self, reference):
+        ctl = self.controller
+        self.stats["drivers"].append("joint_path")
+        return JointPathDriver(np.vstack((reference.q, target)), self.scenario.robot, joint_step(ctl.step), ctl.loop,
+                               ctl.loop.rate)
+
+    ctl = Controller.load("global").overridden([("limits.joint_working.gain", 1.0), ("loop.timeout", 8.0),
+                                                 ("loop.speed", 0.2)])
+    without = replace(ctl, step=replace(ctl.step, limits=tuple(lim for lim in ctl.step.limits
+                                                               if lim.name != "authority")))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(strategy.Global, "begin", begin)
+        held = simulation.run(sc, ctl).metrics
+        free = simulation.run(sc, without).metrics
+    assert held["snap_throughs"] == 0 and held["contacts"] == 0, held["reason"]
+    assert free["first_snap_through"] is not None and free["first_snap_through"][1] == "hinge_1"

@@ -71,20 +71,20 @@ def held_back(ctl: Controller, scenario: Scenario) -> Controller:
 def adapted(ctl: Controller, scenario: Scenario) -> tuple[Controller, float]:
     """The preset for the scenario's declared faults, and the clearance ``B`` [m] they cost.
 
-    First the limits computed for the robot (:meth:`~tenseg_sim.control.controller.Controller.resolved`)
-    and the acceleration limit of long chains (:func:`held_back`). Without faults: the preset,
+    First the acceleration limit of long chains (:func:`held_back`); last the limits computed for the
+    robot, the tracker and the loop as adapted (``Controller.resolved``). Without faults: the preset,
     no integral action (the robot is its model), ``B = 0``. With faults: the bandwidth derated to
     keep its phase margin with the velocity estimate and the delay
     (:func:`~tenseg_sim.control.tracking.derated_bandwidth`), the reference slowed by the same factor
     (speed and step bound: the tracking lag, speed over bandwidth, stays as it was), and every
     margin raised by ``B`` (:func:`~tenseg_sim.control.estimation.uncertainty_margin`, of the slowed step).
     """
-    ctl = held_back(ctl.resolved(scenario.robot), scenario)
+    ctl = held_back(ctl, scenario)
     f, tr = scenario.faults, ctl.tracking
     if not f.active:
-        return replace(ctl, tracking=replace(tr, integral_time=0.0)), 0.0
+        return replace(ctl, tracking=replace(tr, integral_time=0.0)).resolved(scenario.robot), 0.0
     bandwidth = derated_bandwidth(tr.bandwidth, f.delay, 1.0 / ctl.loop.rate, tr.velocity_cutoff)
     ctl = replace(ctl.slowed(bandwidth / tr.bandwidth), tracking=replace(tr, bandwidth=bandwidth))
     margin = uncertainty_margin(f.sensor_noise, f.sensor_bias, f.delay, scenario.robot, ctl.loop.rate,
                                 tr.velocity_cutoff, ctl.step.point_step)
-    return ctl.with_margin(margin), margin
+    return ctl.with_margin(margin).resolved(scenario.robot), margin

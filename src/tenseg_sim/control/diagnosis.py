@@ -107,7 +107,7 @@ def obstructions(active: dict[str, list[str]], guarding: dict[str, str], at_limi
 
     Args:
         active: The last step's active rows in words, by limit name.
-        guarding: What each limit guards (``"obstacles"`` or ``"links"``), by name.
+        guarding: What each limit guards (``"obstacles"``, ``"links"`` or ``"springs"``), by name.
         at_limit: The hinges at the working limit.
         statuses: Solver statuses of every step, counted.
         unenforced: The name of a solver that enforces no rows (pinv), else ``""``.
@@ -119,6 +119,8 @@ def obstructions(active: dict[str, list[str]], guarding: dict[str, str], at_limi
         parts.append(f"held back by {', '.join(blockers[:4])}")
     if links:
         parts.append(f"by its own links ({', '.join(links[:3])})")
+    if springs := [row for name, rows in active.items() if guarding.get(name) == "springs" for row in rows]:
+        parts.append(f"slowed to what the springs can stop ({', '.join(springs[:3])})")
     if at_limit:
         parts.append(f"{', '.join(at_limit[:6])} at the working limit")
     steps = sum(statuses.values())

@@ -36,7 +36,7 @@ from tenseg_sim.redundancy.limits import (
     StepBound,
     limit_class,
 )
-from tenseg_sim.redundancy.limits.authority import AUTHORITY, authority_kernel
+from tenseg_sim.redundancy.limits.authority import AUTHORITY, authority_kernel, stop_rows
 from tenseg_sim.redundancy.limits.joint_working import WORKING, working_kernel
 from tenseg_sim.redundancy.limits.obstacle_clearance import LINKS, clearance_rows
 from tenseg_sim.redundancy.limits.obstacle_distance import DISKS, disk_rows
@@ -260,6 +260,9 @@ def _assemble(codes, starts, params, offsets, q, q_target, dp, joints, ee, jac, 
         elif codes[i] == LINKS:
             count = clearance_rows(p, q, joints, half_width, height, centers, radii, lb, ub, activation, G[k:], h[k:],
                                    slots[k:], groups[k:])
+        elif codes[i] == AUTHORITY:
+            count = stop_rows(p, q, joints, ee, half_width, height, lb, ub, activation, G[k:], h[k:], slots[k:],
+                              groups[k:])
         slots[k:k + count] += offsets[i]
         k += count
     e = 0

@@ -79,7 +79,7 @@ def _block(item: Task | Limit, n: int, m: int, a: float, b: float) -> tuple[int,
         return WORKING, np.array([item.gain]), 0, 0
     if isinstance(item, StepBound):
         return BOX, item.bound(n, a, b), 0, 0
-    if isinstance(item, AuthorityLimit):  # the planar inertia bounds the spatial one: every triangle in the plane
+    if isinstance(item, AuthorityLimit):  # its box (the planar inertia bounds the spatial one); no stop rows
         return (*item.compiled(n, a, b), 0, 0)
     distance = np.array([item.margin, item.recovery, item.gain])
     if isinstance(item, OBSTACLE_LIMITS):

@@ -12,9 +12,9 @@
 - ``joint_working``: the planar box (every hinge is the planar segment's, with its working limit
   and the velocity-damper ``gain``); ``step_bound``: the planar box (``dq_max``, ``point_step``
   over the lever arm ``2b (n - s) + b + a``, a bound of every distance along the chain in 3D too);
-  ``authority``: the planar box (the distal inertia of the planar chain, every triangle in the plane
+  ``authority``: its box (the distal inertia of the planar chain, every triangle in the plane
   normal to the hinge axis, bounds the spatial one; with ``robot.gravity`` the weight's share of the
-  restoring torque is not counted);
+  restoring torque is not counted), not its stop rows (they need the planar mass matrix);
 - ``obstacle_distance`` and ``obstacle_clearance``: both are the exact rows of every link triangle
   against every obstacle (:mod:`~tenseg_sim.redundancy.spatial_rows`; the planar joint-centre
   disks have no 3D counterpart: the exact distances replace them), with their ``margin``,

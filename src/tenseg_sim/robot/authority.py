@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import functools
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
@@ -56,6 +57,49 @@ def distal_inertia(n: int, a: float, b: float) -> NDArray:
                      for i in range(n)])
 
 
+@numba.njit(cache=True, nogil=True)
+def mass_matrix(joints: NDArray, ee: NDArray, a: float, b: float) -> NDArray:
+    """The planar chain's joint-space mass matrix [kg m^2], shape (n, n), from its joint centres and end effector.
+
+    ``M_ij = sum over the triangles beyond hinge max(i, j) of m (c - p_i) . (c - p_j) + J`` (``c`` the
+    triangle's centroid, ``p_i`` hinge ``i``), by sums from the tip: MuJoCo's ``mj_fullM`` of the model
+    to rounding (``tests/test_authority.py``).
+
+    Args:
+        joints: Joint centres ``p_1 .. p_n``, shape (n, 2) [m].
+        ee: End effector, ``b`` beyond ``p_n`` along the last link [m].
+        a: Half base width [m].
+        b: Triangle height [m].
+    """
+    n = joints.shape[0]
+    mass = a * b * THICKNESS * DENSITY
+    own = mass * (a * a / 6.0 + b * b / 18.0)
+    total, cx, cy, second = 0.0, 0.0, 0.0, 0.0  # sums over the triangles beyond the hinge
+    sums = np.empty((n, 4))
+    for k in range(n - 1, -1, -1):
+        if k < n - 1:
+            ux, uy = (joints[k + 1, 0] - joints[k, 0]) / (2.0 * b), (joints[k + 1, 1] - joints[k, 1]) / (2.0 * b)
+        else:
+            ux, uy = (ee[0] - joints[k, 0]) / b, (ee[1] - joints[k, 1]) / b
+        for along in (2.0 * b / 3.0, 4.0 * b / 3.0):
+            if k == n - 1 and along > b:
+                continue  # the last link has its upper triangle only
+            x, y = joints[k, 0] + along * ux, joints[k, 1] + along * uy
+            total += mass
+            cx += mass * x
+            cy += mass * y
+            second += mass * (x * x + y * y) + own
+        sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3] = total, cx, cy, second
+    out = np.empty((n, n))
+    for j in range(n):
+        for i in range(j + 1):
+            pi, pj = joints[i], joints[j]
+            out[i, j] = (sums[j, 3] - (pi[0] + pj[0]) * sums[j, 1] - (pi[1] + pj[1]) * sums[j, 2]
+                         + (pi[0] * pj[0] + pi[1] * pj[1]) * sums[j, 0])
+            out[j, i] = out[i, j]
+    return out
+
+
 def no_return(a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
               max_tension: float = 3.0) -> float:
     """The point of no return ``q*`` [rad]: where the restoring torque falls to zero (module docstring)."""
@@ -68,8 +112,10 @@ def no_return(a: float, b: float, k: float, preload: float, min_tension: float =
 
 @functools.lru_cache(maxsize=64)
 def work_table(a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
-               max_tension: float = 3.0) -> tuple[float, NDArray]:
-    """``(q*, sqrt W)``: the square root of the work ``W`` on :data:`TABLE_SIZE` equal intervals of ``[0, q*]``.
+               max_tension: float = 3.0) -> tuple[float, NDArray, NDArray]:
+    """``(q*, sqrt W, R)``: the root of the work ``W`` and the restoring torque ``R``, tabulated.
+
+    Both on :data:`TABLE_SIZE` equal intervals of ``[0, q*]`` [J^0.5, N m].
 
     ``W(x)`` is the trapezoidal integral of ``R`` from ``x`` to ``q*`` [J] (within 1e-6 of
     ``scipy.integrate.quad``'s, ``tests/test_authority.py``). Its square root is nearly linear
@@ -82,8 +128,8 @@ def work_table(a: float, b: float, k: float, preload: float, min_tension: float 
     pieces = 0.5 * (back[1:] + back[:-1]) * np.diff(x)
     work = np.concatenate((np.cumsum(pieces[::-1])[::-1], [0.0]))
     table = np.sqrt(work)
-    table.flags.writeable = False
-    return top, table
+    table.flags.writeable = back.flags.writeable = False
+    return top, table, back
 
 
 def stopping_speed(q: NDArray, inertia: NDArray, uncertainty: float, a: float, b: float, k: float, preload: float,
@@ -101,7 +147,7 @@ def stopping_speed(q: NDArray, inertia: NDArray, uncertainty: float, a: float, b
         min_tension: Smallest tension the tracker commands, a fraction of the preload.
         max_tension: Largest tension the tracker commands, a fraction of the preload.
     """
-    top, table = work_table(a, b, k, preload, min_tension, max_tension)
+    top, table, _ = work_table(a, b, k, preload, min_tension, max_tension)
     root = np.interp(np.abs(np.asarray(q, dtype=float)), np.linspace(0.0, top, table.size), table, right=0.0)
     return np.sqrt(2.0 * (1.0 - uncertainty) / np.asarray(inertia)) * root
 
@@ -121,7 +167,7 @@ def usable_range(speed: NDArray, inertia: NDArray, uncertainty: float, a: float,
         min_tension: Smallest commanded tension, a fraction of the preload.
         max_tension: Largest commanded tension, a fraction of the preload.
     """
-    top, table = work_table(a, b, k, preload, min_tension, max_tension)
+    top, table, _ = work_table(a, b, k, preload, min_tension, max_tension)
     x = np.linspace(0.0, top, table.size)
     needed = np.asarray(speed, dtype=float) * np.sqrt(np.asarray(inertia) / (2.0 * (1.0 - uncertainty)))
     # sqrt W falls monotonically from x = 0 to q*: the last grid point still at or above the need

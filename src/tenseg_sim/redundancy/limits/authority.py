@@ -1,7 +1,27 @@
-"""The authority limit: no hinge turns outwards faster than its softest declared springs can stop it.
+"""The authority limit: every step is one the softest declared springs can stop, and catch.
+
+Two parts, both from the statics with the declared stiffness uncertainty ``s``
+(:mod:`tenseg_sim.robot.authority`):
+
+- **The stop rows.** Holding still is a stop at once (the tracking gate's argument needs a
+  reference that stands), and the tracker then asks ``tau = M(q) 2 w (0 - v)`` of the hinges
+  (:mod:`tenseg_sim.control.tracking`, bandwidth ``w``). A hinge near its tension limit can hardly
+  pull back, and when it cannot give its share the others' torques push it further out: a chain held
+  at once near a hinge's limit snaps through (``tests/test_authority.py``). So for each hinge ``i``,
+  with ``sigma_i = sign(q_i)`` the direction it can hardly resist::
+
+      sigma_i (M(q) dq)_i <= share (1 - s) R(|q_i|) h / (2 w)
+
+  (``dq / h`` the reference's velocity, ``R`` the restoring torque, ``M`` the planar chain's mass
+  matrix, :func:`~tenseg_sim.robot.authority.mass_matrix`): the torque a stop at once asks of each
+  hinge in its weak direction, the other hinges' share included, stays within what springs as soft as
+  ``1 - s`` of nominal exert. ``dq = 0`` always satisfies them; a row that the box cannot make
+  binding is left out (exact).
+- **The box.** Outwards, ``|q + dq|`` grows by at most ``share h w_s(|q|)`` (the stopping speed,
+  0 from the point of no return on): a hinge carried outwards is still caught before it runs away.
 
 Documentation: *The step QP* (``docs/step-qp.md``) and *The closed loop*, *Authority*
-(``docs/closed-loop.md``); the statics behind it: :mod:`tenseg_sim.robot.authority`.
+(``docs/closed-loop.md``).
 """
 
 from __future__ import annotations
@@ -25,7 +45,7 @@ AUTHORITY = 12
 
 
 class Declared(NamedTuple):
-    """What the run declares about the springs and the loop (:meth:`AuthorityLimit.resolved`).
+    """What the run declares about the springs, the tracker and the loop (:meth:`AuthorityLimit.resolved`).
 
     Attributes:
         stiffness: Nominal spring stiffness [N/m] (the robot's).
@@ -33,6 +53,7 @@ class Declared(NamedTuple):
         uncertainty: Declared stiffness uncertainty ``s`` (``tracking.stiffness_uncertainty``).
         min_tension: Smallest commanded tension, a fraction of the preload (``tracking.min_tension``).
         max_tension: Largest commanded tension, a fraction of the preload (``tracking.max_tension``).
+        bandwidth: The tracker's bandwidth ``w`` [rad/s] (``tracking.bandwidth``, as derated for faults).
         period: The control period: the time of one step [s] (``1 / loop.rate``).
     """
 
@@ -41,53 +62,89 @@ class Declared(NamedTuple):
     uncertainty: float = TrackingSettings.stiffness_uncertainty
     min_tension: float = TrackingSettings.min_tension
     max_tension: float = TrackingSettings.max_tension
+    bandwidth: float = TrackingSettings.bandwidth
     period: float = 1.0 / LoopSettings.rate
 
 
 @numba.njit(cache=True, nogil=True)
-def authority_kernel(p: NDArray, q: NDArray, lb: NDArray, ub: NDArray) -> None:
-    """Outward bound ``c_s sqrt W(|q_s|)`` of each joint in place: ``p = [c_1 .. c_n, q*, sqrt W table]``.
+def _lookup(table: NDArray, top: float, x: float) -> float:
+    """``table`` (on equal intervals of ``[0, top]``) at ``|x|``, linearly; 0 from ``top`` on (and for NaN)."""
+    last = table.size - 1
+    t = abs(x) / top * last
+    if not t < last:
+        return 0.0
+    j = int(t)
+    return table[j] + (t - j) * (table[j + 1] - table[j])
 
-    ``sqrt W`` is interpolated linearly on its equal intervals of ``[0, q*]`` (0 from ``q*`` on). A
-    joint at ``q > 0`` is bounded above, at ``q < 0`` below, at 0 both; the bound is never negative,
+
+@numba.njit(cache=True, nogil=True)
+def _tables(p: NDArray, n: int) -> tuple[NDArray, float, NDArray, NDArray, float]:
+    """Views of ``p = [c_1 .. c_n, q*, T, sqrt W (T + 1), R (T + 1), stop factor]``."""
+    top, size = p[n], int(p[n + 1]) + 1
+    return p[:n], top, p[n + 2:n + 2 + size], p[n + 2 + size:n + 2 + 2 * size], p[n + 2 + 2 * size]
+
+
+@numba.njit(cache=True, nogil=True)
+def authority_kernel(p: NDArray, q: NDArray, lb: NDArray, ub: NDArray) -> None:
+    """The box in place: outward bound ``c_s sqrt W(|q_s|)`` of each joint (``p``: :func:`_tables`).
+
+    A joint at ``q > 0`` is bounded above, at ``q < 0`` below, at 0 both; the bound is never negative,
     so ``dq = 0`` stays admissible and a joint carried past ``q*`` may still come back.
     """
-    n = q.size
-    top, table = p[n], p[n + 1:]
-    last = table.size - 1
-    for s in range(n):
-        t = abs(q[s]) / top * last
-        if not t < last:  # at or past q* (or NaN: no index from it)
-            root = 0.0
-        else:
-            j = int(t)
-            root = table[j] + (t - j) * (table[j + 1] - table[j])
-        bound = p[s] * root
+    scale, top, root, _, _ = _tables(p, q.size)
+    for s in range(q.size):
+        bound = scale[s] * _lookup(root, top, q[s])
         if q[s] >= 0.0:
             ub[s] = min(ub[s], bound)
         if q[s] <= 0.0:
             lb[s] = max(lb[s], -bound)
 
 
+@numba.njit(cache=True, nogil=True)
+def stop_rows(p: NDArray, q: NDArray, joints: NDArray, ee: NDArray, a: float, b: float, lb: NDArray, ub: NDArray,
+              activation: bool, G: NDArray, h: NDArray, keys: NDArray, groups: NDArray) -> int:
+    """The stop rows ``-sigma_i (M dq)_i >= -factor R(|q_i|)`` into the buffers; return the count.
+
+    Row ``i`` (key ``i``, joint ``i + 1``) is left out where the box cannot make it bind:
+    ``sum_j |M_ij| max(-lb_j, ub_j) <= factor R(|q_i|)``.
+    """
+    n = q.size
+    _, top, _, back, factor = _tables(p, n)
+    mass = authority.mass_matrix(joints, ee, a, b)
+    box = np.maximum(-lb, ub)
+    count = 0
+    for i in range(n):
+        allowed = factor * _lookup(back, top, q[i])
+        reach = 0.0
+        for j in range(n):
+            reach += abs(mass[i, j]) * box[j]
+        if activation and reach <= allowed:
+            continue
+        sign = -1.0 if q[i] >= 0.0 else 1.0
+        for j in range(n):
+            G[count, j] = sign * mass[i, j]
+        h[count] = -allowed
+        keys[count] = i
+        groups[count] = i + 1
+        count += 1
+    return count
+
+
 @dataclass(frozen=True)
 class AuthorityLimit(Limit):
-    """``|q + dq|`` grows by at most ``share * h * w_s(|q|)`` in a step (:mod:`tenseg_sim.robot.authority`).
-
-    ``w_s`` is the stopping speed: the outward speed from which springs as soft as the declared
-    uncertainty allows still stop the hinge short of its point of no return, with the chain beyond
-    it as heavy as it can be. The bound shrinks to 0 at the point of no return, so every pose the
-    reference reaches keeps the hinge catchable. The joint-space planners keep the range where the
-    step bound's full speed is within it (:meth:`planning_range`).
+    """Steps the softest declared springs can stop at once and catch (the module docstring).
 
     Attributes:
-        share: Fraction of the stopping speed a step may use, in (0, 1].
-        declared: The springs, the tension range and the period it is computed for; the run sets them
-            from the robot and the preset's ``[tracking]`` and ``[loop]`` (:meth:`resolved`), not a table.
+        share: Fraction of the springs' authority a step may use, in (0, 1].
+        declared: The springs, the tension range, the bandwidth and the period it is computed for;
+            the run sets them from the robot and the preset's ``[tracking]`` and ``[loop]``
+            (:meth:`resolved`), not a table.
     """
 
     share: float = 1.0
     declared: Declared = field(default=Declared())
     name = "authority"
+    guards = "springs"
 
     def __post_init__(self) -> None:
         check_gain(self.share, "limits.authority.share")
@@ -98,26 +155,50 @@ class AuthorityLimit(Limit):
     def resolved(self, robot: Robot, tracking: TrackingSettings, loop: LoopSettings) -> AuthorityLimit:
         """This limit for the run's robot, tracker and loop (:class:`Declared`)."""
         return replace(self, declared=Declared(robot.stiffness, robot.preload, tracking.stiffness_uncertainty,
-                                               tracking.min_tension, tracking.max_tension, 1.0 / loop.rate))
+                                               tracking.min_tension, tracking.max_tension, tracking.bandwidth,
+                                               1.0 / loop.rate))
+
+    def describe(self, key: int, n: int, m: int) -> tuple[str, str]:
+        """Row ``key`` keeps a stop of hinge ``key + 1`` within what its springs exert."""
+        return f"hinge_{key + 1}", ""
+
+    def size(self, n: int, m: int) -> int:
+        """One row per hinge."""
+        return n
 
     def _parameters(self, n: int, a: float, b: float) -> NDArray:
-        """``[c_1 .. c_n, q*, sqrt W table]`` of :func:`authority_kernel`, ``c = share h sqrt(2 (1 - s) / I)``."""
+        """``[c_1 .. c_n, q*, T, sqrt W, R, stop factor]`` (:func:`_tables`).
+
+        ``c = share h sqrt(2 (1 - s) / I)`` (the box), the factor ``share (1 - s) h / (2 w)`` (the rows).
+        """
         d = self.declared
-        top, table = authority.work_table(a, b, d.stiffness, d.preload, d.min_tension, d.max_tension)
+        top, root, back = authority.work_table(a, b, d.stiffness, d.preload, d.min_tension, d.max_tension)
         scale = self.share * d.period * np.sqrt(2.0 * (1.0 - d.uncertainty) / authority.distal_inertia(n, a, b))
-        return np.concatenate((scale, [top], table))
+        factor = self.share * (1.0 - d.uncertainty) * d.period / (2.0 * d.bandwidth)
+        return np.concatenate((scale, [top, root.size - 1], root, back, [factor]))
 
     def bounds(self, state: StepState, lb: NDArray, ub: NDArray) -> None:
         """See :func:`authority_kernel`."""
         r = state.robot
         authority_kernel(self._parameters(state.n, r.a, r.b), state.q, lb, ub)
 
+    def rows(self, state: StepState, lb: NDArray, ub: NDArray, G: NDArray, h: NDArray, keys: NDArray,
+             groups: NDArray, activation: bool) -> int:
+        """See :func:`stop_rows`."""
+        r = state.robot
+        return stop_rows(self._parameters(state.n, r.a, r.b), state.q, state.joints, state.ee, r.a, r.b, lb, ub,
+                         activation, G, h, keys, groups)
+
     def compiled(self, n: int, a: float, b: float) -> tuple[int, NDArray]:
-        """The kernel's parameters."""
+        """The kernels' parameters."""
         return AUTHORITY, self._parameters(n, a, b)
 
     def planning_range(self, robot: Robot, speed: NDArray) -> NDArray:
-        """The largest ``|q|`` of each hinge at which it may turn outwards at ``speed`` [rad/s] (shape (n,)) [rad]."""
+        """The largest ``|q|`` of each hinge at which it may turn outwards at ``speed`` [rad/s] (shape (n,)) [rad].
+
+        Where its stopping speed is at least ``speed``: the box's range (the rows slow a motion there
+        further, where stopping it at once would ask more than the springs can give).
+        """
         d = self.declared
         return authority.usable_range(speed / self.share, authority.distal_inertia(robot.segments, robot.a, robot.b),
                                       d.uncertainty, robot.a, robot.b, d.stiffness, d.preload, d.min_tension,

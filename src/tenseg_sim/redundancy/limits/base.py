@@ -31,7 +31,8 @@ class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overri
     """
 
     name: ClassVar[str] = ""
-    #: What its rows keep the body from, for a stopped run's diagnosis: ``"obstacles"``, ``"links"`` or ``""``.
+    #: What its rows keep the body from, for a stopped run's diagnosis: ``"obstacles"``, ``"links"``,
+    #: ``"springs"`` (a snap-through) or ``""``.
     guards: ClassVar[str] = ""
 
     def slowed(self, factor: float) -> Limit:
