@@ -186,8 +186,7 @@ def test_a_chain_held_at_once_near_a_hinge_limit_snaps_through_without_the_stop_
 
     ctl = Controller.load("global").overridden([("limits.joint_working.gain", 1.0), ("loop.timeout", 8.0),
                                                  ("loop.speed", 0.2)])
-    without = replace(ctl, step=replace(ctl.step, limits=tuple(lim for lim in ctl.step.limits
-                                                               if lim.name != "authority")))
+    without = ctl.without_limit("authority")
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(strategy.Global, "begin", begin)
         held = simulation.run(sc, ctl).metrics

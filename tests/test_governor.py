@@ -70,9 +70,10 @@ def test_a_governed_reference_changes_its_increment_within_the_bound_where_an_un
 def test_a_jump_of_the_reference_snaps_a_long_chain_through_without_the_governor(monkeypatch):
     """The check fires: from step 50 on every step asks for three times the displacement.
 
-    45 segments, hinge 1 at 0.95 of the working limit (only 0.14 N m to pull it back): ungoverned,
-    the reference's velocity jumps and hinge 1 runs away past the tension limit; governed, the
-    reference accelerates as fast as hinge 1 can follow and nothing snaps or touches.
+    45 segments, hinge 1 at 0.95 of the working limit (only 0.14 N m to pull it back): ungoverned
+    and without the authority limit, the reference's velocity jumps and hinge 1 runs away past the
+    tension limit; governed, the reference accelerates as fast as hinge 1 can follow and nothing
+    snaps or touches; nor with the authority limit alone.
     """
     sc = Scenario.load(WHIP)
     ctl = Controller.load("paper")
@@ -88,9 +89,12 @@ def test_a_jump_of_the_reference_snaps_a_long_chain_through_without_the_governor
     governed = simulation.run(sc, ctl).metrics
     assert governed["snap_throughs"] == 0 and governed["contacts"] == 0, governed["reason"]
     assert governed["governed_steps"] > 0
-    free = simulation.run(sc, replace(ctl, tracking=replace(ctl.tracking, authority=0.0))).metrics
+    ungoverned = replace(ctl, tracking=replace(ctl.tracking, authority=0.0))
+    free = simulation.run(sc, ungoverned.without_limit("authority")).metrics
     assert free["first_snap_through"] is not None and free["first_snap_through"][1] == "hinge_1"
     assert free["governed_steps"] == 0
+    held = simulation.run(sc, ungoverned).metrics  # the authority limit alone keeps it too
+    assert held["snap_throughs"] == 0 and held["contacts"] == 0, held["reason"]
 
 
 def test_a_damped_limit_lets_one_step_close_the_gain_times_its_gap():

@@ -198,9 +198,10 @@ WHIP = Path(__file__).parent / "data" / "whip-45.toml"
 def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hold_back(monkeypatch):
     """45 segments, hinge 1 at 0.95 of the working limit, where its springs can pull it back with 0.14 N m only.
 
-    At the default acceleration and speed (the limit switched off, and the governor) hinge 1 runs
-    away past the tension limit within 0.85 s and the body hits obstacles; at the limited ones, and
-    braking at the timeout instead of stopping at once, nothing snaps or touches.
+    At the default acceleration and speed (the limit switched off, and the governor and the authority
+    limit) hinge 1 runs away past the tension limit within 0.85 s and the body hits obstacles; at the
+    limited ones, and braking at the timeout instead of stopping at once, nothing snaps or touches;
+    nor with the authority limit alone.
     """
     sc = Scenario.load(WHIP)
     ctl = Controller.load("paper")
@@ -209,9 +210,13 @@ def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hol
     m = simulation.run(sc, ctl).metrics
     assert m["snap_throughs"] == 0 and m["contacts"] == 0 and m["self_contacts"] == 0, m["reason"]
     monkeypatch.setattr(adaptation, "acceleration_limit", lambda robot, settings: float("inf"))
-    whipped = simulation.run(sc, replace(ctl, tracking=replace(ctl.tracking, authority=0.0))).metrics
+    ungoverned = replace(ctl, tracking=replace(ctl.tracking, authority=0.0))
+    whipped = simulation.run(sc, ungoverned.without_limit("authority")).metrics
     assert whipped["first_snap_through"][1] == "hinge_1" and whipped["first_snap_through"][0] < 1.0
     assert whipped["contacts"] > 0
+    # the authority limit alone (no acceleration limit, no governor) keeps it too
+    held = simulation.run(sc, ungoverned).metrics
+    assert held["snap_throughs"] == 0 and held["contacts"] == 0 and held["self_contacts"] == 0, held["reason"]
 
 
 def _plain(value):

@@ -169,6 +169,10 @@ class Controller:
                        planner=replace(self.planner, margin=self.planner.margin + extra),
                        motion=replace(self.motion, margin=self.motion.margin + extra))
 
+    def without_limit(self, name: str) -> Controller:
+        """A copy whose step has no limit ``name`` (an ablation: ``[limits] name = false`` in a preset)."""
+        return replace(self, step=replace(self.step, limits=tuple(lim for lim in self.step.limits if lim.name != name)))
+
     def resolved(self, robot: Robot) -> Controller:
         """A copy whose limits are computed for ``robot`` and this preset's tracker and loop (``Limit.resolved``)."""
         limits = tuple(lim.resolved(robot, self.tracking, self.loop) for lim in self.step.limits)
