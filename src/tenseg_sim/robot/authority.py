@@ -18,9 +18,9 @@ hinge's own damping only helps and is left out. So the *stopping speed*
     w_s(|q|) = sqrt(2 (1 - s) W(|q|) / I)
 
 bounds the outward speed at which the softest declared springs still catch the hinge; the
-*usable range* at a speed ``w`` is where ``w_s >= w``. The load that the other joints'
-accelerations put on the hinge is not part of this bound: the acceleration governor
-(:mod:`tenseg_sim.control.governor`) keeps it within a share of ``R``.
+*usable range* at a speed ``w`` is where ``w_s >= w``. The load that the other hinges put on a
+hinge is not part of this bound; :func:`mass_matrix` gives it, for the authority limit's stop rows
+(:mod:`tenseg_sim.redundancy.limits.authority`).
 
 More: the documentation's *The closed loop* page, *Authority* (``docs/closed-loop.md``).
 """
