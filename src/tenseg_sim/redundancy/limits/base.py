@@ -11,6 +11,8 @@ from typing import Any, ClassVar
 
 from numpy.typing import NDArray
 
+from tenseg_sim.config.scenario import Robot
+from tenseg_sim.config.settings import LoopSettings, TrackingSettings
 from tenseg_sim.config.validation import check_number
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.redundancy.state import StepState
@@ -39,7 +41,7 @@ class Limit(abc.ABC):  # noqa: B024 - every method has a default: a limit overri
         """This limit for a reference ``factor`` (<= 1) times as fast: its per-step speeds scaled (default: none)."""
         return self
 
-    def resolved(self, robot: Any, tracking: Any, loop: Any) -> Limit:
+    def resolved(self, robot: Robot, tracking: TrackingSettings, loop: LoopSettings) -> Limit:
         """This limit for a run's robot and the preset's ``[tracking]`` and ``[loop]`` (default: itself).
 
         A limit computed from what the run declares (the springs, the tension range, the period:
