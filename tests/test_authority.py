@@ -17,6 +17,7 @@ from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.drivers import JointPathDriver, joint_step
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.motion import strategy
+from tenseg_sim.motion.motion_planning import goal_configurations
 from tenseg_sim.motion.strategy import planning_range
 from tenseg_sim.redundancy import Step, StepState, make_solver
 from tenseg_sim.redundancy.limits import AuthorityLimit
@@ -193,3 +194,18 @@ def test_a_chain_held_at_once_near_a_hinge_limit_snaps_through_without_the_stop_
         free = simulation.run(sc, without).metrics
     assert held["snap_throughs"] == 0 and held["contacts"] == 0, held["reason"]
     assert free["first_snap_through"] is not None and free["first_snap_through"][1] == "hinge_1"
+
+
+def test_goal_configurations_keep_the_usable_range_and_the_same_solves():
+    sc = Scenario.load("default")
+    settings = Controller.load("global").motion
+    free = goal_configurations(sc, settings, 0)
+    everything = free.take(6)
+    spread = np.abs(np.array(everything))
+    j = int(np.argmax(spread.max(axis=0) - spread.min(axis=0)))  # the joint the solutions differ in most
+    narrow = np.full(sc.robot.segments, sc.robot.working_limit)
+    narrow[j] = 0.5 * (spread[:, j].max() + spread[:, j].min())
+    kept = goal_configurations(sc, settings, 0, within=narrow).take(6)
+    assert kept and all(np.all(np.abs(q) <= narrow) for q in kept)
+    assert any(np.any(np.abs(q) > narrow) for q in everything)  # the range did drop some
+    assert all(any(np.array_equal(q, g) for g in free.found + free.take(20)) for q in kept)  # the same solves

@@ -89,7 +89,8 @@ class _Space:
 
 
 def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, seed: int = 0,
-                        near: NDArray | None = None) -> inverse_kinematics.ClearConfigurations:
+                        near: NDArray | None = None, within: NDArray | None = None
+                        ) -> inverse_kinematics.ClearConfigurations:
     """The search of valid configurations that put the end effector on the goal, drawn on demand.
 
     Args:
@@ -97,6 +98,7 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
         settings: The margin.
         seed: Seed of the random starts.
         near: A configuration to start from first (e.g. the current pose) [rad].
+        within: The largest ``|q|`` of each joint a goal configuration may have (the plan's usable range) [rad].
 
     Returns:
         The :class:`~tenseg_sim.robot.inverse_kinematics.ClearConfigurations` search: its ``take(k)``
@@ -106,7 +108,7 @@ def goal_configurations(scenario: Scenario, settings: MotionPlannerSettings, see
     first = ([near] if near is not None else []) + [np.asarray(scenario.start, dtype=float)]
     return inverse_kinematics.ClearConfigurations(np.asarray(scenario.goal, dtype=float), r.segments, r.a, r.b,
                                                   r.working_limit, scenario.centers, scenario.radii,
-                                                  settings.margin, first, seed)
+                                                  settings.margin, first, seed, within)
 
 
 def plan_motion(scenario: Scenario, q_from: NDArray, settings: MotionPlannerSettings, seed: int = 0,
@@ -218,12 +220,12 @@ class Ompl(JointPlanner):
              stats: dict, cap: WallCap) -> list[NDArray]:
         """OMPL's path to one of the goal configurations, shortcut; an infeasibility proof where it fails."""
         t0 = time.perf_counter()
-        search = goal_configurations(scenario, settings, seed, near=q_from)
+        search = goal_configurations(scenario, settings, seed, near=q_from, within=space.usable)
         goals = search.take(settings.goals)
         stats.update(planner=self.name, goal_configurations=len(goals), goal_search_s=time.perf_counter() - t0)
         if not goals:
             tried = search.tried
-            raise PlanningError(f"no configuration within the working limit puts the end effector on the goal "
+            raise PlanningError(f"no configuration within the usable range puts the end effector on the goal "
                                 f"{list(scenario.goal)} with {1e3 * settings.margin:g} mm of clearance: the best of "
                                 f"{len(tried)} attempts comes too close to {inverse_kinematics.blocker(tried)} "
                                 f"(searched {stats['goal_search_s']:.2f} s)")
@@ -263,7 +265,7 @@ class GatePassing(JointPlanner):
             try:
                 frames = gate_passing.keyframes(scenario, q_from, j, space.margin, seed, cap)
                 path = _joined(frames, run, settings, seed, f"gate passing through obstacles[{j}]")
-                goals = goal_configurations(scenario, settings, seed, near=frames[-1]).take(settings.goals)
+                goals = goal_configurations(scenario, settings, seed, frames[-1], space.usable).take(settings.goals)
                 if not goals:
                     raise PlanningError(f"gate passing through obstacles[{j}]: no goal configuration keeps the margin")
                 path += _tail(run, frames[-1], goals, settings, seed, f"gate passing through obstacles[{j}]")

@@ -86,6 +86,8 @@ class ClearConfigurations:
         margin: Clearance wanted from obstacles and between non-adjacent links [m].
         first: Configurations to start from first [rad].
         seed: Seed of the random starts.
+        within: The largest ``|q|`` of each joint a configuration may have [rad], shape (n,) (default the
+            working limit ``q_max``); solutions beyond it are dropped, the solves unchanged.
 
     Attributes:
         found: The configurations found so far, in order.
@@ -93,8 +95,8 @@ class ClearConfigurations:
     """
 
     def __init__(self, goal: NDArray, n: int, a: float, b: float, q_max: float, centers: NDArray, radii: NDArray,
-                 margin: float, first: list[NDArray], seed: int = 0) -> None:
-        self.goal, self.n, self.a, self.b, self.q_max = goal, n, a, b, q_max
+                 margin: float, first: list[NDArray], seed: int = 0, within: NDArray | None = None) -> None:
+        self.goal, self.n, self.a, self.b, self.q_max, self.within = goal, n, a, b, q_max, within
         self.centers, self.radii, self.margin = centers, radii, margin
         self._starts = iter(starts(n, q_max, np.random.default_rng(seed), first))
         self.found: list[NDArray] = []
@@ -111,6 +113,7 @@ class ClearConfigurations:
                             1.5 * self.margin + 1e-3)
             self.tried.append(attempt)
             clear = attempt.on_goal and attempt.obstacle >= self.margin and attempt.itself >= self.margin
+            clear = clear and (self.within is None or bool(np.all(np.abs(attempt.q) <= self.within)))
             if clear and all(body.displacements(attempt.q, g, self.a, self.b).max() > 0.02 for g in self.found):
                 self.found.append(attempt.q)
         return self.found[before:]
