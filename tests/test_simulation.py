@@ -200,8 +200,9 @@ def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hol
 
     At the default acceleration and speed (the limit switched off, and the governor and the authority
     limit) hinge 1 runs away past the tension limit within 0.85 s and the body hits obstacles; at the
-    limited ones, and braking at the timeout instead of stopping at once, nothing snaps or touches;
-    nor with the authority limit alone.
+    limited ones nothing snaps or touches, nor with the authority limit alone. The run holds the
+    reference at once at its timeout: without the authority limit's stop rows that stop itself whips
+    hinge 1 through, 40 ms later (the loop braked to rest before the rows; they made that unneeded).
     """
     sc = Scenario.load(WHIP)
     ctl = Controller.load("paper")
@@ -217,6 +218,12 @@ def test_a_long_chain_is_accelerated_and_stopped_within_what_its_springs_can_hol
     # the authority limit alone (no acceleration limit, no governor) keeps it too
     held = simulation.run(sc, ungoverned).metrics
     assert held["snap_throughs"] == 0 and held["contacts"] == 0 and held["self_contacts"] == 0, held["reason"]
+    monkeypatch.undo()
+    # the stop at the timeout: held at once, hinge 1 snaps through without the stop rows, whatever else is on
+    short = replace(ctl, loop=replace(ctl.loop, timeout=1.0))
+    stopped = simulation.run(sc, short.without_limit("authority")).metrics
+    assert stopped["reason"].startswith("timeout") and stopped["first_snap_through"][1] == "hinge_1"
+    assert stopped["first_snap_through"][0] > 1.0 and stopped["contacts"] > 0
 
 
 def _plain(value):

@@ -240,43 +240,18 @@ class _Loop:
                 return False, f"infeasible step at t = {t:.3f} s: {exc}"
             self.plant.step()
 
-    def brake(self) -> None:
-        """Bring the reference to rest along its driver at the loop's ``accel``, the rows on, the gate obeyed.
-
-        Held at once, a long chain moving at speed whips its base hinge past the tension limit
-        (:mod:`tenseg_sim.control.tracking`, *Authority*); braking takes ``speed / accel`` at most.
-        """
-        lp, driver = self.ctl.loop, self.driver
-        while driver is not None and driver.speed > 0.0 and not driver.finished(self.reference):
-            t0 = time.perf_counter()
-            q, v = self.plant.measure()
-            y, v_seen, pose = self.sense(q, v)
-            sensed = time.perf_counter() - t0
-            self.note(q, v, (y, v_seen))  # recording: its own time (record_time), left out of control_time
-            t0 = time.perf_counter() - sensed
-            scale = min(self.rules.gate(self.deviation(pose)[1]),
-                        max(0.0, driver.speed - lp.accel * self.h) / lp.speed)
-            if scale <= 0.0:
-                break
-            dp, q_target = driver.command(self.reference, scale)
-            try:
-                self.reference.advance(dp, q_target)
-            except SolverError:
-                break
-            self._command(pose, v_seen)
-            self.rec.control_s += time.perf_counter() - t0
-            self.plant.step()
-
     def hold(self) -> None:
-        """Brake, then hold the reference for ``hold_time`` with the tracker on, still counting contacts and recording.
+        """Hold the reference at once for ``hold_time`` with the tracker on, still counting contacts and recording.
 
+        Held at once, the body's velocity is the torque demand of the stop; the authority limit's
+        stop rows (in every safe preset) kept it within what the softest declared springs exert
+        (:mod:`tenseg_sim.robot.authority`), so no hinge is whipped past its limit and no braking is
+        needed (a long chain held at once without them snaps through: ``tests/test_simulation.py``).
         A segment found not following its command (:meth:`Supervisor.fault`) is held by the rules of
         :mod:`tenseg_sim.control.braking` instead: the spring pushing it further off is slackened, the
         other keeps the tracker's command, and the next hinge takes up the swing it is predicted to coast.
         """
         limp, r = self.rules.limp, self.sc.robot
-        if limp is None:
-            self.brake()
         self.reference.hold()
         q_hold = self.reference.q
         if limp is not None:
