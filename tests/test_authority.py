@@ -18,7 +18,6 @@ from tenseg_sim.control.drivers import JointPathDriver, joint_step
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.motion import strategy
 from tenseg_sim.motion.motion_planning import goal_configurations
-from tenseg_sim.motion.strategy import planning_range
 from tenseg_sim.redundancy import Step, StepState, make_solver
 from tenseg_sim.redundancy.limits import AuthorityLimit
 from tenseg_sim.redundancy.tasks import JointTarget, MinimumMotion
@@ -120,11 +119,33 @@ def test_the_limit_bounds_outward_steps_by_the_stopping_speed_and_leaves_inward_
     state = StepState.evaluate(q, robot, np.empty((0, 2)), np.empty(0))
     lb, ub = np.full(20, -np.inf), np.full(20, np.inf)
     limit.bounds(state, lb, ub)
-    speed = authority.stopping_speed(q, authority.distal_inertia(20, A, B), 0.4, A, B, K, P)
+    inertia = authority.distal_inertia(20, A, B)
     outward = np.where(q > 0, ub, -lb)
-    np.testing.assert_allclose(outward, 0.01 * speed, rtol=1e-4, atol=1e-12)
+    start = authority.stopping_speed(q, inertia, 0.4, A, B, K, P)
+    end = authority.stopping_speed(np.abs(q) + outward, inertia, 0.4, A, B, K, P)
+    slightly_more = authority.stopping_speed(np.abs(q) + outward * (1 + 1e-6) + 1e-12, inertia, 0.4, A, B, K, P)
+    # the step's speed is the stopping speed where it ends (the largest such step), within the one at its start
+    assert np.all(outward <= 0.01 * end * (1 + 1e-9)) and np.all(outward * (1 + 1e-6) + 1e-12 > 0.01 * slightly_more)
+    assert np.all(outward <= 0.01 * start * (1 + 1e-9))
     assert np.all(np.where(q > 0, lb, ub) == np.where(q > 0, -np.inf, np.inf))
     assert np.all(outward >= 0.0) and np.all(outward[np.abs(q) >= authority.work_table(A, B, K, P)[0]] == 0.0)
+
+
+def test_no_outward_step_ends_past_the_point_of_no_return_or_faster_than_is_caught_there():
+    """Bug (review): bounded by the stopping speed where it starts, the last hinge of a 10-segment chain
+    at 0.80 rad could step 0.29 rad, to 1.09 rad, past the point of no return (0.875 rad)."""
+    robot = Robot(10, A, B)
+    limit, top = _limit(robot), authority.work_table(A, B, K, P)[0]
+    inertia = authority.distal_inertia(10, A, B)
+    for x in (0.3, 0.6, 0.8, 0.85, 0.87):
+        q = np.full(10, x)
+        state = StepState.evaluate(q, robot, np.empty((0, 2)), np.empty(0))
+        lb, ub = np.full(10, -np.inf), np.full(10, np.inf)
+        limit.bounds(state, lb, ub)
+        assert np.all(x + ub < top) and np.all(lb == -np.inf)
+        assert np.all(ub <= 0.01 * authority.stopping_speed(x + ub, inertia, 0.4, A, B, K, P) * (1 + 1e-9))
+    old = 0.01 * authority.stopping_speed(np.array([0.8]), inertia[-1:], 0.4, A, B, K, P)[0]  # the start's bound
+    assert old > top - 0.8
 
 
 def test_a_reference_driven_outwards_keeps_the_stopping_speed_only_with_the_limit():
@@ -146,15 +167,20 @@ def test_a_reference_driven_outwards_keeps_the_stopping_speed_only_with_the_limi
         assert (worst <= 1.0 + 1e-6) == keeps, worst
 
 
-def test_the_planning_range_is_where_the_step_bound_speed_is_within_the_stopping_speed():
-    sc = Scenario.load("default")
-    ctl = Controller.load("global").resolved(sc.robot)
-    usable = planning_range(ctl, sc)
-    r = sc.robot
-    speed = ctl.step.limit("step_bound").bound(r.segments, r.a, r.b) / 0.01
-    inertia = authority.distal_inertia(r.segments, r.a, r.b)
-    inside = authority.stopping_speed(usable - 1e-4, inertia, 0.4, r.a, r.b, r.stiffness, r.preload)
-    assert np.all(usable <= r.working_limit) and np.all((inside >= speed) | (usable == r.working_limit))
+def test_the_planning_range_is_where_a_full_speed_step_ends_within_the_stopping_speed():
+    """On a 50-segment chain, where it binds for the base hinges (the check could fail on either side)."""
+    robot = Robot(50, A, B)
+    ctl = Controller.load("global").resolved(robot)
+    speed = ctl.step.limit("step_bound").bound(robot.segments, A, B) / 0.01
+    usable = ctl.step.limit("authority").planning_range(robot, speed)
+    inertia = authority.distal_inertia(robot.segments, A, B)
+    binds = usable < robot.working_limit
+    assert binds[0] and np.all(usable >= 0.0)
+
+    def end(u):
+        return authority.stopping_speed(u + 0.01 * speed, inertia, 0.4, A, B, K, P)
+
+    assert np.all(end(usable)[binds] >= speed[binds]) and np.all(end(usable + 3e-4)[binds] < speed[binds])
 
 
 def test_a_preset_sets_only_the_share():

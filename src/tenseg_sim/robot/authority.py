@@ -153,8 +153,11 @@ def stopping_speed(q: NDArray, inertia: NDArray, uncertainty: float, a: float, b
 
 
 def usable_range(speed: NDArray, inertia: NDArray, uncertainty: float, a: float, b: float, k: float, preload: float,
-                 min_tension: float = 0.1, max_tension: float = 3.0) -> NDArray:
-    """The largest ``|q|`` of each hinge, at most the working limit, whose stopping speed is ``speed`` or more [rad].
+                 min_tension: float = 0.1, max_tension: float = 3.0, period: float = 0.0) -> NDArray:
+    """The largest ``|q|`` of each hinge (at most the working limit) whose outward step is caught [rad].
+
+    One step of ``period`` at ``speed`` from it ends where the stopping speed is ``speed`` or more
+    (``period`` 0: the stopping speed there).
 
     Args:
         speed: Outward speed each hinge must be able to take, shape (n,) [rad/s].
@@ -166,10 +169,11 @@ def usable_range(speed: NDArray, inertia: NDArray, uncertainty: float, a: float,
         preload: Spring tension at ``q = 0`` [N].
         min_tension: Smallest commanded tension, a fraction of the preload.
         max_tension: Largest commanded tension, a fraction of the preload.
+        period: The time of one step [s].
     """
     top, table, _ = work_table(a, b, k, preload, min_tension, max_tension)
     x = np.linspace(0.0, top, table.size)
     needed = np.asarray(speed, dtype=float) * np.sqrt(np.asarray(inertia) / (2.0 * (1.0 - uncertainty)))
     # sqrt W falls monotonically from x = 0 to q*: the last grid point still at or above the need
     reach = x[np.maximum(np.searchsorted(-table, -needed, side="right") - 1, 0)]
-    return np.minimum(reach, working_limit(a, b))
+    return np.minimum(np.maximum(reach - period * np.asarray(speed, dtype=float), 0.0), working_limit(a, b))

@@ -17,8 +17,12 @@ Two parts, both from the statics with the declared stiffness uncertainty ``s``
   hinge in its weak direction, the other hinges' share included, stays within what springs as soft as
   ``1 - s`` of nominal exert. ``dq = 0`` always satisfies them; a row that the box cannot make
   binding is left out (exact).
-- **The box.** Outwards, ``|q + dq|`` grows by at most ``share h w_s(|q|)`` (the stopping speed,
-  0 from the point of no return on): a hinge carried outwards is still caught before it runs away.
+- **The box.** Outwards, ``|q + dq|`` grows by at most ``d``, the largest step with
+  ``d <= share h w_s(|q| + d)``: the speed ``d / h`` a step leaves a hinge with is within the
+  stopping speed ``w_s`` where the step ends (0 from the point of no return on), so a hinge carried
+  outwards is still caught before it runs away, however large the step (``w_s`` falls steeply
+  near the point of no return: bounded by its value where the step starts, one step of a light
+  distal hinge could end past it).
 
 Documentation: *The step QP* (``docs/step-qp.md``) and *The closed loop*, *Authority*
 (``docs/closed-loop.md``).
@@ -85,19 +89,41 @@ def _tables(p: NDArray, n: int) -> tuple[NDArray, float, NDArray, NDArray, float
 
 
 @numba.njit(cache=True, nogil=True)
+def _caught_step(root: NDArray, top: float, scale: float, x: float, within: float) -> float:
+    """The largest outward step ``d <= within`` from ``|q| = x`` with ``d <= scale sqrt W(x + d)`` [rad].
+
+    ``d - scale sqrt W(x + d)`` grows with ``d`` (``W`` falls), so its zero is found by bisection, keeping
+    the end at which the inequality holds as evaluated; ``within`` (the box so far) is returned where it
+    holds already, or where it is not positive (the step is not outwards anyway).
+    """
+    if within <= 0.0 or within <= scale * _lookup(root, top, x + within):
+        return within
+    low, high = 0.0, min(within, scale * _lookup(root, top, x))
+    if high <= scale * _lookup(root, top, x + high):
+        return high
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        if mid <= scale * _lookup(root, top, x + mid):
+            low = mid
+        else:
+            high = mid
+    return low
+
+
+@numba.njit(cache=True, nogil=True)
 def authority_kernel(p: NDArray, q: NDArray, lb: NDArray, ub: NDArray) -> None:
-    """The box in place: outward bound ``c_s sqrt W(|q_s|)`` of each joint (``p``: :func:`_tables`).
+    """The box in place: each joint's outward bound :func:`_caught_step` (``p``: :func:`_tables`).
 
     A joint at ``q > 0`` is bounded above, at ``q < 0`` below, at 0 both; the bound is never negative,
     so ``dq = 0`` stays admissible and a joint carried past ``q*`` may still come back.
     """
     scale, top, root, _, _ = _tables(p, q.size)
     for s in range(q.size):
-        bound = scale[s] * _lookup(root, top, q[s])
+        x = abs(q[s])
         if q[s] >= 0.0:
-            ub[s] = min(ub[s], bound)
+            ub[s] = _caught_step(root, top, scale[s], x, ub[s])
         if q[s] <= 0.0:
-            lb[s] = max(lb[s], -bound)
+            lb[s] = -_caught_step(root, top, scale[s], x, -lb[s])
 
 
 @numba.njit(cache=True, nogil=True)
@@ -169,7 +195,8 @@ class AuthorityLimit(Limit):
     def _parameters(self, n: int, a: float, b: float) -> NDArray:
         """``[c_1 .. c_n, q*, T, sqrt W, R, stop factor]`` (:func:`_tables`).
 
-        ``c = share h sqrt(2 (1 - s) / I)`` (the box), the factor ``share (1 - s) h / (2 w)`` (the rows).
+        ``c = share h sqrt(2 (1 - s) / I)`` (the box: ``c sqrt W = share h w_s``), the factor
+        ``share (1 - s) h / (2 w)`` (the rows).
         """
         d = self.declared
         top, root, back = authority.work_table(a, b, d.stiffness, d.preload, d.min_tension, d.max_tension)
@@ -194,15 +221,15 @@ class AuthorityLimit(Limit):
         return AUTHORITY, self._parameters(n, a, b)
 
     def planning_range(self, robot: Robot, speed: NDArray) -> NDArray:
-        """The largest ``|q|`` of each hinge at which it may turn outwards at ``speed`` [rad/s] (shape (n,)) [rad].
+        """The largest ``|q|`` of each hinge from which it may turn outwards at ``speed`` [rad/s] (shape (n,)) [rad].
 
-        Where its stopping speed is at least ``speed``: the box's range (the rows slow a motion there
-        further, where stopping it at once would ask more than the springs can give).
+        Where a step at ``speed`` ends within the stopping speed: the box's range (the rows slow a
+        motion there further, where stopping it at once would ask more than the springs can give).
         """
         d = self.declared
         return authority.usable_range(speed / self.share, authority.distal_inertia(robot.segments, robot.a, robot.b),
                                       d.uncertainty, robot.a, robot.b, d.stiffness, d.preload, d.min_tension,
-                                      d.max_tension)
+                                      d.max_tension, d.period * self.share)
 
     def to_dict(self) -> dict:
         """``share`` (the declared values are the run's robot, tracker and loop, recorded with them)."""
