@@ -16,7 +16,9 @@ Two parts, both from the statics with the declared stiffness uncertainty ``s``
   matrix, :func:`~tenseg_sim.robot.authority.mass_matrix`): the torque a stop at once asks of each
   hinge in its weak direction, the other hinges' share included, stays within what springs as soft as
   ``1 - s`` of nominal exert. ``dq = 0`` always satisfies them; a row that the box cannot make
-  binding is left out (exact).
+  binding is left out (exact). At ``q_i = 0`` exactly (a straight start) the row bounds the positive
+  direction only: both are equally strong there, with the largest restoring torque (20 times the
+  one at the working limit for a = 0.025, b = 0.05), and the next step leaves the zero.
 - **The box.** Outwards, ``|q + dq|`` grows by at most ``d``, the largest step with
   ``d <= share h w_s(|q| + d)``: the speed ``d / h`` a step leaves a hinge with is within the
   stopping speed ``w_s`` where the step ends (0 from the point of no return on), so a hinge carried
@@ -164,7 +166,8 @@ class AuthorityLimit(Limit):
         share: Fraction of the springs' authority a step may use, in (0, 1].
         declared: The springs, the tension range, the bandwidth and the period it is computed for;
             the run sets them from the robot and the preset's ``[tracking]`` and ``[loop]``
-            (:meth:`resolved`), not a table.
+            (:meth:`resolved`), not a table. A step built by hand keeps the defaults (the default
+            robot's springs, tracker and loop) until resolved.
     """
 
     share: float = 1.0
