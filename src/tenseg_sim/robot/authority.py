@@ -48,6 +48,11 @@ def distal_inertia(n: int, a: float, b: float) -> NDArray:
     the last, the one whose apex is hinge ``k + 1`` (centroid ``4b/3`` beyond hinge ``k``), each of
     mass ``a b t rho`` and centroidal inertia ``m (a^2/6 + b^2/18)`` (the model's prisms,
     :mod:`tenseg_sim.sim.model`). The straight pose puts every centroid farthest from the hinge.
+
+    Args:
+        n: Number of segments.
+        a: Half base width [m].
+        b: Triangle height [m].
     """
     mass = a * b * THICKNESS * DENSITY
     own = mass * (a * a / 6.0 + b * b / 18.0)
@@ -70,6 +75,9 @@ def mass_matrix(joints: NDArray, ee: NDArray, a: float, b: float) -> NDArray:
         ee: End effector, ``b`` beyond ``p_n`` along the last link [m].
         a: Half base width [m].
         b: Triangle height [m].
+
+    Returns:
+        The symmetric matrix ``M`` [kg m^2].
     """
     n = joints.shape[0]
     mass = a * b * THICKNESS * DENSITY
@@ -102,7 +110,20 @@ def mass_matrix(joints: NDArray, ee: NDArray, a: float, b: float) -> NDArray:
 
 def no_return(a: float, b: float, k: float, preload: float, min_tension: float = 0.1,
               max_tension: float = 3.0) -> float:
-    """The point of no return ``q*`` [rad]: where the restoring torque falls to zero (module docstring)."""
+    """The point of no return ``q*`` [rad]: where the restoring torque falls to zero (module docstring).
+
+    Args:
+        a: Half base width [m].
+        b: Triangle height [m].
+        k: Nominal spring stiffness [N/m].
+        preload: Spring tension at ``q = 0`` [N].
+        min_tension: Smallest commanded tension, a fraction of the preload.
+        max_tension: Largest commanded tension, a fraction of the preload.
+
+    Returns:
+        ``q*``, or the tension limit where the torque stays positive up to it. The torque is positive
+        at ``q = 0`` for every tension range the settings admit (``min_tension < 1 <= max_tension``).
+    """
     def back(q: float) -> float:
         return float(statics.restoring_torque(q, a, b, k, preload, min_tension, max_tension))
 
@@ -115,7 +136,8 @@ def work_table(a: float, b: float, k: float, preload: float, min_tension: float 
                max_tension: float = 3.0) -> tuple[float, NDArray, NDArray]:
     """``(q*, sqrt W, R)``: the root of the work ``W`` and the restoring torque ``R``, tabulated.
 
-    Both on :data:`TABLE_SIZE` equal intervals of ``[0, q*]`` [J^0.5, N m].
+    Both on :data:`TABLE_SIZE` equal intervals of ``[0, q*]`` [J^0.5, N m]; the arguments are
+    :func:`no_return`'s, and the tables are read-only (cached).
 
     ``W(x)`` is the trapezoidal integral of ``R`` from ``x`` to ``q*`` [J] (within 1e-6 of
     ``scipy.integrate.quad``'s, ``tests/test_authority.py``). Its square root is nearly linear

@@ -118,6 +118,12 @@ def authority_kernel(p: NDArray, q: NDArray, lb: NDArray, ub: NDArray) -> None:
 
     A joint at ``q > 0`` is bounded above, at ``q < 0`` below, at 0 both; the bound is never negative,
     so ``dq = 0`` stays admissible and a joint carried past ``q*`` may still come back.
+
+    Args:
+        p: The limit's parameters.
+        q: The reference pose [rad].
+        lb: Lower bounds of the step so far, tightened in place [rad].
+        ub: Upper bounds of the step so far, tightened in place [rad].
     """
     scale, top, root, _, _ = _tables(p, q.size)
     for s in range(q.size):
@@ -135,6 +141,24 @@ def stop_rows(p: NDArray, q: NDArray, joints: NDArray, ee: NDArray, a: float, b:
 
     Row ``i`` (key ``i``, joint ``i + 1``) is left out where the box cannot make it bind:
     ``sum_j |M_ij| max(-lb_j, ub_j) <= factor R(|q_i|)``.
+
+    Args:
+        p: The limit's parameters (:func:`_tables`).
+        q: The reference pose [rad].
+        joints: Its joint centres, shape (n, 2) [m].
+        ee: Its end effector [m].
+        a: Half base width [m].
+        b: Triangle height [m].
+        lb: Lower bounds of the step (the whole box) [rad].
+        ub: Upper bounds of the step [rad].
+        activation: Whether rows that cannot bind are left out.
+        G: Row buffer: ``G dq >= h``, from row 0.
+        h: Right-hand side buffer [kg m^2].
+        keys: The rows' keys (the hinge index).
+        groups: The rows' groups (the joint, ``i + 1``).
+
+    Returns:
+        The number of rows written.
     """
     n = q.size
     _, top, _, back, factor = _tables(p, n)
