@@ -93,7 +93,7 @@ def write_trajectory(result: RunResult, out: Path) -> None:
     tracking error, the clearances MuJoCo measured (to the obstacles, between non-adjacent links)
     and the reference body's exact clearance [m] (empty where none); the end-effector residual of
     the step [m]; the solver status of the step; the phase (``loop``, or ``hold`` once the loop has
-    ended: braking, holding, the final state).
+    ended: holding, the spatial loop braking first, the final state).
     """
     tr = result.trajectory.arrays()
     n, dims = result.scenario.robot.segments, tr["ee"].shape[1]

@@ -290,7 +290,7 @@ class _Loop:
                 "max_hinge_error": rules.following, "limp_segment": None if rules.limp is None else rules.limp + 1}
 
     def note(self, q: NDArray, v: NDArray, seen: tuple[NDArray, NDArray]) -> None:
-        """Record MuJoCo's ``(q, v)`` and what the controller ``seen`` in the braking and the hold, once a time.
+        """Record MuJoCo's ``(q, v)`` and what the controller ``seen`` in the hold, once a time.
 
         Phase ``hold``, no reference step counted (status ""); the loop's last row holds the time the hold began.
         """
