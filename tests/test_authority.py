@@ -148,6 +148,26 @@ def test_no_outward_step_ends_past_the_point_of_no_return_or_faster_than_is_caug
     assert old > top - 0.8
 
 
+def test_the_stop_rows_allow_the_restoring_torque_where_the_step_may_end():
+    """Row i: -sigma_i (M dq)_i >= -(1 - s) R(|q_i| + o_i) h / (2 w), o_i the box's outward reach (MuJoCo's M)."""
+    robot = Robot(12, A, B)
+    limit = _limit(robot)
+    q = np.random.default_rng(3).uniform(-0.83, 0.83, 12)
+    state = StepState.evaluate(q, robot, np.empty((0, 2)), np.empty(0))
+    lb, ub = np.full(12, -0.01), np.full(12, 0.01)
+    limit.bounds(state, lb, ub)
+    G, h = np.zeros((12, 12)), np.zeros(12)
+    keys, groups = np.zeros(12, np.int64), np.zeros(12, np.int64)
+    count = limit.rows(state, lb, ub, G, h, keys, groups, False)
+    outward = np.where(q >= 0, ub, -lb)
+    allowed = 0.6 * statics.restoring_torque(np.abs(q) + outward, A, B, K, P) * 0.01 / (2 * TrackingSettings.bandwidth)
+    sign = np.where(q >= 0, -1.0, 1.0)
+    assert count == 12 and list(keys) == list(range(12))
+    np.testing.assert_allclose(h, -allowed, rtol=1e-3)  # the tabulated torque, interpolated
+    np.testing.assert_allclose(G, sign[:, None] * mass_matrix(robot, q), rtol=1e-6, atol=1e-12)
+    assert np.all(-h < 0.6 * statics.restoring_torque(q, A, B, K, P) * 0.01 / (2 * TrackingSettings.bandwidth))
+
+
 def test_a_reference_driven_outwards_keeps_the_stopping_speed_only_with_the_limit():
     """The check fires: the joint-target task pulls hinge 1 of a 20-segment chain past its working limit."""
     robot = Robot(20, A, B)

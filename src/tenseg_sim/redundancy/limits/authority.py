@@ -10,12 +10,14 @@ Two parts, both from the statics with the declared stiffness uncertainty ``s``
   at once near a hinge's limit snaps through (``tests/test_authority.py``). So for each hinge ``i``,
   with ``sigma_i = sign(q_i)`` the direction it can hardly resist::
 
-      sigma_i (M(q) dq)_i <= share (1 - s) R(|q_i|) h / (2 w)
+      sigma_i (M(q) dq)_i <= share (1 - s) R(|q_i| + o_i) h / (2 w)
 
   (``dq / h`` the reference's velocity, ``R`` the restoring torque, ``M`` the planar chain's mass
-  matrix, :func:`~tenseg_sim.robot.authority.mass_matrix`): the torque a stop at once asks of each
-  hinge in its weak direction, the other hinges' share included, stays within what springs as soft as
-  ``1 - s`` of nominal exert. ``dq = 0`` always satisfies them; a row that the box cannot make
+  matrix, :func:`~tenseg_sim.robot.authority.mass_matrix`, ``o_i`` the farthest the box lets the
+  hinge step outwards): the torque a stop at once asks of each hinge in its weak direction, the
+  other hinges' share included, stays within what springs as soft as ``1 - s`` of nominal exert
+  where the step may end (``R`` falls outwards: by up to a fifth over one step of a distal hinge
+  near the working limit). ``dq = 0`` always satisfies them; a row that the box cannot make
   binding is left out (exact). At ``q_i = 0`` exactly (a straight start) the row bounds the positive
   direction only: both are equally strong there, with the largest restoring torque (20 times the
   one at the working limit for a = 0.025, b = 0.05), and the next step leaves the zero.
@@ -137,10 +139,11 @@ def authority_kernel(p: NDArray, q: NDArray, lb: NDArray, ub: NDArray) -> None:
 @numba.njit(cache=True, nogil=True)
 def stop_rows(p: NDArray, q: NDArray, joints: NDArray, ee: NDArray, a: float, b: float, lb: NDArray, ub: NDArray,
               activation: bool, G: NDArray, h: NDArray, keys: NDArray, groups: NDArray) -> int:
-    """The stop rows ``-sigma_i (M dq)_i >= -factor R(|q_i|)`` into the buffers; return the count.
+    """The stop rows ``-sigma_i (M dq)_i >= -factor R(|q_i| + o_i)`` into the buffers; return the count.
 
-    Row ``i`` (key ``i``, joint ``i + 1``) is left out where the box cannot make it bind:
-    ``sum_j |M_ij| max(-lb_j, ub_j) <= factor R(|q_i|)``.
+    ``o_i`` is the farthest outward step the box allows (``ub_i`` at ``q_i >= 0``, else ``-lb_i``; at
+    least 0): ``R`` where the step may end. Row ``i`` (key ``i``, joint ``i + 1``) is left out where
+    the box cannot make it bind: ``sum_j |M_ij| max(-lb_j, ub_j) <= factor R(|q_i| + o_i)``.
 
     Args:
         p: The limit's parameters (:func:`_tables`).
@@ -166,7 +169,8 @@ def stop_rows(p: NDArray, q: NDArray, joints: NDArray, ee: NDArray, a: float, b:
     box = np.maximum(-lb, ub)
     count = 0
     for i in range(n):
-        allowed = factor * _lookup(back, top, q[i])
+        outward = ub[i] if q[i] >= 0.0 else -lb[i]
+        allowed = factor * _lookup(back, top, abs(q[i]) + max(outward, 0.0))
         reach = 0.0
         for j in range(n):
             reach += abs(mass[i, j]) * box[j]
