@@ -47,8 +47,8 @@ class Trajectory:
         status: Solver status of the reference step taken at that time ("" if none).
         ee_error: End-effector residual of that step [m].
         phase: ``loop`` while the closed loop runs (a row before each step, and the row where it
-            ends), ``hold`` after it: holding the reference for ``hold_time`` (the spatial loop brakes first), the final
-            state.
+            ends), ``hold`` after it: holding the reference for ``hold_time`` (the spatial loop brakes
+            first), the final state.
     """
 
     t: list[float] = field(default_factory=list)
