@@ -8,7 +8,7 @@ A case is a shipped scenario (``default``, ``narrow-gap``), a success-benchmark 
 (``clutter:0``, ``long:1``) or a ``random`` generator scene (``random:N,SEED,M``), each run with the
 ``global`` preset. ``snapshot`` stores every run's metrics and trajectory; ``compare`` prints, per
 case, the metrics that differ (every field but the wall times and the revision; the strategy's
-``time_s`` entries likewise) and the trajectory columns that are not equal bit for bit.
+``*_s`` entries, its plans' seconds, likewise) and the trajectory columns that are not equal bit for bit.
 """
 
 import argparse
@@ -55,8 +55,9 @@ def snapshot(out: str, names: list[str]) -> None:
 
 
 def _untimed(value):
+    """``value`` without its wall times: the entries named ``*_s`` (the strategy's and the plans' seconds)."""
     if isinstance(value, dict):
-        return {k: _untimed(v) for k, v in value.items() if k != "time_s"}
+        return {k: _untimed(v) for k, v in value.items() if not k.endswith("_s")}
     if isinstance(value, list):
         return [_untimed(v) for v in value]
     return value

@@ -204,9 +204,11 @@ class ContactMonitor:
         if reach_first is None:
             reach_first, reach_second = m.geom_rbound[first], m.geom_rbound[second]
         order, lower = bounded_order(data.geom_xpos, first, second, reach_first, reach_second, dims)
-        best = float("inf")
-        for i in order:
-            if lower[i] > best:
+        best, distance = float("inf"), mujoco.mj_geomDistance
+        for g, h, bound in zip(first[order].tolist(), second[order].tolist(), lower[order].tolist()):  # Python scalars
+            if bound > best:
                 break
-            best = min(best, mujoco.mj_geomDistance(m, data, int(first[i]), int(second[i]), 10.0, None))
+            d = distance(m, data, g, h, 10.0, None)
+            if d < best:  # min(best, d), NaN kept out alike
+                best = d
         return best
