@@ -205,7 +205,8 @@ class ContactMonitor:
             reach_first, reach_second = m.geom_rbound[first], m.geom_rbound[second]
         order, lower = bounded_order(data.geom_xpos, first, second, reach_first, reach_second, dims)
         best, distance = float("inf"), mujoco.mj_geomDistance
-        for g, h, bound in zip(first[order].tolist(), second[order].tolist(), lower[order].tolist()):  # Python scalars
+        pairs = zip(first[order].tolist(), second[order].tolist(), lower[order].tolist(), strict=True)  # Python scalars
+        for g, h, bound in pairs:
             if bound > best:
                 break
             d = distance(m, data, g, h, 10.0, None)
