@@ -134,6 +134,14 @@ def test_a_reference_retracing_a_logged_one_takes_its_steps_until_they_part():
         taken, solved = follower.advance(dp), solving.advance(dp)
         np.testing.assert_array_equal(follower.q, solving.q)
         assert taken.status == solved.status and taken.problem is None
+        # what the gate and the driver read of a replayed pose, brought by the log, is what solving computes
+        assert follower._current is None and all(("state",) not in values for values in follower._memo.values())
+        np.testing.assert_array_equal(follower.ee, solving.current.ee)
+        np.testing.assert_array_equal(follower.link_clearances(follower.q),
+                                      body.obstacle_gaps(solving.q, sc.robot.a, sc.robot.b, sc.centers, sc.radii,
+                                                         2.0 * ctl.step.margin).min(axis=1))
+    for got, want in zip(follower.current, solving.current, strict=True):  # the state, evaluated on demand
+        assert got is want or np.array_equal(got, want)
     assert not solves  # every step so far came from the log
     problem = follower.last_problem(taken)
     np.testing.assert_array_equal(problem.G, solved.problem.G)

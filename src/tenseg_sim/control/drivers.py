@@ -78,7 +78,7 @@ class EndEffectorDriver(Driver):
 
     def command(self, reference: Reference, scale: float) -> tuple[NDArray, None]:
         """The end effector's next displacement along the path [m]."""
-        lp, ee = self.loop, reference.current.ee
+        lp, ee = self.loop, reference.ee
         while self.idx < len(self.targets) - 1 and _length(self.targets[self.idx] - ee) < lp.lookahead:
             self.idx += 1
         dp = self.targets[self.idx] - ee
@@ -95,7 +95,7 @@ class EndEffectorDriver(Driver):
     def finished(self, reference: Reference) -> bool:
         """The last target reached within 0.1 mm."""
         last = self.idx == len(self.targets) - 1
-        return last and _length(reference.current.ee - self.targets[-1]) < 1e-4
+        return last and _length(reference.ee - self.targets[-1]) < 1e-4
 
     def remaining(self) -> float:
         """Path length left [m]."""

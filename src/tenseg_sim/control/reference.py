@@ -73,9 +73,11 @@ class _Logged:
 
     inputs: tuple
     dq: NDArray
-    q: NDArray  # the new pose (its state is evaluated again: the Jacobians would cost n^2 floats a step)
+    q: NDArray  # the new pose (its state is evaluated again where needed: the Jacobians would cost n^2 floats a step)
+    ee: NDArray  # its end effector, as its state has it
     report: StepReport
     warm: Any
+    link_clearances: NDArray | None  # its links' least clearances, where the step's check computed them
 
 
 class StepLog:
@@ -126,14 +128,32 @@ class Reference:
         self.log: StepLog | None = None  # where its steps are logged (:meth:`record`)
         self.replay: StepLog | None = None  # the steps it takes again while it retraces them
         self._replayed: tuple | None = None  # the inputs of the last step taken from the log
+        self._current: StepState | None = None  # evaluated on demand after a replayed step (:attr:`current`)
+        self._q = self._ee = np.empty(0)
         self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
                          if solver.safe and limit.gaps(self.current) is not None]
 
     @property
+    def current(self) -> StepState:
+        """The :class:`~tenseg_sim.redundancy.StepState` of the reference (evaluated on first use after a replayed step)."""
+        if self._current is None:
+            self._current = self.state(self._q)
+        return self._current
+
+    @current.setter
+    def current(self, state: StepState) -> None:
+        self._current, self._q, self._ee = state, state.q, state.ee
+
+    @property
     def q(self) -> NDArray:
         """The reference configuration [rad]."""
-        return self.current.q
+        return self._q
+
+    @property
+    def ee(self) -> NDArray:
+        """The reference's end effector [m] (its state's, without evaluating it)."""
+        return self._ee
 
     def _once(self, kind: tuple, q: NDArray, make: Callable[[NDArray], Any]) -> Any:
         """``make(q)``, computed once per pose ``q`` and ``kind`` (the values are pure functions of both).
@@ -155,6 +175,13 @@ class Reference:
     def gaps(self, q: NDArray) -> list[NDArray]:
         """Exact values of the checked limits at ``q``, by key (one array per limit) [m]."""
         return self._once(("gaps",), q, lambda x: [limit.gaps(self.state(x)) for _, limit in self._checked])
+
+    def link_clearances(self, q: NDArray) -> NDArray:
+        """Each link's least clearance to the obstacles at ``q``, shape (n + 1,) [m]: :meth:`clearances` by row.
+
+        Computed at most once per pose; a replayed step brings the value its logged check computed.
+        """
+        return self._once(("link_clearances",), q, lambda x: self.clearances(x).min(axis=1, initial=np.inf))
 
     def clearances(self, q: NDArray) -> NDArray:
         """Exact clearance of every link to every obstacle at ``q``, shape (n + 1, m) [m].
@@ -182,16 +209,20 @@ class Reference:
         inputs = self._inputs(dp, q_target, pace) if self.log is not None or self.replay is not None else None
         logged = None if self.replay is None else self.replay.next(inputs)
         if logged is not None:
-            self.dq, self._memo = logged.dq, {}
-            self.current = self.state(logged.q)
+            self.dq, self._current, self._q, self._ee = logged.dq, None, logged.q, logged.ee
+            self._memo = {} if logged.link_clearances is None else {
+                logged.q.tobytes(): {("link_clearances",): logged.link_clearances}}
             self.solver.restore_warm_state(logged.warm)
             self._replayed = inputs
             return logged.report
         report = self._advance(dp, q_target, pace)
         self._replayed = None  # after the solve: where it raises, the last step taken is still the logged one
         if self.log is not None:
-            self.log.steps.append(_Logged(inputs, self.dq, self.q, replace(report, problem=None),
-                                          self.solver.warm_state()))
+            known = self._memo[self.q.tobytes()]  # what the step's check computed at the new pose
+            cap = ("clearances", 2.0 * self.step.margin)
+            links = self.link_clearances(self.q) if cap in known else None
+            self.log.steps.append(_Logged(inputs, self.dq, self.q, self.ee, replace(report, problem=None),
+                                          self.solver.warm_state(), links))
         return report
 
     def _inputs(self, dp: NDArray, q_target: NDArray | None, pace: float) -> tuple:

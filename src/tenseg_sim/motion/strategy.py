@@ -148,7 +148,7 @@ class Global(Strategy):
         if finished.name != "joint_path":
             return None
         goal = np.asarray(self.scenario.goal, dtype=float)
-        line = np.vstack((reference.current.ee, goal))
+        line = np.vstack((reference.ee, goal))
         return self.end_effector(planning.resample(line, self.controller.loop.ee_step))
 
     def recover(self, reference: Reference) -> Driver | None:
@@ -221,7 +221,7 @@ def rollout(scenario: Scenario, controller: Controller, targets: np.ndarray,
     stall = StallWatch(lp.stall_time * lp.rate)  # in steps; any increase of the driver's progress counts
     for k in range(steps):
         progress("rollout", k, steps, "steps")
-        dist = float(np.linalg.norm(reference.current.ee - goal))
+        dist = float(np.linalg.norm(reference.ee - goal))
         if driver.finished(reference) and lp.within_goal(dist):
             return True, f"reached the goal in {k} steps"
         stall.update(k, driver.progress(), dist)

@@ -123,7 +123,7 @@ class _Loop:
         margin = self.ctl.step.margin or DEFAULT_MARGIN + self.margin  # without obstacle rows it was not raised
         e, none = body.displacements(q, ref.q, r.a, r.b), np.empty((r.segments + 1, 0))
         safe = ref.solver.safe
-        clearances = ref.clearances(ref.q) if safe and self.sc.obstacles else none
+        clearances = ref.link_clearances(ref.q).reshape(-1, 1) if safe and self.sc.obstacles else none
         # pairs at least ``margin`` apart by their bounding circles get that lower bound, which leaves
         # ``min(margin, .)`` as it is: the exact distances of the far pairs are not needed
         links = safe and r.segments > 1 and any(lim.guards == "links" for lim in ref.step.limits)
