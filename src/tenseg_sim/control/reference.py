@@ -136,7 +136,7 @@ class Reference:
 
     @property
     def current(self) -> StepState:
-        """The :class:`~tenseg_sim.redundancy.StepState` of the reference (evaluated on first use after a replayed step)."""
+        """The reference's :class:`~tenseg_sim.redundancy.StepState` (evaluated on first use after a replayed step)."""
         if self._current is None:
             self._current = self.state(self._q)
         return self._current
