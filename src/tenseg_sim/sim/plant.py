@@ -49,6 +49,8 @@ class Plant:
     Attributes:
         faults: Every registered fault by name, active or not (each reports).
         acting: The active ones, in registry order: their hooks are called.
+        actuating: Those of them that change the commands on their way to the springs (their
+            :meth:`~tenseg_sim.sim.faults.Fault.actuate` is called every physics step).
         spec: The exact model simulated.
         m: The compiled model.
         d: Its state.
@@ -65,6 +67,7 @@ class Plant:
         settings = scenario.faults if faults is None else faults
         self.faults: dict[str, Fault] = {name: cls(settings, scenario.robot) for name, cls in FAULTS.items()}
         self.acting = [fault for fault in self.faults.values() if fault.active_in(settings)]
+        self.actuating = [fault for fault in self.acting if type(fault).actuate is not Fault.actuate]
         self.spec = model.build(scenario) if spec is None else spec
         for fault in self.acting:
             fault.model(self.spec)
@@ -119,11 +122,11 @@ class Plant:
         """
         t = time.perf_counter()
         m, d, qpos, limit = self.m, self.d, self.d.qpos, self.snap_limit
-        d.ctrl[:] = self.command_u  # MuJoCo does not write the controls: without faults they stay as set
+        d.ctrl[:] = self.command_u  # MuJoCo does not write the controls: unless a fault acts on them they stay as set
         for _ in range(self.substeps if steps is None else steps):
-            if self.acting:
+            if self.actuating:
                 ctrl = self.command_u.copy()
-                for fault in self.acting:
+                for fault in self.actuating:
                     ctrl = fault.actuate(ctrl)
                 d.ctrl[:] = ctrl
             mujoco.mj_step(m, d)
