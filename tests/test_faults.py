@@ -15,7 +15,7 @@ import pytest
 from tenseg_sim import cli
 from tenseg_sim.cli import commands
 from tenseg_sim.config.faults import FaultSettings
-from tenseg_sim.config.overrides import override_scenario
+from tenseg_sim.config.overrides import overridden_scenario, override_scenario
 from tenseg_sim.config.scenario import Robot, Scenario
 from tenseg_sim.control import adaptation, braking, estimation, supervisor
 from tenseg_sim.control.supervisor import Supervisor
@@ -97,6 +97,15 @@ def test_a_delay_shifts_the_response_by_the_delay():
     assert np.abs(on_time[-1]).max() > 0.15  # the step moves the hinges
     assert np.abs(late[:shift + 100] - on_time[0]).max() < 1e-12  # nothing happens for 0.1 s + delay
     np.testing.assert_allclose(late[shift:], on_time[:-shift], atol=1e-9)
+
+
+def test_only_the_faults_that_change_the_commands_are_called_every_physics_step():
+    """Mismatched springs act through the model; a delay on the commands, so only it is in ``actuating``."""
+    sc = Scenario.load("default")
+    springs = Plant(override_scenario(sc, "faults.stiffness_scale", 0.7), 100.0)
+    assert springs.acting and not springs.actuating
+    both = Plant(overridden_scenario(sc, [("faults.stiffness_scale", 0.7), ("faults.delay", 0.02)]), 100.0)
+    assert [f.name for f in both.actuating] == ["delay"] and len(both.acting) == 2
 
 
 class Spy:
