@@ -83,6 +83,25 @@ class Governor:
         ratios = _largest_ratios(np.atleast_2d(demand), self.capacity(q) * self.period ** 2)
         return float(ratios[0]) if change.ndim == 1 else ratios
 
+    def stoppable(self, q: NDArray, change: NDArray) -> bool:
+        """Whether the tracker's answer to a change of the increment asks no hinge for more than its springs give.
+
+        A change ``D`` of the reference's increment changes its velocity by ``D / h``, and the tracker
+        answers with about ``M(q) D 2w / h`` (bandwidth ``w``): the torque the authority limit's stop
+        rows bound for a stop (:mod:`tenseg_sim.robot.authority`). Each hinge may be asked for at most
+        what its softest declared springs exert back, ``(1 - s) R(|q_i|)`` towards ``q = 0``
+        (``s`` the stiffness uncertainty); outwards, away from zero, the springs are not the limit.
+        Within the governor's own bound (``|M D| <= authority R h^2``) every change is stoppable
+        while ``2 w h authority <= 1 - s`` (0.12 against 0.6 in the presets).
+
+        Args:
+            q: The reference before the step [rad].
+            change: ``dq - dq_prev`` [rad].
+        """
+        s = self.settings
+        inward = -np.sign(q) * (self.mass(q) @ change) * (2.0 * s.bandwidth / self.period)
+        return bool((inward <= (1.0 - s.stiffness_uncertainty) / s.authority * self.capacity(q)).all())
+
     def share(self, q: NDArray, change: NDArray) -> float:
         """The largest ``s`` in [0, 1] with ``|M(q) s change| <= capacity(q) h^2`` at every hinge.
 

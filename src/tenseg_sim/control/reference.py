@@ -133,6 +133,7 @@ class Reference:
         self.current = self.state(np.asarray(scenario.start, dtype=float).copy())
         self._checked = [(k, limit) for k, limit in enumerate(step.limits)
                          if solver.safe and limit.gaps(self.current) is not None]
+        self._stop_rows = any(limit.name == "authority" for limit in step.limits)
 
     @property
     def current(self) -> StepState:
@@ -268,9 +269,15 @@ class Reference:
         self.dq = np.zeros_like(self.q)
 
     def _within_authority(self, problem: QP, dq: NDArray, floors: tuple | None) -> tuple[NDArray, float, bool]:
-        """:func:`within_authority` of ``dq`` under the exact floors (none: every step is admissible)."""
-        return within_authority(self.governor, self.q, self.dq, dq, problem.lb, problem.ub,
-                                lambda step: floors is None or self._admissible(*floors, step))
+        """:func:`within_authority` of ``dq`` under the exact floors (none: every step is admissible).
+
+        With the authority limit's stop rows in the step, a forced step must also be one the
+        softest declared springs can answer (:meth:`~tenseg_sim.control.governor.Governor.stoppable`).
+        """
+        governor, q = self.governor, self.q
+        stoppable = (lambda change: governor.stoppable(q, change)) if self._stop_rows else None
+        return within_authority(governor, q, self.dq, dq, problem.lb, problem.ub,
+                                lambda step: floors is None or self._admissible(*floors, step), stoppable)
 
     def _governed(self, dq: NDArray) -> NDArray:
         """``dq`` scaled down until no body point moves by more than ``point_step``."""
@@ -328,7 +335,8 @@ def _carried(active: QP, full: QP) -> NDArray:
 
 
 def within_authority(governor: Governor, q: NDArray, dq_prev: NDArray, dq: NDArray, lb: NDArray, ub: NDArray,
-                     admissible: Callable[[NDArray], bool]) -> tuple[NDArray, float, bool]:
+                     admissible: Callable[[NDArray], bool], stoppable: Callable[[NDArray], bool] | None = None
+                     ) -> tuple[NDArray, float, bool]:
     """``(step, share, forced)``: the step ``dq`` brought within the governor's bound where ``admissible`` allows.
 
     The change of the increment from ``dq_prev`` is cut to the governor's share; a cut step the exact
@@ -336,6 +344,12 @@ def within_authority(governor: Governor, q: NDArray, dq_prev: NDArray, dq: NDArr
     shortened (:data:`SHORTENINGS`); of the admissible candidates and ``dq`` itself, the one that
     exceeds the bound least is taken. ``share`` is the governor's; ``forced`` says that the step
     taken exceeds it. Both references, planar and spatial, use it.
+
+    With ``stoppable`` (the planar reference, under the authority limit's stop rows) a step beyond
+    the bound is taken only where its change is one the springs can answer; of the candidates
+    shortened to no step, no step (a stop at once, which the stop rows cover) always remains. The
+    governor's bound is tighter than ``stoppable``'s (:meth:`~tenseg_sim.control.governor.Governor.stoppable`),
+    so a run without forced steps is the same with it or without it.
 
     Args:
         governor: The acceleration governor.
@@ -345,19 +359,23 @@ def within_authority(governor: Governor, q: NDArray, dq_prev: NDArray, dq: NDArr
         lb: Lower bounds of the step [rad].
         ub: Upper bounds of the step [rad].
         admissible: Whether a step passes the exact check.
+        stoppable: Whether a change of the increment ``[rad]`` asks no hinge for more than its
+            springs can give (default: every change).
     """
     change = dq - dq_prev
     bound = governor.share(q, change)
     if bound >= 1.0:
         return dq, 1.0, False
-    share = bound
+    share, answered = bound, (lambda step: True) if stoppable is None else (lambda step: stoppable(step - dq_prev))
     for _ in range(RELEASES + 1):
         step = np.clip(dq_prev + share * change, lb, ub)
-        if admissible(step):
+        if admissible(step) and (share == bound or answered(step)):
             return step, bound, share > bound
         share = 0.5 * (1.0 + share)
     governed = np.clip(dq_prev + bound * change, lb, ub)
-    candidates = [dq, *(c for c in (np.clip(f * governed, lb, ub) for f in SHORTENINGS) if admissible(c))]
+    shortened = [np.clip(f * governed, lb, ub) for f in SHORTENINGS]  # the last: no step
+    candidates = [c for c in (dq, *shortened[:-1]) if answered(c) and (c is dq or admissible(c))]
+    candidates += [c for c in shortened[-1:] if admissible(c)] or ([] if candidates else [dq])  # dq: checked exactly
     excess = governor.excess(q, np.array(candidates) - dq_prev)
     best = int(np.argmin(excess))
     return candidates[best], bound, bool(excess[best] > 1.0)
