@@ -11,7 +11,7 @@ from tenseg_sim.config.settings import TrackingSettings
 from tenseg_sim.control import adaptation, drivers
 from tenseg_sim.control.controller import Controller
 from tenseg_sim.control.governor import Governor
-from tenseg_sim.control.reference import Reference
+from tenseg_sim.control.reference import Reference, within_authority
 from tenseg_sim.errors import ScenarioError
 from tenseg_sim.redundancy import Step, make_solver
 from tenseg_sim.redundancy.limits import JointWorkingLimit, ObstacleDistance
@@ -174,6 +174,39 @@ def test_a_forced_step_demands_no_more_than_standing_still(monkeypatch):
     assert report.forced and float(np.abs(ref.dq).max()) <= small
     assert gov.excess(q, ref.dq - prev) <= gov.excess(q, -prev) + 1e-12
     assert gov.share(q, ref.dq - prev) == pytest.approx(min(1.0, 1.0 / gov.excess(q, ref.dq - prev)))
+
+
+def test_every_change_within_the_governors_bound_is_one_the_springs_can_answer():
+    """``stoppable`` is the looser bound (``2 w h authority <= 1 - s``), so runs without forced steps are unchanged."""
+    sc = Scenario.load(WHIP)
+    gov = governor(sc)
+    bold = Governor(gov.model, sc.robot, TrackingSettings(authority=1.0, stiffness_uncertainty=0.9), 0.01)
+    rng, unanswered = np.random.default_rng(1), 0
+    for _ in range(50):
+        q = np.asarray(sc.start) * rng.uniform(0.5, 1.5)
+        change = rng.normal(scale=1e-3, size=q.size)
+        assert gov.stoppable(q, gov.share(q, change) * change)
+        unanswered += not bold.stoppable(q, bold.share(q, change) * change)
+    assert unanswered > 0  # where 2 w h authority > 1 - s (0.24 against 0.1) the governor's bound is the looser
+
+
+def test_a_forced_step_the_springs_cannot_answer_gives_way_to_no_step():
+    """The candidate of least governor excess asks hinge 1 inwards for more than its springs give: no step instead."""
+    sc = Scenario.load(WHIP)
+    gov, q = governor(sc), np.full(sc.robot.segments, 0.5)
+    inverse = np.linalg.inv(gov.mass(q))
+    back = (1.0 - gov.settings.stiffness_uncertainty) * gov.capacity(q) / gov.settings.authority
+    answer = 2.0 * gov.settings.bandwidth / gov.period  # the tracker's torque per unit change
+    prev = -inverse @ (40.0 * back / answer)  # standing still from here asks outwards only: answerable
+    dq = prev - inverse @ (2.0 * back[0] / answer * np.eye(q.size)[0])  # asks hinge 1 inwards for twice its torque
+    assert not gov.stoppable(q, dq - prev) and gov.stoppable(q, -prev)
+    assert gov.excess(q, dq - prev) < gov.excess(q, -prev)  # by the governor's measure, dq is the gentler
+    none = np.full(q.size, -np.inf), np.full(q.size, np.inf)
+    only_no_step = lambda step: not step.any()  # noqa: E731 - the exact check admits only standing still
+    taken, _, forced = within_authority(gov, q, prev, dq, *none, only_no_step)
+    assert forced and taken is dq  # without the bound: the change the springs cannot answer
+    taken, _, forced = within_authority(gov, q, prev, dq, *none, only_no_step, lambda c: gov.stoppable(q, c))
+    assert forced and not taken.any()  # with it: a stop at once, which the stop rows cover
 
 
 def test_the_driver_slows_down_while_steps_are_forced_and_speeds_up_after():
