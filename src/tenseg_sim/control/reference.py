@@ -190,9 +190,14 @@ class Reference:
         Pairs farther than twice the margin get a lower bound of their clearance instead (all the
         body floors need of them, which are at most the margin).
         """
-        r, sc, cap = self.scenario.robot, self.scenario, 2.0 * self.step.margin
-        return self._once(("clearances", cap), np.ascontiguousarray(q, dtype=float),
-                          lambda x: body.obstacle_gaps(x, r.a, r.b, sc.centers, sc.radii, cap))
+        r, sc, kind = self.scenario.robot, self.scenario, self._clearances_kind
+        return self._once(kind, np.ascontiguousarray(q, dtype=float),
+                          lambda x: body.obstacle_gaps(x, r.a, r.b, sc.centers, sc.radii, kind[1]))
+
+    @property
+    def _clearances_kind(self) -> tuple[str, float]:
+        """The memo's key of :meth:`clearances`: its name and its cap, twice the margin [m]."""
+        return "clearances", 2.0 * self.step.margin
 
     def advance(self, dp: NDArray, q_target: NDArray | None = None, pace: float = 1.0) -> StepReport:
         """Solve, check and take one step towards the end-effector displacement ``dp`` [m].
@@ -220,8 +225,7 @@ class Reference:
         self._replayed = None  # after the solve: where it raises, the last step taken is still the logged one
         if self.log is not None:
             known = self._memo[self.q.tobytes()]  # what the step's check computed at the new pose
-            cap = ("clearances", 2.0 * self.step.margin)
-            links = self.link_clearances(self.q) if cap in known else None
+            links = self.link_clearances(self.q) if self._clearances_kind in known else None
             self.log.steps.append(_Logged(inputs, self.dq, self.q, self.ee, replace(report, problem=None),
                                           self.solver.warm_state(), links))
         return report
@@ -375,7 +379,9 @@ def within_authority(governor: Governor, q: NDArray, dq_prev: NDArray, dq: NDArr
     governed = np.clip(dq_prev + bound * change, lb, ub)
     shortened = [np.clip(f * governed, lb, ub) for f in SHORTENINGS]  # the last: no step
     candidates = [c for c in (dq, *shortened[:-1]) if answered(c) and (c is dq or admissible(c))]
-    candidates += [c for c in shortened[-1:] if admissible(c)] or ([] if candidates else [dq])  # dq: checked exactly
+    candidates += [c for c in shortened[-1:] if admissible(c)]
+    if not candidates:  # dq passed the exact check: where nothing else is left, it is taken as before
+        candidates = [dq]
     excess = governor.excess(q, np.array(candidates) - dq_prev)
     best = int(np.argmin(excess))
     return candidates[best], bound, bool(excess[best] > 1.0)
